@@ -1,0 +1,3 @@
+"""Type stubs of the private native module ``rempc._core`` (checked by mypy.stubtest)."""
+
+__version__: str

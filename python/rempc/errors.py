@@ -1,0 +1,104 @@
+"""The exceptions of rempc: one hierarchy rooted at :class:`RempcError`.
+
+Every leaf also subclasses the builtin a caller would naturally catch
+(``ValueError`` for bad input, ``RuntimeError`` for numerical failure), in the
+manner of python-control's ``exception.py``. Errors raised in the Rust core are
+mapped onto these classes in one place (``rust/python/src/errors.rs``).
+
+Outcomes are not errors: an infeasible MPC step or a fallback applied is a
+status in the step result, not an exception.
+
+Examples
+--------
+>>> import rempc
+>>> try:
+...     rempc.errors.raise_dimension("H", "(m, n)", "(3,)")
+... except ValueError as e:
+...     print(type(e).__name__, "-", e)
+DimensionError - H: expected (m, n), got (3,)
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "RempcError",
+    "DimensionError",
+    "InvalidArgumentError",
+    "DomainError",
+    "EmptySetError",
+    "UnboundedError",
+    "SolverError",
+    "InfeasibleError",
+]
+
+
+class RempcError(Exception):
+    """Base class of every exception raised by rempc."""
+
+
+class DimensionError(RempcError, ValueError):
+    """An array argument has the wrong shape, dtype, or non-finite entries."""
+
+
+class InvalidArgumentError(RempcError, ValueError):
+    """An argument has the right shape but violates a required property."""
+
+
+class DomainError(RempcError, ValueError):
+    """A state or request lies outside the model's physical domain or envelope."""
+
+
+class EmptySetError(RempcError, ValueError):
+    """A set that must be non-empty is empty.
+
+    Attributes
+    ----------
+    stage : int or None
+        Tightening stage at which the set became empty, if applicable.
+    facet : int or None
+        The facet whose offset went negative or that closed the set, if known.
+    certificate : list of float or None
+        Farkas multipliers ``y >= 0`` with ``y @ H == 0`` and ``y @ h < 0``.
+    """
+
+    def __init__(self, message: str, stage: int | None = None, facet: int | None = None,
+                 certificate: list[float] | None = None) -> None:
+        super().__init__(message)
+        self.stage = stage
+        self.facet = facet
+        self.certificate = certificate
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+class UnboundedError(RempcError, ValueError):
+    """A set or problem that must be bounded is not."""
+
+
+class SolverError(RempcError, RuntimeError):
+    """A numerical solver failed where an answer was required."""
+
+
+class InfeasibleError(RempcError, RuntimeError):
+    """An optimisation problem that must be feasible is not (e.g. an empty target set)."""
+
+
+def raise_dimension(what: str, expected: str, got: str) -> None:
+    """Raise a :class:`DimensionError` with rempc's standard message.
+
+    Parameters
+    ----------
+    what : str
+        Name of the offending argument.
+    expected : str
+        Expected shape or property, in words.
+    got : str
+        What was received.
+
+    Raises
+    ------
+    DimensionError
+        Always.
+    """
+    raise DimensionError(f"{what}: expected {expected}, got {got}")

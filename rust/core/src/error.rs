@@ -1,0 +1,82 @@
+//! The error type of rempc-core.
+//!
+//! Every fallible function returns [`Result<T>`]. Variants carry the data a
+//! user needs to fix the call (which argument, what shape was expected). Solver
+//! *outcomes* (infeasible step, iteration limit) are not errors: they are
+//! statuses in result structs.
+
+use thiserror::Error as ThisError;
+
+/// Result alias used throughout rempc-core.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Everything that can go wrong in rempc-core.
+#[derive(Debug, Clone, PartialEq, ThisError)]
+#[non_exhaustive]
+pub enum Error {
+    /// An argument has the wrong shape.
+    #[error("{what}: expected {expected}, got {got}")]
+    DimensionMismatch {
+        /// Which argument (e.g. `"H"`, `"directions"`).
+        what: String,
+        /// The expected shape, in words (e.g. `"(k, 3)"`).
+        expected: String,
+        /// The shape received.
+        got: String,
+    },
+    /// An argument contains NaN or an infinity where finite numbers are needed.
+    #[error("{what} contains a non-finite entry at index {index}")]
+    NonFinite {
+        /// Which argument.
+        what: String,
+        /// Flat (row-major) index of the first offending entry.
+        index: usize,
+    },
+    /// An argument violates a property other than its shape.
+    #[error("{what}: {reason}")]
+    InvalidArgument {
+        /// Which argument.
+        what: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A set that must be non-empty is empty.
+    #[error("empty set: {context}")]
+    EmptySet {
+        /// What became empty (e.g. `"tightened stage 3, facet 7 (offset -0.2)"`).
+        context: String,
+        /// Tightening stage at which emptiness was detected, if any.
+        stage: Option<usize>,
+        /// Facet whose offset went negative or that closed the set, if known.
+        facet: Option<usize>,
+        /// Farkas multipliers y ≥ 0 with yᵀH = 0 and yᵀh < 0 certifying
+        /// emptiness, when available.
+        certificate: Option<Vec<f64>>,
+    },
+    /// A set that must be bounded is not (e.g. vertices of a cone).
+    #[error("unbounded: {context}")]
+    Unbounded {
+        /// What is unbounded.
+        context: String,
+    },
+    /// A numerical solver failed where an answer was required.
+    #[error("solver failure in {context}: {status}")]
+    Solver {
+        /// What was being solved.
+        context: String,
+        /// The solver's status in words.
+        status: String,
+    },
+}
+
+impl Error {
+    /// Shorthand for [`Error::DimensionMismatch`].
+    pub fn dim(what: impl Into<String>, expected: impl Into<String>, got: impl Into<String>) -> Self {
+        Error::DimensionMismatch { what: what.into(), expected: expected.into(), got: got.into() }
+    }
+
+    /// Shorthand for [`Error::InvalidArgument`].
+    pub fn invalid(what: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidArgument { what: what.into(), reason: reason.into() }
+    }
+}

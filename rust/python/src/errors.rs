@@ -1,0 +1,39 @@
+//! The one mapping from [`rempc_core::Error`] to Python exceptions.
+//!
+//! The exception classes are defined in Python (`rempc/errors.py`) so that the
+//! hierarchy is visible and documented in one place; they are imported here.
+
+use pyo3::import_exception;
+use pyo3::PyErr;
+use rempc_core::Error;
+
+import_exception!(rempc.errors, DimensionError);
+import_exception!(rempc.errors, InvalidArgumentError);
+import_exception!(rempc.errors, EmptySetError);
+import_exception!(rempc.errors, UnboundedError);
+import_exception!(rempc.errors, SolverError);
+
+/// Newtype so that `?` converts core errors into Python exceptions.
+pub struct CoreError(pub Error);
+
+impl From<Error> for CoreError {
+    fn from(e: Error) -> Self {
+        CoreError(e)
+    }
+}
+
+impl From<CoreError> for PyErr {
+    fn from(e: CoreError) -> PyErr {
+        let msg = e.0.to_string();
+        match e.0 {
+            Error::DimensionMismatch { .. } | Error::NonFinite { .. } => DimensionError::new_err(msg),
+            Error::EmptySet { stage, facet, certificate, .. } => {
+                EmptySetError::new_err((msg, stage, facet, certificate))
+            }
+            Error::Unbounded { .. } => UnboundedError::new_err(msg),
+            Error::Solver { .. } => SolverError::new_err(msg),
+            Error::InvalidArgument { .. } => InvalidArgumentError::new_err(msg),
+            _ => SolverError::new_err(msg),
+        }
+    }
+}
