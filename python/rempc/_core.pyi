@@ -1,3 +1,7 @@
 """Type stubs of the private native module ``rempc._core`` (checked by mypy.stubtest)."""
 
 __version__: str
+
+# ---------------------------------------------------------------- sets, tightening, feedback
+
+# ---------------------------------------------------------------- cost and MPC solver

@@ -4,6 +4,14 @@
 //! (Broomhead, Manzie, Shekhar, Brear and Hield, CDC 2014), in pure Rust.
 //!
 //! * [`error`]: the one error type every fallible function returns.
+//! * [`settings`]: the numerical tolerances, in one documented place.
+//! * [`lp`]: small dense linear programs with exact (polished) answers.
+//! * [`sets`]: H-polytopes and zonotopes: support functions, Pontryagin
+//!   differences, intersections, maps, redundancy removal, Chebyshev centres.
+//! * [`tighten`]: whole-horizon constraint tightening (paper eq. 4–5).
+//! * [`nilpotent`]: nilpotent disturbance-feedback gains (deadbeat, LP-optimal).
+//! * [`cost`]: economic costs as weighted sums of squared quadratic residuals.
+//! * [`mpc`]: the horizon QP/SQP, built once and solved each step (clarabel).
 //!
 //! Nothing here knows about Python: `cargo test` and `cargo bench` need no
 //! interpreter. The `rempc-py` crate converts arrays and maps [`Error`] to
@@ -11,5 +19,12 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod settings;
+pub mod lp;
+pub mod sets;
+pub mod tighten;
+pub mod nilpotent;
+pub mod cost;
+pub mod mpc;
 
 pub use error::{Error, Result};

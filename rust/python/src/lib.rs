@@ -6,10 +6,14 @@
 use pyo3::prelude::*;
 
 mod errors;
+mod mpc;
+mod sets;
 
 /// The private native module. Users import `rempc`, never `rempc._core`.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    sets::register(m)?;
+    mpc::register(m)?;
     Ok(())
 }

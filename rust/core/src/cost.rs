@@ -1,0 +1,1 @@
+//! Economic costs: weighted sums of squared quadratic residuals.

@@ -1,0 +1,1 @@
+//! Small dense linear programs with exact (polished) answers.

@@ -1,0 +1,1 @@
+//! Nilpotent disturbance-feedback gains (controllers spec §2).

@@ -1,0 +1,1 @@
+//! H-polytopes and zonotopes.

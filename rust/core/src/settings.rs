@@ -1,0 +1,1 @@
+//! Numerical tolerances of rempc-core, in one documented settings object.

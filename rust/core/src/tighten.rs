@@ -1,0 +1,1 @@
+//! Whole-horizon constraint tightening (paper eq. 4–5).
