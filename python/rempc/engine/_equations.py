@@ -1,7 +1,7 @@
 """The mean value engine model equations (engine.md §2), written once for two back ends.
 
 :func:`model_equations` takes the state and input components and an ``ops`` namespace that
-provides ``fmax``, ``sqrt`` and ``exp``; with :mod:`numpy` it evaluates (vectorised over any
+provides ``fmax``, ``fmin``, ``sqrt`` and ``exp``; with :mod:`numpy` it evaluates (vectorised over any
 leading shape), with :mod:`casadi` it builds the symbolic graph that the integrator, the
 Jacobians and the model reduction use. Every map is guarded (``fmax``) so that the right-hand
 side is finite, with finite derivatives, for every finite state a simulation can visit.
@@ -26,14 +26,14 @@ W_FLOOR = 1.0
 _EPS = 1.0e-12
 _FOUR_PI = 4.0 * math.pi
 
-NUMPY_OPS = SimpleNamespace(fmax=np.maximum, sqrt=np.sqrt, exp=np.exp)
+NUMPY_OPS = SimpleNamespace(fmax=np.maximum, fmin=np.minimum, sqrt=np.sqrt, exp=np.exp)
 
 
 def casadi_ops() -> SimpleNamespace:
     """Return the CasADi operations namespace (imports casadi on first use)."""
     import casadi as ca
 
-    return SimpleNamespace(fmax=ca.fmax, sqrt=ca.sqrt, exp=ca.exp)
+    return SimpleNamespace(fmax=ca.fmax, fmin=ca.fmin, sqrt=ca.sqrt, exp=ca.exp)
 
 
 #: Names of the algebraic outputs returned by :func:`model_equations`, in order.
@@ -62,7 +62,9 @@ OUTPUT_NAMES = (
 )
 
 
-def model_equations(x: Any, u: Any, p: GensetParams, ops: SimpleNamespace) -> tuple[list, dict]:
+def model_equations(
+    x: Any, u: Any, p: GensetParams, ops: SimpleNamespace, lambda_min: float = 1.4
+) -> tuple[list, dict]:
     """Evaluate the genset model.
 
     Parameters
@@ -75,7 +77,9 @@ def model_equations(x: Any, u: Any, p: GensetParams, ops: SimpleNamespace) -> tu
     p : GensetParams
         Model parameters.
     ops : SimpleNamespace
-        ``fmax``, ``sqrt``, ``exp`` of the back end.
+        ``fmax``, ``fmin``, ``sqrt``, ``exp`` of the back end.
+    lambda_min : float, optional
+        Smoke limit used in the air-fuel-ratio margin ``W_ei - lambda_min AFs W_f``.
 
     Returns
     -------
@@ -104,10 +108,12 @@ def model_equations(x: Any, u: Any, p: GensetParams, ops: SimpleNamespace) -> tu
     m_inj = p.c_inj * fmax(1.0e-3 * t_d - p.t_0, 0.0)  # kg per cylinder per cycle
     W_f = m_inj * p.n_cyl * w_e_g / _FOUR_PI
 
-    mh = m_inj / p.m_ig_ref - 1.0
-    nh = n_rpm / p.N_ig_ref - 1.0
-    k0, k1, k2, k3 = p.c_ig
-    eta_ig = p.eta_ig0 * (1.0 + k0 * nh + k1 * nh * nh + k2 * mh + k3 * mh * mh)
+    # mild efficiency dependence [E]: a quadratic in fuel per cycle and speed, its arguments
+    # clipped to the calibrated range so that W_ig stays increasing in the fuel mass
+    mh = ops.fmin(ops.fmax(m_inj / p.m_ig_ref - 1.0, p.ig_clip[0]), p.ig_clip[1])
+    nh = ops.fmin(ops.fmax(n_rpm / p.N_ig_ref - 1.0, p.ig_clip[2]), p.ig_clip[3])
+    k0, k1, k2, k3, k4 = p.c_ig
+    eta_ig = p.eta_ig0 * (1.0 + k0 * nh + k1 * nh * nh + k2 * mh + k3 * mh * mh + k4 * mh * nh)
     W_ig = eta_ig * p.q_HV * m_inj * p.n_cyl
     W_p = p.V_d * (p_em_g - p_im_g)
     nk = n_rpm / 1000.0
@@ -194,6 +200,6 @@ def model_equations(x: Any, u: Any, p: GensetParams, ops: SimpleNamespace) -> tu
         "Pi_t": Pi_t,
         "BSR": BSR,
         "m_inj": m_inj,
-        "afr_margin": W_ei - p.lambda_ref_afs * W_f if hasattr(p, "lambda_ref_afs") else W_ei - 1.4 * p.AFs * W_f,
+        "afr_margin": W_ei - lambda_min * p.AFs * W_f,
     }
     return xdot, out

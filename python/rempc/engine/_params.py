@@ -69,17 +69,24 @@ class GensetParams:
     eta_igch : float
         Combustion chamber efficiency; ``eta_igch (1 - r_c^(1 - gamma_c)) = 0.433``. [P]
     c_ig : tuple of float
-        Coefficients of the mild indicated-efficiency dependence
-        ``eta_ig = eta_ig0 (1 + c0 n + c1 n^2 + c2 m + c3 m^2)`` with
-        ``m = m_inj / m_ig_ref - 1`` (fuel per cylinder per cycle) and
-        ``n = N / N_ig_ref - 1`` (speed), a quadratic in fuel per cycle and speed in the
-        style of Sivertsson & Eriksson's diesel-electric powertrain model (SIMS 2014). [E]
-        Calibrated so that ``eta_ig`` stays within about ±3 % of 0.433 over the envelope,
-        falls with fuel per cycle (longer injection, later and slower combustion) and rises
-        slightly with speed (less time for wall heat transfer per cycle); together with
-        friction this moves the fuel-optimal steady speed from 1500 rpm at 20 kW to about
-        1850 rpm at 57 kW, as in the paper's plots. With W&E's constant efficiency the lowest
-        speed would always be fuel-optimal.
+        Coefficients ``(k_n, k_nn, k_m, k_mm, k_mn)`` of the mild indicated-efficiency
+        dependence ``eta_ig = eta_ig0 (1 + k_n n + k_nn n^2 + k_m m + k_mm m^2 + k_mn m n)``
+        with ``m = m_inj / m_ig_ref - 1`` (fuel per cylinder and cycle) and
+        ``n = N / N_ig_ref - 1`` (speed): a quadratic in fuel per cycle and speed in the style
+        of Sivertsson & Eriksson's diesel-electric powertrain model (SIMS 2014). [E]
+        Calibrated so that ``eta_ig`` stays within 0.415-0.44 (0.4337 at the reference point)
+        over the envelope: flat at low fuel per cycle and falling at high fuel per cycle (long
+        injections burn late in the expansion stroke). At a fixed power a faster engine
+        injects less per cycle, so with friction this moves the fuel-optimal steady speed
+        from 1500 rpm at 20-40 kW to about 1830 rpm at 57 kW, as in the paper's plots; with
+        W&E's constant efficiency the lowest admissible speed would always be fuel-optimal.
+        The speed terms are zero: a positive speed gain at fixed fuel per cycle larger than
+        the friction slope (about 0.13 Nm s/rad) makes the engine-speed mode unstable with
+        frozen inputs (tried and rejected: it gives a -16 s "time constant" at 57 kW).
+    ig_clip : tuple of float
+        Clipping ``(m_lo, m_hi, n_lo, n_hi)`` of the normalised arguments of the efficiency
+        quadratic. [E] The calibrated range (15-90 mg, 1000-3000 rpm); outside it the
+        efficiency is held, so the gross work stays increasing in the fuel mass.
     m_ig_ref : float
         Reference fuel per cylinder and cycle of the efficiency quadratic, kg. [E] mid-range.
     N_ig_ref : float
@@ -164,7 +171,8 @@ class GensetParams:
     c_vol: tuple[float, float, float] = (-2.0817e-4, -3.4465e-3, 1.1497)
     eta_igch: float = 0.6894
     # mild efficiency dependence [E]
-    c_ig: tuple[float, float, float, float] = (0.03, -0.02, -0.02, -0.03)
+    c_ig: tuple[float, float, float, float, float] = (0.0, 0.0, -0.06, -0.08, 0.0)
+    ig_clip: tuple[float, float, float, float] = (-0.75, 1.25, -0.5, 0.5)
     m_ig_ref: float = 40.0e-6
     N_ig_ref: float = 2000.0
     # friction [E], bar with N in krpm
