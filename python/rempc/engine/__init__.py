@@ -1,6 +1,30 @@
-"""The series-hybrid diesel genset of the paper's case study (engine.md)."""
+"""The series-hybrid diesel genset of the paper's case study (engine.md).
 
+The full-order plant :class:`Genset` (5 states), its reduction to the controller's model
+(:func:`reduce` -> :class:`ReducedModel`, 3 states), the convex inner approximation of the
+smoke limit (:func:`afr_polytope`) and the output constraint set of Table I
+(:func:`constraints`). Plots live in :mod:`rempc.engine.plots` (matplotlib imported lazily).
+"""
+
+from ._afr import AfrPolytope, afr_polytope, intake_pressure, smoke_limit_t_delta
 from ._genset import Genset, GensetOutputs, SteadyState
 from ._params import KRPM, RPM, GensetParams, Limits
+from ._reduce import LINEAR_OUTPUT_NAMES, REDUCED_STATE_NAMES, ReducedModel, reduce
 
-__all__ = ["Genset", "GensetOutputs", "GensetParams", "Limits", "SteadyState", "RPM", "KRPM"]
+__all__ = [
+    "Genset",
+    "GensetOutputs",
+    "GensetParams",
+    "Limits",
+    "SteadyState",
+    "ReducedModel",
+    "reduce",
+    "AfrPolytope",
+    "afr_polytope",
+    "intake_pressure",
+    "smoke_limit_t_delta",
+    "LINEAR_OUTPUT_NAMES",
+    "REDUCED_STATE_NAMES",
+    "RPM",
+    "KRPM",
+]
