@@ -7,6 +7,7 @@ smoke limit (:func:`afr_polytope`) and the output constraint set of Table I
 """
 
 from ._afr import AfrPolytope, afr_polytope, intake_pressure, smoke_limit_t_delta
+from ._constraints import OutputConstraints, constraints
 from ._genset import Genset, GensetOutputs, SteadyState
 from ._params import KRPM, RPM, GensetParams, Limits
 from ._reduce import LINEAR_OUTPUT_NAMES, REDUCED_STATE_NAMES, ReducedModel, reduce
@@ -20,6 +21,8 @@ __all__ = [
     "ReducedModel",
     "reduce",
     "AfrPolytope",
+    "OutputConstraints",
+    "constraints",
     "afr_polytope",
     "intake_pressure",
     "smoke_limit_t_delta",

@@ -583,22 +583,7 @@ class Genset:
         td, p_im, p_em = inner(w_root)
         z = np.array([p_im / 1e5, p_em / 1e5, w_root / 1e4, td])
         # Newton polish of the four equilibrium equations with the exact Jacobian
-        fun = self._eq_newton
-        par = np.array([omega_e, x_vgt, tau])
-        for _ in range(20):
-            r, J = fun(z, par)
-            r = np.array(r).ravel()
-            if np.max(np.abs(r)) < 1e-13:
-                break
-            z = z - np.linalg.solve(np.array(J), r)
-        else:
-            if np.max(np.abs(r)) > 1e-8:
-                raise SolverError(
-                    f"equilibrium Newton polish did not converge (residual {np.max(np.abs(r)):.2e})"
-                )
-        x = np.array([omega_e, z[0] * 1e5, z[1] * 1e5, z[2] * 1e4, x_vgt])
-        u = np.array([z[3], tau, x_vgt])
-        return x, u
+        return self._newton_equilibrium(omega_e, x_vgt, tau, z)
 
     @cached_property
     def _eq_newton(self) -> Any:
@@ -823,6 +808,31 @@ class Genset:
                 )
             raise SolverError(f"steady-state optimisation failed for {P / 1e3:g} kW ({status})")
         z = best[1]
-        x = z[0:5].copy()
-        u = np.array([z[5], z[6], z[4]])
+        # snap speed and VGT onto their bounds when IPOPT left them a hair outside, and
+        # re-solve the equilibrium there with Newton (exact steady state, exact bounds)
+        w = float(np.clip(z[0], lbz[0], ubz[0]))
+        v = float(np.clip(z[4], lbz[4], ubz[4]))
+        x, u = self._newton_equilibrium(
+            w, v, P / w, np.array([z[1] / 1e5, z[2] / 1e5, z[3] / 1e4, z[5]])
+        )
         return self._make_ss(x, u, optimised)
+
+    def _newton_equilibrium(
+        self, omega_e: float, x_vgt: float, tau: float, z: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        fun = self._eq_newton
+        par = np.array([omega_e, x_vgt, tau])
+        r = np.full(4, np.inf)
+        for _ in range(30):
+            r_dm, J = fun(z, par)
+            r = np.array(r_dm).ravel()
+            if np.max(np.abs(r)) < 1e-13:
+                break
+            z = z - np.linalg.solve(np.array(J), r)
+        if not np.max(np.abs(r)) < 1e-8:
+            raise SolverError(
+                f"equilibrium Newton iteration did not converge (residual {np.max(np.abs(r)):.2e})"
+            )
+        x = np.array([omega_e, z[0] * 1e5, z[1] * 1e5, z[2] * 1e4, x_vgt])
+        u = np.array([z[3], tau, x_vgt])
+        return x, u
