@@ -770,7 +770,7 @@ class Genset:
         else:
             frac = (P - lim.power[0]) / max(lim.power[1] - lim.power[0], 1.0)
             w_lo, w_hi = lim.omega_e
-            speeds = [w_lo + (0.1 + 0.5 * frac) * (w_hi - w_lo), w_lo + 0.9 * (w_hi - w_lo)]
+            speeds = [w_lo + (0.1 + 0.3 * frac) * (w_hi - w_lo)]
         vgts = [v_fix] if v_fix is not None else [0.5 * (lim.u_vgt[0] + lim.u_vgt[1])]
         best = None
         errors = []
@@ -780,6 +780,8 @@ class Genset:
                     x0, u0 = self._equilibrium(w0, v0, P / w0)
                 except (SolverError, DomainError, ValueError) as exc:
                     errors.append(str(exc))
+                    if w_fix is None and len(speeds) < 3:
+                        speeds.append(w_lo + 0.9 * (w_hi - w_lo))
                     continue
                 z0 = np.r_[x0, u0[0], u0[1]] / scale
                 z0 = np.clip(z0, lbz / scale, ubz / scale)
