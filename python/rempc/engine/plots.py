@@ -171,7 +171,7 @@ def step_response(
         ax.set_xlabel("time (s)")
         ax.set_ylabel(labels[k])
     axs[0].legend()
-    fig.suptitle(f"step du = {list(np.asarray(du, float))} at the operating point")
+    fig.suptitle(f"input step du = {[float(v) for v in np.asarray(du, float)]} (ms, Nm, %) at the operating point")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return d
