@@ -1,0 +1,332 @@
+"""Closed-loop simulation: the full genset plant under a reduced-model controller (paper §V).
+
+The plant is :class:`rempc.engine.Genset` (5 states, integrated over each 100 ms zero-order-hold
+interval); the controller sees the reduced state ``[ω_e, ω_t, x_vgt]`` measured with small
+Gaussian noise, augmented with the previous input when its model carries the VGT slew
+(controllers.md §6). Every step logs the plant state, the input, the request, the controller's
+status and fallback, its solve time and the one-step prediction error ``w_k`` of the reduced
+linear model (controllers.md §7, measurement noise included).
+
+The economic cost is accumulated on the *plant*: ``l_k = (P_k/1000 − P_ref,k)² + (Ψ ṁ_f,k)²``
+with the plant's brake power in W and fuel flow in kg/s (paper eq. 23).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rempc.errors import DomainError, InvalidArgumentError
+
+__all__ = ["ClosedLoopResult", "simulate_closed_loop", "DEFAULT_NOISE_STD", "plant_violations"]
+
+_RPM = 2.0 * math.pi / 60.0
+
+#: Standard deviation of the measurement noise on the reduced state ``[ω_e, ω_t, x_vgt]``
+#: (rad/s, rad/s, %): 0.5 rpm, 150 rpm and 0.005 % — small against the model error, as in the
+#: paper ("a small normally distributed disturbance is added to the simulated states").
+DEFAULT_NOISE_STD = np.array([0.5 * _RPM, 150.0 * _RPM, 0.005])
+
+#: Constraint names checked on the plant, in the column order of ``ClosedLoopResult.margins``.
+CONSTRAINT_NAMES = ("omega_e_min", "omega_e_max", "omega_t_min", "omega_t_max", "t_delta_min",
+                    "t_delta_max", "tau_load_min", "tau_load_max", "u_vgt_min", "u_vgt_max",
+                    "du_vgt", "lambda_min")
+
+
+@dataclass
+class ClosedLoopResult:
+    """Log and summary of one closed-loop run.
+
+    Attributes
+    ----------
+    name : str
+        Label of the run (the controller's name).
+    dt : float
+        Control step, s.
+    t : ndarray, shape (K,)
+        Time of each control step, s.
+    p_ref : ndarray, shape (K,)
+        Requested power, kW.
+    x : ndarray, shape (K + 1, 5)
+        Plant states (absolute units) at each step and after the last.
+    y_meas : ndarray, shape (K, 3)
+        Measured reduced states ``[ω_e, ω_t, x_vgt]`` (noise included).
+    u : ndarray, shape (K, 3)
+        Applied inputs ``[t_δ, τ_load, u_vgt]``.
+    power_kw, lam, mdot_f : ndarray, shape (K,)
+        Plant brake power (kW), air-fuel ratio λ and fuel flow (kg/s) over each step, evaluated at
+        the state at the start of the step with the applied input.
+    stage_cost : ndarray, shape (K,)
+        The economic stage cost ``l_k`` on the plant.
+    status, fallback : list of str
+        The controller's status and fallback at each step.
+    solve_time_s : ndarray, shape (K,)
+        The controller's solve time per step.
+    w : ndarray, shape (K − 1, 3)
+        One-step prediction errors of the reduced linear model in the reduced coordinates:
+        ``y_{k+1} − (x_op + A (y_k − x_op) + B (u_k − u_op))``.
+    margins : ndarray, shape (K, 12)
+        Constraint margins on the plant (negative = violated), in the units of each constraint
+        normalised by the width of its range (``CONSTRAINT_NAMES``).
+    failed_at : int or None
+        First step at which the run could not continue (plant left its physical domain), if any.
+    """
+
+    name: str
+    dt: float
+    t: np.ndarray
+    p_ref: np.ndarray
+    x: np.ndarray
+    y_meas: np.ndarray
+    u: np.ndarray
+    power_kw: np.ndarray
+    lam: np.ndarray
+    mdot_f: np.ndarray
+    stage_cost: np.ndarray
+    status: list[str]
+    fallback: list[str]
+    solve_time_s: np.ndarray
+    w: np.ndarray
+    margins: np.ndarray
+    failed_at: int | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def cumulative_cost(self) -> float:
+        """Σ_k l_k over the run (the paper's comparison metric)."""
+        return float(np.sum(self.stage_cost))
+
+    @property
+    def violation_steps(self) -> np.ndarray:
+        """Indices of the steps at which some plant constraint was violated (tolerance 1e-6)."""
+        return np.flatnonzero((self.margins < -1e-6).any(axis=1))
+
+    @property
+    def n_violations(self) -> int:
+        """Number of steps with a constraint violation."""
+        return int(self.violation_steps.size)
+
+    @property
+    def worst_violation(self) -> tuple[str | None, float]:
+        """The most violated constraint and by how much (fraction of its range; 0 if none)."""
+        if self.margins.size == 0:
+            return None, 0.0
+        j = int(np.argmin(self.margins.min(axis=0)))
+        v = float(-self.margins[:, j].min())
+        return (CONSTRAINT_NAMES[j], v) if v > 1e-6 else (None, 0.0)
+
+    @property
+    def first_violation_time_s(self) -> float | None:
+        """Time of the first constraint violation, or None."""
+        steps = self.violation_steps
+        return None if steps.size == 0 else float(self.t[steps[0]])
+
+    @property
+    def failure_time_s(self) -> float | None:
+        """When the controller first lost feasibility: the first step whose optimisation was
+        not solved (a controller without the candidate fallback stops there), or the step at
+        which the plant left its domain; None if neither happened."""
+        for k, (s, f) in enumerate(zip(self.status, self.fallback)):
+            if s != "solved" and f not in ("none", "soft"):
+                return float(self.t[k])
+        if self.failed_at is not None:
+            return float(self.t[self.failed_at])
+        return None
+
+    def steady_state_error_kw(self, settle_s: float = 4.0) -> float:
+        """Mean absolute power error over the last ``5 − settle_s`` s before each request change
+        (and before the end), i.e. after the transient of each 5 s level has settled: the
+        paper's "final tracking error" (Fig. 2)."""
+        k_settle = int(round(settle_s / self.dt))
+        changes = list(np.flatnonzero(np.diff(self.p_ref) != 0.0) + 1) + [len(self.p_ref)]
+        errs = []
+        start = 0
+        for end in changes:
+            if end - start > k_settle:
+                seg = slice(start + k_settle, end)
+                errs.append(np.abs(self.power_kw[seg] - self.p_ref[seg]))
+            start = end
+        return float(np.mean(np.concatenate(errs))) if errs else float("nan")
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary: cumulative cost, violations, steady-state error, failure time."""
+        name, worst = self.worst_violation
+        st = np.asarray(self.solve_time_s) * 1e3
+        return {
+            "name": self.name,
+            "steps": int(len(self.t)),
+            "cumulative_cost": self.cumulative_cost,
+            "violations": {"count": self.n_violations, "worst": worst, "worst_constraint": name,
+                           "first_time_s": self.first_violation_time_s},
+            "steady_state_error_kw": self.steady_state_error_kw(),
+            "failure_time_s": self.failure_time_s,
+            "fallback_steps": int(sum(f != "none" for f in self.fallback)),
+            "solve_time_ms": {"median": float(np.median(st)) if st.size else float("nan"),
+                              "p99": float(np.percentile(st, 99)) if st.size else float("nan")},
+        }
+
+
+def plant_violations(genset: Any, x: np.ndarray, u: np.ndarray, u_prev: np.ndarray | None,
+                     lam: float) -> np.ndarray:
+    """Normalised margins of every constraint of Table I and λ ≥ 1.4 on the plant.
+
+    Parameters
+    ----------
+    genset : rempc.engine.Genset
+        The plant (its ``limits`` give the bounds).
+    x : ndarray, shape (5,)
+        Plant state.
+    u : ndarray, shape (3,)
+        Applied input.
+    u_prev : ndarray, shape (3,) or None
+        Input applied at the previous step (for the VGT slew), None at the first step.
+    lam : float
+        The plant's air-fuel ratio over the step.
+
+    Returns
+    -------
+    ndarray, shape (12,)
+        Margins (≥ 0 satisfied), each divided by the width of its range; order
+        ``CONSTRAINT_NAMES``.
+    """
+    lim = genset.limits
+    pairs = [(x[0], lim.omega_e), (x[3], lim.omega_t), (u[0], lim.t_delta),
+             (u[1], lim.tau_load), (u[2], lim.u_vgt)]
+    out = []
+    for v, (lo, hi) in pairs:
+        w = hi - lo
+        out += [(v - lo) / w, (hi - v) / w]
+    du = 0.0 if u_prev is None else abs(u[2] - u_prev[2])
+    out.append((lim.du_vgt - du) / (2.0 * lim.du_vgt))
+    out.append((lam - lim.lambda_min) / lim.lambda_min)
+    return np.asarray(out)
+
+
+def simulate_closed_loop(
+    controller: Any,
+    genset: Any,
+    reduced: Any,
+    p_ref: Any,
+    *,
+    psi: float,
+    x0: Any = None,
+    noise_std: Any = None,
+    seed: int | None = 0,
+    name: str | None = None,
+    progress: bool = False,
+) -> ClosedLoopResult:
+    """Run ``controller`` against the full genset over the request ``p_ref``.
+
+    Parameters
+    ----------
+    controller : rempc.controllers.HorizonController
+        Any of the six controllers; its model is the reduced genset model (optionally
+        slew-augmented), in absolute coordinates through its offsets.
+    genset : rempc.engine.Genset
+        The plant.
+    reduced : rempc.engine.ReducedModel
+        The reduction the controller's model came from: gives the linear predictor for ``w``.
+    p_ref : array_like, shape (K,)
+        Requested power per step, kW.
+    psi : float
+        Fuel weight Ψ of the economic cost (the same as the controller's).
+    x0 : array_like, shape (5,), optional
+        Initial plant state; default the fuel-optimal steady state for ``p_ref[0]``.
+    noise_std : array_like, shape (3,), optional
+        Measurement-noise standard deviations of ``[ω_e, ω_t, x_vgt]``
+        (default :data:`DEFAULT_NOISE_STD`; zeros for none).
+    seed : int or None
+        Seed of the measurement noise.
+    name : str, optional
+        Label stored in the result (default the controller's class name).
+    progress : bool
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    ClosedLoopResult
+        The log; never raises for a controller outcome. A plant state outside its physical
+        domain ends the run early (``failed_at``).
+
+    Raises
+    ------
+    InvalidArgumentError
+        If ``p_ref`` is empty or not finite, or ``psi`` is negative.
+    """
+    p_ref = np.asarray(p_ref, dtype=float).ravel()
+    if p_ref.size == 0 or not np.all(np.isfinite(p_ref)):
+        raise InvalidArgumentError("p_ref: expected a non-empty finite 1-D array of kW")
+    if not (math.isfinite(psi) and psi >= 0):
+        raise InvalidArgumentError(f"psi: expected a finite non-negative weight, got {psi}")
+    dt = float(reduced.dt)
+    noise = DEFAULT_NOISE_STD if noise_std is None else np.asarray(noise_std, float).ravel()
+    if noise.shape != (3,) or np.any(noise < 0):
+        raise InvalidArgumentError("noise_std: expected three non-negative standard deviations")
+    rng = np.random.default_rng(seed)
+    model = controller.model
+    augmented = model.n == model.n_physical + model.m
+    if x0 is None:
+        ss = genset.steady_state(float(p_ref[0]))
+        x = np.asarray(ss.x, float).copy()
+        u_prev = np.asarray(ss.u, float).copy()
+    else:
+        x = np.asarray(x0, float).copy()
+        u_prev = None
+    controller.reset()
+    K = p_ref.size
+    xs = np.empty((K + 1, 5))
+    xs[0] = x
+    Y = np.empty((K, 3))
+    U = np.empty((K, 3))
+    power = np.empty(K)
+    lam = np.empty(K)
+    mf = np.empty(K)
+    margins = np.empty((K, len(CONSTRAINT_NAMES)))
+    status: list[str] = []
+    fallback: list[str] = []
+    solve = np.empty(K)
+    failed_at = None
+    iterator: Any = range(K)
+    if progress:
+        from tqdm.auto import tqdm
+
+        iterator = tqdm(iterator, desc=name or type(controller).__name__, leave=False)
+    k_done = 0
+    for k in iterator:
+        y = reduced.project(x) + rng.normal(0.0, 1.0, 3) * noise
+        Y[k] = y
+        up = u_prev if u_prev is not None else np.asarray(reduced.u_op, float)
+        x_hat = model.augment_state(y, up) if augmented else y
+        res = controller.step(x_hat, [p_ref[k]])
+        u = np.asarray(res.u, float)
+        U[k] = u
+        status.append(str(res.status))
+        fallback.append(str(res.fallback))
+        solve[k] = float(res.solve_time_s)
+        out = genset.outputs(x, u)
+        power[k] = out.power / 1e3
+        lam[k] = out.lam
+        mf[k] = out.mdot_f
+        margins[k] = plant_violations(genset, x, u, u_prev, out.lam)
+        k_done = k + 1
+        try:
+            x = genset.step(x, u, dt)
+        except DomainError:
+            failed_at = k
+            break
+        xs[k + 1] = x
+        u_prev = u
+    K = k_done
+    cost = (power[:K] - p_ref[:K]) ** 2 + (psi * mf[:K]) ** 2
+    # one-step prediction errors of the reduced linear model, measured coordinates
+    A, B = np.asarray(reduced.A), np.asarray(reduced.B)
+    xo, uo = np.asarray(reduced.x_op), np.asarray(reduced.u_op)
+    w = Y[1:K] - (xo + (Y[:K - 1] - xo) @ A.T + (U[:K - 1] - uo) @ B.T)
+    return ClosedLoopResult(
+        name=name or type(controller).__name__, dt=dt, t=np.arange(K) * dt, p_ref=p_ref[:K],
+        x=xs[:K + 1] if failed_at is None else xs[:K], y_meas=Y[:K], u=U[:K], power_kw=power[:K],
+        lam=lam[:K], mdot_f=mf[:K], stage_cost=cost, status=status, fallback=fallback,
+        solve_time_s=solve[:K], w=w, margins=margins[:K], failed_at=failed_at)
