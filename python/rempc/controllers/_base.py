@@ -1,0 +1,445 @@
+"""The common horizon controller: design once, then target → solve → certify → fallback per step.
+
+Per step ``k`` (``step(x_hat, p)``):
+
+1. recover ``w_{k−1} = x̂_k − A x̂_{k−1} − B u_{k−1}`` and test ``w ∈ W``;
+2. the economic target ``(x*_s, u*_s)`` for ``p`` (cached per ``p``);
+3. ``w ∈ W`` (or first step): solve the hard problem; ``w ∉ W``: solve the soft-constrained
+   problem (exact L1 penalty ``soft_penalty`` on every output-constraint violation);
+4. a solver plan is applied only if it passes the certificate (dynamics, tightened outputs,
+   terminal condition, see :func:`rempc.controllers.plan_report`);
+5. otherwise the candidate of Theorem 1, ``û_j = u⁰_{j+1} + M_j w`` (last input repeated), is
+   applied (``fallback="candidate"``); with no previous plan, the soft problem is tried, then
+   the previous input is held (``fallback="hold"``).
+
+Nothing in ``step`` raises for a solver outcome; bad input (shape, non-finite) raises
+:class:`rempc.DimensionError`.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from rempc.controllers._certify import plan_report
+from rempc.controllers._design import (Feedback, check_offset_weights, design_feedback,
+                                       tightened_offsets)
+from rempc.controllers._result import StepResult, status_usable
+from rempc.errors import DimensionError, InvalidArgumentError
+
+__all__ = ["HorizonController"]
+
+#: Relative tolerance of the plan certificate (dynamics, outputs, terminal).
+PLAN_TOL = 1e-6
+
+
+def _native_available() -> bool:
+    try:
+        from rempc import _core
+    except ImportError:  # pragma: no cover
+        return False
+    return hasattr(_core, "MpcSolver") and hasattr(_core, "SteadyTargetSolver")
+
+
+def _weights(name: str, V: Any, k: int, default: float) -> np.ndarray:
+    if V is None:
+        return default * np.eye(k)
+    V_ = np.asarray(V, float)
+    if V_.ndim == 0:
+        return float(V_) * np.eye(k)
+    if V_.ndim == 1:
+        if V_.shape != (k,):
+            raise DimensionError(f"{name}: expected ({k},) or (?, {k}), got {V_.shape}")
+        return np.diag(V_)
+    if V_.ndim != 2 or V_.shape[1] != k or not np.all(np.isfinite(V_)):
+        raise DimensionError(f"{name}: expected shape (?, {k}), got {V_.shape}")
+    return V_
+
+
+class HorizonController:
+    """Base class of the six controllers (see the subclasses for the formulations).
+
+    Parameters
+    ----------
+    model : rempc.LinearModel
+    cost : rempc.ResidualCost or rempc.CallableCost
+        Economic stage cost ``l(x, u, p)`` in absolute units of the physical ``[x; u]``
+        (dimension ``model.n_physical + model.m``).
+    N : int
+        Horizon (default 10).
+    QV, RV : array_like, optional
+        Offset cost ``V_O = ‖Q_V (x_a − x*_s)‖₁ + ‖R_V (u_a − u*_s)‖₁``: a matrix (k, n) /
+        (k, m), a vector (diagonal) or a scalar (times I). Default ``qv_default · I``.
+    feedback : {"optimal", "deadbeat"} or object
+        Nilpotent disturbance feedback: computed by :func:`rempc.nilpotent_feedback`, or an
+        object with ``L`` (N_np+1, n, n) and ``M`` (N_np, m, n).
+    N_np : int, optional
+        Steps to nilpotency for ``feedback="optimal"`` (default ``min(n, N − 2)``).
+    eps : float
+        Radius of the ∞-ball ``B_ε`` in ``Y^s = Y_N ⊖ B_ε`` (absolute output units).
+    lipschitz : float, optional
+        Lipschitz bound of ``l`` (1-norm); when given, the offset weights are checked against
+        γ_0 and :class:`~rempc.controllers.OffsetWeightWarning` is issued if below.
+    backend : {"auto", "native", "casadi"}
+        ``native``: the Rust SQP (``rempc._core.MpcSolver``); ``casadi``: CasADi + IPOPT
+        (:mod:`rempc.reference`; required for a ``CallableCost``); ``auto``: native when
+        available and the cost allows it.
+    soft_penalty : float
+        Exact L1 penalty of the soft problem (w ∉ W).
+    tol, max_iter, time_limit_s
+        Solver settings.
+    """
+
+    _stage_cost = "economic_shifted"
+    _terminal = "steady"
+    _tighten = True
+    _offset_cost = True
+    qv_default = 1.0
+
+    def __init__(self, model: Any, cost: Any, N: int = 10, QV: Any = None, RV: Any = None, *,
+                 feedback: Any = "optimal", N_np: int | None = None, eps: float = 1e-6,
+                 lipschitz: float | None = None, backend: str = "auto",
+                 soft_penalty: float = 1e4, tol: float = 1e-8, max_iter: int = 50,
+                 time_limit_s: float | None = None, Q: Any = None, R: Any = None) -> None:
+        from rempc.cost import CallableCost, ResidualCost
+        from rempc.model import LinearModel
+
+        if not isinstance(model, LinearModel):
+            raise InvalidArgumentError(f"model: expected a rempc.LinearModel, got "
+                                       f"{type(model).__name__}")
+        if not isinstance(cost, (ResidualCost, CallableCost)):
+            raise InvalidArgumentError(f"cost: expected a rempc.ResidualCost or CallableCost, "
+                                       f"got {type(cost).__name__}")
+        if cost.dim != model.n_physical + model.m:
+            raise DimensionError(f"cost: expected dimension n_physical + m = "
+                                 f"{model.n_physical + model.m}, got {cost.dim}")
+        if int(N) != N or N < 2:
+            raise InvalidArgumentError(f"N: expected an integer horizon >= 2, got {N}")
+        self.model, self.cost, self.N = model, cost, int(N)
+        n, m = model.n, model.m
+        S, s0 = model.cost_selection()
+        self._cost_model = cost.compose_affine(S, s0)   # cost of model-coordinate z
+        self.n_params = cost.n_params
+        if backend == "auto":
+            backend = "native" if (_native_available() and isinstance(cost, ResidualCost)) \
+                else "casadi"
+        if backend not in ("native", "casadi"):
+            raise InvalidArgumentError(f"backend: expected 'auto', 'native' or 'casadi', got "
+                                       f"{backend!r}")
+        if backend == "native" and not isinstance(cost, ResidualCost):
+            raise InvalidArgumentError("backend='native' needs a ResidualCost; use 'casadi'")
+        self.backend = backend
+        # ---- offline design: feedback, tightened offsets
+        self.feedback: Feedback | None = design_feedback(model, feedback, self.N, N_np)
+        self.eps = float(eps)
+        self.normals, self.offsets, self.steady_offsets = tightened_offsets(
+            model, self.feedback, self.N, self.eps, tighten=self._tighten)
+        # ---- weights
+        self.QV = _weights("QV", QV, n, self.qv_default) if self._offset_cost else None
+        self.RV = _weights("RV", RV, m, self.qv_default) if self._offset_cost else None
+        self.Q = self.R = None
+        if self._stage_cost == "tracking":
+            self.Q = _weights("Q", Q, n, 1.0)
+            self.R = _weights("R", R, m, 1.0)
+            if self.Q.shape != (n, n) or self.R.shape != (m, m):
+                raise DimensionError(f"Q, R: expected ({n}, {n}) and ({m}, {m})")
+        self.gamma0 = (check_offset_weights(self.QV, self.RV, self.feedback, lipschitz,
+                                            stacklevel=4) if self._offset_cost else None)
+        self.soft_penalty = float(soft_penalty)
+        self._settings = dict(tol=tol, max_iter=max_iter, time_limit_s=time_limit_s)
+        self._solver = self._make_solver()
+        self._solver.set_offsets(self.offsets[:self.N], self.steady_offsets)
+        self._target_solver = self._make_target_solver()
+        self._target_cache: dict[bytes, tuple[str, np.ndarray, np.ndarray]] = {}
+        self.fail_next = 0
+        self.fail_status = "injected_failure"
+        self.reset()
+
+    # ------------------------------------------------------------------ construction helpers
+    def _make_solver(self) -> Any:
+        m = self.model
+        kw: dict[str, Any] = dict(stage_cost=self._stage_cost, terminal=self._terminal,
+                                  economic=None, Q=self.Q, R=self.R,
+                                  QV=self.QV if self._terminal == "steady" else None,
+                                  RV=self.RV if self._terminal == "steady" else None,
+                                  soft_penalty=self.soft_penalty)
+        if self.backend == "native":
+            from rempc import _core
+
+            if self._stage_cost != "tracking":
+                kw["economic"] = self._cost_model.native()
+            tl = self._settings["time_limit_s"]
+            return _core.MpcSolver(np.array(m.A), np.array(m.B), np.array(m.C), np.array(m.D),
+                                   self.normals, self.N, tol=self._settings["tol"],
+                                   max_iter=self._settings["max_iter"], time_limit_s=tl,
+                                   warm_start=True, **kw)
+        from rempc.reference import ReferenceMpcSolver
+
+        if self._stage_cost != "tracking":
+            kw["economic"] = self._cost_model
+        return ReferenceMpcSolver(m.A, m.B, m.C, m.D, self.normals, self.N, tol=1e-10,
+                                  max_iter=500, time_limit_s=self._settings["time_limit_s"],
+                                  warm_start=True, **kw)
+
+    def _make_target_solver(self) -> Any:
+        m = self.model
+        if self.backend == "native":
+            from rempc import _core
+
+            return _core.SteadyTargetSolver(np.array(m.A), np.array(m.B), np.array(m.C),
+                                            np.array(m.D), self.normals,
+                                            self._cost_model.native())
+        from rempc.reference import ReferenceTargetSolver
+
+        return ReferenceTargetSolver(m.A, m.B, m.C, m.D, self.normals, self._cost_model)
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Forget the previous step (plan, state, input) and the solver's warm start."""
+        self._x_prev: np.ndarray | None = None
+        self._u_prev: np.ndarray | None = None
+        self._plan: np.ndarray | None = None
+        self._target_prev: np.ndarray | None = None
+        self._solver.reset_warm_start()
+
+    @property
+    def plan(self) -> np.ndarray | None:
+        """The last applied input plan (N, m), model coordinates (None before the first step)."""
+        return None if self._plan is None else self._plan.copy()
+
+    # ------------------------------------------------------------------ pieces
+    def _p(self, p: Any) -> np.ndarray:
+        p_ = np.atleast_1d(np.asarray(p if p is not None else [], float)).reshape(-1)
+        if p_.shape != (self.n_params,) or not np.all(np.isfinite(p_)):
+            raise DimensionError(f"p: expected {self.n_params} finite parameters, got "
+                                 f"shape {p_.shape}")
+        return p_
+
+    def target_model(self, p: Any) -> tuple[str, np.ndarray, np.ndarray]:
+        """``(status, x*_s, u*_s)`` in model coordinates for ``p`` (cached)."""
+        p_ = self._p(p)
+        key = p_.tobytes()
+        if key in self._target_cache:
+            return self._target_cache[key]
+        try:
+            res = self._target_solver.solve(self.steady_offsets, p_, self._target_prev)
+            status = str(res["status"])
+            xs, us = np.asarray(res["x"], float), np.asarray(res["u"], float)
+        except Exception as exc:  # noqa: BLE001 - a solver failure is an outcome here
+            status, xs, us = f"error: {exc}", np.full(self.model.n, np.nan), \
+                np.full(self.model.m, np.nan)
+        if status == "solved":
+            if len(self._target_cache) > 4096:
+                self._target_cache.clear()
+            self._target_cache[key] = (status, xs, us)
+            self._target_prev = np.concatenate([xs, us])
+        elif status != "infeasible":
+            status = "numerical_error"
+        return status, xs, us
+
+    def simulate_plan(self, x0: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted states (N+1, n) and outputs (N, l) of a plan, model coordinates."""
+        A, B, C, D = self.model.A, self.model.B, self.model.C, self.model.D
+        X = np.empty((U.shape[0] + 1, A.shape[0]))
+        X[0] = x0
+        for j in range(U.shape[0]):
+            X[j + 1] = A @ X[j] + B @ U[j]
+        return X, X[:-1] @ C.T + U @ D.T
+
+    def objective(self, X: np.ndarray, U: np.ndarray, xs: np.ndarray, us: np.ndarray,
+                  p: np.ndarray) -> float:
+        """The controller's objective of a plan (model coordinates)."""
+        xa, ua = X[-1], U[-1]
+        total = 0.0
+        for j in range(self.N):
+            if self._stage_cost == "tracking":
+                dx, du = X[j] - xa, U[j] - ua
+                total += float(dx @ self.Q @ dx + du @ self.R @ du)
+            else:
+                z = np.concatenate([X[j], U[j]])
+                if self._stage_cost == "economic_shifted":
+                    z = z - np.concatenate([xa, ua]) + np.concatenate([xs, us])
+                total += self._cost_model.value(z, p)
+        if self._terminal == "steady" and self.QV is not None:
+            total += float(np.abs(self.QV @ (xa - xs)).sum() + np.abs(self.RV @ (ua - us)).sum())
+        return total
+
+    def certify(self, X: np.ndarray, U: np.ndarray, xs: np.ndarray | None) -> dict[str, float]:
+        """Certificate of a plan against this controller's constraints (see ``plan_report``)."""
+        m = self.model
+        return plan_report(m.A, m.B, m.C, m.D, self.normals, self.offsets[:self.N],
+                           self.steady_offsets, X, U, self._terminal, xs)
+
+    def w_in_W(self, w: np.ndarray, tol: float = 1e-7) -> bool:
+        """Whether a disturbance (model coordinates) lies in W (relative tolerance)."""
+        from rempc import Polytope, Zonotope
+
+        W = self.model.W
+        if W is None:
+            return bool(np.max(np.abs(w)) <= tol * (1.0 + np.max(np.abs(self._x_prev))))
+        if isinstance(W, Polytope):
+            H, h = np.asarray(W.H), np.asarray(W.h)
+            return bool(np.all(H @ w <= h + tol * np.maximum(1.0, np.abs(h))))
+        if isinstance(W, Zonotope):
+            if not hasattr(self, "_zono"):
+                G = np.asarray(W.generators, float).reshape(self.model.n, -1)
+                self._zono = (np.asarray(W.center, float), G)
+            c, G = self._zono
+            return _in_zonotope(w - c, G, tol)
+        raise InvalidArgumentError("W: unsupported set type")  # pragma: no cover
+
+    def _candidate(self, x: np.ndarray, w: np.ndarray | None) -> np.ndarray | None:
+        """Theorem 1's shifted plan ``û_j = u⁰_{j+1} + M_j w``, ``û_{N−1} = u⁰_{N−1}``."""
+        if self._plan is None:
+            return None
+        U = np.vstack([self._plan[1:], self._plan[-1:]]).copy()
+        if w is not None and self.feedback is not None:
+            for j in range(min(self.feedback.N_np, self.N - 1)):
+                U[j] += self.feedback.M[j] @ w
+        return U
+
+    def _solve(self, x: np.ndarray, p: np.ndarray, xs: np.ndarray, us: np.ndarray,
+               soft: bool) -> tuple[str, dict | None, float]:
+        if self.fail_next > 0:
+            self.fail_next -= 1
+            return self.fail_status, None, 0.0
+        if self._stage_cost == "tracking":
+            p = np.zeros(0)   # the tracking QP has no economic parameters
+        try:
+            sol = self._solver.solve(x, p, xs, us, soft)
+        except Exception as exc:  # noqa: BLE001 - an unhandled solver error is an outcome
+            return "solver_error", {"message": str(exc)}, 0.0
+        return str(sol["status"]), sol, float(sol.get("solve_time_s", 0.0))
+
+    def _accept(self, sol: dict | None, status: str, xs: np.ndarray, soft: bool) -> bool:
+        if sol is None or not status_usable(status) or "u" not in sol:
+            return False
+        U, X = np.asarray(sol["u"], float), np.asarray(sol["x"], float)
+        if not (np.all(np.isfinite(U)) and np.all(np.isfinite(X))):
+            return False
+        if soft:
+            return self.certify(X, U, xs)["dynamics"] <= PLAN_TOL
+        return max(self.certify(X, U, xs).values()) <= PLAN_TOL
+
+    # ------------------------------------------------------------------ the step
+    def step(self, x_hat: Any, p: Any = ()) -> StepResult:
+        """One receding-horizon step.
+
+        Parameters
+        ----------
+        x_hat : array_like, shape (n,)
+            Current state estimate, absolute units (augmented ``[x; u_prev]`` for a
+            slew-augmented model, see :meth:`rempc.LinearModel.augment_state`).
+        p : array_like, shape (n_params,)
+            Economic parameters (the genset: ``[P_ref]`` in kW).
+
+        Returns
+        -------
+        StepResult
+            Never raises for a solver outcome; see :data:`rempc.controllers.STATUS`.
+        """
+        t_step = time.perf_counter()
+        model = self.model
+        x = model.to_model_state(x_hat)
+        p_ = self._p(p)
+        w = None
+        w_ok = None
+        if self._x_prev is not None and self._u_prev is not None:
+            w = x - model.A @ self._x_prev - model.B @ self._u_prev
+            w_ok = self.w_in_W(w)
+        tstatus, xs, us = self.target_model(p_)
+        solve_time = 0.0
+        iterations = 0
+        fallback = "none"
+        U = X = None
+        status = tstatus
+        sol: dict | None = None
+        if tstatus == "solved":
+            soft = w_ok is False
+            status, sol, dt = self._solve(x, p_, xs, us, soft)
+            solve_time += dt
+            if self._accept(sol, status, xs, soft):
+                U, X = np.asarray(sol["u"], float), np.asarray(sol["x"], float)
+                fallback = "soft" if soft else "none"
+                iterations = int(sol.get("iterations", 0))
+        elif tstatus != "infeasible":
+            status = "numerical_error"
+        else:
+            status = "target_infeasible"
+        if U is None:
+            Uc = self._candidate(x, w)
+            if Uc is not None:
+                U = Uc
+                fallback = "candidate"
+            elif tstatus == "solved" and w_ok is not False and status != self.fail_status:
+                # no previous plan: try the soft problem once
+                st2, sol2, dt = self._solve(x, p_, xs, us, True)
+                solve_time += dt
+                if self._accept(sol2, st2, xs, True):
+                    U, X = np.asarray(sol2["u"], float), np.asarray(sol2["x"], float)
+                    fallback = "soft"
+                    iterations = int(sol2.get("iterations", 0))
+        if U is None:
+            u_hold = self._u_prev if self._u_prev is not None else np.zeros(model.m)
+            U = np.tile(u_hold, (self.N, 1))
+            fallback = "hold"
+        if X is None or fallback == "candidate":
+            X, Y = self.simulate_plan(x, U)
+        else:
+            Y = X[:-1] @ model.C.T + U @ model.D.T
+        xs_c = xs if np.all(np.isfinite(xs)) else None
+        report = self.certify(X, U, xs_c) if xs_c is not None or self._terminal != "fixed" \
+            else {"outputs": float("nan")}
+        cost = self.objective(X, U, xs, us, p_) if tstatus == "solved" else float("nan")
+        self._plan = U
+        self._x_prev = x
+        self._u_prev = U[0].copy()
+        res = StepResult(
+            u=U[0] + model.u_offset, status=status, fallback=fallback,
+            success=fallback in ("none", "soft"), x_pred=X + model.x_offset,
+            u_pred=U + model.u_offset, y_pred=Y + model.y_offset, cost=cost,
+            target=(xs + model.x_offset, us + model.u_offset), iterations=iterations,
+            solve_time_s=solve_time, w=w, w_in_W=w_ok,
+            max_violation=max(report.values()), message=_message(status, fallback, w_ok),
+            step_time_s=time.perf_counter() - t_step,
+            extra={} if sol is None else {k: sol[k] for k in ("qp_iterations", "soft_slack",
+                                                              "max_violation") if k in sol})
+        return res
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(N={self.N}, backend={self.backend!r}, "
+                f"N_np={None if self.feedback is None else self.feedback.N_np}, "
+                f"eps={self.eps})")
+
+
+def _message(status: str, fallback: str, w_ok: bool | None) -> str:
+    from rempc.controllers._result import STATUS
+
+    msg = STATUS.get(status, (status, False))[0]
+    if fallback != "none":
+        msg += f"; applied: {fallback}"
+    if w_ok is False:
+        msg += "; the measured w is outside W"
+    return msg
+
+
+def _in_zonotope(v: np.ndarray, G: np.ndarray, tol: float) -> bool:
+    """Whether ``v = G ξ`` for some ``‖ξ‖∞ ≤ 1`` (closed form for square G, else an LP)."""
+    n, k = G.shape
+    if k == n:
+        try:
+            xi = np.linalg.solve(G, v)
+            return bool(np.max(np.abs(xi)) <= 1.0 + tol)
+        except np.linalg.LinAlgError:
+            pass
+    from scipy.optimize import linprog
+
+    # min t s.t. G ξ = v, −t ≤ ξ ≤ t
+    c = np.zeros(k + 1)
+    c[-1] = 1.0
+    A_ub = np.block([[np.eye(k), -np.ones((k, 1))], [-np.eye(k), -np.ones((k, 1))]])
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(2 * k), A_eq=np.hstack([G, np.zeros((n, 1))]),
+                  b_eq=v, bounds=[(None, None)] * k + [(0, None)], method="highs")
+    return bool(res.status == 0 and res.x[-1] <= 1.0 + tol)

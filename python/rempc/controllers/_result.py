@@ -1,0 +1,109 @@
+"""The step result of every controller and the one table that maps solver statuses.
+
+Outcomes are fields, not exceptions (cvxpy's ``STATUS_MAP``, scipy's ``OptimizeResult``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+__all__ = ["StepResult", "STATUS", "FALLBACKS"]
+
+#: Every status a step can report → (meaning, whether the solver's own plan was usable).
+#: Solver statuses (native ``MpcSolver`` and the CasADi reference) pass through this table.
+STATUS: dict[str, tuple[str, bool]] = {
+    "solved": ("the horizon problem was solved to tolerance", True),
+    "max_iterations": ("the SQP/NLP hit its iteration limit; its plan is applied only if it "
+                       "passes the feasibility certificate", True),
+    "time_limit": ("the solver hit its time limit; plan applied only if certified", True),
+    "infeasible": ("the horizon problem is infeasible", False),
+    "numerical_error": ("the solver failed numerically", False),
+    "target_infeasible": ("the steady-state target set Z_s is empty for this p", False),
+    "invalid_plan": ("the solver reported success but its plan failed the certificate", False),
+    "solver_error": ("the solver raised an exception", False),
+    "injected_failure": ("a failure injected by the test seam (fail_next)", False),
+}
+
+#: What was applied: ``none`` the solver's plan; ``candidate`` the shifted previous plan
+#: ``u⁰_{j+1} + M_j w`` (Theorem 1); ``soft`` the soft-constrained problem's plan (w ∉ W);
+#: ``hold`` no plan and no candidate existed (first step): the previous input (or the
+#: operating-point input) is held.
+FALLBACKS = ("none", "candidate", "soft", "hold")
+
+
+def status_usable(status: str) -> bool:
+    """Whether a solver status may carry a usable plan (through :data:`STATUS`)."""
+    return STATUS.get(status, ("", False))[1]
+
+
+@dataclass
+class StepResult:
+    """The outcome of one controller step; all signals in absolute units.
+
+    Attributes
+    ----------
+    u : ndarray, shape (m,)
+        Input to apply.
+    status : str
+        A key of :data:`STATUS`: the outcome of the (hard, or soft if ``fallback == "soft"``)
+        solve, or of the target.
+    fallback : str
+        One of :data:`FALLBACKS`.
+    success : bool
+        True when the applied plan is the solver's own (``fallback`` "none" or "soft").
+    x_pred : ndarray, shape (N+1, n)
+    u_pred : ndarray, shape (N, m)
+    y_pred : ndarray, shape (N, l)
+        The applied plan's predictions.
+    cost : float
+        The controller's objective at the applied plan.
+    target : tuple of ndarray
+        ``(x*_s, u*_s)`` (NaN if the target failed).
+    iterations : int
+        SQP iterations (0 for a fallback without a solve).
+    solve_time_s : float
+        Wall time of the solver call(s).
+    w : ndarray or None
+        Recovered disturbance ``x̂_k − A x̂_{k−1} − B u_{k−1}`` (None at the first step).
+    w_in_W : bool or None
+        Whether ``w`` lies in ``W`` (None at the first step).
+    max_violation : float
+        Certificate of the applied plan (relative worst violation; see ``plan_report``).
+    message : str
+        Human-readable summary.
+    step_time_s : float
+        Wall time of the whole ``step`` call (target, solve, certificates).
+    """
+
+    u: np.ndarray
+    status: str
+    fallback: str
+    success: bool
+    x_pred: np.ndarray
+    u_pred: np.ndarray
+    y_pred: np.ndarray
+    cost: float
+    target: tuple[np.ndarray, np.ndarray]
+    iterations: int = 0
+    solve_time_s: float = 0.0
+    w: np.ndarray | None = None
+    w_in_W: bool | None = None
+    max_violation: float = 0.0
+    message: str = ""
+    step_time_s: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, key: str) -> Any:
+        return getattr(self, key)
+
+    def keys(self) -> list[str]:
+        """Field names (dict-like access, as scipy's OptimizeResult)."""
+        return [f.name for f in fields(self)]
+
+    def __repr__(self) -> str:
+        return (f"StepResult(status={self.status!r}, fallback={self.fallback!r}, "
+                f"u={np.array2string(self.u, precision=4)}, cost={self.cost:.6g}, "
+                f"w_in_W={self.w_in_W})")

@@ -1,0 +1,483 @@
+"""Economic stage costs: weighted sums of squared quadratic residuals.
+
+.. math::
+
+    l(z, p) = \\sum_i w_i \\, r_i(z, p)^2, \\qquad
+    r_i(z, p) = z^T Q_i z + q_i^T z + c_i - p_{\\pi(i)}
+
+with ``z = [x; u]`` in absolute units (the model's offsets are composed in by the
+controllers) and ``p`` the economic parameters (the genset: ``p = [P_ref]``). The paper's
+genset cost (ω_e τ_eng/1000 − P_ref)² + (Ψ ṁ_f)² is of this family: its residuals are
+products of affine outputs (:meth:`QuadraticResidual.product`). The Rust core evaluates and
+differentiates this family itself; a Gauss–Newton SQP uses ``JᵀJ`` as the Hessian.
+
+These classes are immutable value objects evaluated in numpy; :meth:`ResidualCost.native`
+hands the same data to the native core (``rempc._core``), so the two evaluations can be
+cross-checked.
+
+Costs outside the family: :class:`CallableCost` takes Python callables for the residual and
+its Jacobian (for instance CasADi ``Function`` objects). The controllers solve those with the
+CasADi + IPOPT path of :mod:`rempc.reference` (``backend="casadi"``), which is slower but
+general.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from rempc.errors import DimensionError, InvalidArgumentError
+
+__all__ = ["QuadraticResidual", "ResidualCost", "CallableCost"]
+
+
+def _vec(name: str, v: Any, n: int | None = None) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 0 and n in (None, 1):
+        a = a.reshape(1)
+    if a.ndim != 1 or (n is not None and a.shape[0] != n):
+        raise DimensionError(f"{name}: expected shape ({'?' if n is None else n},), "
+                             f"got {np.shape(v)}")
+    if not np.all(np.isfinite(a)):
+        raise DimensionError(f"{name}: expected finite entries")
+    return a
+
+
+class QuadraticResidual:
+    """One residual ``r(z, p) = zᵀ Q z + qᵀ z + c − p[param]`` with weight ``w >= 0``.
+
+    Parameters
+    ----------
+    Q : array_like, shape (nz, nz)
+        Quadratic part (symmetrised on construction).
+    q : array_like, shape (nz,)
+    c : float
+    param : int or None
+        Index of the economic parameter subtracted (None: none).
+    weight : float
+        Weight ``w`` of ``r²`` in the cost, ``>= 0``.
+
+    Examples
+    --------
+    >>> import numpy as np, rempc
+    >>> r = rempc.QuadraticResidual.product([1.0, 0.0], 0.0, [0.0, 1.0], 1.0, param=0)
+    >>> float(r.value([2.0, 3.0], [5.0]))   # 2 * (3 + 1) - 5
+    3.0
+    """
+
+    __slots__ = ("_Q", "_q", "_c", "_param", "_weight")
+
+    def __init__(self, Q: Any, q: Any, c: float, param: int | None = None,
+                 weight: float = 1.0) -> None:
+        q_ = _vec("q", q)
+        nz = q_.shape[0]
+        Q_ = np.asarray(Q, dtype=float)
+        if Q_.shape != (nz, nz):
+            raise DimensionError(f"Q: expected shape ({nz}, {nz}), got {Q_.shape}")
+        if not np.all(np.isfinite(Q_)) or not np.isfinite(c):
+            raise DimensionError("Q, c: expected finite entries")
+        if param is not None and (int(param) != param or param < 0):
+            raise InvalidArgumentError(f"param: expected a non-negative index or None, got {param}")
+        if not (np.isfinite(weight) and weight >= 0):
+            raise InvalidArgumentError(f"weight: expected a finite weight >= 0, got {weight}")
+        self._Q = 0.5 * (Q_ + Q_.T)
+        self._q = q_
+        self._c = float(c)
+        self._param = None if param is None else int(param)
+        self._weight = float(weight)
+        for a in (self._Q, self._q):
+            a.setflags(write=False)
+
+    @classmethod
+    def product(cls, a1: Any, b1: float, a2: Any, b2: float, param: int | None = None,
+                weight: float = 1.0) -> QuadraticResidual:
+        """``(a1ᵀz + b1)(a2ᵀz + b2) − p[param]``, expanded exactly into ``(Q, q, c)``."""
+        a1_ = _vec("a1", a1)
+        a2_ = _vec("a2", a2, a1_.shape[0])
+        return cls(0.5 * (np.outer(a1_, a2_) + np.outer(a2_, a1_)), b2 * a1_ + b1 * a2_,
+                   float(b1) * float(b2), param, weight)
+
+    @classmethod
+    def affine(cls, a: Any, b: float, param: int | None = None,
+               weight: float = 1.0) -> QuadraticResidual:
+        """``aᵀz + b − p[param]``."""
+        a_ = _vec("a", a)
+        return cls(np.zeros((a_.shape[0], a_.shape[0])), a_, b, param, weight)
+
+    Q = property(lambda self: self._Q, doc="Symmetric quadratic part, (nz, nz).")
+    q = property(lambda self: self._q, doc="Linear part, (nz,).")
+    c = property(lambda self: self._c, doc="Constant.")
+    param = property(lambda self: self._param, doc="Parameter index or None.")
+    weight = property(lambda self: self._weight, doc="Weight of r² in the cost.")
+
+    @property
+    def dim(self) -> int:
+        """Dimension nz of z."""
+        return self._q.shape[0]
+
+    def value(self, z: Any, p: Any = ()) -> float:
+        """The residual ``r(z, p)``."""
+        z_ = _vec("z", z, self.dim)
+        r = float(z_ @ self._Q @ z_ + self._q @ z_ + self._c)
+        if self._param is not None:
+            p_ = np.atleast_1d(np.asarray(p, dtype=float))
+            if self._param >= p_.shape[0]:
+                raise DimensionError(f"p: expected at least {self._param + 1} parameters")
+            r -= float(p_[self._param])
+        return r
+
+    def gradient(self, z: Any) -> np.ndarray:
+        """``∂r/∂z = 2 Q z + q``."""
+        return 2.0 * self._Q @ _vec("z", z, self.dim) + self._q
+
+    def compose_affine(self, S: Any, s0: Any) -> QuadraticResidual:
+        """``r'(ζ) = r(S ζ + s0)``: S of shape (nz, nz'), the result has dimension nz'."""
+        S_ = np.asarray(S, dtype=float)
+        if S_.ndim != 2 or S_.shape[0] != self.dim:
+            raise DimensionError(f"S: expected shape ({self.dim}, ?), got {S_.shape}")
+        s0_ = _vec("s0", s0, self.dim)
+        Q, q = self._Q, self._q
+        return QuadraticResidual(S_.T @ Q @ S_, S_.T @ (2.0 * Q @ s0_ + q),
+                                 float(s0_ @ Q @ s0_ + q @ s0_ + self._c), self._param,
+                                 self._weight)
+
+    def native(self) -> Any:
+        """The same residual as a native ``rempc._core.QuadraticResidual``."""
+        from rempc import _core
+
+        return _core.QuadraticResidual(np.array(self._Q), np.array(self._q), self._c,
+                                       self._param, self._weight)
+
+    def __repr__(self) -> str:
+        return f"QuadraticResidual(dim={self.dim}, param={self._param}, weight={self._weight})"
+
+
+class ResidualCost:
+    """``l(z, p) = Σ_i w_i r_i(z, p)²`` over :class:`QuadraticResidual` terms of one dimension.
+
+    Parameters
+    ----------
+    residuals : sequence of QuadraticResidual
+        At least one, all of the same dimension.
+    n_params : int
+        Length of the parameter vector ``p``; every ``param`` index must be below it.
+
+    Examples
+    --------
+    >>> import numpy as np, rempc
+    >>> r1 = rempc.QuadraticResidual.affine([1.0, 0.0], 0.0, param=0)
+    >>> r2 = rempc.QuadraticResidual.affine([0.0, 1.0], 0.0, weight=0.5)
+    >>> cost = rempc.ResidualCost([r1, r2], n_params=1)
+    >>> float(cost.value([3.0, 2.0], [1.0]))   # (3 - 1)^2 + 0.5 * 2^2
+    6.0
+    >>> cost.jacobian([3.0, 2.0], [1.0]).tolist()
+    [[1.0, 0.0], [0.0, 1.0]]
+    """
+
+    __slots__ = ("_res", "_n_params", "_native")
+
+    def __init__(self, residuals: Sequence[QuadraticResidual], n_params: int) -> None:
+        res = list(residuals)
+        if not res:
+            raise InvalidArgumentError("residuals: expected at least one residual")
+        for r in res:
+            if not isinstance(r, QuadraticResidual):
+                raise InvalidArgumentError(
+                    f"residuals: expected QuadraticResidual, got {type(r).__name__}")
+        nz = res[0].dim
+        for i, r in enumerate(res):
+            if r.dim != nz:
+                raise DimensionError(f"residuals[{i}]: expected dimension {nz}, got {r.dim}")
+            if r.param is not None and r.param >= n_params:
+                raise InvalidArgumentError(
+                    f"residuals[{i}]: param {r.param} out of range for n_params={n_params}")
+        if int(n_params) != n_params or n_params < 0:
+            raise InvalidArgumentError(f"n_params: expected an integer >= 0, got {n_params}")
+        self._res = tuple(res)
+        self._n_params = int(n_params)
+        self._native: Any = None
+
+    @property
+    def dim(self) -> int:
+        """Dimension nz of z."""
+        return self._res[0].dim
+
+    @property
+    def n_params(self) -> int:
+        """Length of the parameter vector."""
+        return self._n_params
+
+    @property
+    def terms(self) -> tuple[QuadraticResidual, ...]:
+        """The residual terms."""
+        return self._res
+
+    def __len__(self) -> int:
+        return len(self._res)
+
+    def _p(self, p: Any) -> np.ndarray:
+        return _vec("p", p if self._n_params else np.zeros(0), self._n_params)
+
+    def residuals(self, z: Any, p: Any = ()) -> np.ndarray:
+        """The unweighted residuals ``r_i(z, p)``, shape (len(self),)."""
+        p_ = self._p(p)
+        return np.array([r.value(z, p_) for r in self._res])
+
+    def weights(self) -> np.ndarray:
+        """The weights ``w_i``."""
+        return np.array([r.weight for r in self._res])
+
+    def value(self, z: Any, p: Any = ()) -> float:
+        """``Σ w_i r_i²``."""
+        r = self.residuals(z, p)
+        return float(self.weights() @ (r * r))
+
+    def jacobian(self, z: Any, p: Any = ()) -> np.ndarray:
+        """``∂r/∂z`` (unweighted), shape (len(self), nz)."""
+        self._p(p)
+        return np.vstack([r.gradient(z) for r in self._res])
+
+    def gradient(self, z: Any, p: Any = ()) -> np.ndarray:
+        """``∂l/∂z = 2 Jᵀ diag(w) r``."""
+        return 2.0 * self.jacobian(z, p).T @ (self.weights() * self.residuals(z, p))
+
+    def compose_affine(self, S: Any, s0: Any) -> ResidualCost:
+        """The cost of ``ζ`` with ``z = S ζ + s0``."""
+        return ResidualCost([r.compose_affine(S, s0) for r in self._res], self._n_params)
+
+    def casadi(self, z: Any, p: Any) -> Any:
+        """The cost as a CasADi expression of symbolic ``z`` (nz) and ``p`` (n_params)."""
+        import casadi as ca
+
+        total = 0
+        for r in self._res:
+            e = ca.mtimes([z.T, ca.DM(r.Q), z]) + ca.mtimes(ca.DM(r.q).T, z) + r.c
+            if r.param is not None:
+                e = e - p[r.param]
+            total = total + r.weight * e * e
+        return total
+
+    def native(self) -> Any:
+        """The same cost as a native ``rempc._core.ResidualCost`` (built once, cached)."""
+        if self._native is None:
+            from rempc import _core
+
+            self._native = _core.ResidualCost([r.native() for r in self._res], self._n_params)
+        return self._native
+
+    def __repr__(self) -> str:
+        return f"ResidualCost(n_residuals={len(self)}, dim={self.dim}, n_params={self._n_params})"
+
+
+class CallableCost:
+    """A least-squares cost ``Σ w_i r_i(z, p)²`` given by callables (outside the quadratic family).
+
+    Parameters
+    ----------
+    residual : callable
+        ``residual(z, p) -> (n_res,)``; numpy arrays in and out, or a CasADi ``Function``
+        (then it is also called symbolically by the CasADi path).
+    jacobian : callable or None
+        ``jacobian(z, p) -> (n_res, nz)``; required for plain Python callables, derived by
+        CasADi for a CasADi ``Function``.
+    dim : int
+        nz.
+    n_params : int
+    weights : array_like, optional
+        Default all ones.
+
+    Notes
+    -----
+    The native solver handles only :class:`ResidualCost`. Controllers given a
+    ``CallableCost`` solve through :mod:`rempc.reference` (``backend="casadi"``): a CasADi
+    function wraps the callables (a CasADi ``Function`` directly; plain Python callables as a
+    ``casadi.Callback`` with the supplied Jacobian) and IPOPT solves the horizon problem with a
+    Gauss–Newton Hessian approximation (``JᵀWJ``), the same structure the native SQP uses.
+    """
+
+    def __init__(self, residual: Callable[..., Any], jacobian: Callable[..., Any] | None,
+                 dim: int, n_params: int, weights: Any = None) -> None:
+        self.residual_fn = residual
+        self.jacobian_fn = jacobian
+        self._dim = int(dim)
+        self._n_params = int(n_params)
+        r0 = np.atleast_1d(np.asarray(self._call(residual, np.zeros(self._dim),
+                                                 np.zeros(self._n_params)), dtype=float))
+        self._n_res = r0.shape[0]
+        self._w = np.ones(self._n_res) if weights is None else _vec("weights", weights,
+                                                                     self._n_res)
+        if jacobian is None and not _is_casadi_function(residual):
+            raise InvalidArgumentError("jacobian: required for a plain Python residual callable")
+
+    @staticmethod
+    def _call(fn: Callable[..., Any], z: np.ndarray, p: np.ndarray) -> Any:
+        out = fn(z, p)
+        try:
+            import casadi as ca
+
+            if isinstance(out, (ca.DM,)):
+                return np.asarray(out.full())
+        except ImportError:  # pragma: no cover
+            pass
+        return out
+
+    @property
+    def dim(self) -> int:
+        """Dimension nz of z."""
+        return self._dim
+
+    @property
+    def n_params(self) -> int:
+        """Length of p."""
+        return self._n_params
+
+    def __len__(self) -> int:
+        return self._n_res
+
+    def residuals(self, z: Any, p: Any = ()) -> np.ndarray:
+        """``r(z, p)``."""
+        return np.asarray(self._call(self.residual_fn, _vec("z", z, self._dim),
+                                     _vec("p", p, self._n_params)), dtype=float).reshape(-1)
+
+    def jacobian(self, z: Any, p: Any = ()) -> np.ndarray:
+        """``∂r/∂z``, (n_res, nz)."""
+        z_, p_ = _vec("z", z, self._dim), _vec("p", p, self._n_params)
+        if self.jacobian_fn is None:
+            import casadi as ca
+
+            zs, ps = ca.SX.sym("z", self._dim), ca.SX.sym("p", self._n_params)
+            J = ca.Function("J", [zs, ps], [ca.jacobian(self.residual_fn(zs, ps), zs)])
+            return np.asarray(J(z_, p_).full())
+        return np.asarray(self._call(self.jacobian_fn, z_, p_), dtype=float).reshape(
+            self._n_res, self._dim)
+
+    def value(self, z: Any, p: Any = ()) -> float:
+        """``Σ w_i r_i²``."""
+        r = self.residuals(z, p)
+        return float(self._w @ (r * r))
+
+    def weights(self) -> np.ndarray:
+        """The weights."""
+        return self._w.copy()
+
+    def compose_affine(self, S: Any, s0: Any) -> CallableCost:
+        """The cost of ``ζ`` with ``z = S ζ + s0`` (chain rule on the Jacobian)."""
+        S_ = np.asarray(S, dtype=float)
+        s0_ = _vec("s0", s0, self._dim)
+        base = self
+
+        def res(zeta: Any, p: Any) -> Any:
+            if _is_symbolic(zeta):
+                import casadi as ca
+
+                return base.residual_fn(ca.mtimes(ca.DM(S_), zeta) + ca.DM(s0_), p)
+            return base.residuals(S_ @ np.asarray(zeta, dtype=float) + s0_, p)
+
+        def jac(zeta: Any, p: Any) -> Any:
+            return base.jacobian(S_ @ np.asarray(zeta, dtype=float) + s0_, p) @ S_
+
+        out = CallableCost.__new__(CallableCost)
+        out.residual_fn, out.jacobian_fn = res, jac
+        out._dim, out._n_params, out._n_res, out._w = S_.shape[1], self._n_params, \
+            self._n_res, self._w
+        out._symbolic_ok = _is_casadi_function(self.residual_fn) or getattr(
+            self, "_symbolic_ok", False)
+        return out
+
+    def casadi(self, z: Any, p: Any) -> Any:
+        """The cost as a CasADi expression (a CasADi Function residual is used directly;
+        Python callables through a ``casadi.Callback`` with the supplied Jacobian)."""
+        import casadi as ca
+
+        if _is_casadi_function(self.residual_fn) or getattr(self, "_symbolic_ok", False):
+            r = self.residual_fn(z, p)
+        else:
+            r = _callback(self)(z, p)
+        return ca.sum1(ca.DM(self._w) * r * r)
+
+
+def _is_casadi_function(fn: Any) -> bool:
+    try:
+        import casadi as ca
+    except ImportError:  # pragma: no cover
+        return False
+    return isinstance(fn, ca.Function)
+
+
+def _is_symbolic(v: Any) -> bool:
+    try:
+        import casadi as ca
+    except ImportError:  # pragma: no cover
+        return False
+    return isinstance(v, (ca.SX, ca.MX))
+
+
+_CALLBACKS: list[Any] = []  # CasADi callbacks must outlive the functions that use them
+
+
+def _callback(cost: CallableCost) -> Any:
+    """Wrap a Python-callable residual as a CasADi Function with its Jacobian."""
+    import casadi as ca
+
+    class _Jac(ca.Callback):  # type: ignore[misc]
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("rjac", {})
+
+        def get_n_in(self) -> int:
+            return 3
+
+        def get_n_out(self) -> int:
+            return 2
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return ca.Sparsity.dense([cost.dim, cost.n_params, len(cost)][i], 1)
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return (ca.Sparsity.dense(len(cost), cost.dim) if i == 0
+                    else ca.Sparsity.dense(len(cost), cost.n_params))
+
+        def eval(self, arg: Any) -> Any:
+            z = np.asarray(arg[0]).reshape(-1)
+            p = np.asarray(arg[1]).reshape(-1)
+            return [cost.jacobian(z, p), np.zeros((len(cost), cost.n_params))]
+
+    class _Res(ca.Callback):  # type: ignore[misc]
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("r", {"enable_fd": False})
+
+        def get_n_in(self) -> int:
+            return 2
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return ca.Sparsity.dense(cost.dim if i == 0 else cost.n_params, 1)
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return ca.Sparsity.dense(len(cost), 1)
+
+        def eval(self, arg: Any) -> Any:
+            z = np.asarray(arg[0]).reshape(-1)
+            p = np.asarray(arg[1]).reshape(-1)
+            return [cost.residuals(z, p)]
+
+        def has_jacobian(self) -> bool:
+            return True
+
+        def get_jacobian(self, name: str, inames: Any, onames: Any, opts: Any) -> Any:
+            jac = _Jac()
+            _CALLBACKS.append(jac)
+            z = ca.MX.sym("z", cost.dim)
+            p = ca.MX.sym("p", cost.n_params)
+            o = ca.MX.sym("o", len(cost))
+            jz, jp = jac(z, p, o)
+            return ca.Function(name, [z, p, o], [jz, jp], inames, onames)
+
+    cb = _Res()
+    _CALLBACKS.append(cb)
+    return cb
