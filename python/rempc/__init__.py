@@ -19,6 +19,11 @@ from rempc.errors import (
     SolverError,
     UnboundedError,
 )
+from rempc.model import LinearModel
+from rempc.cost import CallableCost, QuadraticResidual, ResidualCost
+from rempc.target import SteadyTarget, steady_target
+from rempc import controllers
+from rempc.controllers import OffsetWeightWarning, RempcWarning
 
 __all__ = [
     "__version__",
@@ -31,4 +36,14 @@ __all__ = [
     "UnboundedError",
     "SolverError",
     "InfeasibleError",
+    # model, costs, controllers
+    "LinearModel",
+    "QuadraticResidual",
+    "ResidualCost",
+    "CallableCost",
+    "steady_target",
+    "SteadyTarget",
+    "controllers",
+    "RempcWarning",
+    "OffsetWeightWarning",
 ]

@@ -286,7 +286,7 @@ class ReferenceMpcSolver:
             self._solvers[soft] = self._build(soft)
         solver, meta = self._solvers[soft]
         st, ss = self._offsets
-        par = np.concatenate([x0_, p_, xt, ut, st.T.reshape(-1), ss])
+        par = np.concatenate([x0_, p_, xt, ut, st.reshape(-1), ss])   # vec(hst): stage by stage
         w0 = self._initial(x0_, xt, ut, meta["nw"])
         t0 = time.perf_counter()
         sol = solver(x0=w0, p=par, lbg=meta["lbg"], ubg=meta["ubg"], lbx=meta["lbw"])
