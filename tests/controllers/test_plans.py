@@ -1,0 +1,71 @@
+"""Every returned plan satisfies the tightened constraints, the dynamics and the terminal
+condition; the tightening itself is recomputed independently from the gains."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rempc.controllers import CtEmpc, CtEmpcD, CtTempc, CtTempcH, CtTmpc, Tempc
+
+TOL = 1e-6
+
+
+def independent_offsets(ctrl):
+    """Y_{j+1} = Y_j ⊖ (C L_j + D M_j) W for a zonotope W, by the closed-form support."""
+    m = ctrl.model
+    H = np.asarray(m.Y_model.H)
+    h = np.asarray(m.Y_model.h)
+    c, G = np.asarray(m.W.center), np.asarray(m.W.generators).reshape(m.n, -1)
+    out = [h]
+    for j in range(ctrl.N):
+        if j < ctrl.feedback.N_np:
+            T = H @ (m.C @ ctrl.feedback.L[j] + m.D @ ctrl.feedback.M[j])
+            out.append(out[-1] - (T @ c + np.abs(T @ G).sum(axis=1)))
+        else:
+            out.append(out[-1])
+    return np.array(out), out[-1] - ctrl.eps * np.abs(H).sum(axis=1)
+
+
+def check_plan(ctrl, res, x_hat):
+    m = ctrl.model
+    X = res.x_pred - m.x_offset
+    U = res.u_pred - m.u_offset
+    assert np.allclose(X[0], m.to_model_state(x_hat), atol=1e-9)
+    scale = 1 + np.abs(X).max()
+    assert np.abs(X[1:] - X[:-1] @ m.A.T - U @ m.B.T).max() <= TOL * scale
+    Y = X[:-1] @ m.C.T + U @ m.D.T
+    assert np.allclose(Y + m.y_offset, res.y_pred, atol=1e-9)
+    H = ctrl.normals
+    off, steady = independent_offsets(ctrl) if not m.is_nominal and ctrl._tighten else \
+        (np.tile(np.asarray(m.Y_model.h), (ctrl.N + 1, 1)), ctrl.steady_offsets)
+    assert np.allclose(off, ctrl.offsets, atol=1e-9)
+    assert np.allclose(steady, ctrl.steady_offsets, atol=1e-9)
+    viol = (Y @ H.T - off[:ctrl.N]) / np.maximum(1, np.abs(off[:ctrl.N]))
+    assert viol.max() <= TOL
+    xs, us = (v - o for v, o in zip(res.target, (m.x_offset, m.u_offset)))
+    if ctrl._terminal == "steady":
+        xa, ua = X[-1], U[-1]
+        assert np.abs(xa - m.A @ xa - m.B @ ua).max() <= TOL * scale
+        assert (H @ (m.C @ xa + m.D @ ua) - steady).max() <= TOL * max(1, np.abs(steady).max())
+    elif ctrl._terminal == "fixed":
+        assert np.abs(X[-1] - xs).max() <= TOL * scale
+
+
+@pytest.mark.parametrize("cls", [CtTempc, CtTempcH, Tempc, CtEmpc, CtEmpcD, CtTmpc])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_every_plan_is_certified(helpers, cls, seed):
+    model, cost = helpers.random_instance(seed)
+    ctrl = cls(model, cost, N=6, feedback="deadbeat" if seed == 0 else "optimal")
+    rng = np.random.default_rng(seed)
+    target = ctrl.target_model([1.0])
+    x = target[1] + model.x_offset
+    for k in range(8):
+        p = [1.0 if k < 4 else -0.5]
+        res = ctrl.step(x, p)
+        assert res.status in ("solved", "infeasible")
+        if res.fallback in ("none", "soft") and res.w_in_W is not False:
+            assert res.fallback == "none"
+            check_plan(ctrl, res, x)
+        w = helpers.draw_w(rng, 0.01 * np.ones(model.n))
+        x = model.next_state(x, res.u, w)
