@@ -1,1 +1,252 @@
-//! Whole-horizon constraint tightening (paper eq. 4–5).
+//! Whole-horizon constraint tightening (paper eq. 4–5; controllers.md §2).
+//!
+//! With the nilpotent feedback `(L_j, M_j)` and the output map `y = Cx + Du`,
+//! the disturbance entering `j` steps earlier moves the output by
+//! `E_j w`, `E_j = C L_j + D M_j`. The tightened output sets keep the normals
+//! `H` of `Y` and shrink the offsets:
+//!
+//! ```text
+//!     h_{0,i} = h_i,    h_{j+1,i} = h_{j,i} − h_W(E_jᵀ H_iᵀ),     j = 0 … N−1,
+//! ```
+//!
+//! with `E_j = 0` for `j ≥ N_np`. The steady-state set is
+//! `Y^s = Y_N ⊖ B_ε`, `B_ε` the ∞-ball of radius `ε`: offsets shrink by
+//! `ε ‖H_i‖₁`.
+//!
+//! For a zonotope `W = {c + Gξ}` every shrink is closed form,
+//! `h_W(a) = aᵀc + ‖Gᵀa‖₁` (one `m × p` product per stage); for a polytope
+//! `W` each is an exact (polished) LP. Because the sets are nested
+//! (`Y_0 ⊇ Y_1 ⊇ … ⊇ Y_N ⊇ Y^s`), non-emptiness of all stages follows from
+//! that of `Y^s`, which is first checked at the (cached) Chebyshev centre of
+//! `Y`; only if that point fails is an LP solved. An empty stage is reported as
+//! [`Error::EmptySet`] with the first empty stage, a facet and a Farkas
+//! certificate.
+
+use crate::nilpotent::NilpotentFeedback;
+use crate::sets::{Polytope, SetRef, SupportFunction};
+use crate::{lp, Error, Result};
+use nalgebra::{DMatrix, DVector};
+
+/// Offsets of the tightened sets `Y_0 … Y_N` and `Y^s` (normals those of `Y`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tightening {
+    /// `(N+1) × n_facets`: row `j` holds the offsets of `Y_j`.
+    pub offsets: DMatrix<f64>,
+    /// Offsets of `Y^s = Y_N ⊖ B_ε`.
+    pub steady: DVector<f64>,
+}
+
+impl Tightening {
+    /// Horizon `N` (number of rows of `offsets` minus one).
+    pub fn horizon(&self) -> usize {
+        self.offsets.nrows().saturating_sub(1)
+    }
+
+    /// Stage `j` as a polytope (normals of `y`): `Y_j` for `j ≤ N`, and
+    /// `Y^s` for `j = N + 1`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] if `j > N + 1`; [`Error::DimensionMismatch`]
+    /// if `y` has a different number of facets than this tightening.
+    pub fn stage(&self, y: &Polytope, j: usize) -> Result<Polytope> {
+        let nf = self.offsets.ncols();
+        if y.n_facets() != nf {
+            return Err(Error::dim("Y", format!("{nf} facets"), format!("{} facets", y.n_facets())));
+        }
+        let nh = self.horizon();
+        let h = if j <= nh {
+            self.offsets.row(j).transpose()
+        } else if j == nh + 1 {
+            self.steady.clone()
+        } else {
+            return Err(Error::invalid("j", format!("stage index must be ≤ N + 1 = {}, got {j}", nh + 1)));
+        };
+        Polytope::with_tolerances(y.normals().clone(), h, *y.tolerances())
+    }
+
+    /// `Y^s` as a polytope (normals of `y`).
+    ///
+    /// # Errors
+    /// As [`Tightening::stage`].
+    pub fn steady_set(&self, y: &Polytope) -> Result<Polytope> {
+        self.stage(y, self.horizon() + 1)
+    }
+}
+
+/// Tightens `Y` over the horizon: `Y_{j+1} = Y_j ⊖ (C L_j + D M_j) W` for
+/// `j = 0 … N−1` and `Y^s = Y_N ⊖ B_ε`, `W` a set on the state space.
+///
+/// `c` is `l × n`, `d` is `l × m` (`l = Y.dim()`), `feedback` holds `L_j`
+/// (`n × n`) and `M_j` (`m × n`), `n` is the horizon `N`, `eps ≥ 0`.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`], [`Error::NonFinite`],
+/// [`Error::InvalidArgument`] (negative `eps`, empty `W`);
+/// [`Error::EmptySet`] with `stage = Some(j)` (the first empty `Y_j`, or
+/// `N + 1` for `Y^s`), `facet = Some(i)` (the facet whose tightening
+/// contributes most to the Farkas combination, or whose offset became
+/// `−∞`) and the certificate.
+pub fn tighten(
+    y: &Polytope,
+    w: SetRef<'_>,
+    c: &DMatrix<f64>,
+    d: &DMatrix<f64>,
+    feedback: &NilpotentFeedback,
+    n: usize,
+    eps: f64,
+) -> Result<Tightening> {
+    let ly = y.dim();
+    let nx = feedback.n_states();
+    let nu = feedback.n_inputs();
+    if c.shape() != (ly, nx) {
+        return Err(Error::dim("C", format!("({ly}, {nx})"), format!("{:?}", c.shape())));
+    }
+    if d.shape() != (ly, nu) {
+        return Err(Error::dim("D", format!("({ly}, {nu})"), format!("{:?}", d.shape())));
+    }
+    if w.dim() != nx {
+        return Err(Error::dim("W", format!("dimension {nx} (states)"), format!("dimension {}", w.dim())));
+    }
+    lp::check_finite_mat("C", c)?;
+    lp::check_finite_mat("D", d)?;
+    if !eps.is_finite() || eps < 0.0 {
+        return Err(Error::invalid("eps", format!("must be finite and ≥ 0, got {eps}")));
+    }
+    let m = y.n_facets();
+    let hy = y.normals();
+    let mut offsets = DMatrix::zeros(n + 1, m);
+    offsets.row_mut(0).copy_from(&y.offsets().transpose());
+    let active = feedback.steps().min(n);
+    let mut shrink = vec![0.0; m];
+    for j in 0..n {
+        if j < active {
+            let e = c * &feedback.l[j] + d * &feedback.m[j]; // l × n
+            match w {
+                SetRef::Zonotope(z) => {
+                    let t = &e * z.generators(); // l × p
+                    let ec = &e * z.center(); // l
+                    let p = t.ncols();
+                    for (i, s) in shrink.iter_mut().enumerate() {
+                        let mut v = 0.0;
+                        for r in 0..ly {
+                            v += hy[(i, r)] * ec[r];
+                        }
+                        for g in 0..p {
+                            let mut u = 0.0;
+                            for r in 0..ly {
+                                u += hy[(i, r)] * t[(r, g)];
+                            }
+                            v += u.abs();
+                        }
+                        *s = v;
+                    }
+                }
+                SetRef::Polytope(_) => {
+                    let dirs = hy * &e;
+                    let s = w.support(&dirs)?;
+                    if s.iter().any(|v| *v == f64::NEG_INFINITY) {
+                        return Err(Error::invalid("W", "the disturbance set is empty"));
+                    }
+                    shrink.copy_from_slice(s.as_slice());
+                }
+            }
+            for i in 0..m {
+                let v = offsets[(j, i)] - shrink[i];
+                if v == f64::NEG_INFINITY || v.is_nan() {
+                    return Err(Error::EmptySet {
+                        context: format!("tightened stage {}, facet {i}: W is unbounded along this facet's direction", j + 1),
+                        stage: Some(j + 1),
+                        facet: Some(i),
+                        certificate: None,
+                    });
+                }
+                offsets[(j + 1, i)] = v;
+            }
+        } else {
+            for i in 0..m {
+                offsets[(j + 1, i)] = offsets[(j, i)];
+            }
+        }
+    }
+    let steady = DVector::from_fn(m, |i, _| offsets[(n, i)] - eps * hy.row(i).iter().map(|v| v.abs()).sum::<f64>());
+    let result = Tightening { offsets, steady };
+    check_nonempty(y, &result)?;
+    Ok(result)
+}
+
+/// Non-emptiness of every stage; see the module docs.
+fn check_nonempty(y: &Polytope, t: &Tightening) -> Result<()> {
+    let m = y.n_facets();
+    let nx = y.dim();
+    if m == 0 {
+        return Ok(());
+    }
+    let nh = t.horizon();
+    if let Some(cert) = y.emptiness_certificate()? {
+        let facet = (0..m).max_by(|&a, &b| cert[a].total_cmp(&cert[b]));
+        return Err(Error::EmptySet {
+            context: "the output set Y (stage 0) is empty".into(),
+            stage: Some(0),
+            facet,
+            certificate: Some(cert.iter().copied().collect()),
+        });
+    }
+    // fast path: the Chebyshev centre of Y lies in Y^s
+    let (center, _) = y.chebyshev_center()?;
+    let rows = y.row_major();
+    let tol = y.tolerances().feasibility;
+    let inside = |offs: &dyn Fn(usize) -> f64| {
+        (0..m).all(|i| {
+            let row = &rows[i * nx..(i + 1) * nx];
+            let mut s = 0.0;
+            let mut mag = 0.0;
+            for j in 0..nx {
+                let v = row[j] * center[j];
+                s += v;
+                mag += v.abs();
+            }
+            let h = offs(i);
+            s - h <= tol * h.abs().max(mag)
+        })
+    };
+    if inside(&|i| t.steady[i]) {
+        return Ok(());
+    }
+    let stage_poly = |j: usize| -> Result<Polytope> { t.stage(y, j) };
+    let steady = stage_poly(nh + 1)?;
+    if !steady.is_empty()? {
+        return Ok(());
+    }
+    // first empty stage by bisection over the nested sequence (Y_0 is non-empty)
+    let (mut lo, mut hi) = (0usize, nh + 1); // Y_lo non-empty, Y_hi empty
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if stage_poly(mid)?.is_empty()? {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let p = stage_poly(hi)?;
+    let cert = p.emptiness_certificate()?.unwrap_or_else(|| DVector::zeros(m));
+    let shrink_at = |i: usize| -> f64 {
+        let prev = if hi == nh + 1 { t.offsets[(nh, i)] } else { t.offsets[(hi - 1, i)] };
+        let cur = if hi == nh + 1 { t.steady[i] } else { t.offsets[(hi, i)] };
+        prev - cur
+    };
+    let facet = (0..m)
+        .filter(|&i| cert[i] > 0.0)
+        .max_by(|&a, &b| (cert[a] * shrink_at(a)).total_cmp(&(cert[b] * shrink_at(b))))
+        .or_else(|| (0..m).max_by(|&a, &b| cert[a].total_cmp(&cert[b])));
+    let what = if hi == nh + 1 { "the steady-state set Y^s".to_string() } else { format!("tightened stage {hi}") };
+    let off = facet.map(|i| if hi == nh + 1 { t.steady[i] } else { t.offsets[(hi, i)] }).unwrap_or(f64::NAN);
+    Err(Error::EmptySet {
+        context: format!(
+            "{what} is empty (facet {} with offset {off:.6e} closes it); reduce W, the horizon's tightening or eps",
+            facet.map(|f| f.to_string()).unwrap_or_else(|| "?".into())
+        ),
+        stage: Some(hi),
+        facet,
+        certificate: Some(cert.iter().copied().collect()),
+    })
+}
