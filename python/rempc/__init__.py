@@ -19,6 +19,9 @@ from rempc.errors import (
     SolverError,
     UnboundedError,
 )
+from rempc.feedback import NilpotentFeedback, nilpotent_feedback
+from rempc.sets import Polytope, Zonotope
+from rempc.tightening import Tightening, tighten
 
 __all__ = [
     "__version__",
@@ -31,4 +34,11 @@ __all__ = [
     "UnboundedError",
     "SolverError",
     "InfeasibleError",
+    # sets, tightening, nilpotent feedback
+    "Polytope",
+    "Zonotope",
+    "tighten",
+    "Tightening",
+    "nilpotent_feedback",
+    "NilpotentFeedback",
 ]

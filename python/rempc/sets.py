@@ -1,0 +1,288 @@
+"""Polytopes and zonotopes for robust MPC: the native set classes and their Python helpers.
+
+:class:`Polytope` (``{x : H x <= h}``) and :class:`Zonotope` (``{c + G xi : |xi|_inf <= 1}``)
+are immutable native values implemented in the Rust core (``rempc._core``). Vertex and facet
+enumeration and plotting, which lean on scipy's qhull, pycddlib and matplotlib, are
+implemented here and reached through ``Polytope.vertices``, ``Polytope.from_vertices`` and
+``Polytope.plot``.
+
+Vertex enumeration (``backend``):
+
+* ``"qhull"``: scipy's ``HalfspaceIntersection`` seeded with the Chebyshev centre, after the
+  affine change of variables ``x = c + r y`` that gives the inscribed ball unit radius (so a
+  box of half-width 1e-8 behaves like the unit box);
+* ``"cdd"``: pycddlib's double-description method on the same normalised data;
+* ``"auto"``: cdd when pycddlib is importable, else qhull.
+
+Flat (lower-dimensional) polytopes are enumerated inside their affine hull, found from the
+implicit equalities; 1-D polytopes are closed form.
+
+Examples
+--------
+>>> import numpy as np, rempc
+>>> P = rempc.Polytope.box([0.0, 0.0], [2.0, 1.0])
+>>> W = rempc.Zonotope.box([-0.5, -0.25], [0.5, 0.25])
+>>> (P - W).bounding_box()
+(array([0.5 , 0.25]), array([1.5 , 0.75]))
+>>> len(rempc.Polytope.from_vertices(P.vertices()).minimal().h)
+4
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from rempc._core import Polytope, Zonotope
+from rempc.errors import DimensionError, InvalidArgumentError, UnboundedError
+
+__all__ = ["Polytope", "Zonotope", "cdd_available"]
+
+_BACKENDS = ("auto", "qhull", "cdd")
+# Relative tolerance for merging duplicate vertices / facets produced by qhull or cdd on the
+# normalised problem (unit inscribed ball), and for deciding that a polytope is flat.
+_MERGE_TOL = 1e-9
+
+
+def cdd_available() -> bool:
+    """Whether pycddlib (the ``cdd`` extra) can be imported.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> isinstance(cdd_available(), bool)
+    True
+    """
+    try:
+        import cdd  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _resolve_backend(backend: str) -> str:
+    if backend not in _BACKENDS:
+        raise InvalidArgumentError(f"backend: expected one of {_BACKENDS}, got {backend!r}")
+    if backend == "auto":
+        return "cdd" if cdd_available() else "qhull"
+    if backend == "cdd" and not cdd_available():
+        raise InvalidArgumentError("backend: 'cdd' requested but pycddlib is not installed")
+    return backend
+
+
+def _as_points(V: Any, what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(V)
+    except Exception as exc:  # ragged sequences and arbitrary objects
+        raise DimensionError(f"{what}: expected a (k, n) real array, got {type(V).__name__}") \
+            from exc
+    if arr.dtype.kind not in "biuf":
+        raise DimensionError(f"{what}: expected a (k, n) real array, got dtype {arr.dtype}")
+    arr = arr.astype(np.float64)
+    if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] < 1:
+        raise DimensionError(f"{what}: expected (k, n) with k >= 1, n >= 1, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        idx = int(np.flatnonzero(~np.isfinite(arr.ravel()))[0])
+        raise DimensionError(f"{what} contains a non-finite entry at index {idx}")
+    return arr
+
+
+def _dedupe(X: np.ndarray, scale: float) -> np.ndarray:
+    """Merge near-duplicate rows (rounding on a relative grid), then sort lexicographically."""
+    if len(X) <= 1:
+        return X
+    grid = np.round(X / (scale * 1e-8)).astype(np.int64) if scale > 0 else X
+    _, idx = np.unique(grid, axis=0, return_index=True)
+    Y = X[np.sort(idx)]
+    return Y[np.lexsort(Y.T[::-1])]
+
+
+# --------------------------------------------------------------------- vertex enumeration
+
+
+def _interval(H: np.ndarray, h: np.ndarray) -> tuple[float, float]:
+    """Closed-form bounds of the 1-D polytope {x : H x <= h} (rows normalised to +-1)."""
+    a = H[:, 0]
+    pos, neg = a > 0, a < 0
+    hi = float(np.min(h[pos] / a[pos])) if pos.any() else np.inf
+    lo = float(np.max(h[neg] / a[neg])) if neg.any() else -np.inf
+    return lo, hi
+
+
+def _vertices_full(H: np.ndarray, h: np.ndarray, center: np.ndarray, radius: float,
+                   backend: str) -> np.ndarray:
+    """Vertices of a full-dimensional bounded polytope with inscribed ball (center, radius)."""
+    # x = center + radius * y: the inscribed ball of {y : H y <= g} is the unit ball at 0.
+    g = (h - H @ center) / radius
+    if backend == "cdd":
+        Y = _cdd_vertices(H, g)
+    else:
+        from scipy.spatial import HalfspaceIntersection
+
+        hs = HalfspaceIntersection(np.hstack([H, -g[:, None]]), np.zeros(H.shape[1]))
+        Y = hs.intersections
+    Y = _dedupe(Y, max(1.0, float(np.abs(Y).max())))
+    return center + radius * Y
+
+
+def _cdd_vertices(H: np.ndarray, g: np.ndarray) -> np.ndarray:
+    import cdd
+
+    mat = cdd.matrix_from_array(np.hstack([g[:, None], -H]).tolist(),
+                                rep_type=cdd.RepType.INEQUALITY)
+    gens = np.array(cdd.copy_generators(cdd.polyhedron_from_matrix(mat)).array, dtype=float)
+    if gens.size == 0:
+        return np.empty((0, H.shape[1]))
+    if np.any(gens[:, 0] == 0):
+        raise UnboundedError("unbounded: cdd found a ray; the polytope has no vertex description")
+    return gens[:, 1:] / gens[:, :1]
+
+
+def _implicit_equalities(P: Polytope) -> np.ndarray:
+    """Rows i with min_{x in P} H_i x = h_i (tight on all of P), within tolerance."""
+    H, h = P.H, P.h
+    lows = -P.support(-H)
+    return np.flatnonzero(lows >= h - _MERGE_TOL * np.maximum(1.0, np.abs(h)))
+
+
+def _vertices_of(P: Polytope, backend: str) -> np.ndarray:
+    n = P.dim
+    H, h = P.H, P.h
+    if n == 1:
+        lo, hi = _interval(H, h)
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise UnboundedError("unbounded: vertices of an unbounded polytope")
+        pts = np.array([[lo], [hi]]) if hi - lo > _MERGE_TOL * max(1.0, abs(lo), abs(hi)) \
+            else np.array([[0.5 * (lo + hi)]])
+        return pts
+    center, radius = P.chebyshev_center()  # raises EmptySetError with a certificate
+    if not np.isfinite(radius) or not P.is_bounded():
+        raise UnboundedError("unbounded: vertices of an unbounded polytope")
+    lo, hi = P.bounding_box()
+    width = float(np.max(hi - lo))
+    if radius > _MERGE_TOL * max(width, np.finfo(float).tiny) and radius > 0:
+        return _vertices_full(H, h, center, radius, backend)
+    # Flat: enumerate inside the affine hull {x : H_E x = h_E}, x = center + N z.
+    if width == 0.0:
+        return center[None, :].copy()
+    eq = _implicit_equalities(P)
+    _, s, vt = np.linalg.svd(H[eq], full_matrices=True)
+    rank = int(np.sum(s > 1e-9 * max(1.0, s.max()))) if len(s) else 0
+    basis = vt[rank:].T  # (n, n - rank), orthonormal
+    if basis.shape[1] == 0:
+        return center[None, :].copy()
+    keep = np.setdiff1d(np.arange(len(h)), eq)
+    Hz = H[keep] @ basis
+    hz = h[keep] - H[keep] @ center
+    norms = np.linalg.norm(Hz, axis=1)
+    ok = norms > 1e-12
+    Pz = Polytope(Hz[ok], hz[ok])
+    Z = _vertices_of(Pz, backend)
+    return center + Z @ basis.T
+
+
+def _vertices(P: Polytope, backend: str = "auto") -> np.ndarray:
+    """Implementation of :meth:`Polytope.vertices` (see its docstring)."""
+    b = _resolve_backend(backend)
+    V = _vertices_of(P, b)
+    scale = max(1.0, float(np.abs(V).max())) if V.size else 1.0
+    return _dedupe(V, scale)
+
+
+# ---------------------------------------------------------------------- facet enumeration
+
+
+def _hull_facets(V: np.ndarray, backend: str) -> tuple[np.ndarray, np.ndarray]:
+    """Facets (H, h) of conv(V) for full-dimensional V (rows of H unnormalised)."""
+    if backend == "cdd":
+        import cdd
+
+        gen = np.hstack([np.ones((len(V), 1)), V])
+        mat = cdd.matrix_from_array(gen.tolist(), rep_type=cdd.RepType.GENERATOR)
+        ineq = cdd.copy_inequalities(cdd.polyhedron_from_matrix(mat))
+        arr = np.array(ineq.array, dtype=float).reshape(-1, V.shape[1] + 1)
+        rows = [arr]
+        if ineq.lin_set:
+            rows.append(-arr[sorted(ineq.lin_set)])
+        arr = np.vstack(rows)
+        return -arr[:, 1:], arr[:, 0]
+    from scipy.spatial import ConvexHull
+
+    eqs = ConvexHull(V).equations  # normal @ x + offset <= 0, normals of unit length
+    eqs = _dedupe(eqs, 1.0)
+    return eqs[:, :-1], -eqs[:, -1]
+
+
+def _from_vertices(V: Any, backend: str = "auto") -> Polytope:
+    """Implementation of :meth:`Polytope.from_vertices` (see its docstring)."""
+    b = _resolve_backend(backend)
+    X = _as_points(V, "V")
+    k, n = X.shape
+    mean = X.mean(axis=0)
+    D = X - mean
+    scale = float(np.abs(D).max())
+    if n == 1 or scale == 0.0:
+        lo, hi = X.min(axis=0), X.max(axis=0)
+        return Polytope.box(lo, hi)
+    D = D / scale  # unit spread: tolerances below are relative
+    _, s, vt = np.linalg.svd(D, full_matrices=True)
+    rank = int(np.sum(s > 1e-10 * s.max()))
+    U = vt[:rank].T  # (n, rank) basis of the affine hull's direction space
+    Nn = vt[rank:].T  # (n, n - rank) normals of the hull's equalities
+    Z = D @ U
+    if rank == 1:
+        z = Z[:, 0]
+        Hz, hz = np.array([[1.0], [-1.0]]), np.array([z.max(), -z.min()])
+    else:
+        Hz, hz = _hull_facets(Z, b)
+    # Rows in x: a^T U^T (x - mean) / scale <= b   and   Nn^T (x - mean) = 0.
+    Hx = Hz @ U.T
+    hx = hz * scale + Hx @ mean
+    if Nn.shape[1]:
+        He = Nn.T
+        he = He @ mean
+        Hx = np.vstack([Hx, He, -He])
+        hx = np.concatenate([hx, he, -he])
+    return Polytope(Hx, hx)
+
+
+# ------------------------------------------------------------------------------- plotting
+
+
+def _plot(S: Polytope | Zonotope, ax: Any = None, dims: tuple[int, int] = (0, 1),
+          **kwargs: Any) -> Any:
+    """Implementation of :meth:`Polytope.plot` and :meth:`Zonotope.plot`."""
+    import matplotlib.patches as mpatches
+
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        ax = plt.gca()
+    i, j = dims
+    if not (0 <= i < S.dim and 0 <= j < S.dim and i != j):
+        raise InvalidArgumentError(f"dims: expected two distinct indices below {S.dim}, got {dims}")
+    proj = np.zeros((2, S.dim))
+    proj[0, i] = proj[1, j] = 1.0
+    if isinstance(S, Zonotope):
+        V2 = (proj @ S).to_polytope().vertices(backend="qhull")
+    elif S.dim == 2:
+        V2 = S.vertices(backend="qhull")[:, [i, j]]
+    else:
+        V2 = S.vertices(backend="qhull") @ proj.T
+    if len(V2) >= 3:
+        from scipy.spatial import ConvexHull
+
+        try:
+            V2 = V2[ConvexHull(V2).vertices]
+        except Exception:  # flat projection (segment): draw it as a degenerate polygon
+            pass
+    kwargs.setdefault("alpha", 0.4)
+    patch = mpatches.Polygon(V2, closed=True, **kwargs)
+    ax.add_patch(patch)
+    ax.update_datalim(V2)
+    ax.autoscale_view()
+    return patch
