@@ -1,0 +1,53 @@
+"""Run the numpydoc Examples of every rempc module (native module included) as doctests.
+
+New modules are picked up automatically: every module under the rempc package is walked.
+"""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+import pkgutil
+
+import numpy as np
+import pytest
+
+import rempc
+
+
+def _module_names():
+    names = ["rempc"]
+    for info in pkgutil.walk_packages(rempc.__path__, prefix="rempc."):
+        if info.name.endswith("__main__"):
+            continue
+        names.append(info.name)
+    return sorted(set(names))
+
+
+_FINDER = doctest.DocTestFinder(exclude_empty=True)
+
+
+def _tests():
+    out = []
+    for name in _module_names():
+        try:
+            mod = importlib.import_module(name)
+        except ImportError as exc:  # optional dependencies of a module
+            out.append(pytest.param(name, None, marks=pytest.mark.skip(reason=str(exc)), id=name))
+            continue
+        for t in _FINDER.find(mod, name):
+            if t.examples:
+                out.append(pytest.param(name, t, id=t.name))
+    return out
+
+
+@pytest.mark.parametrize(("module", "test"), _tests())
+def test_docstring_examples(module, test):
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    old = np.get_printoptions()
+    try:
+        np.set_printoptions(legacy=False)
+        result = runner.run(test, out=lambda s: print(s, end=""))
+    finally:
+        np.set_printoptions(**old)
+    assert result.failed == 0, f"{result.failed} of {result.attempted} examples failed"
