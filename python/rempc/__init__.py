@@ -19,6 +19,9 @@ from rempc.errors import (
     SolverError,
     UnboundedError,
 )
+from rempc.feedback import NilpotentFeedback, nilpotent_feedback
+from rempc.sets import Polytope, Zonotope
+from rempc.tightening import Tightening, tighten
 from rempc.model import LinearModel
 from rempc.cost import CallableCost, QuadraticResidual, ResidualCost
 from rempc.target import SteadyTarget, steady_target
@@ -36,6 +39,13 @@ __all__ = [
     "UnboundedError",
     "SolverError",
     "InfeasibleError",
+    # sets, tightening, nilpotent feedback
+    "Polytope",
+    "Zonotope",
+    "tighten",
+    "Tightening",
+    "nilpotent_feedback",
+    "NilpotentFeedback",
     # model, costs, controllers
     "LinearModel",
     "QuadraticResidual",
