@@ -9,8 +9,11 @@ Per step ``k`` (``step(x_hat, p)``):
 4. a solver plan is applied only if it passes the certificate (dynamics, tightened outputs,
    terminal condition, see :func:`rempc.controllers.plan_report`);
 5. otherwise the candidate of Theorem 1, ``û_j = u⁰_{j+1} + M_j w`` (last input repeated), is
-   applied (``fallback="candidate"``); with no previous plan, the soft problem is tried, then
-   the previous input is held (``fallback="hold"``).
+   applied (``fallback="candidate"``); with no previous plan (first step after ``reset``) the
+   previous input (or the operating-point input) is held (``fallback="hold"``).
+
+The soft problem relaxes every output row, inputs included, so its plan may exceed a bound
+when no admissible plan exists; ``max_violation`` of the result says by how much.
 
 Nothing in ``step`` raises for a solver outcome; bad input (shape, non-finite) raises
 :class:`rempc.DimensionError`.
@@ -373,14 +376,6 @@ class HorizonController:
             if Uc is not None:
                 U = Uc
                 fallback = "candidate"
-            elif tstatus == "solved" and w_ok is not False and status != self.fail_status:
-                # no previous plan: try the soft problem once
-                st2, sol2, dt = self._solve(x, p_, xs, us, True)
-                solve_time += dt
-                if self._accept(sol2, st2, xs, True):
-                    U, X = np.asarray(sol2["u"], float), np.asarray(sol2["x"], float)
-                    fallback = "soft"
-                    iterations = int(sol2.get("iterations", 0))
         if U is None:
             u_hold = self._u_prev if self._u_prev is not None else np.zeros(model.m)
             U = np.tile(u_hold, (self.N, 1))
