@@ -1,0 +1,108 @@
+"""The candidate fallback of Theorem 1 under injected solver failures, and w outside W."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rempc.controllers import STATUS, CtTempc
+
+HALF = 0.02
+
+
+def _draw(rng):
+    if rng.random() < 0.5:
+        return HALF * rng.choice([-1.0, 1.0], size=2)
+    return HALF * rng.uniform(-1.0, 1.0, size=2)
+
+
+@pytest.fixture(params=["auto", "casadi"])
+def ctrl_model(request, helpers):
+    model, cost = helpers.theorem1_case(HALF)
+    return CtTempc(model, cost, N=6, QV=20.0, RV=20.0, feedback="deadbeat",
+                   backend=request.param), model
+
+
+def test_injected_failures_run_on_the_candidate(ctrl_model):
+    ctrl, model = ctrl_model
+    rng = np.random.default_rng(5)
+    H, h = np.asarray(model.Y.H), np.asarray(model.Y.h)
+    x = np.zeros(2)
+    log = []
+    for k in range(60):
+        if k == 20:
+            ctrl.fail_next = 8            # eight consecutive solver failures mid-run
+        prev_plan = ctrl.plan
+        res = ctrl.step(x, [2.0])
+        log.append((res.status, res.fallback))
+        if 20 <= k < 28:
+            assert (res.status, res.fallback) == ("injected_failure", "candidate")
+            assert not res.success and res.w_in_W
+            # the applied input is the shifted plan corrected by M_0 w (Theorem 1's candidate)
+            expected = prev_plan[1] + ctrl.feedback.M[0] @ res.w + model.u_offset
+            assert np.allclose(res.u, expected, atol=1e-12)
+            assert res.max_violation <= 1e-7          # the candidate is certified feasible
+        else:
+            assert res.status == "solved" and res.fallback == "none"
+        y = model.output(x, res.u)
+        assert np.max(H @ y - h) <= 1e-7              # no constraint violated on the plant
+        x = model.next_state(x, res.u, _draw(rng))
+    assert log[28] == ("solved", "none")              # the solver takes over again
+
+
+def test_solver_exception_is_an_outcome(ctrl_model):
+    ctrl, model = ctrl_model
+    x = np.zeros(2)
+    res = ctrl.step(x, [2.0])
+    x = model.next_state(x, res.u)
+
+    class Broken:
+        def solve(self, *a, **k):
+            raise RuntimeError("boom")
+
+        def reset_warm_start(self):
+            pass
+
+    good, ctrl._solver = ctrl._solver, Broken()
+    res = ctrl.step(x, [2.0])
+    assert (res.status, res.fallback) == ("solver_error", "candidate") and "solver" in res.message
+    assert "solver_error" in STATUS
+    ctrl._solver = good
+
+
+def test_w_outside_W_is_reported_and_handled_softly(ctrl_model):
+    ctrl, model = ctrl_model
+    x = np.zeros(2)
+    for _ in range(15):
+        x = model.next_state(x, ctrl.step(x, [2.0]).u)
+    u = ctrl.step(x, [2.0]).u
+    x = model.next_state(x, u, np.array([0.0, -0.3]))   # 15x the bound of W
+    res = ctrl.step(x, [2.0])
+    assert res.w_in_W is False and res.fallback == "soft" and res.status == "solved"
+    assert "outside W" in res.message
+    # soft solve also failing: the candidate is applied, still no exception
+    u = res.u
+    x = model.next_state(x, u, np.array([0.0, -0.3]))
+    ctrl.fail_next = 1
+    res = ctrl.step(x, [2.0])
+    assert res.w_in_W is False and res.fallback == "candidate"
+    assert np.all(np.isfinite(res.u))
+    # back inside W: hard solves resume
+    for _ in range(3):
+        x = model.next_state(x, res.u)
+        res = ctrl.step(x, [2.0])
+    assert res.w_in_W and res.fallback == "none"
+
+
+def test_target_infeasible_is_a_status(helpers):
+    import rempc
+
+    # an integrator can only be steady with u = 0, which the input bounds exclude
+    Y = rempc.Polytope.box([-1.0, 0.5], [1.0, 1.0])
+    model = rempc.LinearModel([[1.0]], [[1.0]], [[1.0], [0.0]], [[0.0], [1.0]], Y, dt=1.0)
+    cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0], 0.0, param=0)], 1)
+    ctrl = CtTempc(model, cost, N=4, backend="casadi")
+    res = ctrl.step([0.0], [0.5])
+    assert res.status == "target_infeasible" and res.fallback == "hold"
+    with pytest.raises(rempc.InfeasibleError):
+        rempc.steady_target(model, cost, [0.5], backend="casadi")
