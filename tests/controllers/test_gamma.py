@@ -1,0 +1,45 @@
+"""γ_0 of Theorem 2 and the offset-weight warning."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import rempc
+from rempc.controllers import CtTempc, OffsetWeightWarning, gamma0, offset_gamma
+
+
+def test_gamma0_formula(helpers):
+    model, cost = helpers.theorem1_case()
+    F = rempc.nilpotent_feedback(model.A, model.B, "deadbeat")
+    expected = 3.0 * (sum(np.abs(L).sum(axis=0).max() for L in F.L)
+                      + sum(np.abs(M).sum(axis=0).max() for M in F.M))
+    assert np.isclose(gamma0(F, 3.0), expected)
+    assert np.isclose(gamma0((F.L, F.M), 3.0), expected)
+    with pytest.raises(rempc.InvalidArgumentError):
+        gamma0(F, -1.0)
+
+
+def test_offset_gamma_is_a_certified_lower_bound():
+    rng = np.random.default_rng(0)
+    V = rng.normal(size=(3, 3))
+    g = offset_gamma(V)
+    for _ in range(200):
+        d = rng.normal(size=3)
+        assert np.abs(V @ d).sum() >= g * np.abs(d).sum() - 1e-12
+    assert offset_gamma(np.array([[1.0, 0.0]])) == 0.0          # rank deficient
+
+
+def test_warning_below_gamma0(helpers):
+    model, cost = helpers.theorem1_case()
+    with pytest.warns(OffsetWeightWarning, match="gamma_0"):
+        CtTempc(model, cost, N=6, QV=1.0, RV=1.0, feedback="deadbeat", lipschitz=6.0,
+                backend="casadi")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ctrl = CtTempc(model, cost, N=6, QV=1e3, RV=1e3, feedback="deadbeat", lipschitz=6.0,
+                       backend="casadi")
+    assert ctrl.gamma0 is not None and 1e3 > ctrl.gamma0
+    assert issubclass(OffsetWeightWarning, rempc.RempcWarning)

@@ -1,0 +1,74 @@
+"""The native optimum matches the independent CasADi + IPOPT solve of the identical problem
+(relative cost difference <= 1e-6) on seeded random instances and on the genset."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rempc.controllers import CtEmpc, CtEmpcD, CtTempc, CtTmpc, Tempc
+from rempc.reference import ReferenceMpcSolver
+
+RTOL = 1e-6
+
+
+def reference_for(ctrl):
+    m = ctrl.model
+    ref = ReferenceMpcSolver(
+        m.A, m.B, m.C, m.D, ctrl.normals, ctrl.N, stage_cost=ctrl._stage_cost,
+        terminal=ctrl._terminal, economic=None if ctrl._stage_cost == "tracking" else
+        ctrl._cost_model, Q=ctrl.Q, R=ctrl.R, QV=ctrl.QV, RV=ctrl.RV, tol=1e-11)
+    ref.set_offsets(ctrl.offsets[:ctrl.N], ctrl.steady_offsets)
+    return ref
+
+
+def compare(ctrl, x_abs, p):
+    """Solve one step natively and by the reference; compare objective values (evaluated by
+    the same independent numpy objective) and certify both plans."""
+    m = ctrl.model
+    res = ctrl.step(x_abs, p)
+    assert res.status == "solved" and res.fallback == "none", res
+    st, xs, us = ctrl.target_model(p)
+    ref = reference_for(ctrl).solve(m.to_model_state(x_abs), [] if ctrl._stage_cost ==
+                                    "tracking" else p, xs, us)
+    assert ref["status"] == "solved"
+    X, U = res.x_pred - m.x_offset, res.u_pred - m.u_offset
+    j_native = ctrl.objective(X, U, xs, us, np.asarray(p, float))
+    j_ref = ctrl.objective(ref["x"], ref["u"], xs, us, np.asarray(p, float))
+    assert max(ctrl.certify(ref["x"], ref["u"], xs).values()) <= 1e-6
+    assert abs(j_native - j_ref) <= RTOL * max(abs(j_ref), 1e-8), (j_native, j_ref)
+    return res
+
+
+@pytest.mark.parametrize("cls", [CtTempc, Tempc, CtEmpc, CtEmpcD, CtTmpc])
+@pytest.mark.parametrize("seed", range(5))
+def test_native_matches_reference_on_random_instances(helpers, native, cls, seed):
+    model, cost = helpers.random_instance(seed)
+    ctrl = cls(model, cost, N=8, QV=5.0, RV=5.0, feedback="optimal", backend="native")
+    rng = np.random.default_rng(100 + seed)
+    st, xs, _ = ctrl.target_model([1.0])
+    x = xs + rng.normal(scale=0.2, size=model.n)
+    for k in range(3):
+        res = compare(ctrl, x, [1.0 + 0.5 * k])
+        x = model.next_state(x, res.u, rng.uniform(-0.01, 0.01, size=model.n))
+
+
+@pytest.mark.parametrize("cls, N", [(CtTempc, 10), (CtTempc, 16), (CtTmpc, 10), (CtEmpc, 10)])
+def test_native_matches_reference_on_the_genset(native, cls, N):
+    from rempc.bench.genset import genset_cost, spec_genset_model
+
+    model = spec_genset_model()
+    cost = genset_cost(model)
+    ctrl = cls(model, cost, N=N, QV=10.0, RV=10.0, feedback="optimal", backend="native")
+    x = model.x_offset.copy()
+    for k, P in enumerate((40.0, 45.0, 50.0)):
+        res = compare(ctrl, x, [P])
+        x = model.next_state(x, res.u)
+
+
+def test_casadi_backend_is_the_reference(helpers):
+    """The controllers' casadi backend and a freshly built reference agree exactly."""
+    model, cost = helpers.random_instance(7)
+    ctrl = CtTempc(model, cost, N=6, backend="casadi")
+    st, xs, _ = ctrl.target_model([1.0])
+    compare(ctrl, xs + 0.1, [1.0])

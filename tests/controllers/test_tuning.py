@@ -1,0 +1,37 @@
+"""Offline CT-TMPC tuning: never worse than the start, recorded and reloaded without retuning."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rempc.controllers import CtTmpc
+from rempc.tuning import (TuningResult, closed_loop_cost, cholesky_params, tune_tracking_weights,
+                          weights_from_params)
+
+
+def test_cholesky_parametrisation_roundtrip():
+    rng = np.random.default_rng(0)
+    A = rng.normal(size=(3, 3))
+    Q = A @ A.T + np.eye(3)
+    R = np.array([[2.0]])
+    Q2, R2 = weights_from_params(cholesky_params(Q, R), 3, 1)
+    assert np.allclose(Q, Q2, atol=1e-8) and np.allclose(R, R2, atol=1e-8)
+    Qr, _ = weights_from_params(rng.normal(size=7), 3, 1)       # any parameters: PD
+    assert np.linalg.eigvalsh(Qr).min() > 0
+
+
+def test_tuning_improves_and_records(helpers, tmp_path):
+    model, cost = helpers.theorem1_case(nominal=True)
+    reference = np.repeat([0.5, -0.5, 0.8], 8)
+    path = tmp_path / "tuned.json"
+    res = tune_tracking_weights(model, cost, reference, N=6, QV=20.0, RV=20.0, maxiter=15,
+                                path=path, backend="casadi")
+    assert res.cost <= res.initial_cost and res.n_evaluations > 1
+    # the recorded weights reproduce the recorded cost
+    Q, R = res.weights()
+    ctrl = CtTmpc(model, cost, N=6, QV=20.0, RV=20.0, Q=Q, R=R, backend="casadi")
+    total, info = closed_loop_cost(ctrl, reference)
+    assert np.isclose(total, res.cost, rtol=1e-6)
+    # a second call loads the record instead of retuning
+    again = tune_tracking_weights(model, cost, reference, path=path)
+    assert again == TuningResult.load(path) and again.Q == res.Q
