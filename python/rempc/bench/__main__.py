@@ -1,4 +1,4 @@
-"""Command line: ``python -m rempc.bench sets [--quick] [--markdown FILE]``."""
+"""Command line: ``python -m rempc.bench {sets,mpc} [--quick] [--markdown FILE]``."""
 
 from __future__ import annotations
 
@@ -14,11 +14,20 @@ def main(argv: list[str] | None = None) -> int:
     s = sub.add_parser("sets", help="set operations and whole-horizon tightening")
     s.add_argument("--quick", action="store_true", help="small grid, few repeats (smoke run)")
     s.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
+    c = sub.add_parser("mpc", help="per-step MPC solve times on the genset vs CasADi/cvxpy/Clarabel")
+    from rempc.bench.mpc import add_arguments
+
+    add_arguments(c)
     args = parser.parse_args(argv)
     if args.suite == "sets":
         from rempc.bench.sets import run
 
         return run(quick=args.quick, markdown=args.markdown)
+    if args.suite == "mpc":
+        from rempc.bench.mpc import run as run_mpc
+
+        return run_mpc(steps=args.steps, seed=args.seed, quick=args.quick,
+                       markdown=args.markdown)
     return 2  # pragma: no cover
 
 

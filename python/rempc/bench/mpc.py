@@ -1,0 +1,339 @@
+"""``python -m rempc.bench mpc``: per-step solve times of the controllers on the genset model.
+
+Runs CT-TEMPC (N = 10 and 16) and CT-TMPC (N = 10) in closed loop on the genset controller
+model (the engine's reduced model when available, else the specification stand-in, see
+:mod:`rempc.bench.genset`) with disturbances drawn from W on a seeded random power reference,
+and re-solves the *identical* problem at every visited state with the alternatives:
+
+- CasADi + IPOPT (exact Hessian, built once, warm started): every controller;
+- cvxpy + Clarabel (Parameters, built once) and Clarabel's Python API (``update(q, b)`` +
+  ``solve()``): the CT-TMPC QP only (the economic problems are nonconvex NLPs).
+
+Times are wall-clock ``time.perf_counter`` around the solve call only (for rempc the native
+solver's own ``solve_time_s``, GIL released, and separately the whole ``step``). The table
+gives median, p90, p99 and max per step and the ratio of each alternative's median to rempc's;
+the optimum of each alternative is compared with rempc's (relative objective difference).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from typing import Any
+
+import numpy as np
+
+__all__ = ["run", "tracking_qp", "main"]
+
+
+def _stats(t: list[float]) -> dict[str, float]:
+    a = np.asarray(t) * 1e3
+    return {"median": float(np.median(a)), "p90": float(np.percentile(a, 90)),
+            "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+
+
+def tracking_qp(ctrl: Any) -> dict[str, Any]:
+    """CT-TMPC's horizon QP in the standard conic form ``min ½vᵀPv + qᵀv, A v + s = b,
+    s ∈ {0}^{n_eq} × R_+^{n_in}``, with ``q`` and ``b`` affine in the step data.
+
+    ``v = [u_0..u_{N-1}, x_1..x_N, s_x, s_u]``. Returns ``P, A`` (scipy CSC), functions
+    ``q(x0)`` and ``b(x0, xs, us)``, the cone sizes and index helpers.
+    """
+    from scipy import sparse
+
+    m_ = ctrl.model
+    A, B, C, D, H = m_.A, m_.B, m_.C, m_.D, ctrl.normals
+    n, m, N, nf = m_.n, m_.m, ctrl.N, H.shape[0]
+    Q, R, QV, RV = ctrl.Q, ctrl.R, ctrl.QV, ctrl.RV
+    k1, k2 = QV.shape[0], RV.shape[0]
+    nv = N * m + N * n + k1 + k2
+    iu = lambda j: slice(j * m, (j + 1) * m)                      # noqa: E731
+    ix = lambda j: slice(N * m + (j - 1) * n, N * m + j * n)      # noqa: E731  (j >= 1)
+    isx = slice(N * m + N * n, N * m + N * n + k1)
+    isu = slice(N * m + N * n + k1, nv)
+    # cost: Σ_j ‖x_j − x_N‖²_Q + ‖u_j − u_{N−1}‖²_R; x_0 is data
+    P = np.zeros((nv, nv))
+    Qx0 = np.zeros((nv, n))      # q = Qx0 @ x0 (+ offset-cost ones)
+    for j in range(N):
+        E = np.zeros((n, nv))
+        if j >= 1:
+            E[:, ix(j)] += np.eye(n)
+        E[:, ix(N)] -= np.eye(n)
+        P += 2 * E.T @ Q @ E
+        if j == 0:
+            Qx0 += 2 * E.T @ Q
+        F = np.zeros((m, nv))
+        F[:, iu(j)] += np.eye(m)
+        F[:, iu(N - 1)] -= np.eye(m)
+        P += 2 * F.T @ R @ F
+    q0 = np.zeros(nv)
+    q0[isx] = 1.0
+    q0[isu] = 1.0
+    rows, b0, bx0, bt = [], [], [], []     # b = b0 + bx0 @ x0 + bt @ [xs; us]
+
+    def add(M: np.ndarray, c0: np.ndarray, cx: np.ndarray, ct: np.ndarray) -> None:
+        rows.append(M)
+        b0.append(c0)
+        bx0.append(cx)
+        bt.append(ct)
+
+    nt = n + m
+    # equalities: dynamics and the terminal steady state
+    for j in range(N):
+        M = np.zeros((n, nv))
+        M[:, ix(j + 1)] = np.eye(n)
+        M[:, iu(j)] = -B
+        cx = np.zeros((n, n))
+        if j == 0:
+            cx = A.copy()
+        else:
+            M[:, ix(j)] = -A
+        add(M, np.zeros(n), cx, np.zeros((n, nt)))
+    M = np.zeros((n, nv))
+    M[:, ix(N)] = A - np.eye(n)
+    M[:, iu(N - 1)] = B
+    add(M, np.zeros(n), np.zeros((n, n)), np.zeros((n, nt)))
+    n_eq = (N + 1) * n
+    # inequalities: outputs, steady output set, offset-cost slacks
+    st, ss = ctrl.offsets[:N], ctrl.steady_offsets
+    for j in range(N):
+        M = np.zeros((nf, nv))
+        M[:, iu(j)] = H @ D
+        cx = np.zeros((nf, n))
+        if j == 0:
+            cx = -H @ C
+        else:
+            M[:, ix(j)] = H @ C
+        add(M, st[j].copy(), cx, np.zeros((nf, nt)))
+    M = np.zeros((nf, nv))
+    M[:, ix(N)] = H @ C
+    M[:, iu(N - 1)] = H @ D
+    add(M, ss.copy(), np.zeros((nf, n)), np.zeros((nf, nt)))
+    for sgn in (1.0, -1.0):
+        M = np.zeros((k1, nv))
+        M[:, ix(N)] = sgn * QV
+        M[:, isx] = -np.eye(k1)
+        ct = np.zeros((k1, nt))
+        ct[:, :n] = sgn * QV
+        add(M, np.zeros(k1), np.zeros((k1, n)), ct)
+        M = np.zeros((k2, nv))
+        M[:, iu(N - 1)] = sgn * RV
+        M[:, isu] = -np.eye(k2)
+        ct = np.zeros((k2, nt))
+        ct[:, n:] = sgn * RV
+        add(M, np.zeros(k2), np.zeros((k2, n)), ct)
+    Aall = np.vstack(rows)
+    b0v, bx0m, btm = np.concatenate(b0), np.vstack(bx0), np.vstack(bt)
+    P = 0.5 * (P + P.T)
+    return {
+        "P": sparse.csc_matrix(P), "P_triu": sparse.triu(sparse.csc_matrix(P)).tocsc(),
+        "A": sparse.csc_matrix(Aall), "n_eq": n_eq, "n_in": Aall.shape[0] - n_eq,
+        "q": lambda x0: q0 + Qx0 @ x0, "q0": q0, "Qx0": Qx0, "b0": b0v, "bx0": bx0m, "bt": btm,
+        "b": lambda x0, xs, us: b0v + bx0m @ x0 + btm @ np.concatenate([xs, us]),
+        "u": lambda v: v[:N * m].reshape(N, m),
+        "x": lambda v, x0: np.vstack([x0, v[N * m:N * m + N * n].reshape(N, n)]),
+        "const": lambda x0: float(x0 @ Q @ x0),   # the x_0ᵀQx_0 term dropped from ½vᵀPv+qᵀv
+    }
+
+
+class _ClarabelQP:
+    """Clarabel's Python API on the QP: built once, ``update(q, b)`` + ``solve()`` per step."""
+
+    def __init__(self, ctrl: Any) -> None:
+        import clarabel
+
+        self.qp = tracking_qp(ctrl)
+        s = clarabel.DefaultSettings()
+        s.verbose = False
+        s.presolve_enable = False
+        s.input_sparse_dropzeros = False
+        s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = 1e-9
+        qp = self.qp
+        x0 = np.zeros(ctrl.model.n)
+        cones = [clarabel.ZeroConeT(qp["n_eq"]), clarabel.NonnegativeConeT(qp["n_in"])]
+        self.solver = clarabel.DefaultSolver(qp["P_triu"], qp["q"](x0), qp["A"],
+                                             qp["b"](x0, x0, np.zeros(ctrl.model.m)), cones, s)
+
+    def solve(self, x0: np.ndarray, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, float]:
+        qp = self.qp
+        t0 = time.perf_counter()
+        self.solver.update(q=qp["q"](x0), b=qp["b"](x0, xs, us))
+        sol = self.solver.solve()
+        dt = time.perf_counter() - t0
+        return qp["u"](np.asarray(sol.x)), dt
+
+
+class _CvxpyQP:
+    """cvxpy + Clarabel with Parameters: the problem is built (and canonicalised) once."""
+
+    def __init__(self, ctrl: Any) -> None:
+        import cvxpy as cp
+
+        qp = tracking_qp(ctrl)
+        self.qp = qp
+        n, m = ctrl.model.n, ctrl.model.m
+        nv = qp["P"].shape[0]
+        self.x0 = cp.Parameter(n)
+        self.t = cp.Parameter(n + m)
+        v = cp.Variable(nv)
+        self.v = v
+        A = qp["A"]
+        neq = qp["n_eq"]
+        b = qp["b0"] + qp["bx0"] @ self.x0 + qp["bt"] @ self.t
+        obj = (0.5 * cp.quad_form(v, cp.psd_wrap(qp["P"])) + qp["q0"] @ v
+               + self.x0 @ (qp["Qx0"].T @ v))
+        cons = [A[:neq] @ v == b[:neq], A[neq:] @ v <= b[neq:]]
+        self.prob = cp.Problem(cp.Minimize(obj), cons)
+
+    def solve(self, x0: np.ndarray, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, float]:
+        self.x0.value = x0
+        self.t.value = np.concatenate([xs, us])
+        t0 = time.perf_counter()
+        self.prob.solve(solver="CLARABEL", tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9)
+        dt = time.perf_counter() - t0
+        return self.qp["u"](np.asarray(self.v.value)), dt
+
+
+def _reference(ctrl: Any) -> Any:
+    from rempc.reference import ReferenceMpcSolver
+
+    m = ctrl.model
+    ref = ReferenceMpcSolver(
+        m.A, m.B, m.C, m.D, ctrl.normals, ctrl.N, stage_cost=ctrl._stage_cost,
+        terminal=ctrl._terminal,
+        economic=None if ctrl._stage_cost == "tracking" else ctrl._cost_model,
+        Q=ctrl.Q, R=ctrl.R, QV=ctrl.QV, RV=ctrl.RV, tol=1e-8, warm_start=True)
+    ref.set_offsets(ctrl.offsets[:ctrl.N], ctrl.steady_offsets)
+    return ref
+
+
+def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
+          alternatives: dict[str, Any]) -> dict[str, Any]:
+    model = ctrl.model
+    rng = np.random.default_rng(seed)
+    W = model.W
+    half = None
+    if W is not None:
+        G = np.asarray(W.generators).reshape(model.n, -1)
+        half = np.abs(G).sum(axis=1)
+    x = model.x_offset.copy()
+    st0, xs0, us0 = ctrl.target_model(reference[:1])
+    if st0 == "solved":
+        x = xs0 + model.x_offset
+    times: dict[str, list[float]] = {"rempc": [], "rempc step": []}
+    gaps: dict[str, list[float]] = {}
+    missing: dict[str, str] = {}
+    solvers: dict[str, Any] = {}
+    for alt, make in alternatives.items():
+        try:
+            solvers[alt] = make(ctrl)
+            times[alt] = []
+            gaps[alt] = []
+        except Exception as exc:  # noqa: BLE001 - an absent alternative is reported
+            missing[alt] = f"{type(exc).__name__}: {exc}"[:80]
+    statuses: dict[str, int] = {}
+    for k, p in enumerate(reference):
+        pk = np.atleast_1d(p)
+        res = ctrl.step(x, pk)
+        statuses[f"{res.status}/{res.fallback}"] = statuses.get(
+            f"{res.status}/{res.fallback}", 0) + 1
+        if k > 0:   # the first solve includes one-off setup in every stack
+            times["rempc"].append(res.solve_time_s)
+            times["rempc step"].append(res.step_time_s)
+        xm = model.to_model_state(x)
+        _, xs, us = ctrl.target_model(pk)
+        X, U = res.x_pred - model.x_offset, res.u_pred - model.u_offset
+        j_mine = ctrl.objective(X, U, xs, us, pk)
+        for alt, s in solvers.items():
+            if alt == "casadi+ipopt":
+                sol = s.solve(xm, np.zeros(0) if ctrl._stage_cost == "tracking" else pk, xs, us)
+                Ua, dt = sol["u"], sol["solve_time_s"]
+                Xa = sol["x"]
+            else:
+                Ua, dt = s.solve(xm, xs, us)
+                Xa, _ = ctrl.simulate_plan(xm, Ua)
+            if k > 0:
+                times[alt].append(dt)
+            j_alt = ctrl.objective(Xa, Ua, xs, us, pk)
+            gaps[alt].append((j_alt - j_mine) / max(abs(j_alt), 1e-9))
+        w = np.zeros(model.n)
+        if half is not None:
+            w = half * np.where(rng.random(model.n) < 0.3, rng.choice([-1.0, 1.0], model.n),
+                                rng.uniform(-1.0, 1.0, model.n))
+        x = model.next_state(x, res.u, w)
+    return {"name": name, "times": {k: _stats(v) for k, v in times.items() if v},
+            "gaps": {k: (float(np.min(v)), float(np.max(v))) for k, v in gaps.items() if v},
+            "missing": missing, "statuses": statuses, "backend": ctrl.backend}
+
+
+def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
+        markdown: str | None = None) -> int:
+    """Run the benchmark and print (and optionally write) the tables."""
+    from rempc.bench.genset import genset_cost, genset_model
+    from rempc.controllers import CtTempc, CtTmpc
+    from rempc.experiments.reference import random_power_reference
+
+    if quick:
+        steps = 40
+    model = genset_model()
+    cost = genset_cost(model)
+    reference = random_power_reference(steps * model.dt, dt=model.dt, seed=seed)
+    alternatives_nlp = {"casadi+ipopt": _reference}
+    alternatives_qp = {"casadi+ipopt": _reference, "cvxpy+clarabel": _CvxpyQP,
+                       "clarabel-py": _ClarabelQP}
+    cases = []
+    for name, cls, N, alts in (("CtTempc N=10", CtTempc, 10, alternatives_nlp),
+                               ("CtTempc N=16", CtTempc, 16, alternatives_nlp),
+                               ("CtTmpc N=10", CtTmpc, 10, alternatives_qp)):
+        kw: dict[str, Any] = dict(N=N, QV=10.0, RV=10.0, feedback="optimal")
+        if cls is CtTmpc:
+            kw.update(Q=np.diag(1.0 / np.maximum(np.abs(model.x_offset), 1.0) ** 2),
+                      R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2))
+        ctrl = cls(model, cost, **kw)
+        cases.append(_case(name, ctrl, reference, seed, alts))
+    lines = [f"machine: {platform.processor() or platform.machine()}, "
+             f"{platform.system()} {platform.release()}, Python {platform.python_version()}; "
+             f"model: {type(model).__name__} n={model.n} m={model.m} l={model.l} "
+             f"facets={model.Y.n_facets}; {steps} closed-loop steps, seed {seed}", ""]
+    lines.append("| case | solver | median ms | p90 ms | p99 ms | max ms | median ratio | "
+                 "objective gap vs rempc (min/max rel.) |")
+    lines.append("|---|---|---|---|---|---|---|---|")
+    for c in cases:
+        base = c["times"].get("rempc", {}).get("median", float("nan"))
+        for solver, s in c["times"].items():
+            ratio = s["median"] / base if solver != "rempc" else 1.0
+            gap = c["gaps"].get(solver)
+            gap_s = "" if gap is None else f"{gap[0]:+.1e} / {gap[1]:+.1e}"
+            label = solver if solver != "rempc" else f"rempc ({c['backend']})"
+            lines.append(f"| {c['name']} | {label} | {s['median']:.3f} | {s['p90']:.3f} | "
+                         f"{s['p99']:.3f} | {s['max']:.3f} | {ratio:.1f}x | {gap_s} |")
+        for solver, why in c["missing"].items():
+            lines.append(f"| {c['name']} | {solver} | missing ({why}) | | | | | |")
+        lines.append(f"| {c['name']} | statuses | {c['statuses']} | | | | | |")
+    text = "\n".join(lines)
+    print(text)
+    if markdown:
+        with open(markdown, "w") as fh:
+            fh.write(text + "\n")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry point (the suite is normally run as ``python -m rempc.bench mpc``)."""
+    ap = argparse.ArgumentParser(prog="python -m rempc.bench mpc")
+    add_arguments(ap)
+    a = ap.parse_args(argv)
+    return run(steps=a.steps, seed=a.seed, quick=a.quick, markdown=a.markdown)
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The ``mpc`` subcommand's options."""
+    ap.add_argument("--steps", type=int, default=300, help="closed-loop steps per case")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--quick", action="store_true", help="40 steps (smoke run)")
+    ap.add_argument("--markdown", metavar="FILE", help="also write the table to FILE")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
