@@ -1,1 +1,1722 @@
 //! The MPC horizon problem: built once, updated and solved each step (Gauss–Newton SQP, clarabel).
+//!
+//! # The horizon problem (controllers.md §4)
+//!
+//! Decision variables, stage-interleaved for a banded KKT system:
+//! `v = [u_0, x_1, u_1, x_2, …, u_{N−1}, x_N, t_x, t_u, s]` where `x_0 = x̂` is fixed,
+//! `t_x ∈ R^{k1}`, `t_u ∈ R^{k2}` are the slacks of the 1-norm offset cost and `s ≥ 0` the
+//! output-constraint slacks of the soft problem. Constraints:
+//!
+//! ```text
+//!   x_{j+1} = A x_j + B u_j                      j = 0 … N−1
+//!   H (C x_j + D u_j) ≤ h_j (+ s_j when soft)    j = 0 … N−1
+//!   SteadyState:  (A − I) x_N + B u_{N−1} = 0,  H (C x_N + D u_{N−1}) ≤ h_s (+ s_N when soft)
+//!   Fixed:        x_N = x*_s
+//!   offset:       −t_x ≤ Q_V (x_N − x*_s) ≤ t_x,   −t_u ≤ R_V (u_{N−1} − u*_s) ≤ t_u
+//! ```
+//!
+//! The objective is `Σ_j ℓ_j(ζ_j) + 1ᵀt_x + 1ᵀt_u + ρ 1ᵀs`, with `ζ_j` an affine function of
+//! `v`: `ζ_j = z_j` (Economic), `ζ_j = z_j − z_a + z*_s` (EconomicShifted, `z_a = (x_N, u_{N−1})`),
+//! `ζ_j = z_j − z_a` with `ℓ = ‖·‖²_{diag(Q,R)}` (Tracking).
+//!
+//! # Gauss–Newton SQP
+//!
+//! With `ℓ(ζ) = Σ_i w_i r_i(ζ)²` and `J_i = ∇r_i`, the model at the iterate `v_k` is
+//! `f(v_k) + ∇f(v_k)ᵀd + ½ dᵀ(G + μI)d`, `∇f = 2Σ w_i r_i J_i + c_lin`, `G = 2Σ w_i J_iJ_iᵀ ⪰ 0`,
+//! and `μ = 1e-9` a proximal regularisation (it makes each QP strictly convex and vanishes at a
+//! fixed point `d = 0`, so it does not move the solution). The QP is posed in the absolute
+//! variable `w = v_k + d`: `min ½wᵀPw + (∇f − Pv_k)ᵀw` subject to the (linear) constraints, so
+//! that only `P`'s values and `q` change between iterations, never the constraint data.
+//! The first QP (from the shifted previous plan, which may be infeasible for the new `x̂`) is
+//! accepted whole; from then on every iterate is feasible and the step is globalised by Armijo
+//! backtracking on the true objective (convex combinations of feasible points stay feasible).
+//! Stop when the relative decrease is `≤ tol` and either `‖d‖∞ ≤ tol (1 + ‖v‖∞)` or the
+//! predicted decrease `−∇fᵀd ≤ tol (1 + |f|)` (first-order stationarity: a cost blind to some
+//! variable leaves a flat direction along which the QP step is only noise).
+//!
+//! Tracking is a pure QP: solved once.
+//!
+//! The clarabel problem is built once per solver (sparsity of `P` = the union of every
+//! Gauss–Newton coupling, i.e. a dense block over the variables of each `ζ_j`, plus the diagonal);
+//! each step updates `b` (x̂, targets, offsets), and each SQP iteration `P`'s values and `q`.
+//! Presolve and zero-dropping are off so that data updates are always accepted.
+
+// dense index loops over small matrices read better than iterator chains here
+#![allow(clippy::needless_range_loop)]
+
+use std::time::Instant;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, SolverStatus as ClarabelStatus, SupportedConeT,
+};
+use nalgebra::{DMatrix, DVector};
+
+use crate::cost::{check_finite, check_finite_mat, ResidualCost};
+use crate::error::{Error, Result};
+
+/// The proximal regularisation `μ` added to every Gauss–Newton Hessian (see the module docs).
+pub const GN_REGULARISATION: f64 = 1e-9;
+
+/// The stage cost of the horizon problem.
+#[derive(Clone, Debug)]
+pub enum StageCost {
+    /// `Σ_j l(z_j, p)`: CT-EMPC / CT-EMPC-D.
+    Economic,
+    /// `Σ_j l(z_j − z_a + z*_s, p)`: the shifted cost `l_t` of CT-TEMPC / TEMPC (`z_a = (x_N, u_{N−1})`).
+    EconomicShifted,
+    /// `Σ_j ‖x_j − x_a‖²_Q + ‖u_j − u_a‖²_R`: CT-TMPC (a pure QP, no SQP iterations).
+    Tracking {
+        /// State weight `Q` (n × n, symmetric positive semidefinite).
+        q: DMatrix<f64>,
+        /// Input weight `R` (m × m, symmetric positive semidefinite).
+        r: DMatrix<f64>,
+    },
+}
+
+/// The terminal condition of the horizon problem.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Terminal {
+    /// No terminal constraint (CT-EMPC).
+    Free,
+    /// `x_N = A x_N + B u_{N−1}` and `C x_N + D u_{N−1} ∈ Y^s` (TEMPC-type).
+    SteadyState,
+    /// `x_N = x*_s` (CT-EMPC-D).
+    Fixed,
+}
+
+/// The 1-norm offset cost `V_O = ‖Q_V (x_a − x*_s)‖₁ + ‖R_V (u_a − u*_s)‖₁` (by slack variables).
+#[derive(Clone, Debug)]
+pub struct OffsetCost {
+    /// `Q_V` (k1 × n).
+    pub qv: DMatrix<f64>,
+    /// `R_V` (k2 × m).
+    pub rv: DMatrix<f64>,
+}
+
+/// Everything that defines a horizon problem except the per-step data.
+#[derive(Clone, Debug)]
+pub struct MpcSpec {
+    /// `A` (n × n).
+    pub a: DMatrix<f64>,
+    /// `B` (n × m).
+    pub b: DMatrix<f64>,
+    /// `C` (l × n).
+    pub c: DMatrix<f64>,
+    /// `D` (l × m).
+    pub d: DMatrix<f64>,
+    /// Facet normals `H` of the output sets (nf × l); offsets are set by [`MpcSolver::set_offsets`].
+    pub normals: DMatrix<f64>,
+    /// Horizon `N ≥ 1`.
+    pub horizon: usize,
+    /// The stage cost.
+    pub stage_cost: StageCost,
+    /// The terminal condition.
+    pub terminal: Terminal,
+    /// The offset cost, if any (`z_a = (x_N, u_{N−1})` whatever the terminal condition).
+    pub offset_cost: Option<OffsetCost>,
+    /// The economic cost, required for the economic stage costs (dimension n + m).
+    pub economic: Option<ResidualCost>,
+    /// Exact L1 penalty `ρ > 0` on the output slacks of the soft problem, e.g. 1e4.
+    pub soft_penalty: f64,
+}
+
+/// Tolerances and limits of the SQP and of each QP.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SqpSettings {
+    /// Stop when `‖Δz‖∞ ≤ tol (1 + ‖z‖∞)` and the relative cost decrease is `≤ tol`.
+    pub tol: f64,
+    /// Maximum number of SQP iterations.
+    pub max_iter: usize,
+    /// clarabel's `tol_gap_abs`, `tol_gap_rel` and `tol_feas`.
+    pub qp_tol: f64,
+    /// clarabel's iteration limit per QP.
+    pub qp_max_iter: u32,
+    /// Wall-clock limit of one solve in seconds (`f64::INFINITY` = none).
+    pub time_limit_s: f64,
+    /// Start the SQP from the shifted previous solution.
+    pub warm_start: bool,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        Self {
+            tol: 1e-8,
+            max_iter: 50,
+            qp_tol: 1e-9,
+            qp_max_iter: 100,
+            time_limit_s: f64::INFINITY,
+            warm_start: true,
+        }
+    }
+}
+
+impl SqpSettings {
+    fn validate(&self) -> Result<()> {
+        if !(self.tol.is_finite() && self.tol > 0.0) {
+            return Err(Error::invalid(
+                "tol",
+                format!("must be finite and > 0, got {}", self.tol),
+            ));
+        }
+        if !(self.qp_tol.is_finite() && self.qp_tol > 0.0) {
+            return Err(Error::invalid(
+                "qp_tol",
+                format!("must be finite and > 0, got {}", self.qp_tol),
+            ));
+        }
+        if self.max_iter == 0 {
+            return Err(Error::invalid("max_iter", "must be ≥ 1"));
+        }
+        if self.qp_max_iter == 0 {
+            return Err(Error::invalid("qp_max_iter", "must be ≥ 1"));
+        }
+        if self.time_limit_s.is_nan() || self.time_limit_s <= 0.0 {
+            return Err(Error::invalid(
+                "time_limit_s",
+                format!("must be > 0, got {}", self.time_limit_s),
+            ));
+        }
+        Ok(())
+    }
+
+    fn clarabel(&self) -> DefaultSettings<f64> {
+        DefaultSettings::<f64> {
+            verbose: false,
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            max_iter: self.qp_max_iter,
+            time_limit: self.time_limit_s,
+            tol_gap_abs: self.qp_tol,
+            tol_gap_rel: self.qp_tol,
+            tol_feas: self.qp_tol,
+            ..Default::default()
+        }
+    }
+}
+
+/// The outcome of a solve (not an error: every outcome is reported this way).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolveStatus {
+    /// Converged to the stated tolerance.
+    Solved,
+    /// The SQP (or a QP) hit its iteration limit; the plan is the last feasible iterate.
+    MaxIterations,
+    /// The problem (a QP of it) is infeasible.
+    Infeasible,
+    /// The wall-clock limit was reached.
+    TimeLimit,
+    /// The QP solver or the line search failed numerically.
+    NumericalError,
+}
+
+impl SolveStatus {
+    /// The status as a lower-case word (`"solved"`, `"max_iterations"`, `"infeasible"`,
+    /// `"time_limit"`, `"numerical_error"`), as the Python bindings report it.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            SolveStatus::Solved => "solved",
+            SolveStatus::MaxIterations => "max_iterations",
+            SolveStatus::Infeasible => "infeasible",
+            SolveStatus::TimeLimit => "time_limit",
+            SolveStatus::NumericalError => "numerical_error",
+        }
+    }
+}
+
+/// The one table from clarabel's statuses to [`SolveStatus`].
+pub fn map_clarabel_status(status: ClarabelStatus) -> SolveStatus {
+    match status {
+        ClarabelStatus::Solved | ClarabelStatus::AlmostSolved => SolveStatus::Solved,
+        ClarabelStatus::PrimalInfeasible
+        | ClarabelStatus::DualInfeasible
+        | ClarabelStatus::AlmostPrimalInfeasible
+        | ClarabelStatus::AlmostDualInfeasible => SolveStatus::Infeasible,
+        ClarabelStatus::MaxIterations => SolveStatus::MaxIterations,
+        ClarabelStatus::MaxTime => SolveStatus::TimeLimit,
+        ClarabelStatus::NumericalError
+        | ClarabelStatus::InsufficientProgress
+        | ClarabelStatus::Unsolved
+        | ClarabelStatus::CallbackTerminated => SolveStatus::NumericalError,
+    }
+}
+
+/// The result of one [`MpcSolver::solve`].
+#[derive(Clone, Debug)]
+pub struct MpcSolution {
+    /// The outcome.
+    pub status: SolveStatus,
+    /// Planned inputs, `N × m` (rows = stages).
+    pub u: DMatrix<f64>,
+    /// Planned states, `(N+1) × n` (`x_0 = x̂ … x_N`).
+    pub x: DMatrix<f64>,
+    /// Planned outputs `y_j = C x_j + D u_j`, `N × l`.
+    pub y: DMatrix<f64>,
+    /// The controller's own objective at the solution: stage costs + `V_O` (+ `ρ Σ s` when soft).
+    pub cost: f64,
+    /// SQP iterations (1 for Tracking).
+    pub iterations: usize,
+    /// Total interior-point iterations.
+    pub qp_iterations: usize,
+    /// Wall clock of `solve()` in seconds.
+    pub solve_time_s: f64,
+    /// Worst violation of the hard constraints (dynamics, outputs, terminal) by the returned plan, ≥ 0.
+    pub max_violation: f64,
+    /// `Σ s` when soft (0 otherwise).
+    pub soft_slack: f64,
+}
+
+/// The economic steady-state target.
+#[derive(Clone, Debug)]
+pub struct TargetSolution {
+    /// The outcome.
+    pub status: SolveStatus,
+    /// `x*_s` (n).
+    pub x: DVector<f64>,
+    /// `u*_s` (m).
+    pub u: DVector<f64>,
+    /// `l(x*_s, u*_s, p)`.
+    pub cost: f64,
+    /// SQP iterations.
+    pub iterations: usize,
+}
+
+// ------------------------------------------------------------------------------------------------
+// The generic engine: one clarabel problem, affine stage arguments, Gauss–Newton assembly.
+
+/// `ζ = Σ coef · v[globals[pos]] + konst`, component by component.
+#[derive(Clone, Debug)]
+struct StageMap {
+    globals: Vec<usize>,
+    terms: Vec<Vec<(usize, f64)>>,
+    konst: Vec<f64>,
+    /// Upper pairs (a ≤ b in local positions, packed b(b+1)/2 + a) → index into P's values.
+    pair_idx: Vec<usize>,
+}
+
+impl StageMap {
+    /// Build from `(component, global, coef)` triples, merging repeated variables.
+    fn new(nz: usize, raw: &[(usize, usize, f64)]) -> Self {
+        let mut globals: Vec<usize> = raw.iter().map(|t| t.1).collect();
+        globals.sort_unstable();
+        globals.dedup();
+        let mut terms = vec![Vec::<(usize, f64)>::new(); nz];
+        for &(k, g, coef) in raw {
+            let pos = globals.partition_point(|&x| x < g);
+            match terms[k].iter_mut().find(|t| t.0 == pos) {
+                Some(t) => t.1 += coef,
+                None => terms[k].push((pos, coef)),
+            }
+        }
+        for t in terms.iter_mut() {
+            t.retain(|x| x.1 != 0.0);
+        }
+        Self {
+            globals,
+            terms,
+            konst: vec![0.0; nz],
+            pair_idx: Vec::new(),
+        }
+    }
+
+    fn zeta(&self, v: &[f64], out: &mut [f64]) {
+        for (k, o) in out.iter_mut().enumerate() {
+            let mut s = self.konst[k];
+            for &(pos, coef) in &self.terms[k] {
+                s += coef * v[self.globals[pos]];
+            }
+            *o = s;
+        }
+    }
+
+    /// `out[pos] = Σ_k g[k] ∂ζ_k/∂v[globals[pos]]`.
+    fn pull_back(&self, g: &[f64], out: &mut [f64]) {
+        out[..self.globals.len()].iter_mut().for_each(|x| *x = 0.0);
+        for (k, terms) in self.terms.iter().enumerate() {
+            for &(pos, coef) in terms {
+                out[pos] += coef * g[k];
+            }
+        }
+    }
+}
+
+/// Upper-triangular CSC pattern builder with a (row, col) → value-index lookup.
+struct Pattern {
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+}
+
+impl Pattern {
+    fn new(nv: usize, mut entries: Vec<(usize, usize)>) -> Self {
+        for e in entries.iter_mut() {
+            if e.0 > e.1 {
+                *e = (e.1, e.0);
+            }
+        }
+        entries.sort_unstable_by_key(|&(r, c)| (c, r));
+        entries.dedup();
+        let mut colptr = vec![0; nv + 1];
+        for &(_, c) in &entries {
+            colptr[c + 1] += 1;
+        }
+        for c in 0..nv {
+            colptr[c + 1] += colptr[c];
+        }
+        Self {
+            colptr,
+            rowval: entries.iter().map(|e| e.0).collect(),
+        }
+    }
+
+    fn index(&self, r: usize, c: usize) -> usize {
+        let (r, c) = if r > c { (c, r) } else { (r, c) };
+        let col = &self.rowval[self.colptr[c]..self.colptr[c + 1]];
+        // every queried entry was inserted when the pattern was built
+        self.colptr[c] + col.partition_point(|&x| x < r)
+    }
+}
+
+/// Triplet list for the constraint matrix.
+#[derive(Default)]
+struct Triplets {
+    i: Vec<usize>,
+    j: Vec<usize>,
+    v: Vec<f64>,
+}
+
+impl Triplets {
+    fn push(&mut self, i: usize, j: usize, v: f64) {
+        if v != 0.0 {
+            self.i.push(i);
+            self.j.push(j);
+            self.v.push(v);
+        }
+    }
+    /// Add the block `scale · M` at (row0, col0).
+    fn block(&mut self, row0: usize, col0: usize, m: &DMatrix<f64>, scale: f64) {
+        for c in 0..m.ncols() {
+            for r in 0..m.nrows() {
+                self.push(row0 + r, col0 + c, scale * m[(r, c)]);
+            }
+        }
+    }
+}
+
+/// `P += scale · Mᵀ H M` (upper entries) for a stage map `M = ∂ζ/∂v_local`.
+fn add_local(p_nz: &mut [f64], st: &StageMap, h: &DMatrix<f64>, scale: f64) {
+    let nz = st.konst.len();
+    for k1 in 0..nz {
+        for k2 in 0..nz {
+            let hk = h[(k1, k2)];
+            if hk == 0.0 {
+                continue;
+            }
+            for &(pa, ca) in &st.terms[k1] {
+                for &(pb, cb) in &st.terms[k2] {
+                    if pa <= pb {
+                        p_nz[st.pair_idx[pb * (pb + 1) / 2 + pa]] += scale * hk * ca * cb;
+                    }
+                }
+            }
+        }
+    }
+}
+
+struct SqpOutcome {
+    status: SolveStatus,
+    iterations: usize,
+    qp_iterations: usize,
+}
+
+/// One clarabel problem with Gauss–Newton (or fixed quadratic) stage costs.
+struct Engine {
+    nv: usize,
+    stages: Vec<StageMap>,
+    econ: Option<ResidualCost>,
+    /// Fixed quadratic stage weight (Tracking): ℓ(ζ) = ζᵀWζ.
+    track_w: Option<DMatrix<f64>>,
+    lin: Vec<f64>,
+    p_colptr: Vec<usize>,
+    p_rowval: Vec<usize>,
+    p_nz: Vec<f64>,
+    p_const: Vec<f64>,
+    diag_idx: Vec<usize>,
+    mu: f64,
+    a_colptr: Vec<usize>,
+    a_rowval: Vec<usize>,
+    a_nz: Vec<f64>,
+    n_eq: usize,
+    b: Vec<f64>,
+    solver: DefaultSolver<f64>,
+    // scratch
+    q: Vec<f64>,
+    grad: Vec<f64>,
+    v: Vec<f64>,
+    w: Vec<f64>,
+    trial: Vec<f64>,
+    zeta: Vec<f64>,
+    gz: Vec<f64>,
+    gloc: Vec<f64>,
+    hz: DMatrix<f64>,
+}
+
+impl Engine {
+    /// Build the clarabel problem. `stages`' pair indices are filled here.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        nv: usize,
+        mut stages: Vec<StageMap>,
+        econ: Option<ResidualCost>,
+        track_w: Option<DMatrix<f64>>,
+        lin: Vec<f64>,
+        trip: Triplets,
+        n_eq: usize,
+        n_ineq: usize,
+        settings: &SqpSettings,
+    ) -> Result<Self> {
+        let mut entries: Vec<(usize, usize)> = (0..nv).map(|i| (i, i)).collect();
+        for st in &stages {
+            for (b, &gb) in st.globals.iter().enumerate() {
+                for &ga in &st.globals[..=b] {
+                    entries.push((ga, gb));
+                }
+            }
+        }
+        let pat = Pattern::new(nv, entries);
+        for st in stages.iter_mut() {
+            let g = st.globals.len();
+            let mut idx = Vec::with_capacity(g * (g + 1) / 2);
+            for b in 0..g {
+                for a in 0..=b {
+                    idx.push(pat.index(st.globals[a], st.globals[b]));
+                }
+            }
+            st.pair_idx = idx;
+        }
+        let diag_idx: Vec<usize> = (0..nv).map(|i| pat.index(i, i)).collect();
+        let nnz = pat.rowval.len();
+        let nzmax = stages.iter().map(|s| s.konst.len()).max().unwrap_or(0);
+        let gmax = stages.iter().map(|s| s.globals.len()).max().unwrap_or(0);
+        let m = n_eq + n_ineq;
+        let a = CscMatrix::new_from_triplets(m, nv, trip.i, trip.j, trip.v);
+        let mut eng = Self {
+            nv,
+            stages,
+            econ,
+            track_w,
+            lin,
+            p_colptr: pat.colptr.clone(),
+            p_rowval: pat.rowval.clone(),
+            p_nz: vec![0.0; nnz],
+            p_const: vec![0.0; nnz],
+            diag_idx,
+            mu: GN_REGULARISATION,
+            a_colptr: a.colptr.clone(),
+            a_rowval: a.rowval.clone(),
+            a_nz: a.nzval.clone(),
+            n_eq,
+            b: vec![0.0; m],
+            // placeholder, replaced below once P's initial values are known
+            solver: Self::dummy_solver(settings)?,
+            q: vec![0.0; nv],
+            grad: vec![0.0; nv],
+            v: vec![0.0; nv],
+            w: vec![0.0; nv],
+            trial: vec![0.0; nv],
+            zeta: vec![0.0; nzmax],
+            gz: vec![0.0; nzmax],
+            gloc: vec![0.0; gmax],
+            hz: DMatrix::zeros(nzmax, nzmax),
+        };
+        // constant P (Tracking: 2 Mᵀ W M per stage) and the initial values used for equilibration
+        if let Some(w) = eng.track_w.clone() {
+            for s in 0..eng.stages.len() {
+                eng.add_quadratic_stage(s, &w);
+            }
+            eng.p_const.copy_from_slice(&eng.p_nz);
+        } else {
+            let v0 = vec![0.0; nv];
+            let p0 = vec![0.0; eng.econ.as_ref().map_or(0, |c| c.n_params())];
+            eng.assemble_gn(&v0, &p0);
+        }
+        let p = CscMatrix::new(nv, nv, pat.colptr, pat.rowval, eng.p_nz.clone());
+        let cones = [
+            SupportedConeT::ZeroConeT(n_eq),
+            SupportedConeT::NonnegativeConeT(n_ineq),
+        ];
+        let cones: Vec<_> = cones
+            .into_iter()
+            .filter(|c| match c {
+                SupportedConeT::ZeroConeT(k) | SupportedConeT::NonnegativeConeT(k) => *k > 0,
+                _ => true,
+            })
+            .collect();
+        eng.solver = DefaultSolver::new(&p, &eng.q, &a, &eng.b, &cones, settings.clarabel())
+            .map_err(|e| Error::Solver {
+                context: "building the horizon QP".into(),
+                status: e.to_string(),
+            })?;
+        Ok(eng)
+    }
+
+    fn dummy_solver(settings: &SqpSettings) -> Result<DefaultSolver<f64>> {
+        let p = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+        let a = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+        DefaultSolver::new(
+            &p,
+            &[0.0],
+            &a,
+            &[1.0],
+            &[SupportedConeT::NonnegativeConeT(1)],
+            settings.clarabel(),
+        )
+        .map_err(|e| Error::Solver {
+            context: "building the horizon QP".into(),
+            status: e.to_string(),
+        })
+    }
+
+    fn update_settings(&mut self, settings: &SqpSettings) {
+        // only tolerances and limits change: always an allowed update
+        let _ = self.solver.update_settings(settings.clarabel());
+    }
+
+    /// P += 2 Mᵀ W M for stage s (M = ∂ζ/∂v_local).
+    fn add_quadratic_stage(&mut self, s: usize, w: &DMatrix<f64>) {
+        add_local(&mut self.p_nz, &self.stages[s], w, 2.0);
+    }
+
+    /// ζ_sᵀ W ζ_s summed, and the gradient of that into `grad` (Tracking), at `v`.
+    fn tracking_value(&mut self, v: &[f64]) -> f64 {
+        let Some(w) = self.track_w.as_ref() else {
+            return 0.0;
+        };
+        let mut total = 0.0;
+        for st in &self.stages {
+            let nz = st.konst.len();
+            st.zeta(v, &mut self.zeta[..nz]);
+            for k1 in 0..nz {
+                for k2 in 0..nz {
+                    total += self.zeta[k1] * w[(k1, k2)] * self.zeta[k2];
+                }
+            }
+        }
+        total
+    }
+
+    /// Σ_s ℓ(ζ_s(v), p) + lin·v.
+    fn objective(&mut self, v: &[f64], p: &[f64]) -> f64 {
+        let mut f: f64 = self.lin.iter().zip(v).map(|(a, b)| a * b).sum();
+        if let Some(cost) = self.econ.as_ref() {
+            for st in &self.stages {
+                let nz = st.konst.len();
+                st.zeta(v, &mut self.zeta[..nz]);
+                f += cost.value_slice(&self.zeta[..nz], p);
+            }
+        } else {
+            f += self.tracking_value(v);
+        }
+        f
+    }
+
+    /// Economic part only (no linear slack terms).
+    fn stage_cost_value(&mut self, v: &[f64], p: &[f64]) -> f64 {
+        let lin: f64 = self.lin.iter().zip(v).map(|(a, b)| a * b).sum();
+        self.objective(v, p) - lin
+    }
+
+    /// P values = p_const + μ I + the convexified Hessian at v; grad = ∇f(v).
+    ///
+    /// Per stage, in ζ-space: `H = 2 Σ_i w_i (∇r_i ∇r_iᵀ + 2 r_i Q_i)` (the exact Hessian of
+    /// `ℓ`), projected onto the PSD cone by clipping negative eigenvalues. With affine residuals
+    /// this is exactly Gauss–Newton; for products of affine outputs it keeps the positive
+    /// curvature of `r_i Q_i`, which plain Gauss–Newton drops (and without which the iteration
+    /// crawls along the curved level sets of `ω_e τ_eng`).
+    fn assemble_gn(&mut self, v: &[f64], p: &[f64]) {
+        self.p_nz.copy_from_slice(&self.p_const);
+        for &d in &self.diag_idx {
+            self.p_nz[d] += self.mu;
+        }
+        self.grad.copy_from_slice(&self.lin);
+        let Some(cost) = self.econ.as_ref() else {
+            return;
+        };
+        let curved = cost
+            .residual_terms()
+            .iter()
+            .any(|r| r.q_mat().iter().any(|x| *x != 0.0));
+        for st in &self.stages {
+            let nz = st.konst.len();
+            st.zeta(v, &mut self.zeta[..nz]);
+            self.hz.fill(0.0);
+            for r in cost.residual_terms() {
+                let w = r.weight();
+                if w == 0.0 {
+                    continue;
+                }
+                let ri = r.eval_slice(&self.zeta[..nz], p);
+                r.gradient_into(&self.zeta[..nz], &mut self.gz[..nz]);
+                st.pull_back(&self.gz[..nz], &mut self.gloc);
+                for (pos, &gl) in st.globals.iter().enumerate() {
+                    self.grad[gl] += 2.0 * w * ri * self.gloc[pos];
+                }
+                let qm = r.q_mat();
+                for k2 in 0..nz {
+                    for k1 in 0..nz {
+                        self.hz[(k1, k2)] +=
+                            2.0 * w * (self.gz[k1] * self.gz[k2] + 2.0 * ri * qm[(k1, k2)]);
+                    }
+                }
+            }
+            if curved {
+                let eig = self.hz.clone().symmetric_eigen();
+                if eig.eigenvalues.iter().any(|&l| l < 0.0) {
+                    let mut lam = eig.eigenvalues.clone();
+                    lam.iter_mut().for_each(|l| *l = l.max(0.0));
+                    self.hz = &eig.eigenvectors
+                        * DMatrix::from_diagonal(&lam)
+                        * eig.eigenvectors.transpose();
+                }
+            }
+            add_local(&mut self.p_nz, st, &self.hz, 1.0);
+        }
+    }
+
+    /// out = P v (P symmetric, stored upper).
+    fn p_times(&self, v: &[f64], out: &mut [f64]) {
+        out.iter_mut().for_each(|x| *x = 0.0);
+        for c in 0..self.nv {
+            for k in self.p_colptr[c]..self.p_colptr[c + 1] {
+                let r = self.p_rowval[k];
+                let val = self.p_nz[k];
+                out[r] += val * v[c];
+                if r != c {
+                    out[c] += val * v[r];
+                }
+            }
+        }
+    }
+
+    /// Worst violation of `A v + s = b, s ∈ cones`.
+    fn violation(&self, v: &[f64], av: &mut [f64]) -> f64 {
+        av.iter_mut().for_each(|x| *x = 0.0);
+        for c in 0..self.nv {
+            for k in self.a_colptr[c]..self.a_colptr[c + 1] {
+                av[self.a_rowval[k]] += self.a_nz[k] * v[c];
+            }
+        }
+        let mut worst: f64 = 0.0;
+        for (i, (ai, bi)) in av.iter().zip(&self.b).enumerate() {
+            let r = ai - bi;
+            worst = worst.max(if i < self.n_eq { r.abs() } else { r.max(0.0) });
+        }
+        worst
+    }
+
+    /// Solve the QP with the current P values (`p_nz`) and `q`. The solution lands in `w`.
+    fn solve_qp(&mut self, update_p: bool) -> (SolveStatus, usize) {
+        if update_p && self.solver.update_P(&self.p_nz).is_err() {
+            return (SolveStatus::NumericalError, 0);
+        }
+        if self.solver.update_q(&self.q).is_err() || self.solver.update_b(&self.b).is_err() {
+            return (SolveStatus::NumericalError, 0);
+        }
+        self.solver.solve();
+        let sol = &self.solver.solution;
+        let status = map_clarabel_status(sol.status);
+        if status == SolveStatus::Solved {
+            self.w.copy_from_slice(&sol.x);
+            if self.w.iter().any(|x| !x.is_finite()) {
+                return (SolveStatus::NumericalError, sol.iterations as usize);
+            }
+        }
+        (status, sol.iterations as usize)
+    }
+
+    /// The pure QP (fixed P): q = lin + Σ_s 2 Mᵀ W konst_s. Result in `v`.
+    fn solve_fixed_qp(&mut self) -> SqpOutcome {
+        self.q.copy_from_slice(&self.lin);
+        if let Some(w) = self.track_w.as_ref() {
+            for st in &self.stages {
+                let nz = st.konst.len();
+                // gz = 2 W konst
+                for k1 in 0..nz {
+                    let mut s = 0.0;
+                    for k2 in 0..nz {
+                        s += w[(k1, k2)] * st.konst[k2];
+                    }
+                    self.gz[k1] = 2.0 * s;
+                }
+                st.pull_back(&self.gz[..nz], &mut self.gloc);
+                for (pos, &g) in st.globals.iter().enumerate() {
+                    self.q[g] += self.gloc[pos];
+                }
+            }
+        }
+        let (status, qp_it) = self.solve_qp(false);
+        if status == SolveStatus::Solved {
+            self.v.copy_from_slice(&self.w);
+        }
+        SqpOutcome {
+            status,
+            iterations: 1,
+            qp_iterations: qp_it,
+        }
+    }
+
+    /// Gauss–Newton SQP from `self.v`. On return `self.v` is the last accepted iterate.
+    fn sqp(
+        &mut self,
+        p: &[f64],
+        settings: &SqpSettings,
+        start_feasible: bool,
+        clock: &Instant,
+    ) -> SqpOutcome {
+        let mut qp_total = 0usize;
+        let mut feasible = start_feasible;
+        let v0 = std::mem::take(&mut self.v);
+        let mut f = self.objective(&v0, p);
+        self.v = v0;
+        for it in 1..=settings.max_iter {
+            let v = std::mem::take(&mut self.v);
+            self.assemble_gn(&v, p);
+            // q = ∇f − P v
+            let mut pv = std::mem::take(&mut self.trial);
+            self.p_times(&v, &mut pv);
+            for i in 0..self.nv {
+                self.q[i] = self.grad[i] - pv[i];
+            }
+            self.trial = pv;
+            self.v = v;
+            let (status, qp_it) = self.solve_qp(true);
+            qp_total += qp_it;
+            if status != SolveStatus::Solved {
+                // a failure after a feasible iterate keeps that iterate (status says why)
+                return SqpOutcome {
+                    status,
+                    iterations: it,
+                    qp_iterations: qp_total,
+                };
+            }
+            // d = w − v; directional derivative ∇fᵀd
+            let mut dnorm: f64 = 0.0;
+            let mut vnorm: f64 = 0.0;
+            let mut slope = 0.0;
+            for i in 0..self.nv {
+                let d = self.w[i] - self.v[i];
+                dnorm = dnorm.max(d.abs());
+                vnorm = vnorm.max(self.v[i].abs());
+                slope += self.grad[i] * d;
+            }
+            let f_old = f;
+            if !feasible {
+                std::mem::swap(&mut self.v, &mut self.w);
+                let v = std::mem::take(&mut self.v);
+                f = self.objective(&v, p);
+                self.v = v;
+                feasible = true;
+                if it == settings.max_iter {
+                    return SqpOutcome {
+                        status: SolveStatus::MaxIterations,
+                        iterations: it,
+                        qp_iterations: qp_total,
+                    };
+                }
+                continue;
+            }
+            // Armijo backtracking on the true objective
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            let mut trial = std::mem::take(&mut self.trial);
+            let mut f_new = f;
+            for _ in 0..30 {
+                for i in 0..self.nv {
+                    trial[i] = self.v[i] + alpha * (self.w[i] - self.v[i]);
+                }
+                f_new = self.objective(&trial, p);
+                if f_new <= f + 1e-4 * alpha * slope {
+                    accepted = true;
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            let small_step = dnorm <= settings.tol * (1.0 + vnorm);
+            if std::env::var_os("REMPC_DEBUG").is_some() {
+                eprintln!("it {it} f {f:.12e} f_new {f_new:.12e} alpha {alpha} dnorm {dnorm:.3e} vnorm {vnorm:.3e} slope {slope:.3e} qp {qp_it}");
+            }
+            if !accepted {
+                self.trial = trial;
+                // no decrease possible: converged to QP accuracy, or stuck
+                let status = if dnorm <= settings.tol.sqrt() * (1.0 + vnorm)
+                    || -slope <= settings.tol * (1.0 + f.abs())
+                {
+                    SolveStatus::Solved
+                } else {
+                    SolveStatus::NumericalError
+                };
+                return SqpOutcome {
+                    status,
+                    iterations: it,
+                    qp_iterations: qp_total,
+                };
+            }
+            std::mem::swap(&mut self.v, &mut trial);
+            self.trial = trial;
+            f = f_new;
+            let small_decrease = (f_old - f) <= settings.tol * (1.0 + f_old.abs());
+            // the predicted decrease −∇fᵀd measures stationarity where a flat direction of ℓ
+            // (a cost blind to some variable) leaves the step itself at QP-noise level
+            let stationary = -slope <= settings.tol * (1.0 + f_old.abs());
+            if (small_step || stationary) && small_decrease {
+                return SqpOutcome {
+                    status: SolveStatus::Solved,
+                    iterations: it,
+                    qp_iterations: qp_total,
+                };
+            }
+            if clock.elapsed().as_secs_f64() > settings.time_limit_s {
+                return SqpOutcome {
+                    status: SolveStatus::TimeLimit,
+                    iterations: it,
+                    qp_iterations: qp_total,
+                };
+            }
+        }
+        SqpOutcome {
+            status: SolveStatus::MaxIterations,
+            iterations: settings.max_iter,
+            qp_iterations: qp_total,
+        }
+    }
+}
+
+// ------------------------------------------------------------------------------------------------
+// Validation helpers
+
+fn check_shape(what: &str, m: &DMatrix<f64>, r: usize, c: usize) -> Result<()> {
+    if m.nrows() != r || m.ncols() != c {
+        return Err(Error::dim(
+            what,
+            format!("({r}, {c})"),
+            format!("({}, {})", m.nrows(), m.ncols()),
+        ));
+    }
+    check_finite_mat(what, m)
+}
+
+fn check_vec(what: &str, v: &DVector<f64>, n: usize) -> Result<()> {
+    if v.len() != n {
+        return Err(Error::dim(what, format!("length {n}"), v.len().to_string()));
+    }
+    check_finite(what, v.as_slice())
+}
+
+fn check_psd(what: &str, m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    let sym = (m + m.transpose()) * 0.5;
+    let scale = sym.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    let eig = sym.clone().symmetric_eigenvalues();
+    if eig.iter().any(|&e| e < -1e-12 * (1.0 + scale)) {
+        return Err(Error::invalid(what, "must be positive semidefinite"));
+    }
+    Ok(sym)
+}
+
+// ------------------------------------------------------------------------------------------------
+// MpcSolver
+
+/// Variable layout of the horizon problem.
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    n: usize,
+    m: usize,
+    horizon: usize,
+    k1: usize,
+    k2: usize,
+    n_soft: usize,
+}
+
+impl Layout {
+    fn u(&self, j: usize) -> usize {
+        j * (self.m + self.n)
+    }
+    /// x_j for j ≥ 1.
+    fn x(&self, j: usize) -> usize {
+        (j - 1) * (self.m + self.n) + self.m
+    }
+    fn n_plan(&self) -> usize {
+        self.horizon * (self.m + self.n)
+    }
+    fn tx(&self) -> usize {
+        self.n_plan()
+    }
+    fn tu(&self) -> usize {
+        self.n_plan() + self.k1
+    }
+    fn s(&self) -> usize {
+        self.n_plan() + self.k1 + self.k2
+    }
+    fn nv(&self) -> usize {
+        self.s() + self.n_soft
+    }
+}
+
+/// Row offsets of the constraint blocks.
+#[derive(Clone, Copy, Debug)]
+struct Rows {
+    term_eq: usize,
+    stage: usize,
+    steady: usize,
+    offset: usize,
+}
+
+/// The horizon problem of every controller, built once and solved each step.
+pub struct MpcSolver {
+    spec: MpcSpec,
+    settings: SqpSettings,
+    lay: Layout,
+    lay_soft: Layout,
+    rows: Rows,
+    rows_soft: Rows,
+    hard: Engine,
+    soft: Engine,
+    hc: DMatrix<f64>,
+    stage_off: DMatrix<f64>,
+    steady_off: DVector<f64>,
+    offsets_set: bool,
+    /// Previous plan `[u_0, x_1, …, u_{N−1}, x_N]` for the warm start.
+    prev: Option<Vec<f64>>,
+    scratch_rows: Vec<f64>,
+}
+
+impl MpcSolver {
+    /// Validate the spec and build the sparse problem (hard and soft variants) once.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] / [`Error::NonFinite`] for malformed matrices;
+    /// [`Error::InvalidArgument`] for `N = 0`, a missing or mis-sized economic cost, a
+    /// non-PSD `Q`/`R`, a non-positive soft penalty or bad settings; [`Error::Solver`] if
+    /// clarabel rejects the problem.
+    pub fn new(spec: MpcSpec, settings: SqpSettings) -> Result<Self> {
+        settings.validate()?;
+        let n = spec.a.nrows();
+        let m = spec.b.ncols();
+        let l = spec.c.nrows();
+        let nf = spec.normals.nrows();
+        if n == 0 || m == 0 {
+            return Err(Error::invalid(
+                "A, B",
+                "need at least one state and one input",
+            ));
+        }
+        check_shape("A", &spec.a, n, n)?;
+        check_shape("B", &spec.b, n, m)?;
+        check_shape("C", &spec.c, l, n)?;
+        check_shape("D", &spec.d, l, m)?;
+        check_shape("normals", &spec.normals, nf, l)?;
+        if spec.horizon == 0 {
+            return Err(Error::invalid("horizon", "N must be ≥ 1"));
+        }
+        if !(spec.soft_penalty.is_finite() && spec.soft_penalty > 0.0) {
+            return Err(Error::invalid(
+                "soft_penalty",
+                format!("must be finite and > 0, got {}", spec.soft_penalty),
+            ));
+        }
+        let (k1, k2) = match &spec.offset_cost {
+            Some(oc) => {
+                check_shape("QV", &oc.qv, oc.qv.nrows(), n)?;
+                check_shape("RV", &oc.rv, oc.rv.nrows(), m)?;
+                (oc.qv.nrows(), oc.rv.nrows())
+            }
+            None => (0, 0),
+        };
+        let mut spec = spec;
+        match &mut spec.stage_cost {
+            StageCost::Economic | StageCost::EconomicShifted => match &spec.economic {
+                None => {
+                    return Err(Error::invalid(
+                        "economic",
+                        "an economic stage cost needs a ResidualCost",
+                    ))
+                }
+                Some(c) if c.dim() != n + m => {
+                    return Err(Error::dim(
+                        "economic",
+                        format!("dimension n + m = {}", n + m),
+                        c.dim().to_string(),
+                    ))
+                }
+                Some(_) => {}
+            },
+            StageCost::Tracking { q, r } => {
+                check_shape("Q", q, n, n)?;
+                check_shape("R", r, m, m)?;
+                *q = check_psd("Q", q)?;
+                *r = check_psd("R", r)?;
+            }
+        }
+        let horizon = spec.horizon;
+        let steady = spec.terminal == Terminal::SteadyState;
+        let lay = Layout {
+            n,
+            m,
+            horizon,
+            k1,
+            k2,
+            n_soft: 0,
+        };
+        let lay_soft = Layout {
+            n_soft: nf * (horizon + usize::from(steady)),
+            ..lay
+        };
+        let hc = &spec.normals * &spec.c;
+        let (hard, rows) = Self::build(&spec, &lay, &hc, &settings)?;
+        let (soft, rows_soft) = Self::build(&spec, &lay_soft, &hc, &settings)?;
+        Ok(Self {
+            stage_off: DMatrix::zeros(horizon, nf),
+            steady_off: DVector::zeros(nf),
+            offsets_set: nf == 0,
+            spec,
+            settings,
+            lay,
+            lay_soft,
+            rows,
+            rows_soft,
+            hard,
+            soft,
+            hc,
+            prev: None,
+            scratch_rows: vec![0.0; l.max(1)],
+        })
+    }
+
+    fn build(
+        spec: &MpcSpec,
+        lay: &Layout,
+        hc: &DMatrix<f64>,
+        settings: &SqpSettings,
+    ) -> Result<(Engine, Rows)> {
+        let (n, m, nn) = (lay.n, lay.m, lay.horizon);
+        let nf = spec.normals.nrows();
+        let hd = &spec.normals * &spec.d;
+        let steady = spec.terminal == Terminal::SteadyState;
+        let soft = lay.n_soft > 0;
+        let eye = DMatrix::<f64>::identity(n, n);
+        let mut t = Triplets::default();
+        // equalities: dynamics
+        for j in 0..nn {
+            let r0 = j * n;
+            t.block(r0, lay.x(j + 1), &eye, 1.0);
+            t.block(r0, lay.u(j), &spec.b, -1.0);
+            if j > 0 {
+                t.block(r0, lay.x(j), &spec.a, -1.0);
+            }
+        }
+        let term_eq = nn * n;
+        let n_eq = match spec.terminal {
+            Terminal::Free => term_eq,
+            Terminal::SteadyState => {
+                t.block(term_eq, lay.x(nn), &(&spec.a - &eye), 1.0);
+                t.block(term_eq, lay.u(nn - 1), &spec.b, 1.0);
+                term_eq + n
+            }
+            Terminal::Fixed => {
+                t.block(term_eq, lay.x(nn), &eye, 1.0);
+                term_eq + n
+            }
+        };
+        // inequalities: stage outputs
+        let stage = n_eq;
+        for j in 0..nn {
+            let r0 = stage + j * nf;
+            t.block(r0, lay.u(j), &hd, 1.0);
+            if j > 0 {
+                t.block(r0, lay.x(j), hc, 1.0);
+            }
+            if soft {
+                for i in 0..nf {
+                    t.push(r0 + i, lay.s() + j * nf + i, -1.0);
+                }
+            }
+        }
+        let steady_row = stage + nn * nf;
+        let offset = if steady {
+            t.block(steady_row, lay.x(nn), hc, 1.0);
+            t.block(steady_row, lay.u(nn - 1), &hd, 1.0);
+            if soft {
+                for i in 0..nf {
+                    t.push(steady_row + i, lay.s() + nn * nf + i, -1.0);
+                }
+            }
+            steady_row + nf
+        } else {
+            steady_row
+        };
+        let mut lin = vec![0.0; lay.nv()];
+        if let Some(oc) = &spec.offset_cost {
+            let (k1, k2) = (lay.k1, lay.k2);
+            t.block(offset, lay.x(nn), &oc.qv, 1.0);
+            t.block(offset + k1, lay.x(nn), &oc.qv, -1.0);
+            t.block(offset + 2 * k1, lay.u(nn - 1), &oc.rv, 1.0);
+            t.block(offset + 2 * k1 + k2, lay.u(nn - 1), &oc.rv, -1.0);
+            for i in 0..k1 {
+                t.push(offset + i, lay.tx() + i, -1.0);
+                t.push(offset + k1 + i, lay.tx() + i, -1.0);
+                lin[lay.tx() + i] = 1.0;
+            }
+            for i in 0..k2 {
+                t.push(offset + 2 * k1 + i, lay.tu() + i, -1.0);
+                t.push(offset + 2 * k1 + k2 + i, lay.tu() + i, -1.0);
+                lin[lay.tu() + i] = 1.0;
+            }
+        }
+        let soft_row = offset + 2 * (lay.k1 + lay.k2);
+        for i in 0..lay.n_soft {
+            t.push(soft_row + i, lay.s() + i, -1.0);
+            lin[lay.s() + i] = spec.soft_penalty;
+        }
+        let n_ineq = soft_row + lay.n_soft - n_eq;
+        let rows = Rows {
+            term_eq,
+            stage,
+            steady: steady_row,
+            offset,
+        };
+
+        // stage maps
+        let nz = n + m;
+        let with_za = !matches!(spec.stage_cost, StageCost::Economic);
+        let mut stages = Vec::with_capacity(nn);
+        for j in 0..nn {
+            let mut raw = Vec::new();
+            for k in 0..n {
+                if j > 0 {
+                    raw.push((k, lay.x(j) + k, 1.0));
+                }
+                if with_za {
+                    raw.push((k, lay.x(nn) + k, -1.0));
+                }
+            }
+            for k in 0..m {
+                raw.push((n + k, lay.u(j) + k, 1.0));
+                if with_za {
+                    raw.push((n + k, lay.u(nn - 1) + k, -1.0));
+                }
+            }
+            stages.push(StageMap::new(nz, &raw));
+        }
+        let (econ, track_w) = match &spec.stage_cost {
+            StageCost::Tracking { q, r } => {
+                let mut w = DMatrix::zeros(nz, nz);
+                w.view_mut((0, 0), (n, n)).copy_from(q);
+                w.view_mut((n, n), (m, m)).copy_from(r);
+                (None, Some(w))
+            }
+            _ => (spec.economic.clone(), None),
+        };
+        let eng = Engine::new(
+            lay.nv(),
+            stages,
+            econ,
+            track_w,
+            lin,
+            t,
+            n_eq,
+            n_ineq,
+            settings,
+        )?;
+        Ok((eng, rows))
+    }
+
+    /// Set the tightened output offsets: `stage` (N × nf) for `Y_0 … Y_{N−1}`, `steady` (nf) for `Y^s`.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for wrong shapes, [`Error::NonFinite`] for NaN/∞ entries.
+    pub fn set_offsets(&mut self, stage: &DMatrix<f64>, steady: &DVector<f64>) -> Result<()> {
+        let nf = self.spec.normals.nrows();
+        check_shape("stage_offsets", stage, self.spec.horizon, nf)?;
+        check_vec("steady_offsets", steady, nf)?;
+        self.stage_off.copy_from(stage);
+        self.steady_off.copy_from(steady);
+        self.offsets_set = true;
+        Ok(())
+    }
+
+    /// Replace the tolerances and limits (the problem structure is kept).
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for non-positive tolerances or limits.
+    pub fn set_settings(&mut self, settings: SqpSettings) -> Result<()> {
+        settings.validate()?;
+        self.settings = settings;
+        self.hard.update_settings(&settings);
+        self.soft.update_settings(&settings);
+        Ok(())
+    }
+
+    /// The current settings.
+    pub fn settings(&self) -> &SqpSettings {
+        &self.settings
+    }
+
+    /// Forget the previous solution: the next solve starts cold.
+    pub fn reset_warm_start(&mut self) {
+        self.prev = None;
+    }
+
+    /// The horizon `N`.
+    pub fn horizon(&self) -> usize {
+        self.spec.horizon
+    }
+
+    /// Solve one step. `x0` (n), `p` (n_params), targets `x*_s` (n), `u*_s` (m).
+    ///
+    /// # Errors
+    /// Only for bad dimensions / non-finite input, or offsets never set (when `nf > 0`):
+    /// every solver outcome is a [`SolveStatus`].
+    pub fn solve(
+        &mut self,
+        x0: &DVector<f64>,
+        p: &DVector<f64>,
+        x_target: &DVector<f64>,
+        u_target: &DVector<f64>,
+        soft: bool,
+    ) -> Result<MpcSolution> {
+        let clock = Instant::now();
+        let (n, m) = (self.lay.n, self.lay.m);
+        let n_params = self.spec.economic.as_ref().map_or(0, |c| c.n_params());
+        check_vec("x0", x0, n)?;
+        if self.spec.economic.is_some() {
+            check_vec("p", p, n_params)?;
+        } else {
+            // Tracking without an economic cost: p is not used
+            check_finite("p", p.as_slice())?;
+        }
+        check_vec("x_target", x_target, n)?;
+        check_vec("u_target", u_target, m)?;
+        if !self.offsets_set {
+            return Err(Error::invalid("offsets", "call set_offsets before solve"));
+        }
+        let (lay, rows) = if soft {
+            (self.lay_soft, self.rows_soft)
+        } else {
+            (self.lay, self.rows)
+        };
+        let shifted = matches!(self.spec.stage_cost, StageCost::EconomicShifted);
+        let is_tracking = matches!(self.spec.stage_cost, StageCost::Tracking { .. });
+        {
+            let spec = &self.spec;
+            let hc = &self.hc;
+            let eng = if soft { &mut self.soft } else { &mut self.hard };
+            Self::fill_b(
+                spec,
+                hc,
+                &self.stage_off,
+                &self.steady_off,
+                &lay,
+                &rows,
+                eng,
+                x0,
+                x_target,
+                u_target,
+            );
+            for (j, st) in eng.stages.iter_mut().enumerate() {
+                for k in 0..n {
+                    st.konst[k] =
+                        if j == 0 { x0[k] } else { 0.0 } + if shifted { x_target[k] } else { 0.0 };
+                }
+                for k in 0..m {
+                    st.konst[n + k] = if shifted { u_target[k] } else { 0.0 };
+                }
+            }
+            // initial point
+            let np = lay.n_plan();
+            match (&self.prev, self.settings.warm_start) {
+                (Some(prev), true) => {
+                    let sz = m + n;
+                    let nn = lay.horizon;
+                    for j in 0..nn {
+                        let src = (j + 1).min(nn - 1);
+                        eng.v[j * sz..(j + 1) * sz]
+                            .copy_from_slice(&prev[src * sz..(src + 1) * sz]);
+                    }
+                }
+                _ => {
+                    for j in 0..lay.horizon {
+                        eng.v[lay.u(j)..lay.u(j) + m].copy_from_slice(u_target.as_slice());
+                        eng.v[lay.x(j + 1)..lay.x(j + 1) + n].copy_from_slice(x_target.as_slice());
+                    }
+                }
+            }
+            eng.v[np..].iter_mut().for_each(|x| *x = 0.0);
+        }
+        let settings = self.settings;
+        let eng = if soft { &mut self.soft } else { &mut self.hard };
+        let out = if is_tracking {
+            eng.solve_fixed_qp()
+        } else {
+            eng.sqp(p.as_slice(), &settings, false, &clock)
+        };
+        let usable = matches!(
+            out.status,
+            SolveStatus::Solved | SolveStatus::MaxIterations | SolveStatus::TimeLimit
+        );
+        // extract the plan
+        let v = eng.v.clone();
+        let nn = lay.horizon;
+        let l = self.spec.c.nrows();
+        let mut u = DMatrix::zeros(nn, m);
+        let mut x = DMatrix::zeros(nn + 1, n);
+        let mut y = DMatrix::zeros(nn, l);
+        for k in 0..n {
+            x[(0, k)] = x0[k];
+        }
+        for j in 0..nn {
+            for k in 0..m {
+                u[(j, k)] = v[lay.u(j) + k];
+            }
+            for k in 0..n {
+                x[(j + 1, k)] = v[lay.x(j + 1) + k];
+            }
+        }
+        for j in 0..nn {
+            for i in 0..l {
+                let mut s = 0.0;
+                for k in 0..n {
+                    s += self.spec.c[(i, k)] * x[(j, k)];
+                }
+                for k in 0..m {
+                    s += self.spec.d[(i, k)] * u[(j, k)];
+                }
+                y[(j, i)] = s;
+            }
+        }
+        let soft_slack: f64 = if soft {
+            v[lay.s()..lay.nv()].iter().sum()
+        } else {
+            0.0
+        };
+        let p_slice = if p.len() == n_params {
+            p.as_slice()
+        } else {
+            &[]
+        };
+        let mut cost = eng.stage_cost_value(&v, p_slice);
+        if let Some(oc) = &self.spec.offset_cost {
+            let dx = x.row(nn).transpose() - x_target;
+            let du = u.row(nn - 1).transpose() - u_target;
+            cost += (&oc.qv * dx).abs().sum() + (&oc.rv * du).abs().sum();
+        }
+        if soft {
+            cost += self.spec.soft_penalty * soft_slack;
+        }
+        let max_violation = self.plan_violation(&x, &u, x_target);
+        if usable {
+            self.prev = Some(v[..lay.n_plan()].to_vec());
+        }
+        Ok(MpcSolution {
+            status: out.status,
+            u,
+            x,
+            y,
+            cost,
+            iterations: out.iterations,
+            qp_iterations: out.qp_iterations,
+            solve_time_s: clock.elapsed().as_secs_f64(),
+            max_violation,
+            soft_slack,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn fill_b(
+        spec: &MpcSpec,
+        hc: &DMatrix<f64>,
+        stage_off: &DMatrix<f64>,
+        steady_off: &DVector<f64>,
+        lay: &Layout,
+        rows: &Rows,
+        eng: &mut Engine,
+        x0: &DVector<f64>,
+        x_target: &DVector<f64>,
+        u_target: &DVector<f64>,
+    ) {
+        let (n, nn) = (lay.n, lay.horizon);
+        let nf = spec.normals.nrows();
+        let b = &mut eng.b;
+        b.iter_mut().for_each(|x| *x = 0.0);
+        for i in 0..n {
+            let mut s = 0.0;
+            for k in 0..n {
+                s += spec.a[(i, k)] * x0[k];
+            }
+            b[i] = s;
+        }
+        if spec.terminal == Terminal::Fixed {
+            b[rows.term_eq..rows.term_eq + n].copy_from_slice(x_target.as_slice());
+        }
+        for j in 0..nn {
+            for i in 0..nf {
+                let mut h = stage_off[(j, i)];
+                if j == 0 {
+                    for k in 0..n {
+                        h -= hc[(i, k)] * x0[k];
+                    }
+                }
+                b[rows.stage + j * nf + i] = h;
+            }
+        }
+        if spec.terminal == Terminal::SteadyState {
+            b[rows.steady..rows.steady + nf].copy_from_slice(steady_off.as_slice());
+        }
+        if let Some(oc) = &spec.offset_cost {
+            let (k1, k2) = (lay.k1, lay.k2);
+            for i in 0..k1 {
+                let s: f64 = (0..n).map(|k| oc.qv[(i, k)] * x_target[k]).sum();
+                b[rows.offset + i] = s;
+                b[rows.offset + k1 + i] = -s;
+            }
+            for i in 0..k2 {
+                let s: f64 = (0..lay.m).map(|k| oc.rv[(i, k)] * u_target[k]).sum();
+                b[rows.offset + 2 * k1 + i] = s;
+                b[rows.offset + 2 * k1 + k2 + i] = -s;
+            }
+        }
+    }
+
+    /// Worst violation of dynamics, output constraints and the terminal condition by a plan.
+    fn plan_violation(
+        &mut self,
+        x: &DMatrix<f64>,
+        u: &DMatrix<f64>,
+        x_target: &DVector<f64>,
+    ) -> f64 {
+        let (n, m, nn) = (self.lay.n, self.lay.m, self.lay.horizon);
+        let nf = self.spec.normals.nrows();
+        let l = self.spec.c.nrows();
+        let s = &self.spec;
+        let mut worst: f64 = 0.0;
+        let y_at = |xr: usize, ur: usize, i: usize| -> f64 {
+            let mut v = 0.0;
+            for k in 0..n {
+                v += s.c[(i, k)] * x[(xr, k)];
+            }
+            for k in 0..m {
+                v += s.d[(i, k)] * u[(ur, k)];
+            }
+            v
+        };
+        let yb = &mut self.scratch_rows;
+        for j in 0..nn {
+            for i in 0..n {
+                let mut r = x[(j + 1, i)];
+                for k in 0..n {
+                    r -= s.a[(i, k)] * x[(j, k)];
+                }
+                for k in 0..m {
+                    r -= s.b[(i, k)] * u[(j, k)];
+                }
+                worst = worst.max(r.abs());
+            }
+            for i in 0..l {
+                yb[i] = y_at(j, j, i);
+            }
+            for f in 0..nf {
+                let hy: f64 = (0..l).map(|i| s.normals[(f, i)] * yb[i]).sum();
+                worst = worst.max(hy - self.stage_off[(j, f)]);
+            }
+        }
+        match s.terminal {
+            Terminal::Free => {}
+            Terminal::Fixed => {
+                for i in 0..n {
+                    worst = worst.max((x[(nn, i)] - x_target[i]).abs());
+                }
+            }
+            Terminal::SteadyState => {
+                for i in 0..n {
+                    let mut r = -x[(nn, i)];
+                    for k in 0..n {
+                        r += s.a[(i, k)] * x[(nn, k)];
+                    }
+                    for k in 0..m {
+                        r += s.b[(i, k)] * u[(nn - 1, k)];
+                    }
+                    worst = worst.max(r.abs());
+                }
+                for i in 0..l {
+                    yb[i] = y_at(nn, nn - 1, i);
+                }
+                for f in 0..nf {
+                    let hy: f64 = (0..l).map(|i| s.normals[(f, i)] * yb[i]).sum();
+                    worst = worst.max(hy - self.steady_off[f]);
+                }
+            }
+        }
+        worst.max(0.0)
+    }
+}
+
+// ------------------------------------------------------------------------------------------------
+// SteadyTargetSolver
+
+/// The economic steady-state target (controllers.md §3):
+/// `min l(x, u, p)` s.t. `x = Ax + Bu`, `H(Cx + Du) ≤ h_s`. Same Gauss–Newton SQP.
+pub struct SteadyTargetSolver {
+    n: usize,
+    m: usize,
+    nf: usize,
+    settings: SqpSettings,
+    eng: Engine,
+    n_params: usize,
+}
+
+impl SteadyTargetSolver {
+    /// Build the target problem once.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] / [`Error::NonFinite`] for malformed matrices or a cost
+    /// of dimension ≠ n + m; [`Error::InvalidArgument`] for bad settings.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        a: DMatrix<f64>,
+        b: DMatrix<f64>,
+        c: DMatrix<f64>,
+        d: DMatrix<f64>,
+        normals: DMatrix<f64>,
+        cost: ResidualCost,
+        settings: SqpSettings,
+    ) -> Result<Self> {
+        settings.validate()?;
+        let n = a.nrows();
+        let m = b.ncols();
+        let l = c.nrows();
+        let nf = normals.nrows();
+        if n == 0 || m == 0 {
+            return Err(Error::invalid(
+                "A, B",
+                "need at least one state and one input",
+            ));
+        }
+        check_shape("A", &a, n, n)?;
+        check_shape("B", &b, n, m)?;
+        check_shape("C", &c, l, n)?;
+        check_shape("D", &d, l, m)?;
+        check_shape("normals", &normals, nf, l)?;
+        if cost.dim() != n + m {
+            return Err(Error::dim(
+                "economic",
+                format!("dimension n + m = {}", n + m),
+                cost.dim().to_string(),
+            ));
+        }
+        let mut t = Triplets::default();
+        t.block(0, 0, &(&a - DMatrix::<f64>::identity(n, n)), 1.0);
+        t.block(0, n, &b, 1.0);
+        t.block(n, 0, &(&normals * &c), 1.0);
+        t.block(n, n, &(&normals * &d), 1.0);
+        let raw: Vec<_> = (0..n + m).map(|k| (k, k, 1.0)).collect();
+        let stages = vec![StageMap::new(n + m, &raw)];
+        let n_params = cost.n_params();
+        let eng = Engine::new(
+            n + m,
+            stages,
+            Some(cost),
+            None,
+            vec![0.0; n + m],
+            t,
+            n,
+            nf,
+            &settings,
+        )?;
+        Ok(Self {
+            n,
+            m,
+            nf,
+            settings,
+            eng,
+            n_params,
+        })
+    }
+
+    /// Solve for `(x*_s, u*_s)`. Without `z_init` the SQP starts from the minimum-norm
+    /// feasible point (a QP), so the result is deterministic.
+    ///
+    /// # Errors
+    /// Only for bad dimensions or non-finite input; an empty `Z_s` is status `Infeasible`.
+    pub fn solve(
+        &mut self,
+        steady_offsets: &DVector<f64>,
+        p: &DVector<f64>,
+        z_init: Option<&DVector<f64>>,
+    ) -> Result<TargetSolution> {
+        let clock = Instant::now();
+        let (n, m) = (self.n, self.m);
+        check_vec("steady_offsets", steady_offsets, self.nf)?;
+        check_vec("p", p, self.n_params)?;
+        if let Some(z) = z_init {
+            check_vec("z_init", z, n + m)?;
+        }
+        self.eng.b.iter_mut().for_each(|x| *x = 0.0);
+        self.eng.b[n..].copy_from_slice(steady_offsets.as_slice());
+        let mut qp_status = SolveStatus::Solved;
+        let mut start_feasible = false;
+        match z_init {
+            Some(z) => self.eng.v.copy_from_slice(z.as_slice()),
+            None => {
+                // feasibility QP: min ‖z‖²
+                self.eng.p_nz.iter_mut().for_each(|x| *x = 0.0);
+                for &dg in &self.eng.diag_idx {
+                    self.eng.p_nz[dg] = 2.0;
+                }
+                self.eng.q.iter_mut().for_each(|x| *x = 0.0);
+                let (st, _) = self.eng.solve_qp(true);
+                qp_status = st;
+                if st == SolveStatus::Solved {
+                    let w = self.eng.w.clone();
+                    self.eng.v.copy_from_slice(&w);
+                    start_feasible = true;
+                }
+            }
+        }
+        let (status, iterations) = if qp_status != SolveStatus::Solved {
+            (qp_status, 0)
+        } else {
+            let out = self
+                .eng
+                .sqp(p.as_slice(), &self.settings, start_feasible, &clock);
+            (out.status, out.iterations)
+        };
+        let v = self.eng.v.clone();
+        let cost = self.eng.stage_cost_value(&v, p.as_slice());
+        Ok(TargetSolution {
+            status,
+            x: DVector::from_column_slice(&v[..n]),
+            u: DVector::from_column_slice(&v[n..n + m]),
+            cost,
+            iterations,
+        })
+    }
+
+    /// Replace the tolerances and limits.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for non-positive tolerances or limits.
+    pub fn set_settings(&mut self, settings: SqpSettings) -> Result<()> {
+        settings.validate()?;
+        self.settings = settings;
+        self.eng.update_settings(&settings);
+        Ok(())
+    }
+
+    /// Worst violation of the target constraints at `(x, u)` for the last offsets.
+    pub fn violation(&self, x: &DVector<f64>, u: &DVector<f64>) -> f64 {
+        if x.len() != self.n || u.len() != self.m {
+            return f64::NAN;
+        }
+        let mut v = x.as_slice().to_vec();
+        v.extend_from_slice(u.as_slice());
+        let mut av = vec![0.0; self.eng.b.len()];
+        self.eng.violation(&v, &mut av)
+    }
+}
