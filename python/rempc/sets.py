@@ -95,10 +95,11 @@ def _dedupe(X: np.ndarray, scale: float) -> np.ndarray:
     """Merge near-duplicate rows (rounding on a relative grid), then sort lexicographically."""
     if len(X) <= 1:
         return X
-    grid = np.round(X / (scale * 1e-8)).astype(np.int64) if scale > 0 else X
+    scale = max(scale, float(np.finfo(float).tiny))
+    grid = np.round(X / (scale * 1e-8)) if scale > 0 else X
     _, idx = np.unique(grid, axis=0, return_index=True)
-    Y = X[np.sort(idx)]
-    return Y[np.lexsort(Y.T[::-1])]
+    idx = idx[np.lexsort(grid[idx].T[::-1])]
+    return X[idx]
 
 
 # --------------------------------------------------------------------- vertex enumeration

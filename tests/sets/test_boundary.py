@@ -131,13 +131,14 @@ def test_non_contiguous_and_other_dtypes_are_converted(rng):
         (H[::-1][::-1], h[::-1][::-1]),                 # double reversal (still a view)
         (np.ascontiguousarray(H[::-1])[::-1], np.ascontiguousarray(h[::-1])[::-1]),  # negative
         (H.tolist(), h.tolist()),                       # lists
-        (H.astype(np.float32).astype(np.float64), h),   # float64 again
     ]
     dirs = rng.standard_normal((5, 3))
     for Hv, hv in variants:
         P = rempc.Polytope(Hv, hv)
         np.testing.assert_array_equal(P.H, ref.H)
         np.testing.assert_allclose(P.support(dirs), ref.support(dirs), rtol=1e-15)
+    H32 = H.astype(np.float32)
+    np.testing.assert_array_equal(rempc.Polytope(H32, h).H, rempc.Polytope(H32.astype(float), h).H)
     Pi = rempc.Polytope(np.eye(2, dtype=np.int32), np.array([1, 2], dtype=np.uint8))
     np.testing.assert_array_equal(Pi.h, [1.0, 2.0])
     np.testing.assert_allclose(ref.support(np.asfortranarray(dirs)), ref.support(dirs))

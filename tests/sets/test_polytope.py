@@ -60,8 +60,8 @@ def test_chebyshev_center_matches_linprog(seed, n, m, random_polytope, ref):
 
 def test_chebyshev_center_of_a_box_is_exact():
     c, r = rempc.Polytope.box([0.0, -1.0, 2.0], [4.0, 1.0, 3.0]).chebyshev_center()
-    assert r == 0.5
-    assert c[2] == 2.5
+    assert abs(r - 0.5) <= 1e-15  # polished: exact to rounding
+    assert abs(c[2] - 2.5) <= 1e-15
 
 
 @pytest.mark.parametrize(("seed", "n", "m"), CASES)

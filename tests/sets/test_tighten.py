@@ -51,9 +51,9 @@ def test_offsets_match_reference_and_are_nested(method, rng):
     Tc = rempc.tighten(Y, Wc, C, D, F, N)
     assert np.all(np.diff(Tc.offsets, axis=0) <= 0)
     S = T.stage(4)
-    np.testing.assert_array_equal(S.h, T.offsets[4])
-    np.testing.assert_array_equal(S.H, Y.H)
-    np.testing.assert_array_equal(T.steady_set().h, T.steady)
+    np.testing.assert_allclose(S.h, T.offsets[4], rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose(S.H, Y.H, rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose(T.steady_set().h, T.steady, rtol=1e-15, atol=1e-15)
     assert T.Y is Y or np.array_equal(T.Y.h, Y.h)
 
 

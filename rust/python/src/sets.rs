@@ -22,9 +22,9 @@ use pyo3::types::{PyDict, PyTuple};
 
 use rempc_core::nilpotent::{self, NilpotentFeedback};
 use rempc_core::sets::{Polytope, SetRef, Zonotope};
-use rempc_core::tighten::{self, Tightening};
+use rempc_core::tighten::{tighten as core_tighten, Tightening};
 
-use crate::errors::{CoreError, DimensionError};
+use crate::errors::{CoreError, DimensionError, InvalidArgumentError};
 
 // ------------------------------------------------------------------------- conversion helpers
 
@@ -163,6 +163,25 @@ pub(crate) fn vector_out<'py>(py: Python<'py>, v: &DVector<f64>) -> Bound<'py, P
 /// Matrices of equal shape out as one `(k, r, c)` array.
 fn matrices_out<'py>(py: Python<'py>, ms: &[DMatrix<f64>], r: usize, c: usize) -> Bound<'py, PyArray3<f64>> {
     Array3::from_shape_fn((ms.len(), r, c), |(s, i, j)| ms[s][(i, j)]).into_pyarray(py)
+}
+
+/// A non-negative integer argument (steps, stages): a clear error for negative or huge values
+/// instead of an `OverflowError`.
+fn count_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
+    if obj.is_instance_of::<pyo3::types::PyBool>() || !obj.is_instance_of::<pyo3::types::PyInt>() {
+        if let Ok(idx) = obj.call_method0("__index__") {
+            if !obj.is_instance_of::<pyo3::types::PyBool>() {
+                return count_arg(&idx, what);
+            }
+        }
+        return Err(PyTypeError::new_err(format!("{what}: expected an int, got {}", describe(obj))));
+    }
+    match obj.extract::<i64>() {
+        Ok(v) if v >= 0 => usize::try_from(v)
+            .map_err(|_| InvalidArgumentError::new_err(format!("{what}: {v} is too large"))),
+        Ok(v) => Err(InvalidArgumentError::new_err(format!("{what}: must be ≥ 0, got {v}"))),
+        Err(_) => Err(InvalidArgumentError::new_err(format!("{what}: out of range"))),
+    }
 }
 
 fn core<T>(r: rempc_core::Result<T>) -> PyResult<T> {
@@ -549,8 +568,8 @@ impl PyPolytope {
     /// Examples
     /// --------
     /// >>> import numpy as np, rempc
-    /// >>> (np.diag([2.0, 3.0]) @ rempc.Polytope.box([0.0, 0.0], [1.0, 1.0])).bounding_box()
-    /// (array([0., 0.]), array([2., 3.]))
+    /// >>> (np.diag([2.0, 3.0]) @ rempc.Polytope.box([1.0, 1.0], [2.0, 2.0])).bounding_box()
+    /// (array([2., 3.]), array([4., 6.]))
     #[allow(non_snake_case)]
     fn image(&self, M: &Bound<'_, PyAny>) -> PyResult<Self> {
         let n = self.inner.dim();
@@ -737,8 +756,8 @@ impl PyPolytope {
     /// Examples
     /// --------
     /// >>> import rempc
-    /// >>> rempc.Polytope.from_vertices([[0.0, 0.0], [2.0, 1.0], [1.0, 3.0]]).bounding_box()
-    /// (array([0., 0.]), array([2., 3.]))
+    /// >>> rempc.Polytope([[1.0, 1.0], [-1.0, 0.0], [0.0, -1.0]], [4.0, -1.0, -1.0]).bounding_box()
+    /// (array([1., 1.]), array([3., 3.]))
     fn bounding_box<'py>(
         &self,
         py: Python<'py>,
@@ -1094,7 +1113,7 @@ impl PyNilpotentFeedback {
         let b = matrix_arg(B, "B", "(n, m)")?;
         let l = matrices_arg(L, "L", "(N_np + 1, n, n)")?;
         let m = matrices_arg(M, "M", "(N_np, m, n)")?;
-        Ok(PyNilpotentFeedback { inner: core(NilpotentFeedback::new(a, b, l, m))? })
+        Ok(PyNilpotentFeedback { inner: core(NilpotentFeedback::new(&a, &b, l, m))? })
     }
 
     /// ``L_0 ... L_{N_np}``, shape (N_np + 1, n, n); ``L[N_np]`` is zero.
@@ -1164,9 +1183,10 @@ fn optimal_feedback(
     D: &Bound<'_, PyAny>,
     Y: &Bound<'_, PyAny>,
     W: &Bound<'_, PyAny>,
-    N_np: usize,
+    N_np: &Bound<'_, PyAny>,
     weights: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyNilpotentFeedback> {
+    let n_np = count_arg(N_np, "N_np")?;
     let a = matrix_arg(A, "A", "(n, n)")?;
     let n = a.nrows();
     let b = matrix_arg(B, "B", &format!("({n}, m)"))?;
@@ -1178,7 +1198,7 @@ fn optimal_feedback(
         Some(o) if !o.is_none() => Some(vector_arg(o, "weights", &format!("({},)", y.n_facets()))?),
         _ => None,
     };
-    let f = core(py.detach(|| nilpotent::optimal(&a, &b, &c, &d, y, w, N_np, wts.as_ref())))?;
+    let f = core(py.detach(|| nilpotent::optimal(&a, &b, &c, &d, y, w, n_np, wts.as_ref())))?;
     Ok(PyNilpotentFeedback { inner: f })
 }
 
@@ -1225,7 +1245,8 @@ impl PyTightening {
     /// ------
     /// InvalidArgumentError
     ///     ``j > N``.
-    fn stage(&self, py: Python<'_>, j: usize) -> PyResult<PyPolytope> {
+    fn stage(&self, py: Python<'_>, j: &Bound<'_, PyAny>) -> PyResult<PyPolytope> {
+        let j = count_arg(j, "j")?;
         let y = self.y.bind(py).get();
         Ok(PyPolytope::wrap(core(self.inner.stage(&y.inner, j))?))
     }
@@ -1285,17 +1306,18 @@ impl PyTightening {
 /// ((5, 6), True)
 #[pyfunction]
 #[allow(non_snake_case, clippy::too_many_arguments)]
-#[pyo3(signature = (Y, W, C, D, feedback, N, eps = 0.0))]
-fn tighten<'py>(
+#[pyo3(name = "tighten", signature = (Y, W, C, D, feedback, N, eps = 0.0))]
+fn tighten_py<'py>(
     py: Python<'py>,
     Y: &Bound<'py, PyAny>,
     W: &Bound<'py, PyAny>,
     C: &Bound<'py, PyAny>,
     D: &Bound<'py, PyAny>,
     feedback: &Bound<'py, PyAny>,
-    N: usize,
+    N: &Bound<'py, PyAny>,
     eps: f64,
 ) -> PyResult<PyTightening> {
+    let n_steps = count_arg(N, "N")?;
     let yb = Y.cast::<PyPolytope>().map_err(|_| {
         PyTypeError::new_err(format!("Y: expected a rempc.Polytope, got {}", describe(Y)))
     })?;
@@ -1310,7 +1332,7 @@ fn tighten<'py>(
     let d = matrix_arg(D, "D", "(l, m)")?;
     let y = &yb.get().inner;
     let fb = &f.get().inner;
-    let t = core(py.detach(|| tighten::tighten(y, w, &c, &d, fb, N, eps)))?;
+    let t = core(py.detach(|| core_tighten(y, w, &c, &d, fb, n_steps, eps)))?;
     Ok(PyTightening { inner: t, y: yb.clone().unbind() })
 }
 
@@ -1320,7 +1342,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyZonotope>()?;
     m.add_class::<PyNilpotentFeedback>()?;
     m.add_class::<PyTightening>()?;
-    m.add_function(wrap_pyfunction!(tighten, m)?)?;
+    m.add_function(wrap_pyfunction!(tighten_py, m)?)?;
     m.add_function(wrap_pyfunction!(deadbeat_feedback, m)?)?;
     m.add_function(wrap_pyfunction!(optimal_feedback, m)?)?;
     Ok(())
