@@ -86,10 +86,10 @@ def test_paper_cost_genset_values():
     from rempc.engine.cost import paper_cost
 
     model = spec_genset_model()
-    cost = paper_cost(model, psi=0.2)
+    cost = paper_cost(model, psi=200.0)
     x, u = model.x_offset[:3], model.u_offset
     z = np.concatenate([x, u])
     omega, tau = x[0], 191.0
-    mf = 0.1 * (u[0] - 0.2) * omega / np.pi
-    assert np.isclose(cost.value(z, [30.0]), (omega * tau / 1000 - 30.0) ** 2 + (0.2 * mf) ** 2)
+    mf = 1e-4 * (u[0] - 0.2) * omega / np.pi
+    assert np.isclose(cost.value(z, [30.0]), (omega * tau / 1000 - 30.0) ** 2 + (200.0 * mf) ** 2)
     assert cost.dim == 6 and cost.n_params == 1

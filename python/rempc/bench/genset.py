@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["spec_genset_model", "genset_model", "genset_cost"]
+__all__ = ["spec_genset_model", "engine_genset_model", "genset_model", "genset_cost"]
 
 RPM = 2.0 * math.pi / 60.0
 DT = 0.1
@@ -31,7 +31,7 @@ B_D = np.array([[94.0, -0.162, -0.033], [2797.0, -1.39, 12.2], [0.0, 0.0, 0.632]
 def spec_genset_model(*, disturbance: bool = True, slew: bool = True, scale_w: float = 1.0) -> Any:
     """The specification's stand-in genset model (see the module docstring).
 
-    Outputs ``y = [omega_e, omega_t, t_delta, tau_load, u_vgt, tau_eng, m_f]`` (+ ``d_u_vgt``
+    Outputs ``y = [omega_e, omega_t, t_delta, tau_load, u_vgt, tau_eng, mdot_f]`` (+ ``d_u_vgt``
     with ``slew``), Table I bounds, W = ±(2 rpm, 3000 rpm, 0.1 %) · ``scale_w``.
     """
     import rempc
@@ -41,15 +41,15 @@ def spec_genset_model(*, disturbance: bool = True, slew: bool = True, scale_w: f
     tau_x = g * (A_D[0] - np.array([1.0, 0.0, 0.0]))
     tau_u = g * B_D[0] + np.array([0.0, 1.0, 0.0])
     tau_0 = U_OP[1]                                  # steady state: τ_eng = τ_load
-    # ṁ_f = 0.1 (t_δ − t_0) ω_e / π  g/s (engine.md §2 with c_inj = 100 mg/ms, n_cyl = 4)
-    mf0 = 0.1 * (U_OP[0] - 0.2) * X_OP[0] / math.pi
-    mf_x = np.array([0.1 * (U_OP[0] - 0.2) / math.pi, 0.0, 0.0])
-    mf_u = np.array([0.1 * X_OP[0] / math.pi, 0.0, 0.0])
+    # ṁ_f = 1e-4 (t_δ − t_0) ω_e / π  kg/s (engine.md §2 with c_inj = 100 mg/ms, n_cyl = 4)
+    mf0 = 1e-4 * (U_OP[0] - 0.2) * X_OP[0] / math.pi
+    mf_x = np.array([1e-4 * (U_OP[0] - 0.2) / math.pi, 0.0, 0.0])
+    mf_u = np.array([1e-4 * X_OP[0] / math.pi, 0.0, 0.0])
     C = np.vstack([np.eye(3)[:2], np.zeros((3, 3)), tau_x, mf_x])
     D = np.vstack([np.zeros((2, 3)), np.eye(3), tau_u, mf_u])
     y_off = np.concatenate([X_OP[:2], U_OP, [tau_0, mf0]])
     lo = np.array([1500 * RPM, 50e3 * RPM, 0.35, 0.0, 65.0, -200.0, 0.0])
-    hi = np.array([2500 * RPM, 140e3 * RPM, 1.0, 400.0, 85.0, 800.0, 10.0])
+    hi = np.array([2500 * RPM, 140e3 * RPM, 1.0, 400.0, 85.0, 800.0, 0.01])
     Y = rempc.Polytope.box(lo, hi)
     W = None
     if disturbance:
@@ -58,23 +58,66 @@ def spec_genset_model(*, disturbance: bool = True, slew: bool = True, scale_w: f
     model = rempc.LinearModel(
         A_D, B_D, C, D, Y, W, DT, x_names=["omega_e", "omega_t", "x_vgt"],
         u_names=["t_delta", "tau_load", "u_vgt"],
-        y_names=["omega_e", "omega_t", "t_delta", "tau_load", "u_vgt", "tau_eng", "m_f"],
+        y_names=["omega_e", "omega_t", "t_delta", "tau_load", "u_vgt", "tau_eng", "mdot_f"],
         x_offset=X_OP, u_offset=U_OP, y_offset=y_off)
     if slew:
         model = model.augment_slew(["u_vgt"], [5.0])
     return model
 
 
-def genset_model(**kwargs: Any) -> Any:
-    """The engine package's reduced genset model when available, else the spec stand-in."""
-    try:
-        from rempc.engine import controller_model  # type: ignore[attr-defined]
-    except ImportError:
-        return spec_genset_model(**kwargs)
-    return controller_model(**kwargs)  # pragma: no cover - until the engine lands
+_ENGINE_OUTPUTS = ("omega_e", "omega_t", "t_delta", "tau_load", "u_vgt", "afr_margin",
+                   "tau_eng", "mdot_f")
 
 
-def genset_cost(model: Any, psi: float = 0.1) -> Any:
+def engine_genset_model(power_kw: float = 40.0, *, disturbance: bool = True, slew: bool = True,
+                        scale_w: float = 1.0) -> tuple[Any, Any]:
+    """The controller model from the engine package (:func:`rempc.engine.reduce`).
+
+    Linearised at the fuel-optimal steady state for ``power_kw``; outputs
+    ``omega_e, omega_t, t_delta, tau_load, u_vgt`` with Table I bounds, the linearised
+    smoke-limit margin ``afr_margin >= 0`` (engine.md §5) and the unconstrained-in-practice
+    ``tau_eng``, ``mdot_f`` rows the cost uses (wide bounds). Returns ``(model, reduced)``.
+    """
+    import rempc
+    from rempc.engine import Genset, Limits, reduce
+
+    rm = reduce(Genset(), power_kw)
+    lim = Limits()
+    rows = [rm.output(name) for name in _ENGINE_OUTPUTS]
+    C = np.vstack([r[0] for r in rows])
+    D = np.vstack([r[1] for r in rows])
+    y_op = np.array([r[2] for r in rows])
+    lo = np.array([lim.omega_e[0], lim.omega_t[0], lim.t_delta[0], lim.tau_load[0],
+                   lim.u_vgt[0], 0.0, -200.0, 0.0])
+    hi = np.array([lim.omega_e[1], lim.omega_t[1], lim.t_delta[1], lim.tau_load[1],
+                   lim.u_vgt[1], 1.0, 800.0, 0.02])
+    W = None
+    if disturbance:
+        wb = scale_w * np.array([2.0 * RPM, 3000.0 * RPM, 0.1])
+        W = rempc.Zonotope.box(-wb, wb)
+    model = rempc.LinearModel(rm.A, rm.B, C, D, rempc.Polytope.box(lo, hi), W, rm.dt,
+                              x_names=list(rm.state_names), u_names=list(rm.input_names),
+                              y_names=list(_ENGINE_OUTPUTS), x_offset=rm.x_op,
+                              u_offset=rm.u_op, y_offset=y_op)
+    if slew:
+        model = model.augment_slew(["u_vgt"], [lim.du_vgt])
+    return model, rm
+
+
+def genset_model(source: str = "auto", **kwargs: Any) -> Any:
+    """The genset controller model: ``"engine"`` (the engine package's reduced model),
+    ``"spec"`` (the stand-in of :func:`spec_genset_model`) or ``"auto"`` (engine if importable).
+    """
+    if source in ("auto", "engine"):
+        try:
+            return engine_genset_model(**kwargs)[0]
+        except ImportError:
+            if source == "engine":
+                raise
+    return spec_genset_model(**kwargs)
+
+
+def genset_cost(model: Any, psi: float = 100.0) -> Any:
     """The paper's cost on a genset model (:func:`rempc.engine.paper_cost`)."""
     from rempc.engine.cost import paper_cost
 

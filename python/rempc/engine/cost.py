@@ -26,17 +26,16 @@ __all__ = ["paper_cost", "affine_row"]
 def affine_row(model: Any, name: str) -> tuple[np.ndarray, float]:
     """The affine map ``(a, b)`` with ``signal = aᵀ [x; u] + b`` in absolute units.
 
-    ``name`` is looked up among the model's outputs, then states, then inputs. A model that
-    provides its own ``affine_row(name)`` (the engine's reduced model) is asked directly.
+    ``name`` is looked up among the model's outputs, then states, then inputs. The engine's
+    :class:`~rempc.engine.ReducedModel` is asked directly (``ReducedModel.affine``).
 
     Raises
     ------
     InvalidArgumentError
         No signal of that name.
     """
-    own = getattr(type(model), "affine_row", None)
-    if own is not None and own is not affine_row:
-        a, b = model.affine_row(name)
+    if hasattr(model, "affine") and hasattr(model, "output_names"):   # engine ReducedModel
+        a, b = model.affine(name, coords="absolute")
         return np.asarray(a, float), float(b)
     npx, m = model.n_physical, model.m
     if name in model.y_names:
@@ -59,17 +58,18 @@ def affine_row(model: Any, name: str) -> tuple[np.ndarray, float]:
                                f"inputs {model.u_names})")
 
 
-def paper_cost(reduced_model: Any, psi: float = 0.1, *, speed: str = "omega_e",
-               torque: str = "tau_eng", fuel: str = "m_f") -> ResidualCost:
+def paper_cost(reduced_model: Any, psi: float = 100.0, *, speed: str = "omega_e",
+               torque: str = "tau_eng", fuel: str = "mdot_f") -> ResidualCost:
     """The paper's cost ``(ω_e τ_eng/1000 − P_ref)² + (Ψ ṁ_f)²`` with ``p = [P_ref]`` (kW).
 
     Parameters
     ----------
-    reduced_model : LinearModel or engine reduced model
+    reduced_model : rempc.engine.ReducedModel or LinearModel
         Provides affine rows (absolute units) for ``speed`` (rad/s), ``torque`` (Nm) and
-        ``fuel`` (the fuel-flow unit Ψ weights, g/s for the genset).
+        ``fuel`` (kg/s, the engine's ``mdot_f``).
     psi : float
-        Fuel weight Ψ ≥ 0 ("small" in the paper).
+        Fuel weight Ψ ≥ 0 in kW per kg/s ("small" in the paper): the default 100 makes
+        Ψ ṁ_f = 0.25 kW at 2.5 g/s, so fuel trades against a fraction of a kW of power error.
     speed, torque, fuel : str
         Signal names to use.
 
@@ -84,7 +84,7 @@ def paper_cost(reduced_model: Any, psi: float = 0.1, *, speed: str = "omega_e",
     >>> from rempc.engine.cost import paper_cost
     >>> Y = rempc.Polytope.box([0.0, 0.0], [400.0, 5.0])
     >>> model = rempc.LinearModel([[0.9]], [[0.1]], [[0.0], [0.0]], [[1.0], [0.01]], Y,
-    ...     dt=0.1, x_names=["omega_e"], y_names=["tau_eng", "m_f"])
+    ...     dt=0.1, x_names=["omega_e"], y_names=["tau_eng", "mdot_f"])
     >>> cost = paper_cost(model, psi=0.5)
     >>> float(cost.value([200.0, 250.0], [50.0]))   # (200*250/1000 - 50)^2 + (0.5*2.5)^2
     1.5625
