@@ -7,7 +7,7 @@ __all__ = ["__version__"]
 
 # ---------------------------------------------------------------- cost and MPC solver
 
-from typing import final
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -58,3 +58,59 @@ class ResidualCost:
     @property
     def n_params(self) -> int: ...
     def __len__(self) -> int: ...
+
+__all__ += ["MpcSolver", "SteadyTargetSolver"]
+
+@final
+class MpcSolver:
+    """The horizon problem, built once; ``solve`` returns a dict (``status`` a string)."""
+
+    def __new__(
+        cls,
+        A: ArrayLike,
+        B: ArrayLike,
+        C: ArrayLike,
+        D: ArrayLike,
+        normals: ArrayLike,
+        N: int,
+        *,
+        stage_cost: str,
+        terminal: str,
+        economic: ResidualCost | None = None,
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        QV: ArrayLike | None = None,
+        RV: ArrayLike | None = None,
+        soft_penalty: float = 1e4,
+        tol: float = 1e-8,
+        max_iter: int = 50,
+        qp_tol: float = 1e-9,
+        qp_max_iter: int = 100,
+        time_limit_s: float | None = None,
+        warm_start: bool = True,
+    ) -> MpcSolver: ...
+    def set_offsets(self, stage_offsets: ArrayLike, steady_offsets: ArrayLike) -> None: ...
+    def solve(
+        self, x0: ArrayLike, p: ArrayLike, x_target: ArrayLike, u_target: ArrayLike, soft: bool = False
+    ) -> dict[str, Any]: ...
+    def reset_warm_start(self) -> None: ...
+    @property
+    def N(self) -> int: ...
+
+@final
+class SteadyTargetSolver:
+    """min l(x, u, p) s.t. x = Ax + Bu, H(Cx + Du) ≤ steady offsets."""
+
+    def __new__(
+        cls,
+        A: ArrayLike,
+        B: ArrayLike,
+        C: ArrayLike,
+        D: ArrayLike,
+        normals: ArrayLike,
+        economic: ResidualCost,
+        *,
+        tol: float = 1e-10,
+        max_iter: int = 100,
+    ) -> SteadyTargetSolver: ...
+    def solve(self, steady_offsets: ArrayLike, p: ArrayLike, z_init: ArrayLike | None = None) -> dict[str, Any]: ...

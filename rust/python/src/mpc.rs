@@ -9,7 +9,11 @@ use nalgebra::{DMatrix, DVector};
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLikeDyn, PyUntypedArrayMethods, ToPyArray};
 use pyo3::prelude::*;
 
+use pyo3::types::PyDict;
 use rempc_core::cost::{QuadraticResidual, ResidualCost};
+use rempc_core::mpc::{
+    MpcSolver, MpcSpec, OffsetCost, SqpSettings, StageCost, SteadyTargetSolver, Terminal,
+};
 use rempc_core::Error;
 
 use crate::errors::CoreError;
@@ -265,9 +269,251 @@ impl PyResidualCost {
     }
 }
 
+/// The horizon problem of every controller, built once and solved each step.
+#[pyclass(name = "MpcSolver", module = "rempc._core")]
+pub struct PyMpcSolver {
+    inner: MpcSolver,
+}
+
+#[pymethods]
+impl PyMpcSolver {
+    #[new]
+    #[pyo3(signature = (A, B, C, D, normals, N, *, stage_cost, terminal, economic=None, Q=None, R=None,
+        QV=None, RV=None, soft_penalty=1e4, tol=1e-8, max_iter=50, qp_tol=1e-9, qp_max_iter=100,
+        time_limit_s=None, warm_start=true))]
+    #[allow(non_snake_case, clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        A: ArrayIn<'_>,
+        B: ArrayIn<'_>,
+        C: ArrayIn<'_>,
+        D: ArrayIn<'_>,
+        normals: ArrayIn<'_>,
+        N: usize,
+        stage_cost: &str,
+        terminal: &str,
+        economic: Option<PyRef<'_, PyResidualCost>>,
+        Q: Option<ArrayIn<'_>>,
+        R: Option<ArrayIn<'_>>,
+        QV: Option<ArrayIn<'_>>,
+        RV: Option<ArrayIn<'_>>,
+        soft_penalty: f64,
+        tol: f64,
+        max_iter: usize,
+        qp_tol: f64,
+        qp_max_iter: u32,
+        time_limit_s: Option<f64>,
+        warm_start: bool,
+    ) -> PyResult<Self> {
+        let a = matrix_in("A", &A)?;
+        let b = matrix_in("B", &B)?;
+        let stage_cost = match stage_cost {
+            "economic" => StageCost::Economic,
+            "economic_shifted" => StageCost::EconomicShifted,
+            "tracking" => {
+                let (Some(q), Some(r)) = (Q, R) else {
+                    return Err(CoreError(Error::invalid(
+                        "Q, R",
+                        "stage_cost='tracking' needs Q and R",
+                    ))
+                    .into());
+                };
+                StageCost::Tracking {
+                    q: matrix_in("Q", &q)?,
+                    r: matrix_in("R", &r)?,
+                }
+            }
+            other => {
+                return Err(CoreError(Error::invalid(
+                    "stage_cost",
+                    format!("expected 'economic', 'economic_shifted' or 'tracking', got {other:?}"),
+                ))
+                .into())
+            }
+        };
+        let terminal = match terminal {
+            "free" => Terminal::Free,
+            "steady" => Terminal::SteadyState,
+            "fixed" => Terminal::Fixed,
+            other => {
+                return Err(CoreError(Error::invalid(
+                    "terminal",
+                    format!("expected 'free', 'steady' or 'fixed', got {other:?}"),
+                ))
+                .into())
+            }
+        };
+        let offset_cost = match (QV, RV) {
+            (None, None) => None,
+            (qv, rv) => {
+                let qv = match qv {
+                    Some(x) => matrix_in("QV", &x)?,
+                    None => DMatrix::zeros(0, a.nrows()),
+                };
+                let rv = match rv {
+                    Some(x) => matrix_in("RV", &x)?,
+                    None => DMatrix::zeros(0, b.ncols()),
+                };
+                Some(OffsetCost { qv, rv })
+            }
+        };
+        let spec = MpcSpec {
+            a,
+            b,
+            c: matrix_in("C", &C)?,
+            d: matrix_in("D", &D)?,
+            normals: matrix_in("normals", &normals)?,
+            horizon: N,
+            stage_cost,
+            terminal,
+            offset_cost,
+            economic: economic.map(|e| e.inner.clone()),
+            soft_penalty,
+        };
+        let settings = SqpSettings {
+            tol,
+            max_iter,
+            qp_tol,
+            qp_max_iter,
+            time_limit_s: time_limit_s.unwrap_or(f64::INFINITY),
+            warm_start,
+        };
+        let inner = py
+            .detach(|| MpcSolver::new(spec, settings))
+            .map_err(CoreError)?;
+        Ok(Self { inner })
+    }
+
+    /// Set the offsets of Y_0 … Y_{N−1} (N, nf) and of Y^s (nf,).
+    fn set_offsets(
+        &mut self,
+        stage_offsets: ArrayIn<'_>,
+        steady_offsets: ArrayIn<'_>,
+    ) -> PyResult<()> {
+        let st = matrix_in("stage_offsets", &stage_offsets)?;
+        let ss = vector_in("steady_offsets", &steady_offsets)?;
+        Ok(self.inner.set_offsets(&st, &ss).map_err(CoreError)?)
+    }
+
+    /// Solve one step; returns a dict (status as a string, plan arrays, counters).
+    #[pyo3(signature = (x0, p, x_target, u_target, soft=false))]
+    fn solve<'py>(
+        &mut self,
+        py: Python<'py>,
+        x0: ArrayIn<'py>,
+        p: ArrayIn<'py>,
+        x_target: ArrayIn<'py>,
+        u_target: ArrayIn<'py>,
+        soft: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let x0 = vector_in("x0", &x0)?;
+        let p = vector_in("p", &p)?;
+        let xt = vector_in("x_target", &x_target)?;
+        let ut = vector_in("u_target", &u_target)?;
+        let inner = &mut self.inner;
+        let sol = py
+            .detach(|| inner.solve(&x0, &p, &xt, &ut, soft))
+            .map_err(CoreError)?;
+        let d = PyDict::new(py);
+        d.set_item("status", sol.status.as_str())?;
+        d.set_item("u", matrix_out(py, &sol.u))?;
+        d.set_item("x", matrix_out(py, &sol.x))?;
+        d.set_item("y", matrix_out(py, &sol.y))?;
+        d.set_item("cost", sol.cost)?;
+        d.set_item("iterations", sol.iterations)?;
+        d.set_item("qp_iterations", sol.qp_iterations)?;
+        d.set_item("solve_time_s", sol.solve_time_s)?;
+        d.set_item("max_violation", sol.max_violation)?;
+        d.set_item("soft_slack", sol.soft_slack)?;
+        Ok(d)
+    }
+
+    /// Forget the previous solution: the next solve starts cold.
+    fn reset_warm_start(&mut self) {
+        self.inner.reset_warm_start();
+    }
+
+    /// The horizon N.
+    #[getter(N)]
+    #[allow(non_snake_case)]
+    fn get_N(&self) -> usize {
+        self.inner.horizon()
+    }
+}
+
+/// The economic steady-state target: min l s.t. x = Ax + Bu, H(Cx + Du) ≤ steady offsets.
+#[pyclass(name = "SteadyTargetSolver", module = "rempc._core")]
+pub struct PySteadyTargetSolver {
+    inner: SteadyTargetSolver,
+}
+
+#[pymethods]
+impl PySteadyTargetSolver {
+    #[new]
+    #[pyo3(signature = (A, B, C, D, normals, economic, *, tol=1e-10, max_iter=100))]
+    #[allow(non_snake_case, clippy::too_many_arguments)]
+    fn new(
+        A: ArrayIn<'_>,
+        B: ArrayIn<'_>,
+        C: ArrayIn<'_>,
+        D: ArrayIn<'_>,
+        normals: ArrayIn<'_>,
+        economic: PyRef<'_, PyResidualCost>,
+        tol: f64,
+        max_iter: usize,
+    ) -> PyResult<Self> {
+        let settings = SqpSettings {
+            tol,
+            max_iter,
+            ..SqpSettings::default()
+        };
+        let inner = SteadyTargetSolver::new(
+            matrix_in("A", &A)?,
+            matrix_in("B", &B)?,
+            matrix_in("C", &C)?,
+            matrix_in("D", &D)?,
+            matrix_in("normals", &normals)?,
+            economic.inner.clone(),
+            settings,
+        )
+        .map_err(CoreError)?;
+        Ok(Self { inner })
+    }
+
+    /// Solve for (x*_s, u*_s); returns a dict with status, x, u, cost, iterations.
+    #[pyo3(signature = (steady_offsets, p, z_init=None))]
+    fn solve<'py>(
+        &mut self,
+        py: Python<'py>,
+        steady_offsets: ArrayIn<'py>,
+        p: ArrayIn<'py>,
+        z_init: Option<ArrayIn<'py>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let h = vector_in("steady_offsets", &steady_offsets)?;
+        let p = vector_in("p", &p)?;
+        let z = match z_init {
+            Some(z) => Some(vector_in("z_init", &z)?),
+            None => None,
+        };
+        let inner = &mut self.inner;
+        let sol = py
+            .detach(|| inner.solve(&h, &p, z.as_ref()))
+            .map_err(CoreError)?;
+        let d = PyDict::new(py);
+        d.set_item("status", sol.status.as_str())?;
+        d.set_item("x", vector_out(py, &sol.x))?;
+        d.set_item("u", vector_out(py, &sol.u))?;
+        d.set_item("cost", sol.cost)?;
+        d.set_item("iterations", sol.iterations)?;
+        Ok(d)
+    }
+}
+
 /// Add this module's classes and functions to `rempc._core`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyQuadraticResidual>()?;
     m.add_class::<PyResidualCost>()?;
+    m.add_class::<PyMpcSolver>()?;
+    m.add_class::<PySteadyTargetSolver>()?;
     Ok(())
 }
