@@ -27,10 +27,13 @@ def compare(ctrl, x_abs, p):
     the same independent numpy objective) and certify both plans."""
     m = ctrl.model
     res = ctrl.step(x_abs, p)
-    assert res.status == "solved" and res.fallback == "none", res
     st, xs, us = ctrl.target_model(p)
     ref = reference_for(ctrl).solve(m.to_model_state(x_abs), [] if ctrl._stage_cost ==
                                     "tracking" else p, xs, us)
+    if res.status == "infeasible":      # both must agree that no admissible plan exists
+        assert ref["status"] != "solved" or ref["max_violation"] > 1e-6, ref["status"]
+        return res
+    assert res.status == "solved" and res.fallback == "none", res
     assert ref["status"] == "solved"
     X, U = res.x_pred - m.x_offset, res.u_pred - m.u_offset
     j_native = ctrl.objective(X, U, xs, us, np.asarray(p, float))
@@ -72,3 +75,17 @@ def test_casadi_backend_is_the_reference(helpers):
     ctrl = CtTempc(model, cost, N=6, backend="casadi")
     st, xs, _ = ctrl.target_model([1.0])
     compare(ctrl, xs + 0.1, [1.0])
+
+
+def test_native_matches_reference_on_the_engine_model(native):
+    """The same check on the controller model reduced from the engine package's genset."""
+    from rempc.bench.genset import engine_genset_model, genset_cost
+
+    model, _ = engine_genset_model(40.0)
+    cost = genset_cost(model)
+    ctrl = CtTempc(model, cost, N=10, QV=10.0, RV=10.0, feedback="optimal", backend="native")
+    _, xs, _ = ctrl.target_model([30.0])
+    x = xs + model.x_offset
+    for P in (30.0, 45.0, 50.0, 50.0):
+        res = compare(ctrl, x, [P])
+        x = model.next_state(x, res.u)
