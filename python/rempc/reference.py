@@ -102,14 +102,15 @@ class ReferenceMpcSolver:
     --------
     >>> import numpy as np
     >>> from rempc.reference import ReferenceMpcSolver
-    >>> H = np.vstack([np.eye(2), -np.eye(2)])
-    >>> s = ReferenceMpcSolver([[1.0]], [[1.0]], [[1.0]], [[0.0]], H[:, :1][[0, 2]], 3,
+    >>> # x+ = x + u, y = [x, u] in [-1, 1]^2, tracking towards the steady state (0, 0)
+    >>> H = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    >>> s = ReferenceMpcSolver([[1.0]], [[1.0]], [[1.0], [0.0]], [[0.0], [1.0]], H, 3,
     ...                        stage_cost="tracking", terminal="steady", Q=[[1.0]], R=[[1.0]],
-    ...                        QV=[[1.0]], RV=[[1.0]])
-    >>> s.set_offsets(np.ones((3, 2)), np.ones(2))
+    ...                        QV=[[10.0]], RV=[[10.0]])
+    >>> s.set_offsets(np.ones((3, 4)), np.ones(4))
     >>> sol = s.solve([0.5], [], [0.0], [0.0])
-    >>> sol["status"], round(float(sol["x"][-1, 0]), 6)
-    ('solved', 0.0)
+    >>> sol["status"], bool(abs(sol["x"][-1, 0]) < 1e-6), sol["max_violation"] < 1e-8
+    ('solved', True, True)
     """
 
     def __init__(self, A: Any, B: Any, C: Any, D: Any, normals: Any, N: int, *,
