@@ -16,9 +16,8 @@ hands the same data to the native core (``rempc._core``), so the two evaluations
 cross-checked.
 
 Costs outside the family: :class:`CallableCost` takes Python callables for the residual and
-its Jacobian (for instance CasADi ``Function`` objects). The controllers solve those with the
-CasADi + IPOPT path of :mod:`rempc.reference` (``backend="casadi"``), which is slower but
-general.
+its Jacobian, or a CasADi ``Function``. The controllers solve those with the CasADi + IPOPT
+path of :mod:`rempc.reference` (``backend="casadi"``), which is slower but general.
 """
 
 from __future__ import annotations
@@ -291,10 +290,12 @@ class CallableCost:
     Notes
     -----
     The native solver handles only :class:`ResidualCost`. Controllers given a
-    ``CallableCost`` solve through :mod:`rempc.reference` (``backend="casadi"``): a CasADi
-    function wraps the callables (a CasADi ``Function`` directly; plain Python callables as a
-    ``casadi.Callback`` with the supplied Jacobian) and IPOPT solves the horizon problem with a
-    Gauss–Newton Hessian approximation (``JᵀWJ``), the same structure the native SQP uses.
+    ``CallableCost`` solve through :mod:`rempc.reference` (``backend="casadi"``, chosen
+    automatically): a CasADi ``Function`` residual is used symbolically (IPOPT with the exact
+    Hessian); plain Python callables are wrapped as a ``casadi.Callback`` with the supplied
+    Jacobian, and IPOPT runs with a limited-memory (L-BFGS) Hessian since no second derivatives
+    are available. Same constraints, same objective as the native path; slower (milliseconds
+    to tens of milliseconds per step).
     """
 
     def __init__(self, residual: Callable[..., Any], jacobian: Callable[..., Any] | None,
