@@ -583,22 +583,7 @@ class Genset:
         td, p_im, p_em = inner(w_root)
         z = np.array([p_im / 1e5, p_em / 1e5, w_root / 1e4, td])
         # Newton polish of the four equilibrium equations with the exact Jacobian
-        fun = self._eq_newton
-        par = np.array([omega_e, x_vgt, tau])
-        for _ in range(20):
-            r, J = fun(z, par)
-            r = np.array(r).ravel()
-            if np.max(np.abs(r)) < 1e-13:
-                break
-            z = z - np.linalg.solve(np.array(J), r)
-        else:
-            if np.max(np.abs(r)) > 1e-8:
-                raise SolverError(
-                    f"equilibrium Newton polish did not converge (residual {np.max(np.abs(r)):.2e})"
-                )
-        x = np.array([omega_e, z[0] * 1e5, z[1] * 1e5, z[2] * 1e4, x_vgt])
-        u = np.array([z[3], tau, x_vgt])
-        return x, u
+        return self._newton_equilibrium(omega_e, x_vgt, tau, z)
 
     @cached_property
     def _eq_newton(self) -> Any:
@@ -785,7 +770,7 @@ class Genset:
         else:
             frac = (P - lim.power[0]) / max(lim.power[1] - lim.power[0], 1.0)
             w_lo, w_hi = lim.omega_e
-            speeds = [w_lo + (0.1 + 0.5 * frac) * (w_hi - w_lo), w_lo + 0.9 * (w_hi - w_lo)]
+            speeds = [w_lo + (0.1 + 0.3 * frac) * (w_hi - w_lo)]
         vgts = [v_fix] if v_fix is not None else [0.5 * (lim.u_vgt[0] + lim.u_vgt[1])]
         best = None
         errors = []
@@ -795,6 +780,8 @@ class Genset:
                     x0, u0 = self._equilibrium(w0, v0, P / w0)
                 except (SolverError, DomainError, ValueError) as exc:
                     errors.append(str(exc))
+                    if w_fix is None and len(speeds) < 3:
+                        speeds.append(w_lo + 0.9 * (w_hi - w_lo))
                     continue
                 z0 = np.r_[x0, u0[0], u0[1]] / scale
                 z0 = np.clip(z0, lbz / scale, ubz / scale)
@@ -823,6 +810,31 @@ class Genset:
                 )
             raise SolverError(f"steady-state optimisation failed for {P / 1e3:g} kW ({status})")
         z = best[1]
-        x = z[0:5].copy()
-        u = np.array([z[5], z[6], z[4]])
+        # snap speed and VGT onto their bounds when IPOPT left them a hair outside, and
+        # re-solve the equilibrium there with Newton (exact steady state, exact bounds)
+        w = float(np.clip(z[0], lbz[0], ubz[0]))
+        v = float(np.clip(z[4], lbz[4], ubz[4]))
+        x, u = self._newton_equilibrium(
+            w, v, P / w, np.array([z[1] / 1e5, z[2] / 1e5, z[3] / 1e4, z[5]])
+        )
         return self._make_ss(x, u, optimised)
+
+    def _newton_equilibrium(
+        self, omega_e: float, x_vgt: float, tau: float, z: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        fun = self._eq_newton
+        par = np.array([omega_e, x_vgt, tau])
+        r = np.full(4, np.inf)
+        for _ in range(30):
+            r_dm, J = fun(z, par)
+            r = np.array(r_dm).ravel()
+            if np.max(np.abs(r)) < 1e-13:
+                break
+            z = z - np.linalg.solve(np.array(J), r)
+        if not np.max(np.abs(r)) < 1e-8:
+            raise SolverError(
+                f"equilibrium Newton iteration did not converge (residual {np.max(np.abs(r)):.2e})"
+            )
+        x = np.array([omega_e, z[0] * 1e5, z[1] * 1e5, z[2] * 1e4, x_vgt])
+        u = np.array([z[3], tau, x_vgt])
+        return x, u
