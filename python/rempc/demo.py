@@ -100,13 +100,13 @@ def tightened_engine_constraints(method: str = "optimal", N_np: int | None = Non
 
 def _bounds(P: rempc.Polytope) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = P.bounding_box()
-    return lo * TO_DISPLAY, hi * TO_DISPLAY
+    return lo * TO_DISPLAY + 0.0, hi * TO_DISPLAY + 0.0  # + 0.0: no "-0" in the table
 
 
 def main() -> int:
     """Print the tightened engine constraints for deadbeat and LP-optimal feedback."""
     np.set_printoptions(precision=4, suppress=True)
-    Y, W = engine_sets()
+    Y, _W = engine_sets()
     print("rempc demo: constraint tightening for the diesel-genset example")
     print(f"  W = ±[{W_HALF[0] / RPM:g} rpm, {W_HALF[1] / RPM:g} rpm, {W_HALF[2]:g} %]"
           f" on [ω_e, ω_t, x_vgt];  horizon N = {N_HORIZON}, ε = {EPS:g}\n")
@@ -126,10 +126,11 @@ def main() -> int:
         Ys = T.steady_set()
         slo, shi = _bounds(Ys)
         print(f"   {'constraint':22s} {'tightening':>11s} {'Y^s lower':>10s} {'Y^s upper':>10s}")
-        m = len(OUTPUTS)
-        total = (T.offsets[0] - T.offsets[-1]) * np.concatenate([TO_DISPLAY, TO_DISPLAY])
+        H = Y.H
+        total = T.offsets[0] - T.offsets[-1]
         for i, name in enumerate(OUTPUTS):
-            tight = max(total[i], total[i + m])
+            rows = np.flatnonzero(np.abs(H[:, i]) > 0.5)  # the two box facets of output i
+            tight = float(total[rows].max()) * TO_DISPLAY[i]
             print(f"   {name:22s} {tight:11.4g} {slo[i]:10.4g} {shi[i]:10.4g}")
         print(f"   Y^s non-empty: {not Ys.is_empty()}; stages tightened: "
               f"{int(np.sum(np.any(np.diff(T.offsets, axis=0) != 0, axis=1)))}")

@@ -222,7 +222,7 @@ def _from_vertices(V: Any, backend: str = "auto") -> Polytope:
     """Implementation of :meth:`Polytope.from_vertices` (see its docstring)."""
     b = _resolve_backend(backend)
     X = _as_points(V, "V")
-    k, n = X.shape
+    _k, n = X.shape
     mean = X.mean(axis=0)
     D = X - mean
     scale = float(np.abs(D).max())
@@ -275,12 +275,12 @@ def _plot(S: Polytope | Zonotope, ax: Any = None, dims: tuple[int, int] = (0, 1)
     else:
         V2 = S.vertices(backend="qhull") @ proj.T
     if len(V2) >= 3:
-        from scipy.spatial import ConvexHull
+        from scipy.spatial import ConvexHull, QhullError
 
         try:
             V2 = V2[ConvexHull(V2).vertices]
-        except Exception:  # flat projection (segment): draw it as a degenerate polygon
-            pass
+        except QhullError:  # flat projection (a segment): drawn as a degenerate polygon
+            V2 = V2[np.lexsort(V2.T[::-1])]
     kwargs.setdefault("alpha", 0.4)
     patch = mpatches.Polygon(V2, closed=True, **kwargs)
     ax.add_patch(patch)

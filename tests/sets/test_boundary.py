@@ -50,7 +50,7 @@ def _call(f, *args):
         f(*args)
     except ALLOWED:
         pass
-    except BaseException as exc:  # a PanicException is a BaseException
+    except BaseException as exc:  # noqa: BLE001 - a PanicException is a BaseException
         pytest.fail(f"{type(exc).__module__}.{type(exc).__name__} escaped: {exc}")
 
 

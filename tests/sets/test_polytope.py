@@ -158,7 +158,7 @@ def test_minimal_matches_cdd(seed, n, m, random_polytope):
     cdd_rows = np.array(mat.array, dtype=float)
     assert len(cdd_rows) == ours.n_facets
     theirs = -cdd_rows[:, 1:] / np.linalg.norm(cdd_rows[:, 1:], axis=1, keepdims=True)
-    key = lambda A: A[np.lexsort(np.round(A, 8).T[::-1])]  # noqa: E731
+    key = lambda A: A[np.lexsort(np.round(A, 8).T[::-1])]
     np.testing.assert_allclose(key(theirs), key(ours.H), atol=1e-9)
 
 
@@ -191,7 +191,7 @@ def test_scale_invariance(scale):
     B = rempc.Polytope.box(-scale * np.ones(n), scale * np.ones(n))
     assert not B.is_empty()
     assert B.is_bounded()
-    c, r = B.chebyshev_center()
+    _c, r = B.chebyshev_center()
     assert r == pytest.approx(scale, rel=1e-12)
     assert B.minimal().n_facets == 2 * n
     assert B.vertices(backend="qhull").shape == (8, n)

@@ -36,7 +36,7 @@ def test_offsets_match_reference_and_are_nested(method, rng):
     Y = rempc.Polytope.box(-10 * np.ones(5), 10 * np.ones(5))
     Y = Y.intersect(rempc.Polytope(rng.standard_normal((6, 5)), 8 * np.ones(6)))
     W = rempc.Zonotope(0.01 * rng.standard_normal(3), 0.05 * rng.standard_normal((3, 4)))
-    kw = {} if method == "deadbeat" else dict(C=C, D=D, Y=Y, W=W, N_np=3)
+    kw = {} if method == "deadbeat" else {"C": C, "D": D, "Y": Y, "W": W, "N_np": 3}
     F = rempc.nilpotent_feedback(A, B, method, **kw)
     N, eps = 10, 1e-3
     T = rempc.tighten(Y, W, C, D, F, N, eps=eps)

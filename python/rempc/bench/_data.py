@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["random_polytope_data", "random_box"]
+__all__ = ["random_box", "random_polytope_data"]
 
 
 def random_polytope_data(rng: np.random.Generator, n: int, m: int,

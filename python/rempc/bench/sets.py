@@ -29,7 +29,7 @@ import numpy as np
 import rempc
 from rempc.bench._data import random_box, random_polytope_data
 
-__all__ = ["run", "Result"]
+__all__ = ["Result", "run"]
 
 SEED = 20141215
 
@@ -208,7 +208,7 @@ def _run_one(results: list[Result], op: str, case: Case, impl: str, fn: Callable
     except Missing as exc:
         results.append(Result(op, case.label, impl, None, "", str(exc), is_rempc))
         return None
-    except Exception as exc:  # an alternative failing is a finding, not a crash
+    except Exception as exc:  # an alternative failing is a finding, not a crash  # noqa: BLE001
         msg = f"failed: {type(exc).__name__}: {str(exc).splitlines()[0][:60] if str(exc) else ''}"
         results.append(Result(op, case.label, impl, None, "", msg, is_rempc))
         return None
@@ -216,7 +216,7 @@ def _run_one(results: list[Result], op: str, case: Case, impl: str, fn: Callable
     if check is not None:
         try:
             agree = check(out)
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001
             agree = f"NO ({type(exc).__name__})"
     results.append(Result(op, case.label, impl, sec, agree, "", is_rempc))
     return out
@@ -379,7 +379,7 @@ def bench_vertices(case: Case, res: list[Result], quick: bool) -> None:
 def _has(name: str) -> bool:
     try:
         importlib.import_module(name)
-    except Exception:
+    except Exception:  # noqa: BLE001 - an alternative failing in any way is reported, not fatal
         return False
     return True
 
@@ -437,7 +437,7 @@ def _version(mod: str) -> str:
         from importlib.metadata import version
 
         return version(mod)
-    except Exception:
+    except Exception:  # noqa: BLE001 - an alternative failing in any way is reported, not fatal
         return "missing"
 
 

@@ -28,6 +28,11 @@ use crate::errors::{CoreError, DimensionError, InvalidArgumentError};
 
 // ------------------------------------------------------------------------- conversion helpers
 
+type Arr1<'py> = Bound<'py, PyArray1<f64>>;
+type Arr2<'py> = Bound<'py, PyArray2<f64>>;
+/// `(lo, hi)` of a bounding box.
+type BoxOut<'py> = (Arr1<'py>, Arr1<'py>);
+
 fn describe(obj: &Bound<'_, PyAny>) -> String {
     if let Ok(a) = obj.cast::<numpy::PyUntypedArray>() {
         let dtype = a.dtype().to_string();
@@ -59,7 +64,11 @@ fn f64_array<'py>(
         .map_err(|_| dim_err(what, expected, describe(obj)))?;
     let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
     if !matches!(kind.as_str(), "b" | "i" | "u" | "f") {
-        return Err(dim_err(what, &format!("a real array {expected}"), describe(&arr)));
+        return Err(dim_err(
+            what,
+            &format!("a real array {expected}"),
+            describe(&arr),
+        ));
     }
     let conv = arr.call_method1("astype", ("float64",))?;
     conv.cast_into::<PyArrayDyn<f64>>()
@@ -78,12 +87,18 @@ where
 }
 
 /// A 2-D array argument as an owned nalgebra matrix (shape `(rows, cols)` as in numpy).
-pub(crate) fn matrix_arg(obj: &Bound<'_, PyAny>, what: &str, expected: &str) -> PyResult<DMatrix<f64>> {
+pub(crate) fn matrix_arg(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    expected: &str,
+) -> PyResult<DMatrix<f64>> {
     let a = f64_array(obj, what, expected)?;
     if a.ndim() != 2 {
         return Err(dim_err(what, expected, describe(&a)));
     }
-    let a = a.cast_into::<PyArray2<f64>>().map_err(|_| dim_err(what, expected, describe(obj)))?;
+    let a = a
+        .cast_into::<PyArray2<f64>>()
+        .map_err(|_| dim_err(what, expected, describe(obj)))?;
     let ro = a.try_readonly().map_err(|_| {
         DimensionError::new_err(format!("{what}: the array is being written elsewhere"))
     })?;
@@ -98,12 +113,18 @@ pub(crate) fn matrix_arg(obj: &Bound<'_, PyAny>, what: &str, expected: &str) -> 
 }
 
 /// A 1-D array argument as an owned nalgebra vector.
-pub(crate) fn vector_arg(obj: &Bound<'_, PyAny>, what: &str, expected: &str) -> PyResult<DVector<f64>> {
+pub(crate) fn vector_arg(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    expected: &str,
+) -> PyResult<DVector<f64>> {
     let a = f64_array(obj, what, expected)?;
     if a.ndim() != 1 {
         return Err(dim_err(what, expected, describe(&a)));
     }
-    let a = a.cast_into::<PyArray1<f64>>().map_err(|_| dim_err(what, expected, describe(obj)))?;
+    let a = a
+        .cast_into::<PyArray1<f64>>()
+        .map_err(|_| dim_err(what, expected, describe(obj)))?;
     let ro = a.try_readonly().map_err(|_| {
         DimensionError::new_err(format!("{what}: the array is being written elsewhere"))
     })?;
@@ -126,13 +147,17 @@ pub(crate) fn matrices_arg(
     if a.ndim() != 3 {
         return Err(dim_err(what, expected, describe(&a)));
     }
-    let a = a.cast_into::<PyArray3<f64>>().map_err(|_| dim_err(what, expected, describe(obj)))?;
+    let a = a
+        .cast_into::<PyArray3<f64>>()
+        .map_err(|_| dim_err(what, expected, describe(obj)))?;
     let ro = a.try_readonly().map_err(|_| {
         DimensionError::new_err(format!("{what}: the array is being written elsewhere"))
     })?;
     let v = ro.as_array();
     let (k, r, c) = v.dim();
-    Ok((0..k).map(|s| DMatrix::from_fn(r, c, |i, j| v[[s, i, j]])).collect())
+    Ok((0..k)
+        .map(|s| DMatrix::from_fn(r, c, |i, j| v[[s, i, j]]))
+        .collect())
 }
 
 /// Either a single direction `(n,)` (`Some(false)`... see callers) or a batch `(k, n)`.
@@ -161,7 +186,12 @@ pub(crate) fn vector_out<'py>(py: Python<'py>, v: &DVector<f64>) -> Bound<'py, P
 }
 
 /// Matrices of equal shape out as one `(k, r, c)` array.
-fn matrices_out<'py>(py: Python<'py>, ms: &[DMatrix<f64>], r: usize, c: usize) -> Bound<'py, PyArray3<f64>> {
+fn matrices_out<'py>(
+    py: Python<'py>,
+    ms: &[DMatrix<f64>],
+    r: usize,
+    c: usize,
+) -> Bound<'py, PyArray3<f64>> {
     Array3::from_shape_fn((ms.len(), r, c), |(s, i, j)| ms[s][(i, j)]).into_pyarray(py)
 }
 
@@ -174,13 +204,20 @@ fn count_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
                 return count_arg(&idx, what);
             }
         }
-        return Err(PyTypeError::new_err(format!("{what}: expected an int, got {}", describe(obj))));
+        return Err(PyTypeError::new_err(format!(
+            "{what}: expected an int, got {}",
+            describe(obj)
+        )));
     }
     match obj.extract::<i64>() {
         Ok(v) if v >= 0 => usize::try_from(v)
             .map_err(|_| InvalidArgumentError::new_err(format!("{what}: {v} is too large"))),
-        Ok(v) => Err(InvalidArgumentError::new_err(format!("{what}: must be ≥ 0, got {v}"))),
-        Err(_) => Err(InvalidArgumentError::new_err(format!("{what}: out of range"))),
+        Ok(v) => Err(InvalidArgumentError::new_err(format!(
+            "{what}: must be ≥ 0, got {v}"
+        ))),
+        Err(_) => Err(InvalidArgumentError::new_err(format!(
+            "{what}: out of range"
+        ))),
     }
 }
 
@@ -203,9 +240,14 @@ fn set_arg<'a>(obj: &'a Bound<'_, PyAny>, what: &str) -> PyResult<SetRef<'a>> {
 }
 
 fn polytope_arg<'a>(obj: &'a Bound<'_, PyAny>, what: &str) -> PyResult<&'a Polytope> {
-    obj.cast::<PyPolytope>().map(|p| &p.get().inner).map_err(|_| {
-        PyTypeError::new_err(format!("{what}: expected a rempc.Polytope, got {}", describe(obj)))
-    })
+    obj.cast::<PyPolytope>()
+        .map(|p| &p.get().inner)
+        .map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{what}: expected a rempc.Polytope, got {}",
+                describe(obj)
+            ))
+        })
 }
 
 fn python_helper<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -339,7 +381,9 @@ impl PyPolytope {
     #[allow(non_snake_case)]
     #[pyo3(signature = (V, backend = "auto"))]
     fn from_vertices(py: Python<'_>, V: &Bound<'_, PyAny>, backend: &str) -> PyResult<Py<PyAny>> {
-        Ok(python_helper(py, "_from_vertices")?.call1((V, backend))?.unbind())
+        Ok(python_helper(py, "_from_vertices")?
+            .call1((V, backend))?
+            .unbind())
     }
 
     /// Facet normals, shape (m, n), rows of unit 2-norm (a copy).
@@ -418,17 +462,21 @@ impl PyPolytope {
         }
         let n = p.dim();
         let rows: Vec<DVector<f64>> = (0..dirs.nrows()).map(|i| dirs.row(i).transpose()).collect();
-        let res: Vec<(f64, Option<DVector<f64>>)> = core(
-            py.detach(|| rows.iter().map(|a| p.support_with_maximizer(a)).collect()),
-        )?;
+        let res: Vec<(f64, Option<DVector<f64>>)> =
+            core(py.detach(|| rows.iter().map(|a| p.support_with_maximizer(a)).collect()))?;
         if single {
             let (v, x) = &res[0];
             let x = x.as_ref().map(|x| vector_out(py, x));
             return Ok((*v, x).into_pyobject(py)?.into_any().unbind());
         }
         let vals = DVector::from_iterator(res.len(), res.iter().map(|r| r.0));
-        let xs = DMatrix::from_fn(res.len(), n, |i, j| res[i].1.as_ref().map_or(f64::NAN, |x| x[j]));
-        Ok((vector_out(py, &vals), matrix_out(py, &xs)).into_pyobject(py)?.into_any().unbind())
+        let xs = DMatrix::from_fn(res.len(), n, |i, j| {
+            res[i].1.as_ref().map_or(f64::NAN, |x| x[j])
+        });
+        Ok((vector_out(py, &vals), matrix_out(py, &xs))
+            .into_pyobject(py)?
+            .into_any()
+            .unbind())
     }
 
     /// ``(h_P(a), x*)`` for one direction ``a`` of shape (n,); ``x*`` is None when P is
@@ -492,7 +540,11 @@ impl PyPolytope {
         if other.cast::<PyPolytope>().is_err() && other.cast::<PyZonotope>().is_err() {
             return Ok(py.NotImplemented());
         }
-        Ok(self.pontryagin_difference(py, other)?.into_pyobject(py)?.into_any().unbind())
+        Ok(self
+            .pontryagin_difference(py, other)?
+            .into_pyobject(py)?
+            .into_any()
+            .unbind())
     }
 
     /// ``P ∩ Q`` (rows stacked, not reduced: see ``minimal()``). ``P & Q`` is an alias.
@@ -517,7 +569,11 @@ impl PyPolytope {
         if other.cast::<PyPolytope>().is_err() {
             return Ok(py.NotImplemented());
         }
-        Ok(self.intersect(other)?.into_pyobject(py)?.into_any().unbind())
+        Ok(self
+            .intersect(other)?
+            .into_pyobject(py)?
+            .into_any()
+            .unbind())
     }
 
     /// ``{x : M x + t in P}``, i.e. rows ``H M`` and offsets ``h - H t``.
@@ -680,7 +736,10 @@ impl PyPolytope {
     /// >>> y = P.emptiness_certificate()
     /// >>> bool(abs(y @ P.H).max() < 1e-12 and y @ P.h < 0)
     /// True
-    fn emptiness_certificate<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+    fn emptiness_certificate<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
         let p = &self.inner;
         Ok(core(py.detach(|| p.emptiness_certificate()))?.map(|y| vector_out(py, &y)))
     }
@@ -721,7 +780,12 @@ impl PyPolytope {
     /// >>> B.contains([[0.5, 0.5], [1.5, 0.5]]).tolist(), B.contains([1.0, 1.0])
     /// ([True, False], True)
     #[pyo3(signature = (points, tol = None))]
-    fn contains(&self, py: Python<'_>, points: &Bound<'_, PyAny>, tol: Option<f64>) -> PyResult<Py<PyAny>> {
+    fn contains(
+        &self,
+        py: Python<'_>,
+        points: &Bound<'_, PyAny>,
+        tol: Option<f64>,
+    ) -> PyResult<Py<PyAny>> {
         let (pts, single) = batch_arg(points, "points", self.inner.dim())?;
         let inside = core(self.inner.contains(&pts, tol))?;
         Ok(if single {
@@ -758,10 +822,7 @@ impl PyPolytope {
     /// >>> import rempc
     /// >>> rempc.Polytope([[1.0, 1.0], [-1.0, 0.0], [0.0, -1.0]], [4.0, -1.0, -1.0]).bounding_box()
     /// (array([1., 1.]), array([3., 3.]))
-    fn bounding_box<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn bounding_box<'py>(&self, py: Python<'py>) -> PyResult<BoxOut<'py>> {
         let p = &self.inner;
         let (lo, hi) = core(py.detach(|| p.bounding_box()))?;
         Ok((vector_out(py, &lo), vector_out(py, &hi)))
@@ -800,7 +861,9 @@ impl PyPolytope {
     ///        [1., 2.]])
     #[pyo3(signature = (backend = "auto"))]
     fn vertices(slf: &Bound<'_, Self>, backend: &str) -> PyResult<Py<PyAny>> {
-        Ok(python_helper(slf.py(), "_vertices")?.call1((slf, backend))?.unbind())
+        Ok(python_helper(slf.py(), "_vertices")?
+            .call1((slf, backend))?
+            .unbind())
     }
 
     /// Draw the projection of P onto two coordinates as a filled polygon (matplotlib,
@@ -827,18 +890,31 @@ impl PyPolytope {
     ) -> PyResult<Py<PyAny>> {
         let py = slf.py();
         let kw = kwargs.cloned().unwrap_or_else(|| PyDict::new(py));
-        let args = PyTuple::new(py, [slf.as_any().clone(), ax.map_or_else(|| py.None().into_bound(py), |a| a.clone()), dims.into_pyobject(py)?.into_any()])?;
+        let args = PyTuple::new(
+            py,
+            [
+                slf.as_any().clone(),
+                ax.map_or_else(|| py.None().into_bound(py), |a| a.clone()),
+                dims.into_pyobject(py)?.into_any(),
+            ],
+        )?;
         Ok(python_helper(py, "_plot")?.call(args, Some(&kw))?.unbind())
     }
 
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>))> {
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Arr2<'py>, Arr1<'py>))> {
         let py = slf.py();
         let me = slf.get();
         Ok((slf.get_type().into_any(), (me.normals(py), me.offsets(py))))
     }
 
     fn __repr__(&self) -> String {
-        format!("Polytope(dim={}, n_facets={})", self.inner.dim(), self.inner.n_facets())
+        format!(
+            "Polytope(dim={}, n_facets={})",
+            self.inner.dim(),
+            self.inner.n_facets()
+        )
     }
 }
 
@@ -884,7 +960,9 @@ impl PyZonotope {
     fn new_py(center: &Bound<'_, PyAny>, generators: &Bound<'_, PyAny>) -> PyResult<Self> {
         let c = vector_arg(center, "center", "(n,)")?;
         let g = matrix_arg(generators, "generators", &format!("({}, p)", c.len()))?;
-        Ok(PyZonotope { inner: core(Zonotope::new(c, g))? })
+        Ok(PyZonotope {
+            inner: core(Zonotope::new(c, g))?,
+        })
     }
 
     /// The box ``{x : lo <= x <= hi}`` as a zonotope (centre ``(lo + hi) / 2``, diagonal
@@ -909,7 +987,9 @@ impl PyZonotope {
     fn box_py(lo: &Bound<'_, PyAny>, hi: &Bound<'_, PyAny>) -> PyResult<Self> {
         let lo = vector_arg(lo, "lo", "(n,)")?;
         let hi = vector_arg(hi, "hi", "(n,)")?;
-        Ok(PyZonotope { inner: core(Zonotope::from_box(&lo, &hi))? })
+        Ok(PyZonotope {
+            inner: core(Zonotope::from_box(&lo, &hi))?,
+        })
     }
 
     /// Centre, shape (n,) (a copy).
@@ -952,7 +1032,9 @@ impl PyZonotope {
     #[allow(non_snake_case)]
     fn map(&self, M: &Bound<'_, PyAny>) -> PyResult<Self> {
         let m = matrix_arg(M, "M", &format!("(k, {})", self.inner.dim()))?;
-        Ok(PyZonotope { inner: core(self.inner.map(&m))? })
+        Ok(PyZonotope {
+            inner: core(self.inner.map(&m))?,
+        })
     }
 
     fn __rmatmul__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
@@ -977,16 +1059,25 @@ impl PyZonotope {
     /// ((array([0.]), array([3.])), 2)
     fn minkowski_sum(&self, other: &Bound<'_, PyAny>) -> PyResult<Self> {
         let o = other.cast::<PyZonotope>().map_err(|_| {
-            PyTypeError::new_err(format!("other: expected a rempc.Zonotope, got {}", describe(other)))
+            PyTypeError::new_err(format!(
+                "other: expected a rempc.Zonotope, got {}",
+                describe(other)
+            ))
         })?;
-        Ok(PyZonotope { inner: core(self.inner.minkowski_sum(&o.get().inner))? })
+        Ok(PyZonotope {
+            inner: core(self.inner.minkowski_sum(&o.get().inner))?,
+        })
     }
 
     fn __add__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
         if other.cast::<PyZonotope>().is_err() {
             return Ok(py.NotImplemented());
         }
-        Ok(self.minkowski_sum(other)?.into_pyobject(py)?.into_any().unbind())
+        Ok(self
+            .minkowski_sum(other)?
+            .into_pyobject(py)?
+            .into_any()
+            .unbind())
     }
 
     /// ``h_Z(a) = a @ c + ||G.T @ a||_1``, batched: (k, n) in, (k,) out; a single (n,)
@@ -1036,7 +1127,7 @@ impl PyZonotope {
     /// >>> import rempc
     /// >>> rempc.Zonotope([1.0], [[0.5, 0.25]]).bounding_box()
     /// (array([0.25]), array([1.75]))
-    fn bounding_box<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+    fn bounding_box<'py>(&self, py: Python<'py>) -> BoxOut<'py> {
         let (lo, hi) = self.inner.bounding_box();
         (vector_out(py, &lo), vector_out(py, &hi))
     }
@@ -1052,18 +1143,34 @@ impl PyZonotope {
     ) -> PyResult<Py<PyAny>> {
         let py = slf.py();
         let kw = kwargs.cloned().unwrap_or_else(|| PyDict::new(py));
-        let args = PyTuple::new(py, [slf.as_any().clone(), ax.map_or_else(|| py.None().into_bound(py), |a| a.clone()), dims.into_pyobject(py)?.into_any()])?;
+        let args = PyTuple::new(
+            py,
+            [
+                slf.as_any().clone(),
+                ax.map_or_else(|| py.None().into_bound(py), |a| a.clone()),
+                dims.into_pyobject(py)?.into_any(),
+            ],
+        )?;
         Ok(python_helper(py, "_plot")?.call(args, Some(&kw))?.unbind())
     }
 
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>))> {
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Arr1<'py>, Arr2<'py>))> {
         let py = slf.py();
         let me = slf.get();
-        Ok((slf.get_type().into_any(), (me.center(py), me.generators(py))))
+        Ok((
+            slf.get_type().into_any(),
+            (me.center(py), me.generators(py)),
+        ))
     }
 
     fn __repr__(&self) -> String {
-        format!("Zonotope(dim={}, n_generators={})", self.inner.dim(), self.n_generators())
+        format!(
+            "Zonotope(dim={}, n_generators={})",
+            self.inner.dim(),
+            self.n_generators()
+        )
     }
 }
 
@@ -1113,7 +1220,9 @@ impl PyNilpotentFeedback {
         let b = matrix_arg(B, "B", "(n, m)")?;
         let l = matrices_arg(L, "L", "(N_np + 1, n, n)")?;
         let m = matrices_arg(M, "M", "(N_np, m, n)")?;
-        Ok(PyNilpotentFeedback { inner: core(NilpotentFeedback::new(&a, &b, l, m))? })
+        Ok(PyNilpotentFeedback {
+            inner: core(NilpotentFeedback::new(&a, &b, l, m))?,
+        })
     }
 
     /// ``L_0 ... L_{N_np}``, shape (N_np + 1, n, n); ``L[N_np]`` is zero.
@@ -1155,10 +1264,16 @@ impl PyNilpotentFeedback {
 ///     ``(A, B)`` is not controllable.
 #[pyfunction]
 #[allow(non_snake_case)]
-fn deadbeat_feedback(py: Python<'_>, A: &Bound<'_, PyAny>, B: &Bound<'_, PyAny>) -> PyResult<PyNilpotentFeedback> {
+fn deadbeat_feedback(
+    py: Python<'_>,
+    A: &Bound<'_, PyAny>,
+    B: &Bound<'_, PyAny>,
+) -> PyResult<PyNilpotentFeedback> {
     let a = matrix_arg(A, "A", "(n, n)")?;
     let b = matrix_arg(B, "B", &format!("({}, m)", a.nrows()))?;
-    Ok(PyNilpotentFeedback { inner: core(py.detach(|| nilpotent::deadbeat(&a, &b)))? })
+    Ok(PyNilpotentFeedback {
+        inner: core(py.detach(|| nilpotent::deadbeat(&a, &b)))?,
+    })
 }
 
 /// The LP-optimal nilpotent feedback of length ``N_np`` (least weighted total tightening of
@@ -1254,11 +1369,18 @@ impl PyTightening {
     /// ``Y^s`` as a Polytope.
     fn steady_set(&self, py: Python<'_>) -> PyResult<PyPolytope> {
         let y = self.y.bind(py).get();
-        Ok(PyPolytope::wrap(core(Polytope::new(y.inner.normals().clone(), self.inner.steady.clone()))?))
+        Ok(PyPolytope::wrap(core(Polytope::new(
+            y.inner.normals().clone(),
+            self.inner.steady.clone(),
+        ))?))
     }
 
     fn __repr__(&self) -> String {
-        format!("Tightening(N={}, n_facets={})", self.horizon(), self.inner.steady.len())
+        format!(
+            "Tightening(N={}, n_facets={})",
+            self.horizon(),
+            self.inner.steady.len()
+        )
     }
 }
 
@@ -1333,7 +1455,10 @@ fn tighten_py<'py>(
     let y = &yb.get().inner;
     let fb = &f.get().inner;
     let t = core(py.detach(|| core_tighten(y, w, &c, &d, fb, n_steps, eps)))?;
-    Ok(PyTightening { inner: t, y: yb.clone().unbind() })
+    Ok(PyTightening {
+        inner: t,
+        y: yb.clone().unbind(),
+    })
 }
 
 /// Add this module's classes and functions to `rempc._core`.
