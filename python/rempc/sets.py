@@ -92,14 +92,17 @@ def _as_points(V: Any, what: str) -> np.ndarray:
 
 
 def _dedupe(X: np.ndarray, scale: float) -> np.ndarray:
-    """Merge near-duplicate rows (rounding on a relative grid), then sort lexicographically."""
+    """Merge near-duplicate rows (equal on a grid of spacing 1e-8 * scale); sort rows
+    lexicographically."""
     if len(X) <= 1:
         return X
     scale = max(scale, float(np.finfo(float).tiny))
-    grid = np.round(X / (scale * 1e-8)) if scale > 0 else X
-    _, idx = np.unique(grid, axis=0, return_index=True)
-    idx = idx[np.lexsort(grid[idx].T[::-1])]
-    return X[idx]
+    grid = np.round(X / (scale * 1e-8))
+    order = np.lexsort(grid.T[::-1])
+    g = grid[order]
+    first = np.ones(len(g), dtype=bool)
+    first[1:] = np.any(g[1:] != g[:-1], axis=1)
+    return X[order[first]]
 
 
 # --------------------------------------------------------------------- vertex enumeration
@@ -126,7 +129,6 @@ def _vertices_full(H: np.ndarray, h: np.ndarray, center: np.ndarray, radius: flo
 
         hs = HalfspaceIntersection(np.hstack([H, -g[:, None]]), np.zeros(H.shape[1]))
         Y = hs.intersections
-    Y = _dedupe(Y, max(1.0, float(np.abs(Y).max())))
     return center + radius * Y
 
 
@@ -190,8 +192,12 @@ def _vertices(P: Polytope, backend: str = "auto") -> np.ndarray:
     """Implementation of :meth:`Polytope.vertices` (see its docstring)."""
     b = _resolve_backend(backend)
     V = _vertices_of(P, b)
-    scale = max(1.0, float(np.abs(V).max())) if V.size else 1.0
-    return _dedupe(V, scale)
+    if len(V) <= 1:
+        return V
+    # Merge on a grid relative to the polytope's size (not to 1: scale invariance), but no
+    # finer than the rounding of coordinates far from the origin.
+    spread = float(np.abs(V - V.mean(axis=0)).max())
+    return _dedupe(V, max(spread, 1e-6 * float(np.abs(V).max())))
 
 
 # ---------------------------------------------------------------------- facet enumeration

@@ -6,6 +6,10 @@ disturbance box W = [-0.05, 0.05]^n, each operation is timed (median of repeated
 ``time.perf_counter`` runs) for rempc and for what a user would otherwise pick, and the
 results are compared (offsets, row counts, vertex counts, radii).
 
+rempc's LP-based operations are timed on a freshly constructed ``Polytope`` each call (the
+core caches a feasible point inside a polytope, so a reused object would flatter it); the
+closed forms (``P ⊖`` zonotope, ``tighten``) reuse their inputs, as numpy does.
+
 Alternatives: pycddlib (``matrix_canonicalize``, vertex enumeration), ``polytope``
 (``reduce``/``cheby_ball``/``extreme`` with GLPK via cvxopt, and with SciPy), ``pytope``,
 ``pypoman``, plain ``scipy.optimize.linprog`` (HiGHS), clarabel's Python API, GLPK via cvxopt,
@@ -225,7 +229,7 @@ def _run_one(results: list[Result], op: str, case: Case, impl: str, fn: Callable
 def bench_support(case: Case, res: list[Result], quick: bool) -> None:
     op = "support, 20 directions"
     dirs = np.random.default_rng(SEED).standard_normal((20, case.n))
-    ref = _run_one(res, op, case, "rempc", lambda: case.P.support(dirs), None, quick, True)
+    ref = _run_one(res, op, case, "rempc", lambda: rempc.Polytope(case.H, case.h).support(dirs), None, quick, True)
     for name, make in _LPS.items():
         def fn(make=make):
             return _lp_support(make(), case.H, case.h, dirs)
@@ -235,11 +239,11 @@ def bench_support(case: Case, res: list[Result], quick: bool) -> None:
 def bench_pontryagin(case: Case, res: list[Result], quick: bool) -> None:
     op = "P ⊖ box"
     Wz = rempc.Zonotope.box(case.lo, case.hi)
-    Wp = rempc.Polytope.box(case.lo, case.hi)
     ref = _run_one(res, op, case, "rempc (closed form, W zonotope)",
                    lambda: case.P.pontryagin_difference(Wz).h, None, quick, True)
     _run_one(res, op, case, "rempc (LP per row, W polytope)",
-             lambda: case.P.pontryagin_difference(Wp).h, lambda v: _agree(v, ref, 1e-12), quick,
+             lambda: rempc.Polytope(case.H, case.h).pontryagin_difference(
+                 rempc.Polytope.box(case.lo, case.hi)).h, lambda v: _agree(v, ref, 1e-12), quick,
              True)
     r = 0.5 * (case.hi - case.lo)
     _run_one(res, op, case, "numpy closed form b - |A| r",
@@ -268,7 +272,8 @@ def bench_pontryagin(case: Case, res: list[Result], quick: bool) -> None:
 
 def bench_minimal(case: Case, res: list[Result], quick: bool) -> None:
     op = "minimal H-rep"
-    ref = _run_one(res, op, case, "rempc", lambda: case.P.minimal(), None, quick, True)
+    ref = _run_one(res, op, case, "rempc", lambda: rempc.Polytope(case.H, case.h).minimal(),
+                   None, quick, True)
 
     def cdd_fn():
         cdd = _try_import("cdd")
@@ -306,7 +311,8 @@ def bench_minimal(case: Case, res: list[Result], quick: bool) -> None:
 
 def bench_chebyshev(case: Case, res: list[Result], quick: bool) -> None:
     op = "Chebyshev centre"
-    out = _run_one(res, op, case, "rempc", lambda: case.P.chebyshev_center(), None, quick, True)
+    out = _run_one(res, op, case, "rempc", lambda: rempc.Polytope(case.H, case.h).chebyshev_center(),
+                   None, quick, True)
     r_ref = out[1] if out is not None else np.nan
 
     def radius_of(c: np.ndarray) -> float:
@@ -335,7 +341,7 @@ def bench_chebyshev(case: Case, res: list[Result], quick: bool) -> None:
 
 def bench_vertices(case: Case, res: list[Result], quick: bool) -> None:
     op = "vertices"
-    ref = _run_one(res, op, case, "rempc (qhull)", lambda: case.P.vertices(backend="qhull"),
+    ref = _run_one(res, op, case, "rempc (qhull)", lambda: rempc.Polytope(case.H, case.h).vertices(backend="qhull"),
                    None, quick, True)
     nv = None if ref is None else len(ref)
 
@@ -346,7 +352,7 @@ def bench_vertices(case: Case, res: list[Result], quick: bool) -> None:
     def rempc_cdd():
         if not rempc.sets.cdd_available():
             raise Missing("pycddlib not installed")
-        return case.P.vertices(backend="cdd")
+        return rempc.Polytope(case.H, case.h).vertices(backend="cdd")
 
     _run_one(res, op, case, "rempc (cdd)", rempc_cdd, count, quick, True)
 

@@ -86,23 +86,13 @@ where
     a.is_aligned() && a.strides().iter().all(|s| *s >= 0 && s % size == 0)
 }
 
-/// A 2-D array argument as an owned nalgebra matrix (shape `(rows, cols)` as in numpy).
-pub(crate) fn matrix_arg(
-    obj: &Bound<'_, PyAny>,
-    what: &str,
-    expected: &str,
-) -> PyResult<DMatrix<f64>> {
-    let a = f64_array(obj, what, expected)?;
-    if a.ndim() != 2 {
-        return Err(dim_err(what, expected, describe(&a)));
-    }
-    let a = a
-        .cast_into::<PyArray2<f64>>()
-        .map_err(|_| dim_err(what, expected, describe(obj)))?;
-    let ro = a.try_readonly().map_err(|_| {
-        DimensionError::new_err(format!("{what}: the array is being written elsewhere"))
-    })?;
-    if viewable(&a) {
+fn readonly_err(what: &str) -> PyErr {
+    DimensionError::new_err(format!("{what}: the array is being written elsewhere"))
+}
+
+fn matrix_from(a: &Bound<'_, PyArray2<f64>>, what: &str) -> PyResult<DMatrix<f64>> {
+    let ro = a.try_readonly().map_err(|_| readonly_err(what))?;
+    if viewable(a) {
         if let Some(v) = ro.try_as_matrix::<Dyn, Dyn, Dyn, Dyn>() {
             return Ok(v.clone_owned());
         }
@@ -112,12 +102,45 @@ pub(crate) fn matrix_arg(
     Ok(DMatrix::from_fn(r, c, |i, j| v[[i, j]]))
 }
 
+fn vector_from(a: &Bound<'_, PyArray1<f64>>, what: &str) -> PyResult<DVector<f64>> {
+    let ro = a.try_readonly().map_err(|_| readonly_err(what))?;
+    if viewable(a) {
+        if let Some(v) = ro.try_as_matrix::<Dyn, U1, Dyn, Dyn>() {
+            return Ok(v.clone_owned());
+        }
+    }
+    let v = ro.as_array();
+    Ok(DVector::from_iterator(v.len(), v.iter().copied()))
+}
+
+/// A 2-D array argument as an owned nalgebra matrix (shape `(rows, cols)` as in numpy).
+pub(crate) fn matrix_arg(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    expected: &str,
+) -> PyResult<DMatrix<f64>> {
+    if let Ok(a) = obj.cast::<PyArray2<f64>>() {
+        return matrix_from(a, what); // fast path: a float64 ndarray already
+    }
+    let a = f64_array(obj, what, expected)?;
+    if a.ndim() != 2 {
+        return Err(dim_err(what, expected, describe(&a)));
+    }
+    let a = a
+        .cast_into::<PyArray2<f64>>()
+        .map_err(|_| dim_err(what, expected, describe(obj)))?;
+    matrix_from(&a, what)
+}
+
 /// A 1-D array argument as an owned nalgebra vector.
 pub(crate) fn vector_arg(
     obj: &Bound<'_, PyAny>,
     what: &str,
     expected: &str,
 ) -> PyResult<DVector<f64>> {
+    if let Ok(a) = obj.cast::<PyArray1<f64>>() {
+        return vector_from(a, what);
+    }
     let a = f64_array(obj, what, expected)?;
     if a.ndim() != 1 {
         return Err(dim_err(what, expected, describe(&a)));
@@ -125,16 +148,7 @@ pub(crate) fn vector_arg(
     let a = a
         .cast_into::<PyArray1<f64>>()
         .map_err(|_| dim_err(what, expected, describe(obj)))?;
-    let ro = a.try_readonly().map_err(|_| {
-        DimensionError::new_err(format!("{what}: the array is being written elsewhere"))
-    })?;
-    if viewable(&a) {
-        if let Some(v) = ro.try_as_matrix::<Dyn, U1, Dyn, Dyn>() {
-            return Ok(v.clone_owned());
-        }
-    }
-    let v = ro.as_array();
-    Ok(DVector::from_iterator(v.len(), v.iter().copied()))
+    vector_from(&a, what)
 }
 
 /// A 3-D array argument `(k, r, c)` as `k` owned matrices.
