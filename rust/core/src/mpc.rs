@@ -841,9 +841,6 @@ impl Engine {
                 alpha *= 0.5;
             }
             let small_step = dnorm <= settings.tol * (1.0 + vnorm);
-            if std::env::var_os("REMPC_DEBUG").is_some() {
-                eprintln!("it {it} f {f:.12e} f_new {f_new:.12e} alpha {alpha} dnorm {dnorm:.3e} vnorm {vnorm:.3e} slope {slope:.3e} qp {qp_it}");
-            }
             if !accepted {
                 self.trial = trial;
                 // no decrease possible: converged to QP accuracy, or stuck
