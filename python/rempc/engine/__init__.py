@@ -8,6 +8,7 @@ smoke limit (:func:`afr_polytope`) and the output constraint set of Table I
 
 from ._afr import AfrPolytope, afr_polytope, intake_pressure, smoke_limit_t_delta
 from ._constraints import OutputConstraints, constraints
+from ._control import controller_model
 from ._genset import Genset, GensetOutputs, SteadyState
 from ._params import KRPM, RPM, GensetParams, Limits
 from ._reduce import LINEAR_OUTPUT_NAMES, REDUCED_STATE_NAMES, ReducedModel, reduce
@@ -23,6 +24,7 @@ __all__ = [
     "AfrPolytope",
     "OutputConstraints",
     "constraints",
+    "controller_model",
     "afr_polytope",
     "intake_pressure",
     "smoke_limit_t_delta",
