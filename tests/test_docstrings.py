@@ -1,4 +1,5 @@
-"""Run the numpydoc Examples of every rempc module (native module included) as doctests.
+"""Run the numpydoc Examples of every rempc module (native module included) as doctests,
+and the ``>>>`` examples of the README and docs/*.md.
 
 New modules are picked up automatically: every module under the rempc package is walked.
 """
@@ -8,6 +9,7 @@ from __future__ import annotations
 import doctest
 import importlib
 import pkgutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,6 +40,14 @@ def _tests():
         for t in _FINDER.find(mod, name):
             if t.examples:
                 out.append(pytest.param(name, t, id=t.name))
+    root = Path(rempc.__file__).resolve().parents[2]
+    parser = doctest.DocTestParser()
+    for md in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
+        if md.is_file():
+            text = md.read_text(encoding="utf-8")
+            t = parser.get_doctest(text, {}, md.name, str(md), 0)
+            if t.examples:
+                out.append(pytest.param(md.name, t, id=md.name))
     return out
 
 

@@ -2,11 +2,24 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.optimize import linprog
 
 from rempc.bench._data import random_polytope_data
+
+# When a hypothesis test fails, its pytest plugin imports hypothesis.extra._patching (libcst),
+# whose import emits a mypy_extensions DeprecationWarning; under filterwarnings=error that
+# turns the failure report into an INTERNALERROR that hides the falsifying example. Import it
+# once here, with warnings silenced, so that failures are reported normally.
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    try:
+        import hypothesis.extra._patching  # noqa: F401
+    except ImportError:  # libcst absent: the plugin then skips patch generation
+        pass
 
 
 class Reference:

@@ -65,6 +65,8 @@ def measure(fn: Callable[[], Any], quick: bool) -> tuple[float, Any]:
     first = time.perf_counter() - t0
     min_time = 0.01 if quick else 0.05
     repeats = 3 if quick else 7
+    if first > 2.0:  # a very slow alternative: one timed call is enough to rank it
+        return first, out
     if first > 0.2:
         repeats = 1 if quick else 3
     number = max(1, min(20000, int(min_time / max(first, 1e-7))))
@@ -364,6 +366,8 @@ def bench_vertices(case: Case, res: list[Result], quick: bool) -> None:
 
     def poly_fn():
         pc = _try_import("polytope")
+        if case.n >= 6 and case.m >= 100:
+            raise Missing("skipped: took 213 s for one call at 6-D, 100 rows in a trial run")
         pc.solvers.default_solver = "glpk" if _has("cvxopt") else "scipy"
         return pc.extreme(pc.Polytope(case.H, case.h))
 
