@@ -24,6 +24,7 @@
 
 use crate::nilpotent::NilpotentFeedback;
 use crate::sets::{Polytope, SetRef, SupportFunction};
+use crate::lp::Phase1;
 use crate::{lp, Error, Result};
 use nalgebra::{DMatrix, DVector};
 
@@ -113,62 +114,134 @@ pub fn tighten(
         return Err(Error::invalid("eps", format!("must be finite and ≥ 0, got {eps}")));
     }
     let m = y.n_facets();
-    let hy = y.normals();
     let mut offsets = DMatrix::zeros(n + 1, m);
     offsets.row_mut(0).copy_from(&y.offsets().transpose());
     let active = feedback.steps().min(n);
-    let mut shrink = vec![0.0; m];
-    for j in 0..n {
-        if j < active {
-            let e = c * &feedback.l[j] + d * &feedback.m[j]; // l × n
-            match w {
-                SetRef::Zonotope(z) => {
-                    let t = &e * z.generators(); // l × p
-                    let ec = &e * z.center(); // l
-                    let p = t.ncols();
-                    for (i, s) in shrink.iter_mut().enumerate() {
-                        let mut v = 0.0;
-                        for r in 0..ly {
-                            v += hy[(i, r)] * ec[r];
-                        }
-                        for g in 0..p {
-                            let mut u = 0.0;
-                            for r in 0..ly {
-                                u += hy[(i, r)] * t[(r, g)];
-                            }
-                            v += u.abs();
-                        }
-                        *s = v;
-                    }
-                }
-                SetRef::Polytope(_) => {
-                    let dirs = hy * &e;
-                    let s = w.support(&dirs)?;
-                    if s.iter().any(|v| *v == f64::NEG_INFINITY) {
-                        return Err(Error::invalid("W", "the disturbance set is empty"));
-                    }
-                    shrink.copy_from_slice(s.as_slice());
-                }
+    // Per-facet maps H C (m × n) and H D (m × nu), computed once, stored as
+    // sparse rows (box-shaped Y and selector C, D make them very sparse); then
+    // the tightening direction of facet i at stage j is
+    // a_ij = (HC)_i L_j + (HD)_i M_j, and for a zonotope W the shrink is
+    // a_ijᵀc + Σ_q |a_ijᵀ G_q| with G's columns also kept sparse.
+    let hr = y.row_major();
+    let (cs, ds) = (c.as_slice(), d.as_slice()); // column-major
+    let mut hc: Vec<(u32, u32, f64)> = Vec::with_capacity(m * nx); // (facet, state, value)
+    let mut hd: Vec<(u32, u32, f64)> = Vec::with_capacity(m * nu);
+    let mut nz: Vec<(usize, f64)> = Vec::with_capacity(ly);
+    for i in 0..m {
+        nz.clear();
+        nz.extend(hr[i * ly..(i + 1) * ly].iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(r, v)| (r, *v)));
+        for k in 0..nx {
+            let col = &cs[k * ly..(k + 1) * ly];
+            let v: f64 = nz.iter().map(|&(r, h)| h * col[r]).sum();
+            if v != 0.0 {
+                hc.push((i as u32, k as u32, v));
             }
-            for i in 0..m {
-                let v = offsets[(j, i)] - shrink[i];
-                if v == f64::NEG_INFINITY || v.is_nan() {
-                    return Err(Error::EmptySet {
-                        context: format!("tightened stage {}, facet {i}: W is unbounded along this facet's direction", j + 1),
-                        stage: Some(j + 1),
-                        facet: Some(i),
-                        certificate: None,
-                    });
-                }
-                offsets[(j + 1, i)] = v;
-            }
-        } else {
-            for i in 0..m {
-                offsets[(j + 1, i)] = offsets[(j, i)];
+        }
+        for k in 0..nu {
+            let col = &ds[k * ly..(k + 1) * ly];
+            let v: f64 = nz.iter().map(|&(r, h)| h * col[r]).sum();
+            if v != 0.0 {
+                hd.push((i as u32, k as u32, v));
             }
         }
     }
-    let steady = DVector::from_fn(m, |i, _| offsets[(n, i)] - eps * hy.row(i).iter().map(|v| v.abs()).sum::<f64>());
+    let gens: Vec<(u32, u32, f64)> = match w {
+        SetRef::Zonotope(z) => {
+            let g = z.generators();
+            let mut out = Vec::new();
+            for q in 0..g.ncols() {
+                for k in 0..nx {
+                    if g[(k, q)] != 0.0 {
+                        out.push((q as u32, k as u32, g[(k, q)]));
+                    }
+                }
+            }
+            out
+        }
+        SetRef::Polytope(_) => Vec::new(),
+    };
+    let mut shrink = vec![0.0; m];
+    let mut dirs = match w {
+        SetRef::Polytope(_) => DMatrix::zeros(m, nx),
+        SetRef::Zonotope(_) => DMatrix::zeros(0, nx),
+    };
+    let mut a_all = vec![0.0; m * nx]; // row-major a_ij for all facets
+    let mut lrow = vec![0.0; nx * nx];
+    let mut mrow = vec![0.0; nu * nx];
+    let mut gq = vec![0.0; if let SetRef::Zonotope(z) = w { z.generators().ncols() } else { 0 }];
+    for j in 0..active {
+        let (lj, mj) = (&feedback.l[j], &feedback.m[j]);
+        for r in 0..nx {
+            for k in 0..nx {
+                lrow[r * nx + k] = lj[(r, k)];
+            }
+        }
+        for s in 0..nu {
+            for k in 0..nx {
+                mrow[s * nx + k] = mj[(s, k)];
+            }
+        }
+        a_all.fill(0.0);
+        for &(i, r, v) in &hc {
+            let dst = &mut a_all[i as usize * nx..(i as usize + 1) * nx];
+            for (x, l) in dst.iter_mut().zip(&lrow[r as usize * nx..(r as usize + 1) * nx]) {
+                *x += v * l;
+            }
+        }
+        for &(i, s, v) in &hd {
+            let dst = &mut a_all[i as usize * nx..(i as usize + 1) * nx];
+            for (x, l) in dst.iter_mut().zip(&mrow[s as usize * nx..(s as usize + 1) * nx]) {
+                *x += v * l;
+            }
+        }
+        match w {
+            SetRef::Zonotope(z) => {
+                let cz = z.center().as_slice();
+                for (i, sh) in shrink.iter_mut().enumerate() {
+                    let a_i = &a_all[i * nx..(i + 1) * nx];
+                    let mut v: f64 = a_i.iter().zip(cz).map(|(x, y)| x * y).sum();
+                    gq.fill(0.0);
+                    for &(q, k, g) in &gens {
+                        gq[q as usize] += a_i[k as usize] * g;
+                    }
+                    v += gq.iter().map(|u| u.abs()).sum::<f64>();
+                    *sh = v;
+                }
+            }
+            SetRef::Polytope(_) => {
+                for i in 0..m {
+                    for k in 0..nx {
+                        dirs[(i, k)] = a_all[i * nx + k];
+                    }
+                }
+            }
+        }
+        if let SetRef::Polytope(_) = w {
+            let s = w.support(&dirs)?;
+            if s.iter().any(|v| *v == f64::NEG_INFINITY) {
+                return Err(Error::invalid("W", "the disturbance set is empty"));
+            }
+            shrink.copy_from_slice(s.as_slice());
+        }
+        for i in 0..m {
+            let v = offsets[(j, i)] - shrink[i];
+            if v == f64::NEG_INFINITY || v.is_nan() {
+                return Err(Error::EmptySet {
+                    context: format!("tightened stage {}, facet {i}: W is unbounded along this facet's direction", j + 1),
+                    stage: Some(j + 1),
+                    facet: Some(i),
+                    certificate: None,
+                });
+            }
+            offsets[(j + 1, i)] = v;
+        }
+    }
+    for j in active..n {
+        for i in 0..m {
+            offsets[(j + 1, i)] = offsets[(j, i)];
+        }
+    }
+    let steady = DVector::from_fn(m, |i, _| offsets[(n, i)] - eps * hr[i * ly..(i + 1) * ly].iter().map(|v| v.abs()).sum::<f64>());
     let result = Tightening { offsets, steady };
     check_nonempty(y, &result)?;
     Ok(result)
@@ -192,7 +265,10 @@ fn check_nonempty(y: &Polytope, t: &Tightening) -> Result<()> {
         });
     }
     // fast path: the Chebyshev centre of Y lies in Y^s
-    let (center, _) = y.chebyshev_center()?;
+    let center = match y.phase1()? {
+        Phase1::Feasible { center, .. } => center,
+        Phase1::Infeasible { .. } => return Ok(()), // handled above
+    };
     let rows = y.row_major();
     let tol = y.tolerances().feasibility;
     let inside = |offs: &dyn Fn(usize) -> f64| {

@@ -1,0 +1,118 @@
+//! Set-operation benchmarks, grouped by dimension (3, 6) and facet count
+//! (20, 50, 100, 200), on seeded random polytopes: the box [-1, 1]^n plus
+//! random unit normals with offsets in [0.5, 1.5] (the family of anchors.md).
+
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
+use nalgebra::{DMatrix, DVector};
+use rempc_core::nilpotent::{deadbeat, SetRef};
+use rempc_core::sets::{Polytope, Zonotope};
+use rempc_core::tighten::tighten;
+
+struct Rng(u64);
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+fn random_polytope(n: usize, m: usize, seed: u64) -> Polytope {
+    let mut rng = Rng(seed);
+    let mut h = DMatrix::zeros(m, n);
+    let mut b = DVector::zeros(m);
+    for j in 0..n {
+        h[(j, j)] = 1.0;
+        h[(n + j, j)] = -1.0;
+        b[j] = 1.0;
+        b[n + j] = 1.0;
+    }
+    for i in 2 * n..m {
+        let v = DVector::from_fn(n, |_, _| rng.normal());
+        let v = &v / v.norm();
+        h.row_mut(i).copy_from(&v.transpose());
+        b[i] = 0.5 + rng.uniform();
+    }
+    Polytope::new(h, b).unwrap()
+}
+
+const DIMS: [usize; 2] = [3, 6];
+const FACETS: [usize; 4] = [20, 50, 100, 200];
+
+fn bench_sets(c: &mut Criterion) {
+    for &n in &DIMS {
+        let mut g = c.benchmark_group(format!("sets/{n}d"));
+        let w = Zonotope::from_box(&DVector::from_element(n, -0.05), &DVector::from_element(n, 0.05)).unwrap();
+        let wp = Polytope::from_box(&DVector::from_element(n, -0.05), &DVector::from_element(n, 0.05)).unwrap();
+        for &m in &FACETS {
+            let p = random_polytope(n, m, 1000 + (n * m) as u64);
+            let mut rng = Rng(7);
+            let dirs = DMatrix::from_fn(10, n, |_, _| rng.normal());
+            g.bench_with_input(BenchmarkId::new("support_10dirs", m), &p, |bch, p| {
+                // fresh copy each time so the cached Chebyshev start is part of the cost
+                bch.iter(|| {
+                    let q = p.clone().translate(&DVector::zeros(n)).unwrap();
+                    black_box(q.support(&dirs).unwrap())
+                })
+            });
+            g.bench_with_input(BenchmarkId::new("pontryagin_zonotope", m), &p, |bch, p| {
+                bch.iter(|| black_box(p.pontryagin_difference(&w).unwrap()))
+            });
+            g.bench_with_input(BenchmarkId::new("pontryagin_polytope_lp", m), &p, |bch, p| {
+                bch.iter(|| black_box(p.pontryagin_difference(&wp).unwrap()))
+            });
+            g.bench_with_input(BenchmarkId::new("minimal", m), &p, |bch, p| {
+                bch.iter(|| {
+                    let q = p.translate(&DVector::zeros(n)).unwrap();
+                    black_box(q.minimal_indices().unwrap())
+                })
+            });
+            g.bench_with_input(BenchmarkId::new("chebyshev_center", m), &p, |bch, p| {
+                bch.iter(|| {
+                    let q = p.translate(&DVector::zeros(n)).unwrap();
+                    black_box(q.chebyshev_center().unwrap())
+                })
+            });
+        }
+        g.finish();
+    }
+}
+
+fn bench_tighten(c: &mut Criterion) {
+    // 20-facet Y in 10 outputs (x and u of a 5-state, 5-input plant), N = 16, W a box
+    let mut g = c.benchmark_group("tighten");
+    let n = 5;
+    let mut rng = Rng(99);
+    let a = DMatrix::from_fn(n, n, |i, j| if i == j { 0.9 } else { 0.1 * rng.normal() });
+    let b = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.2 * rng.normal() });
+    let mut cm = DMatrix::zeros(2 * n, n);
+    let mut dm = DMatrix::zeros(2 * n, n);
+    for j in 0..n {
+        cm[(j, j)] = 1.0;
+        dm[(n + j, j)] = 1.0;
+    }
+    let y = Polytope::from_box(&DVector::from_element(2 * n, -10.0), &DVector::from_element(2 * n, 10.0)).unwrap();
+    let w = Zonotope::from_box(&DVector::from_element(n, -0.01), &DVector::from_element(n, 0.01)).unwrap();
+    let fb = deadbeat(&a, &b).unwrap();
+    let fb3 = {
+        // a 3-step sequence (staircase of a single-input-like chain would be longer; emulate by a
+        // 3-state 1-input chain embedded is overkill: reuse the deadbeat gain padded)
+        fb.clone()
+    };
+    g.bench_function("20facets_N16_box_W", |bch| {
+        bch.iter(|| black_box(tighten(&y, SetRef::Zonotope(&w), &cm, &dm, &fb3, 16, 1e-6).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_sets, bench_tighten);
+criterion_main!(benches);
