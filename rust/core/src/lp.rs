@@ -205,11 +205,36 @@ impl ActiveSet {
         c: &[f64],
         stop_above: Option<f64>,
     ) -> Result<Status> {
+        match enabled {
+            None => self.run(a, b, RowSel::All, c, stop_above),
+            Some(mask) => self.run(a, b, RowSel::Mask(mask), c, stop_above),
+        }
+    }
+
+    /// As [`Self::maximize`] over the rows listed in `rows` only (cost per
+    /// iteration proportional to `rows.len()`, not to `m`).
+    pub fn maximize_rows(
+        &mut self,
+        a: &[f64],
+        b: &[f64],
+        rows: &[usize],
+        c: &[f64],
+        stop_above: Option<f64>,
+    ) -> Result<Status> {
+        self.run(a, b, RowSel::List(rows), c, stop_above)
+    }
+
+    fn run(&mut self, a: &[f64], b: &[f64], sel: RowSel<'_>, c: &[f64], stop_above: Option<f64>) -> Result<Status> {
         let n = self.n;
-        let m = b.len();
+        let m = match sel {
+            RowSel::List(l) => l.len(),
+            _ => b.len(),
+        };
         let cnorm = dot(c, c).sqrt();
-        if let Some(en) = enabled {
-            self.w.retain(|&i| en[i]);
+        match sel {
+            RowSel::All => {}
+            RowSel::Mask(en) => self.w.retain(|&i| en[i]),
+            RowSel::List(l) => self.w.retain(|i| l.contains(i)),
         }
         let limit = 50 * (m + n) + 100;
         let mut degenerate = 0usize;
@@ -261,12 +286,17 @@ impl ActiveSet {
             // ratio test along d = p
             let dn = pnorm;
             let mut best: Option<(usize, f64, f64)> = None; // (row, t, a_i·d)
-            for i in 0..m {
-                if let Some(en) = enabled {
-                    if !en[i] {
-                        continue;
+            for ii in 0..m {
+                let i = match sel {
+                    RowSel::All => ii,
+                    RowSel::Mask(en) => {
+                        if !en[ii] {
+                            continue;
+                        }
+                        ii
                     }
-                }
+                    RowSel::List(l) => l[ii],
+                };
                 let row = &a[i * n..(i + 1) * n];
                 let ad = dot(row, &self.p);
                 if ad <= 1e-12 * dn {
@@ -320,6 +350,14 @@ impl ActiveSet {
             status: format!("iteration limit {limit} reached"),
         })
     }
+}
+
+/// Which rows an active-set run sees.
+#[derive(Clone, Copy)]
+enum RowSel<'a> {
+    All,
+    Mask(&'a [bool]),
+    List(&'a [usize]),
 }
 
 /// Outcome of the phase-1 (Chebyshev ball) problem.

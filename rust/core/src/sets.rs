@@ -582,7 +582,15 @@ impl Polytope {
             }
         }
 
-        // 4. one warm LP per remaining row, rows considered in index order
+        // 4. one LP per remaining row, rows considered in index order. The LP
+        //    runs over a pool of rows (the certified facets plus rows added by
+        //    constraint generation), which is sound both ways: a maximum over
+        //    the pool ≤ limit proves redundancy (the pool relaxes the other
+        //    rows), and a pool point beyond the limit that satisfies every
+        //    enabled row proves irredundancy. Violated rows join the pool.
+        let mut pool: Vec<bool> = (0..m).map(|i| decided[i] && enabled[i]).collect();
+        let mut mask = vec![false; m];
+        let mut list: Vec<usize> = Vec::with_capacity(m);
         let mut st = ActiveSet::new(vec![0.0; n]);
         let zero = vec![0.0; n];
         for i in 0..m {
@@ -590,17 +598,47 @@ impl Polytope {
                 continue;
             }
             enabled[i] = false;
-            st.reset(&zero);
             let c = &a[i * n..(i + 1) * n];
             let limit = b[i] + thresh(i);
-            let redundant = match st.maximize(a, &b, Some(&enabled), c, Some(limit))? {
-                Status::EarlyStop | Status::Unbounded => false,
-                Status::Optimal => {
-                    let v = st.value(&b);
-                    v <= b[i] + tol * b[i].abs().max(v.abs()).max(rho)
+            let redundant = loop {
+                list.clear();
+                for k in 0..m {
+                    mask[k] = pool[k] && enabled[k];
+                    if mask[k] {
+                        list.push(k);
+                    }
+                }
+                st.reset(&zero);
+                let status = st.maximize_rows(a, &b, &list, c, Some(limit))?;
+                if status == Status::Optimal && st.value(&b) <= limit {
+                    break true;
+                }
+                // candidate certificate: the point (or ray) must satisfy every enabled row
+                let mut worst: Option<(usize, f64)> = None;
+                for k in 0..m {
+                    if !enabled[k] || mask[k] {
+                        continue;
+                    }
+                    let row = &a[k * n..(k + 1) * n];
+                    let viol = if status == Status::Unbounded {
+                        lp_dot(row, &st.ray)
+                    } else {
+                        (lp_dot(row, &st.x) - b[k]) / thresh(k).max(f64::MIN_POSITIVE)
+                    };
+                    let bad = if status == Status::Unbounded { viol > 1e-12 * lp_dot(&st.ray, &st.ray).sqrt() } else { viol > 0.0 };
+                    if bad && worst.is_none_or(|(_, v)| viol > v) {
+                        worst = Some((k, viol));
+                    }
+                }
+                match worst {
+                    None => break false,
+                    Some((k, _)) => pool[k] = true,
                 }
             };
             enabled[i] = !redundant;
+            if !redundant {
+                pool[i] = true;
+            }
         }
         Ok((0..m).filter(|&i| enabled[i]).collect())
     }
