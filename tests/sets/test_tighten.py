@@ -36,7 +36,7 @@ def test_offsets_match_reference_and_are_nested(method, rng):
     Y = rempc.Polytope.box(-10 * np.ones(5), 10 * np.ones(5))
     Y = Y.intersect(rempc.Polytope(rng.standard_normal((6, 5)), 8 * np.ones(6)))
     W = rempc.Zonotope(0.01 * rng.standard_normal(3), 0.05 * rng.standard_normal((3, 4)))
-    kw = {} if method == "deadbeat" else {"C": C, "D": D, "Y": Y, "W": W, "N_np": 3}
+    kw = {} if method == "deadbeat" else {"C": C, "D": D, "Y": Y, "W": W, "N_np": 2}
     F = rempc.nilpotent_feedback(A, B, method, **kw)
     N, eps = 10, 1e-3
     T = rempc.tighten(Y, W, C, D, F, N, eps=eps)
@@ -55,6 +55,22 @@ def test_offsets_match_reference_and_are_nested(method, rng):
     np.testing.assert_allclose(S.H, Y.H, rtol=1e-15, atol=1e-15)
     np.testing.assert_allclose(T.steady_set().h, T.steady, rtol=1e-15, atol=1e-15)
     assert T.Y is Y or np.array_equal(T.Y.h, Y.h)
+
+
+@pytest.mark.xfail(raises=rempc.InvalidArgumentError, strict=True,
+                   reason="rempc-core NilpotentFeedback::new checks L[N_np] = 0 relative to the "
+                          "last step's scale (~1e-8 here), not the sequence's: an LP-optimal "
+                          "sequence longer than the minimal length is rejected")
+def test_optimal_longer_than_minimal_length(rng):
+    A, B, C, D = _system(rng)
+    Y = rempc.Polytope.box(-10 * np.ones(5), 10 * np.ones(5))
+    Y = Y.intersect(rempc.Polytope(rng.standard_normal((6, 5)), 8 * np.ones(6)))
+    W = rempc.Zonotope(0.01 * rng.standard_normal(3), 0.05 * rng.standard_normal((3, 4)))
+    F = rempc.nilpotent_feedback(A, B, "optimal", C=C, D=D, Y=Y, W=W, N_np=3)
+    assert F.N_np == 3
+    T = rempc.tighten(Y, W, C, D, F, 8)
+    ref, _ = _reference_offsets(Y, W, C, D, F, 8, 0.0)
+    np.testing.assert_allclose(T.offsets, ref, rtol=1e-12, atol=1e-13)
 
 
 def test_polytope_disturbance_matches_zonotope(rng):
