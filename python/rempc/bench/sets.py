@@ -45,10 +45,11 @@ class Result:
     op: str
     case: str
     impl: str
-    seconds: float | None  # None: missing or failed
+    seconds: float | None  # median; None: missing or failed
     agree: str = ""
     note: str = ""
     is_rempc: bool = False
+    best: float | None = None  # fastest repeat (less sensitive to a loaded machine)
 
 
 class Missing(Exception):
@@ -58,15 +59,16 @@ class Missing(Exception):
 # --------------------------------------------------------------------------------- timing
 
 
-def measure(fn: Callable[[], Any], quick: bool) -> tuple[float, Any]:
-    """Median seconds per call of fn (autoranged), and fn's last result."""
+def measure(fn: Callable[[], Any], quick: bool) -> tuple[float, float, Any]:
+    """Median and fastest seconds per call of fn over repeats (autoranged), and fn's last
+    result."""
     t0 = time.perf_counter()
     out = fn()
     first = time.perf_counter() - t0
     min_time = 0.01 if quick else 0.05
     repeats = 3 if quick else 7
     if first > 2.0:  # a very slow alternative: one timed call is enough to rank it
-        return first, out
+        return first, first, out
     if first > 0.2:
         repeats = 1 if quick else 3
     number = max(1, min(20000, int(min_time / max(first, 1e-7))))
@@ -76,7 +78,7 @@ def measure(fn: Callable[[], Any], quick: bool) -> tuple[float, Any]:
         for _ in range(number):
             out = fn()
         times.append((time.perf_counter() - t) / number)
-    return statistics.median(times), out
+    return statistics.median(times), min(times), out
 
 
 def _try_import(name: str) -> Any:
@@ -182,6 +184,8 @@ def _cases(quick: bool) -> list[Case]:
 
 
 def _agree(x: Any, ref: Any, rtol: float = 1e-7) -> str:
+    if ref is None:
+        return "no reference (rempc failed)"
     x, ref = np.asarray(x, float), np.asarray(ref, float)
     if x.shape != ref.shape:
         return f"no: shape {x.shape} vs {ref.shape}"
@@ -210,7 +214,7 @@ def _agree_rows(H: np.ndarray, h: np.ndarray, ref: rempc.Polytope) -> str:
 def _run_one(results: list[Result], op: str, case: Case, impl: str, fn: Callable[[], Any],
              check: Callable[[Any], str] | None, quick: bool, is_rempc: bool = False) -> Any:
     try:
-        sec, out = measure(fn, quick)
+        sec, best, out = measure(fn, quick)
     except Missing as exc:
         results.append(Result(op, case.label, impl, None, "", str(exc), is_rempc))
         return None
@@ -224,7 +228,7 @@ def _run_one(results: list[Result], op: str, case: Case, impl: str, fn: Callable
             agree = check(out)
         except Exception as exc:  # noqa: BLE001
             agree = f"NO ({type(exc).__name__})"
-    results.append(Result(op, case.label, impl, sec, agree, "", is_rempc))
+    results.append(Result(op, case.label, impl, sec, agree, "", is_rempc, best))
     return out
 
 
@@ -398,11 +402,14 @@ def bench_tighten(case: Case, res: list[Result], quick: bool) -> None:
     op = "tighten, N = 16"
     n, N = case.n, 16
     rng = np.random.default_rng(SEED + n)
-    A = 0.5 * rng.standard_normal((n, n))
-    B = rng.standard_normal((n, 1))
+    # A chain of integrators (shift matrix) perturbed a little, one input at its end: the
+    # deadbeat gain takes N_np = n steps with moderate gains, and W small enough that no
+    # stage empties.
+    A = np.eye(n, k=1) + 0.05 * rng.standard_normal((n, n))
+    B = np.eye(n)[:, -1:]
     F = rempc.nilpotent_feedback(A, B)  # deadbeat, N_np = n
     C, D = np.eye(n), np.zeros((n, 1))
-    W = rempc.Zonotope.box(case.lo, case.hi)
+    W = rempc.Zonotope.box(0.2 * case.lo, 0.2 * case.hi)
     Y = case.P
     ref = _run_one(res, op, case, "rempc.tighten",
                    lambda: rempc.tighten(Y, W, C, D, F, N).offsets, None, quick, True)
@@ -476,8 +483,9 @@ def tables(results: list[Result]) -> str:
     ops = list(dict.fromkeys(r.op for r in results))
     for op in ops:
         rows = [r for r in results if r.op == op]
-        lines += [f"### {op}", "", "| case | implementation | median | × rempc | agrees |",
-                  "|---|---|---|---|---|"]
+        lines += [f"### {op}", "",
+                  "| case | implementation | median | fastest | × rempc | agrees |",
+                  "|---|---|---|---|---|---|"]
         for case in dict.fromkeys(r.case for r in rows):
             crs = [r for r in rows if r.case == case]
             base = next((r.seconds for r in crs if r.is_rempc and r.seconds), None)
@@ -489,8 +497,11 @@ def tables(results: list[Result]) -> str:
                 else:
                     ratio = f"{r.seconds / base:.3g}" if base else ""
                 agree = r.agree or ("reference" if r.is_rempc and r.seconds == base else "")
-                cell = _fmt(r.seconds) if r.seconds is not None else r.note
-                lines.append(f"| {case} | {r.impl} | {cell} | {ratio} | {agree} |")
+                if r.seconds is None:
+                    lines.append(f"| {case} | {r.impl} | {r.note} | | | |")
+                    continue
+                lines.append(f"| {case} | {r.impl} | {_fmt(r.seconds)} | {_fmt(r.best)} | "
+                             f"{ratio} | {agree} |")
         lines.append("")
     return "\n".join(lines)
 
@@ -502,8 +513,8 @@ def verdicts(results: list[Result]) -> str:
     for r in results:
         if r.op.startswith("tighten") and r.impl == "rempc.tighten" and r.case == "3-D, 20 rows":
             ok = r.seconds is not None and r.seconds < 5e-6
-            out.append(f"- tighten 20 facets, N = 16: {_fmt(r.seconds)} (aim < 5 µs): "
-                       f"{'met' if ok else 'NOT met'}")
+            out.append(f"- tighten 20 facets, N = 16: median {_fmt(r.seconds)}, fastest "
+                       f"{_fmt(r.best)} (aim < 5 µs): {'met' if ok else 'NOT met'} (median)")
     for case in dict.fromkeys(r.case for r in results if r.op == "minimal H-rep"):
         crs = [r for r in results if r.op == "minimal H-rep" and r.case == case]
         ours = next((r.seconds for r in crs if r.is_rempc), None)
@@ -541,7 +552,8 @@ def run(quick: bool = False, markdown: str | None = None) -> int:
             op(case, results, quick)
         print(f"# done {case.label} ({time.perf_counter() - t0:.0f} s)", flush=True)
     report = "\n".join(["## Machine", "", machine(), "", "## Results", "",
-                        "Medians of time.perf_counter; × rempc = alternative time / rempc time.",
+                        ("Median and fastest of repeated time.perf_counter runs (each repeat "
+                        "autoranged to >= 50 ms); × rempc = alternative median / rempc median."),
                         "", tables(results), "## Aims", "", verdicts(results), ""])
     print(report)
     if markdown:
