@@ -252,7 +252,7 @@ def bench_pontryagin(case: Case, res: list[Result], quick: bool) -> None:
                  rempc.Polytope.box(case.lo, case.hi)).h, lambda v: _agree(v, ref, 1e-12), quick,
              True)
     r = 0.5 * (case.hi - case.lo)
-    _run_one(res, op, case, "numpy closed form b - |A| r",
+    _run_one(res, op, case, "numpy closed form b - abs(A) @ r",
              lambda: case.h - np.abs(case.H) @ r, lambda v: _agree(v, ref, 1e-12), quick)
     WH = np.vstack([np.eye(case.n), -np.eye(case.n)])
     Wh = np.concatenate([case.hi, -case.lo])
