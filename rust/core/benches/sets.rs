@@ -88,29 +88,38 @@ fn bench_sets(c: &mut Criterion) {
 }
 
 fn bench_tighten(c: &mut Criterion) {
-    // 20-facet Y in 10 outputs (x and u of a 5-state, 5-input plant), N = 16, W a box
+    // 20-facet box Y on 10 outputs (5 states and 5 inputs), N = 16, W a box (zonotope);
+    // one-step deadbeat (B square) and a 3-step staircase sequence (B with 2 columns).
     let mut g = c.benchmark_group("tighten");
     let n = 5;
     let mut rng = Rng(99);
     let a = DMatrix::from_fn(n, n, |i, j| if i == j { 0.9 } else { 0.1 * rng.normal() });
-    let b = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.2 * rng.normal() });
-    let mut cm = DMatrix::zeros(2 * n, n);
-    let mut dm = DMatrix::zeros(2 * n, n);
-    for j in 0..n {
-        cm[(j, j)] = 1.0;
-        dm[(n + j, j)] = 1.0;
-    }
+    let b5 = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.2 * rng.normal() });
+    let b2 = DMatrix::from_fn(n, 2, |_, _| rng.normal());
     let y = Polytope::from_box(&DVector::from_element(2 * n, -10.0), &DVector::from_element(2 * n, 10.0)).unwrap();
     let w = Zonotope::from_box(&DVector::from_element(n, -0.01), &DVector::from_element(n, 0.01)).unwrap();
-    let fb = deadbeat(&a, &b).unwrap();
-    let fb3 = {
-        // a 3-step sequence (staircase of a single-input-like chain would be longer; emulate by a
-        // 3-state 1-input chain embedded is overkill: reuse the deadbeat gain padded)
-        fb.clone()
-    };
-    g.bench_function("20facets_N16_box_W", |bch| {
-        bch.iter(|| black_box(tighten(&y, SetRef::Zonotope(&w), &cm, &dm, &fb3, 16, 1e-6).unwrap()))
-    });
+    for (name, b) in [("deadbeat_1step", b5), ("staircase_3step", b2)] {
+        let nu = b.ncols();
+        let fb = deadbeat(&a, &b).unwrap();
+        let ly = n + nu;
+        let y = if ly == 2 * n {
+            y.clone()
+        } else {
+            Polytope::from_box(&DVector::from_element(ly, -1000.0), &DVector::from_element(ly, 1000.0)).unwrap()
+        };
+        let mut cm = DMatrix::zeros(ly, n);
+        let mut dm = DMatrix::zeros(ly, nu);
+        for j in 0..n {
+            cm[(j, j)] = 1.0;
+        }
+        for j in 0..nu {
+            dm[(n + j, j)] = 1.0;
+        }
+        let facets = y.n_facets();
+        g.bench_function(format!("{name}_{facets}facets_N16_box_W"), |bch| {
+            bch.iter(|| black_box(tighten(&y, SetRef::Zonotope(&w), &cm, &dm, &fb, 16, 1e-6).unwrap()))
+        });
+    }
     g.finish();
 }
 

@@ -470,6 +470,9 @@ pub enum LpOutcome {
 }
 
 pub(crate) fn check_finite_mat(what: &str, m: &DMatrix<f64>) -> Result<()> {
+    if m.iter().all(|v| v.is_finite()) {
+        return Ok(());
+    }
     // report the row-major index of the first non-finite entry
     let (r, c) = m.shape();
     for i in 0..r {

@@ -236,9 +236,14 @@ pub fn tighten(
             offsets[(j + 1, i)] = v;
         }
     }
-    for j in active..n {
+    if active < n {
+        // stages after N_np are copies; column-major storage: one contiguous run per facet
+        let rows = n + 1;
+        let data = offsets.as_mut_slice();
         for i in 0..m {
-            offsets[(j + 1, i)] = offsets[(j, i)];
+            let col = &mut data[i * rows..(i + 1) * rows];
+            let v = col[active];
+            col[active + 1..].fill(v);
         }
     }
     let steady = DVector::from_fn(m, |i, _| offsets[(n, i)] - eps * hr[i * ly..(i + 1) * ly].iter().map(|v| v.abs()).sum::<f64>());
