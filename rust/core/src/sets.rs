@@ -446,7 +446,8 @@ impl Polytope {
     /// ≤ h_i + redundancy · s_i`, with `s_i = max(|h_i'|, ρ)` measured in
     /// coordinates centred at the Chebyshev centre (`h_i'` the offset there,
     /// `ρ` the Chebyshev radius). Of identical rows (same normal) the one with
-    /// the smallest offset is kept (the first of equal ones). For an empty
+    /// the smallest offset is kept (the first of those equal within the
+    /// redundancy tolerance). For an empty
     /// polytope the rows of the Farkas certificate (an infeasible subsystem)
     /// are returned.
     ///
@@ -483,7 +484,8 @@ impl Polytope {
                     seen.insert(key, i);
                 }
                 Some(j) => {
-                    if b[i] < b[*j] {
+                    // keep the smaller offset; of equal ones (within tolerance) the first
+                    if b[i] < b[*j] - thresh(*j) {
                         enabled[*j] = false;
                         decided[*j] = true;
                         *j = i;

@@ -117,3 +117,39 @@ fn unbounded_flat_and_empty() {
     assert!(q.is_empty().unwrap());
     assert_eq!(p.minimal_indices().unwrap(), vec![0, 1]);
 }
+
+#[test]
+fn degenerate_apex_and_scaled_duplicates() {
+    // a pyramid: 24 facets through the apex (0, 0, 1), a base, and redundant rows
+    let k = 24;
+    let mut h = DMatrix::zeros(k + 3, 3);
+    let mut b = DVector::zeros(k + 3);
+    for i in 0..k {
+        let t = std::f64::consts::TAU * i as f64 / k as f64;
+        h[(i, 0)] = t.cos();
+        h[(i, 1)] = t.sin();
+        h[(i, 2)] = 1.0;
+        b[i] = 1.0;
+    }
+    h[(k, 2)] = -1.0; // base z ≥ 0
+    h[(k + 1, 2)] = 1.0; // z ≤ 1 touches only the apex: weakly redundant
+    b[k + 1] = 1.0;
+    h[(k + 2, 2)] = 1.0; // z ≤ 2: redundant
+    b[k + 2] = 2.0;
+    let p = Polytope::new(h, b).unwrap();
+    assert_eq!(p.minimal_indices().unwrap(), (0..=k).collect::<Vec<_>>());
+    // every row duplicated with a random positive scale: the first copy of each facet is kept
+    let q = random_polytope(4, 40, 5);
+    let keep = q.minimal_indices().unwrap();
+    let mut rng = Rng(1);
+    let m = q.n_facets();
+    let scale: Vec<f64> = (0..2 * m).map(|r| if r >= m { 1.0 + 9.0 * rng.uniform() } else { 1.0 }).collect();
+    let h2 = DMatrix::from_fn(2 * m, 4, |r, j| q.normals()[(r % m, j)] * scale[r]);
+    let b2 = DVector::from_fn(2 * m, |r, _| {
+        let s = h2.row(r).norm();
+        q.offsets()[r % m] * s
+    });
+    let d = Polytope::new(h2, b2).unwrap();
+    let got = d.minimal_indices().unwrap();
+    assert_eq!(got, keep);
+}
