@@ -79,10 +79,9 @@ def test_casadi_backend_is_the_reference(helpers):
 
 def test_native_matches_reference_on_the_engine_model(native):
     """The same check on the controller model reduced from the engine package's genset."""
-    from rempc.bench.genset import engine_genset_model, genset_cost
+    from rempc.bench.genset import genset
 
-    model, _ = engine_genset_model(40.0)
-    cost = genset_cost(model)
+    model, cost = genset("engine", power_kw=40.0)
     ctrl = CtTempc(model, cost, N=10, QV=10.0, RV=10.0, feedback="optimal", backend="native")
     _, xs, _ = ctrl.target_model([30.0])
     x = xs + model.x_offset

@@ -25,11 +25,11 @@ def test_tuning_improves_and_records(helpers, tmp_path):
     reference = np.repeat([0.5, -0.5, 0.8], 8)
     path = tmp_path / "tuned.json"
     res = tune_tracking_weights(model, cost, reference, N=6, QV=20.0, RV=20.0, maxiter=15,
-                                path=path, backend="casadi")
+                                path=path)
     assert res.cost <= res.initial_cost and res.n_evaluations > 1
     # the recorded weights reproduce the recorded cost
     Q, R = res.weights()
-    ctrl = CtTmpc(model, cost, N=6, QV=20.0, RV=20.0, Q=Q, R=R, backend="casadi")
+    ctrl = CtTmpc(model, cost, N=6, QV=20.0, RV=20.0, Q=Q, R=R)
     total, info = closed_loop_cost(ctrl, reference)
     assert np.isclose(total, res.cost, rtol=1e-6)
     # a second call loads the record instead of retuning

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["spec_genset_model", "engine_genset_model", "genset_model", "genset_cost"]
+__all__ = ["spec_genset_model", "engine_genset_model", "genset", "genset_model", "genset_cost"]
 
 RPM = 2.0 * math.pi / 60.0
 DT = 0.1
@@ -65,60 +65,59 @@ def spec_genset_model(*, disturbance: bool = True, slew: bool = True, scale_w: f
     return model
 
 
-_ENGINE_OUTPUTS = ("omega_e", "omega_t", "t_delta", "tau_load", "u_vgt", "afr_margin",
-                   "tau_eng", "mdot_f")
-
-
 def engine_genset_model(power_kw: float = 40.0, *, disturbance: bool = True, slew: bool = True,
                         scale_w: float = 1.0) -> tuple[Any, Any]:
-    """The controller model from the engine package (:func:`rempc.engine.reduce`).
+    """The controller model from the engine package: ``(LinearModel, ReducedModel)``.
 
-    Linearised at the fuel-optimal steady state for ``power_kw``; outputs
-    ``omega_e, omega_t, t_delta, tau_load, u_vgt`` with Table I bounds, the linearised
-    smoke-limit margin ``afr_margin >= 0`` (engine.md §5) and the unconstrained-in-practice
-    ``tau_eng``, ``mdot_f`` rows the cost uses (wide bounds). Returns ``(model, reduced)``.
+    :func:`rempc.engine.reduce` at the fuel-optimal steady state for ``power_kw``, with the
+    engine package's output constraints (:func:`rempc.engine.constraints`: Table I and the
+    smoke-limit planes) and, with ``slew``, the VGT slew by :meth:`LinearModel.augment_slew`.
+    The cost is built on the reduced model (``paper_cost(reduced)``), whose affine rows of
+    ω_e, τ_eng and ṁ_f are exact linearisations.
     """
     import rempc
-    from rempc.engine import Genset, Limits, reduce
+    from rempc.engine import Genset, Limits, constraints, reduce
 
     rm = reduce(Genset(), power_kw)
-    lim = Limits()
-    rows = [rm.output(name) for name in _ENGINE_OUTPUTS]
-    C = np.vstack([r[0] for r in rows])
-    D = np.vstack([r[1] for r in rows])
-    y_op = np.array([r[2] for r in rows])
-    lo = np.array([lim.omega_e[0], lim.omega_t[0], lim.t_delta[0], lim.tau_load[0],
-                   lim.u_vgt[0], 0.0, -200.0, 0.0])
-    hi = np.array([lim.omega_e[1], lim.omega_t[1], lim.t_delta[1], lim.tau_load[1],
-                   lim.u_vgt[1], 1.0, 800.0, 0.02])
+    oc = constraints(rm, slew=False)
     W = None
     if disturbance:
         wb = scale_w * np.array([2.0 * RPM, 3000.0 * RPM, 0.1])
         W = rempc.Zonotope.box(-wb, wb)
-    model = rempc.LinearModel(rm.A, rm.B, C, D, rempc.Polytope.box(lo, hi), W, rm.dt,
+    model = rempc.LinearModel(rm.A, rm.B, oc.C, oc.D, rempc.Polytope(oc.H, oc.h_abs), W, rm.dt,
                               x_names=list(rm.state_names), u_names=list(rm.input_names),
-                              y_names=list(_ENGINE_OUTPUTS), x_offset=rm.x_op,
-                              u_offset=rm.u_op, y_offset=y_op)
+                              y_names=list(oc.output_names), x_offset=rm.x_op,
+                              u_offset=rm.u_op, y_offset=oc.y_op)
     if slew:
-        model = model.augment_slew(["u_vgt"], [lim.du_vgt])
+        model = model.augment_slew(["u_vgt"], [Limits().du_vgt])
     return model, rm
 
 
-def genset_model(source: str = "auto", **kwargs: Any) -> Any:
-    """The genset controller model: ``"engine"`` (the engine package's reduced model),
-    ``"spec"`` (the stand-in of :func:`spec_genset_model`) or ``"auto"`` (engine if importable).
-    """
+def genset(source: str = "auto", *, psi: float = 100.0, **kwargs: Any) -> tuple[Any, Any]:
+    """``(model, cost)`` of the genset: ``source="engine"`` (the engine package's reduced
+    model and constraints), ``"spec"`` (the stand-in of :func:`spec_genset_model`) or
+    ``"auto"`` (engine if importable)."""
+    from rempc.engine.cost import paper_cost
+
     if source in ("auto", "engine"):
         try:
-            return engine_genset_model(**kwargs)[0]
+            model, rm = engine_genset_model(**kwargs)
+            return model, paper_cost(rm, psi=psi)
         except ImportError:
             if source == "engine":
                 raise
-    return spec_genset_model(**kwargs)
+    model = spec_genset_model(**{k: v for k, v in kwargs.items() if k != "power_kw"})
+    return model, paper_cost(model, psi=psi)
+
+
+def genset_model(source: str = "auto", **kwargs: Any) -> Any:
+    """The genset controller model alone (see :func:`genset`)."""
+    return genset(source, **kwargs)[0]
 
 
 def genset_cost(model: Any, psi: float = 100.0) -> Any:
-    """The paper's cost on a genset model (:func:`rempc.engine.paper_cost`)."""
+    """The paper's cost on a model with ω_e, τ_eng, ṁ_f rows (the spec stand-in, or an engine
+    ``ReducedModel``): :func:`rempc.engine.paper_cost`."""
     from rempc.engine.cost import paper_cost
 
     return paper_cost(model, psi=psi)

@@ -270,14 +270,13 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
 def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
         markdown: str | None = None) -> int:
     """Run the benchmark and print (and optionally write) the tables."""
-    from rempc.bench.genset import genset_cost, genset_model
+    from rempc.bench.genset import genset
     from rempc.controllers import CtTempc, CtTmpc
     from rempc.experiments.reference import random_power_reference
 
     if quick:
         steps = 40
-    model = genset_model()
-    cost = genset_cost(model)
+    model, cost = genset()
     reference = random_power_reference(steps * model.dt, dt=model.dt, seed=seed)
     alternatives_nlp = {"casadi+ipopt": _reference}
     alternatives_qp = {"casadi+ipopt": _reference, "cvxpy+clarabel": _CvxpyQP,
