@@ -106,3 +106,23 @@ def test_target_infeasible_is_a_status(helpers):
     assert res.status == "target_infeasible" and res.fallback == "hold"
     with pytest.raises(rempc.InfeasibleError):
         rempc.steady_target(model, cost, [0.5], backend="casadi")
+
+
+@pytest.mark.parametrize("k", [2, 3, 5])
+def test_zonotope_membership_closed_form_agrees_with_lp(k):
+    from scipy.optimize import linprog
+
+    from rempc.controllers._base import _in_zonotope
+
+    rng = np.random.default_rng(k)
+    G = rng.normal(size=(3, k))
+    for _ in range(40):
+        v = G @ rng.uniform(-1.3, 1.3, size=k) if rng.random() < 0.7 else rng.normal(size=3)
+        c = np.r_[np.zeros(k), 1.0]
+        A_ub = np.block([[np.eye(k), -np.ones((k, 1))], [-np.eye(k), -np.ones((k, 1))]])
+        r = linprog(c, A_ub=A_ub, b_ub=np.zeros(2 * k), A_eq=np.hstack([G, np.zeros((3, 1))]),
+                    b_eq=v, bounds=[(None, None)] * k + [(0, None)], method="highs")
+        inside = r.status == 0 and r.x[-1] <= 1.0
+        if r.status == 0 and abs(r.x[-1] - 1.0) < 1e-6:
+            continue                                   # on the boundary: either answer is fine
+        assert _in_zonotope(v, G, 1e-9) == inside

@@ -387,7 +387,10 @@ class HorizonController:
         xs_c = xs if np.all(np.isfinite(xs)) else None
         report = self.certify(X, U, xs_c) if xs_c is not None or self._terminal != "fixed" \
             else {"outputs": float("nan")}
-        cost = self.objective(X, U, xs, us, p_) if tstatus == "solved" else float("nan")
+        if fallback in ("none", "soft") and sol is not None and "cost" in sol:
+            cost = float(sol["cost"])        # the solver's own objective of its plan
+        else:
+            cost = self.objective(X, U, xs, us, p_) if tstatus == "solved" else float("nan")
         self._plan = U
         self._x_prev = x
         self._u_prev = U[0].copy()
@@ -421,17 +424,22 @@ def _message(status: str, fallback: str, w_ok: bool | None) -> str:
 
 
 def _in_zonotope(v: np.ndarray, G: np.ndarray, tol: float) -> bool:
-    """Whether ``v = G ξ`` for some ``‖ξ‖∞ ≤ 1`` (closed form for square G, else an LP)."""
+    """Whether ``v = G ξ`` for some ``‖ξ‖∞ ≤ 1``.
+
+    Closed form when G has full column rank (ξ is then unique: least squares, accepted if it
+    reproduces v), else a small LP (min ‖ξ‖∞ s.t. G ξ = v)."""
     n, k = G.shape
-    if k == n:
-        try:
-            xi = np.linalg.solve(G, v)
+    scale = 1.0 + float(np.max(np.abs(G))) if G.size else 1.0
+    if k <= n and k > 0:
+        xi, _, rank, _ = np.linalg.lstsq(G, v, rcond=None)
+        if rank == k:
+            if np.max(np.abs(G @ xi - v)) > tol * scale:
+                return False
             return bool(np.max(np.abs(xi)) <= 1.0 + tol)
-        except np.linalg.LinAlgError:
-            pass
+    if k == 0:
+        return bool(np.max(np.abs(v)) <= tol * scale)
     from scipy.optimize import linprog
 
-    # min t s.t. G ξ = v, −t ≤ ξ ≤ t
     c = np.zeros(k + 1)
     c[-1] = 1.0
     A_ub = np.block([[np.eye(k), -np.ones((k, 1))], [-np.eye(k), -np.ones((k, 1))]])
