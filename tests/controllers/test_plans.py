@@ -69,3 +69,20 @@ def test_every_plan_is_certified(helpers, cls, seed):
             check_plan(ctrl, res, x)
         w = helpers.draw_w(rng, 0.01 * np.ones(model.n))
         x = model.next_state(x, res.u, w)
+
+
+def test_fast_certificate_equals_reference_implementation(helpers):
+    from rempc.controllers import plan_report
+
+    model, cost = helpers.random_instance(4)
+    for cls in (CtTempc, CtEmpcD, CtEmpc):
+        ctrl = cls(model, cost, N=5)
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            X, U = rng.normal(size=(6, model.n)), rng.normal(size=(5, model.m))
+            xs = rng.normal(size=model.n)
+            a = ctrl.certify(X, U, xs)
+            b = plan_report(model.A, model.B, model.C, model.D, ctrl.normals,
+                            ctrl.offsets[:5], ctrl.steady_offsets, X, U, ctrl._terminal, xs)
+            assert a.keys() == b.keys()
+            assert all(np.isclose(a[k], b[k], rtol=1e-12, atol=1e-15) for k in a)

@@ -270,10 +270,31 @@ class HorizonController:
         return total
 
     def certify(self, X: np.ndarray, U: np.ndarray, xs: np.ndarray | None) -> dict[str, float]:
-        """Certificate of a plan against this controller's constraints (see ``plan_report``)."""
-        m = self.model
-        return plan_report(m.A, m.B, m.C, m.D, self.normals, self.offsets[:self.N],
-                           self.steady_offsets, X, U, self._terminal, xs)
+        """Certificate of a plan against this controller's constraints (see ``plan_report``;
+        same quantities, with the matrices prepared once)."""
+        if not hasattr(self, "_cert"):
+            m = self.model
+            st = self.offsets[:self.N]
+            ss = self.steady_offsets
+            self._cert = (m.A.T.copy(), m.B.T.copy(), (self.normals @ m.C).T.copy(),
+                          (self.normals @ m.D).T.copy(), st, 1.0 / np.maximum(1.0, np.abs(st)),
+                          ss, 1.0 / np.maximum(1.0, np.abs(ss)), self.normals @ m.C,
+                          self.normals @ m.D, m.A, m.B)
+            _ = plan_report  # the reference implementation this mirrors (tests compare them)
+        At, Bt, HCt, HDt, st, ist, ss, iss, HC, HD, A, B = self._cert
+        scale = 1.0 + float(np.max(np.abs(X)))
+        out = {"dynamics": float(np.max(np.abs(X[1:] - X[:-1] @ At - U @ Bt))) / scale}
+        g = (X[:-1] @ HCt + U @ HDt - st) * ist
+        out["outputs"] = max(0.0, float(np.max(g)))
+        term = 0.0
+        if self._terminal == "steady":
+            xa, ua = X[-1], U[-1]
+            term = float(np.max(np.abs(xa - A @ xa - B @ ua))) / scale
+            term = max(term, float(np.max((HC @ xa + HD @ ua - ss) * iss)))
+        elif self._terminal == "fixed" and xs is not None:
+            term = float(np.max(np.abs(X[-1] - xs))) / scale
+        out["terminal"] = max(0.0, term)
+        return out
 
     def w_in_W(self, w: np.ndarray, tol: float = 1e-7) -> bool:
         """Whether a disturbance (model coordinates) lies in W (relative tolerance)."""
@@ -317,14 +338,17 @@ class HorizonController:
         return str(sol["status"]), sol, float(sol.get("solve_time_s", 0.0))
 
     def _accept(self, sol: dict | None, status: str, xs: np.ndarray, soft: bool) -> bool:
+        self._last_report = None
         if sol is None or not status_usable(status) or "u" not in sol:
             return False
         U, X = np.asarray(sol["u"], float), np.asarray(sol["x"], float)
         if not (np.all(np.isfinite(U)) and np.all(np.isfinite(X))):
             return False
+        rep = self.certify(X, U, xs)
+        self._last_report = rep
         if soft:
-            return self.certify(X, U, xs)["dynamics"] <= PLAN_TOL
-        return max(self.certify(X, U, xs).values()) <= PLAN_TOL
+            return rep["dynamics"] <= PLAN_TOL
+        return max(rep.values()) <= PLAN_TOL
 
     # ------------------------------------------------------------------ the step
     def step(self, x_hat: Any, p: Any = ()) -> StepResult:
@@ -359,6 +383,7 @@ class HorizonController:
         U = X = None
         status = tstatus
         sol: dict | None = None
+        self._last_report = None
         if tstatus == "solved":
             soft = w_ok is False
             status, sol, dt = self._solve(x, p_, xs, us, soft)
@@ -385,8 +410,12 @@ class HorizonController:
         else:
             Y = X[:-1] @ model.C.T + U @ model.D.T
         xs_c = xs if np.all(np.isfinite(xs)) else None
-        report = self.certify(X, U, xs_c) if xs_c is not None or self._terminal != "fixed" \
-            else {"outputs": float("nan")}
+        if fallback in ("none", "soft") and self._last_report is not None:
+            report = self._last_report
+        elif xs_c is not None or self._terminal != "fixed":
+            report = self.certify(X, U, xs_c)
+        else:
+            report = {"outputs": float("nan")}
         if fallback in ("none", "soft") and sol is not None and "cost" in sol:
             cost = float(sol["cost"])        # the solver's own objective of its plan
         else:
