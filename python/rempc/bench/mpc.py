@@ -256,7 +256,7 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
             if k > 0:
                 times[alt].append(dt)
             j_alt = ctrl.objective(Xa, Ua, xs, us, pk)
-            gaps[alt].append((j_alt - j_mine) / max(abs(j_alt), abs(j_mine), 1e-6))
+            gaps[alt].append((j_alt - j_mine) / max(abs(j_alt), abs(j_mine), 1e-3))
         w = np.zeros(model.n)
         if half is not None:
             w = half * np.where(rng.random(model.n) < 0.3, rng.choice([-1.0, 1.0], model.n),
@@ -296,7 +296,7 @@ def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
              f"model: {type(model).__name__} n={model.n} m={model.m} l={model.l} "
              f"facets={model.Y.n_facets}; {steps} closed-loop steps, seed {seed}", ""]
     lines.append("| case | solver | median ms | p90 ms | p99 ms | max ms | median ratio | "
-                 "objective gap vs rempc, (J_alt − J)/max(|J|, 1e-6), min / max |")
+                 "objective gap vs rempc, (J_alt − J)/max(|J|, 1e-3), min / max |")
     lines.append("|---|---|---|---|---|---|---|---|")
     for c in cases:
         base = c["times"].get("rempc", {}).get("median", float("nan"))

@@ -10,9 +10,11 @@ from ._afr import AfrPolytope, afr_polytope, intake_pressure, smoke_limit_t_delt
 from ._constraints import OutputConstraints, constraints
 from ._genset import Genset, GensetOutputs, SteadyState
 from ._params import KRPM, RPM, GensetParams, Limits
+from .cost import paper_cost
 from ._reduce import LINEAR_OUTPUT_NAMES, REDUCED_STATE_NAMES, ReducedModel, reduce
 
 __all__ = [
+    "paper_cost",
     "Genset",
     "GensetOutputs",
     "GensetParams",
