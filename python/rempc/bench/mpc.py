@@ -195,6 +195,24 @@ class _CvxpyQP:
         return self.qp["u"](np.asarray(self.v.value)), dt
 
 
+def _cpu() -> str:
+    import os
+
+    name = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    name = line.split(":", 1)[1].strip()
+                    break
+    except OSError:  # pragma: no cover
+        pass
+    load = ""
+    if hasattr(os, "getloadavg"):
+        load = f", load average {os.getloadavg()[0]:.1f}"
+    return f"{name} x{os.cpu_count()}{load}"
+
+
 def _reference(ctrl: Any) -> Any:
     from rempc.reference import ReferenceMpcSolver
 
@@ -291,7 +309,7 @@ def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
                       R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2))
         ctrl = cls(model, cost, **kw)
         cases.append(_case(name, ctrl, reference, seed, alts))
-    lines = [f"machine: {platform.processor() or platform.machine()}, "
+    lines = [f"machine: {_cpu()}, "
              f"{platform.system()} {platform.release()}, Python {platform.python_version()}; "
              f"model: {type(model).__name__} n={model.n} m={model.m} l={model.l} "
              f"facets={model.Y.n_facets}; {steps} closed-loop steps, seed {seed}", ""]
