@@ -29,7 +29,7 @@ import numpy as np
 
 from rempc.errors import DimensionError, InvalidArgumentError
 
-__all__ = ["QuadraticResidual", "ResidualCost", "CallableCost"]
+__all__ = ["CallableCost", "QuadraticResidual", "ResidualCost"]
 
 
 def _vec(name: str, v: Any, n: int | None = None) -> np.ndarray:
@@ -66,7 +66,7 @@ class QuadraticResidual:
     3.0
     """
 
-    __slots__ = ("_Q", "_q", "_c", "_param", "_weight")
+    __slots__ = ("_Q", "_c", "_param", "_q", "_weight")
 
     def __init__(self, Q: Any, q: Any, c: float, param: int | None = None,
                  weight: float = 1.0) -> None:
@@ -175,7 +175,7 @@ class ResidualCost:
     [[1.0, 0.0], [0.0, 1.0]]
     """
 
-    __slots__ = ("_res", "_n_params", "_native")
+    __slots__ = ("_n_params", "_native", "_res")
 
     def __init__(self, residuals: Sequence[QuadraticResidual], n_params: int) -> None:
         res = list(residuals)

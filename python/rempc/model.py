@@ -211,7 +211,7 @@ class LinearModel:
         return self._B.shape[1]
 
     @property
-    def l(self) -> int:  # noqa: E743 - the paper's name
+    def l(self) -> int:
         """Output dimension."""
         return self._C.shape[0]
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from rempc.errors import DimensionError, InvalidArgumentError
 
-__all__ = ["ReferenceMpcSolver", "ReferenceTargetSolver", "IPOPT_STATUS"]
+__all__ = ["IPOPT_STATUS", "ReferenceMpcSolver", "ReferenceTargetSolver"]
 
 #: IPOPT return status → the solvers' status strings (one table).
 IPOPT_STATUS = {

@@ -19,7 +19,7 @@ import numpy as np
 
 from rempc.errors import InfeasibleError, SolverError
 
-__all__ = ["steady_target", "SteadyTarget"]
+__all__ = ["SteadyTarget", "steady_target"]
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,13 @@ import numpy as np
 
 from rempc.errors import InvalidArgumentError
 
-__all__ = ["TuningResult", "tune_tracking_weights", "closed_loop_cost", "cholesky_params",
-           "weights_from_params"]
+__all__ = [
+    "TuningResult",
+    "cholesky_params",
+    "closed_loop_cost",
+    "tune_tracking_weights",
+    "weights_from_params",
+]
 
 _FLOOR = 1e-9
 
@@ -203,7 +208,7 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
     result = TuningResult(Q=Q.tolist(), R=R.tolist(), cost=float(evals["best"]),
                           initial_cost=float(initial), method=method,
                           n_evaluations=int(evals["n"]), elapsed_s=time.perf_counter() - t0,
-                          settings={"N": N, "reference_length": int(len(reference)),
+                          settings={"N": N, "reference_length": len(reference),
                                     "maxiter": int(maxiter), "backend": ctrl.backend})
     if path is not None:
         result.save(path)

@@ -11,7 +11,7 @@ from rempc.controllers import CtTempc
 
 
 def scipy_target(model, cost, H, hs, p, z0):
-    n, m = model.n, model.m
+    n = model.n
     S, s0 = model.cost_selection()
     cm = cost.compose_affine(S, s0)
     cons = [{"type": "eq", "fun": lambda z: z[:n] - model.A @ z[:n] - model.B @ z[n:]},

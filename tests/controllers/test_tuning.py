@@ -5,8 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from rempc.controllers import CtTmpc
-from rempc.tuning import (TuningResult, closed_loop_cost, cholesky_params, tune_tracking_weights,
-                          weights_from_params)
+from rempc.tuning import (
+    TuningResult,
+    cholesky_params,
+    closed_loop_cost,
+    tune_tracking_weights,
+    weights_from_params,
+)
 
 
 def test_cholesky_parametrisation_roundtrip():

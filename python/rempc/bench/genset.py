@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["spec_genset_model", "engine_genset_model", "genset", "genset_model", "genset_cost"]
+__all__ = ["engine_genset_model", "genset", "genset_cost", "genset_model", "spec_genset_model"]
 
 RPM = 2.0 * math.pi / 60.0
 DT = 0.1

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run", "tracking_qp", "main"]
+__all__ = ["main", "run", "tracking_qp"]
 
 
 def _stats(t: list[float]) -> dict[str, float]:
@@ -48,8 +48,8 @@ def tracking_qp(ctrl: Any) -> dict[str, Any]:
     Q, R, QV, RV = ctrl.Q, ctrl.R, ctrl.QV, ctrl.RV
     k1, k2 = QV.shape[0], RV.shape[0]
     nv = N * m + N * n + k1 + k2
-    iu = lambda j: slice(j * m, (j + 1) * m)                      # noqa: E731
-    ix = lambda j: slice(N * m + (j - 1) * n, N * m + j * n)      # noqa: E731  (j >= 1)
+    iu = lambda j: slice(j * m, (j + 1) * m)
+    ix = lambda j: slice(N * m + (j - 1) * n, N * m + j * n)
     isx = slice(N * m + N * n, N * m + N * n + k1)
     isu = slice(N * m + N * n + k1, nv)
     # cost: Σ_j ‖x_j − x_N‖²_Q + ‖u_j − u_{N−1}‖²_R; x_0 is data

@@ -35,13 +35,34 @@ from __future__ import annotations
 
 from rempc.controllers._base import HorizonController
 from rempc.controllers._certify import plan_report, plan_violation
-from rempc.controllers._design import (Feedback, OffsetWeightWarning, RempcWarning, gamma0,
-                                       offset_gamma)
+from rempc.controllers._design import (
+    Feedback,
+    OffsetWeightWarning,
+    RempcWarning,
+    gamma0,
+    offset_gamma,
+)
 from rempc.controllers._result import FALLBACKS, STATUS, StepResult
 
-__all__ = ["HorizonController", "CtTempc", "CtTempcH", "Tempc", "CtEmpc", "CtEmpcD", "CtTmpc",
-           "StepResult", "STATUS", "FALLBACKS", "gamma0", "offset_gamma", "Feedback",
-           "RempcWarning", "OffsetWeightWarning", "plan_report", "plan_violation"]
+__all__ = [
+    "FALLBACKS",
+    "STATUS",
+    "CtEmpc",
+    "CtEmpcD",
+    "CtTempc",
+    "CtTempcH",
+    "CtTmpc",
+    "Feedback",
+    "HorizonController",
+    "OffsetWeightWarning",
+    "RempcWarning",
+    "StepResult",
+    "Tempc",
+    "gamma0",
+    "offset_gamma",
+    "plan_report",
+    "plan_violation",
+]
 
 
 class CtTempc(HorizonController):

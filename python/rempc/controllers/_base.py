@@ -27,8 +27,12 @@ from typing import Any
 import numpy as np
 
 from rempc.controllers._certify import plan_report
-from rempc.controllers._design import (Feedback, check_offset_weights, design_feedback,
-                                       tightened_offsets)
+from rempc.controllers._design import (
+    Feedback,
+    check_offset_weights,
+    design_feedback,
+    tightened_offsets,
+)
 from rempc.controllers._result import StepResult, status_usable
 from rempc.errors import DimensionError, InvalidArgumentError
 

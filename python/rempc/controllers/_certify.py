@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plan_violation", "plan_report"]
+__all__ = ["plan_report", "plan_violation"]
 
 
 def plan_report(A: Any, B: Any, C: Any, D: Any, H: Any, stage_offsets: Any,

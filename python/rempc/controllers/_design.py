@@ -21,8 +21,16 @@ import numpy as np
 
 from rempc.errors import EmptySetError, InvalidArgumentError
 
-__all__ = ["RempcWarning", "OffsetWeightWarning", "Feedback", "gamma0", "offset_gamma",
-           "design_feedback", "tightened_offsets", "check_offset_weights"]
+__all__ = [
+    "Feedback",
+    "OffsetWeightWarning",
+    "RempcWarning",
+    "check_offset_weights",
+    "design_feedback",
+    "gamma0",
+    "offset_gamma",
+    "tightened_offsets",
+]
 
 
 class RempcWarning(UserWarning):

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["StepResult", "STATUS", "FALLBACKS"]
+__all__ = ["FALLBACKS", "STATUS", "StepResult"]
 
 #: Every status a step can report → (meaning, whether the solver's own plan was usable).
 #: Solver statuses (native ``MpcSolver`` and the CasADi reference) pass through this table.

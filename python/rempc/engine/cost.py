@@ -20,7 +20,7 @@ import numpy as np
 from rempc.cost import QuadraticResidual, ResidualCost
 from rempc.errors import InvalidArgumentError
 
-__all__ = ["paper_cost", "affine_row"]
+__all__ = ["affine_row", "paper_cost"]
 
 
 def affine_row(model: Any, name: str) -> tuple[np.ndarray, float]:
