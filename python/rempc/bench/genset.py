@@ -76,21 +76,14 @@ def engine_genset_model(power_kw: float = 40.0, *, disturbance: bool = True, sle
     ω_e, τ_eng and ṁ_f are exact linearisations.
     """
     import rempc
-    from rempc.engine import Genset, Limits, constraints, reduce
+    from rempc.engine import Genset, controller_model, reduce
 
     rm = reduce(Genset(), power_kw)
-    oc = constraints(rm, slew=False)
     W = None
     if disturbance:
         wb = scale_w * np.array([2.0 * RPM, 3000.0 * RPM, 0.1])
         W = rempc.Zonotope.box(-wb, wb)
-    model = rempc.LinearModel(rm.A, rm.B, oc.C, oc.D, rempc.Polytope(oc.H, oc.h_abs), W, rm.dt,
-                              x_names=list(rm.state_names), u_names=list(rm.input_names),
-                              y_names=list(oc.output_names), x_offset=rm.x_op,
-                              u_offset=rm.u_op, y_offset=oc.y_op)
-    if slew:
-        model = model.augment_slew(["u_vgt"], [Limits().du_vgt])
-    return model, rm
+    return controller_model(rm, W, slew=slew), rm
 
 
 def genset(source: str = "auto", *, psi: float = 100.0, **kwargs: Any) -> tuple[Any, Any]:
