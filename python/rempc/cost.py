@@ -250,7 +250,7 @@ class ResidualCost:
         """The cost as a CasADi expression of symbolic ``z`` (nz) and ``p`` (n_params)."""
         import casadi as ca
 
-        total = 0
+        total: Any = 0
         for r in self._res:
             e = ca.mtimes([z.T, ca.DM(r.Q), z]) + ca.mtimes(ca.DM(r.q).T, z) + r.c
             if r.param is not None:
@@ -300,6 +300,7 @@ class CallableCost:
 
     def __init__(self, residual: Callable[..., Any], jacobian: Callable[..., Any] | None,
                  dim: int, n_params: int, weights: Any = None) -> None:
+        self._symbolic_ok = False
         self.residual_fn = residual
         self.jacobian_fn = jacobian
         self._dim = int(dim)

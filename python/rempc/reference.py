@@ -46,7 +46,7 @@ IPOPT_STATUS = {
 }
 
 
-def _ipopt_opts(tol: float, max_iter: int, exact: bool, time_limit_s: float | None) -> dict:
+def _ipopt_opts(tol: float, max_iter: int, exact: bool, time_limit_s: float | None) -> Any:
     ip: dict[str, Any] = {"tol": tol, "acceptable_tol": tol * 10, "max_iter": int(max_iter),
                           "print_level": 0, "sb": "yes", "constr_viol_tol": tol,
                           "dual_inf_tol": tol}
@@ -142,7 +142,7 @@ class ReferenceMpcSolver:
         self.n_params = 0 if economic is None else economic.n_params
         self.soft_penalty = float(soft_penalty)
         self.warm_start = bool(warm_start)
-        self._prev: np.ndarray | None = None
+        self._prev: tuple[np.ndarray, np.ndarray] | None = None
         self._offsets: tuple[np.ndarray, np.ndarray] | None = None
         use_vo = terminal == "steady" and (QV is not None or RV is not None)
         QV_ = np.zeros((0, n)) if QV is None else np.atleast_2d(np.asarray(QV, float))
@@ -200,7 +200,7 @@ class ReferenceMpcSolver:
                 g.append(xa - xt)
                 lbg += [0.0] * n
                 ubg += [0.0] * n
-            J = 0
+            J: Any = 0
             if stage_cost == "tracking":
                 Qm, Rm = ca.DM(np.asarray(Q, float)), ca.DM(np.asarray(R, float))
                 for j in range(Nn):

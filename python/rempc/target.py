@@ -104,6 +104,7 @@ def steady_target(model: Any, cost: Any, p: Any, *, feedback: Any = "optimal",
     if backend == "auto":
         backend = "native" if (_native_available() and isinstance(cost, ResidualCost)) \
             else "casadi"
+    solver: Any
     if backend == "native":
         from rempc import _core
 

@@ -186,7 +186,7 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
     theta0 = cholesky_params(Q0_, R0_)
     ctrl = CtTmpc(model, cost, N=N, QV=QV, RV=RV, feedback=feedback, backend=backend,
                   Q=Q0_, R=R0_, **ctrl_kwargs)
-    evals = {"n": 0, "best": np.inf, "theta": theta0}
+    evals: dict[str, Any] = {"n": 0, "best": np.inf, "theta": theta0}
 
     def objective(theta: np.ndarray) -> float:
         Q, R = weights_from_params(theta, n, m)

@@ -155,7 +155,8 @@ class HorizonController:
         self.gamma0 = (check_offset_weights(self.QV, self.RV, self.feedback, lipschitz,
                                             stacklevel=4) if self._offset_cost else None)
         self.soft_penalty = float(soft_penalty)
-        self._settings = dict(tol=tol, max_iter=max_iter, time_limit_s=time_limit_s)
+        self._settings: dict[str, Any] = {"tol": tol, "max_iter": max_iter,
+                                          "time_limit_s": time_limit_s}
         self._solver = self._make_solver()
         self._solver.set_offsets(self.offsets[:self.N], self.steady_offsets)
         self._target_solver = self._make_target_solver()
@@ -176,7 +177,7 @@ class HorizonController:
             from rempc import _core
 
             if self._stage_cost != "tracking":
-                kw["economic"] = self._cost_model.native()
+                kw["economic"] = self._cost_model.native()  # type: ignore[union-attr]
             tl = self._settings["time_limit_s"]
             return _core.MpcSolver(np.array(m.A), np.array(m.B), np.array(m.C), np.array(m.D),
                                    self.normals, self.N, tol=self._settings["tol"],
@@ -197,7 +198,7 @@ class HorizonController:
 
             return _core.SteadyTargetSolver(np.array(m.A), np.array(m.B), np.array(m.C),
                                             np.array(m.D), self.normals,
-                                            self._cost_model.native())
+                                            self._cost_model.native())  # type: ignore[union-attr]
         from rempc.reference import ReferenceTargetSolver
 
         return ReferenceTargetSolver(m.A, m.B, m.C, m.D, self.normals, self._cost_model)
@@ -306,7 +307,8 @@ class HorizonController:
 
         W = self.model.W
         if W is None:
-            return bool(np.max(np.abs(w)) <= tol * (1.0 + np.max(np.abs(self._x_prev))))
+            ref = 0.0 if self._x_prev is None else float(np.max(np.abs(self._x_prev)))
+            return bool(np.max(np.abs(w)) <= tol * (1.0 + ref))
         if isinstance(W, Polytope):
             H, h = np.asarray(W.H), np.asarray(W.h)
             return bool(np.all(H @ w <= h + tol * np.maximum(1.0, np.abs(h))))
@@ -392,8 +394,8 @@ class HorizonController:
             soft = w_ok is False
             status, sol, dt = self._solve(x, p_, xs, us, soft)
             solve_time += dt
-            if self._accept(sol, status, xs, soft):
-                U, X = np.asarray(sol["u"], float), np.asarray(sol["x"], float)
+            if sol is not None and self._accept(sol, status, xs, soft):
+                U, X = np.asarray(sol["u"], dtype=float), np.asarray(sol["x"], dtype=float)
                 fallback = "soft" if soft else "none"
                 iterations = int(sol.get("iterations", 0))
         elif tstatus != "infeasible":
