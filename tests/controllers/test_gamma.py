@@ -43,3 +43,22 @@ def test_warning_below_gamma0(helpers):
                        backend="casadi")
     assert ctrl.gamma0 is not None and 1e3 > ctrl.gamma0
     assert issubclass(OffsetWeightWarning, rempc.RempcWarning)
+
+
+def test_lipschitz_bound_dominates_sampled_slopes(helpers):
+    from rempc.controllers import lipschitz_bound
+
+    rng = np.random.default_rng(3)
+    res = [rempc.QuadraticResidual.product(rng.normal(size=3), 0.4, rng.normal(size=3), -1.0,
+                                           param=0, weight=0.7),
+           rempc.QuadraticResidual.affine(rng.normal(size=3), 0.2, weight=0.3)]
+    cost = rempc.ResidualCost(res, n_params=1)
+    lo, hi = -np.ones(3), np.array([2.0, 1.0, 0.5])
+    M = lipschitz_bound(cost, lo, hi, [-1.0], [1.0])
+    worst = 0.0
+    for _ in range(2000):
+        z1, z2 = rng.uniform(lo, hi), rng.uniform(lo, hi)
+        p = rng.uniform(-1.0, 1.0, size=1)
+        worst = max(worst, abs(cost.value(z1, p) - cost.value(z2, p)) / np.abs(z1 - z2).sum())
+    assert worst <= M
+    assert M < 50 * worst      # and not vacuous

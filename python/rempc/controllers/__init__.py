@@ -40,6 +40,7 @@ from rempc.controllers._design import (
     OffsetWeightWarning,
     RempcWarning,
     gamma0,
+    lipschitz_bound,
     offset_gamma,
 )
 from rempc.controllers._result import FALLBACKS, STATUS, StepResult
@@ -59,6 +60,7 @@ __all__ = [
     "StepResult",
     "Tempc",
     "gamma0",
+    "lipschitz_bound",
     "offset_gamma",
     "plan_report",
     "plan_violation",

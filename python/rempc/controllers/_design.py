@@ -109,6 +109,53 @@ def gamma0(feedback: Any, lipschitz: float) -> float:
     return float(lipschitz * tot)
 
 
+def lipschitz_bound(cost: Any, lo: Any, hi: Any, p_lo: Any = None, p_hi: Any = None) -> float:
+    """A certified Lipschitz bound ``M_l`` of a :class:`~rempc.ResidualCost` on a box, 1-norm.
+
+    ``|l(z1, p) − l(z2, p)| ≤ M_l ‖z1 − z2‖₁`` for ``z1, z2`` in ``[lo, hi]`` and every ``p``
+    in ``[p_lo, p_hi]``: with ``l = Σ w_i r_i²``, ``‖∇l‖∞ ≤ 2 Σ w_i max|r_i| max‖∇r_i‖∞``, and
+    both maxima are bounded by interval arithmetic over the box (``∇r_i = 2 Q_i z + q_i``).
+
+    Parameters
+    ----------
+    cost : rempc.ResidualCost
+    lo, hi : array_like, shape (nz,)
+        The box of ``z = [x; u]`` (absolute units, e.g. the output bounds of x and u).
+    p_lo, p_hi : array_like, optional
+        Range of the parameters (default: p = 0).
+
+    Examples
+    --------
+    >>> import rempc
+    >>> from rempc.controllers import lipschitz_bound
+    >>> cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0], 0.0, param=0)], 1)
+    >>> lipschitz_bound(cost, [-1.0, -1.0], [1.0, 1.0], [2.0], [2.0])   # 2 |x - 2| <= 6
+    6.0
+    """
+    lo_, hi_ = np.asarray(lo, float), np.asarray(hi, float)
+    if lo_.shape != (cost.dim,) or hi_.shape != (cost.dim,) or np.any(lo_ > hi_):
+        raise InvalidArgumentError(f"lo, hi: expected a box in R^{cost.dim} with lo <= hi")
+    mid, rad = 0.5 * (lo_ + hi_), 0.5 * (hi_ - lo_)
+    zmax = np.maximum(np.abs(lo_), np.abs(hi_))
+    npar = cost.n_params
+    plo = np.zeros(npar) if p_lo is None else np.asarray(p_lo, float).reshape(npar)
+    phi = plo if p_hi is None else np.asarray(p_hi, float).reshape(npar)
+    total = 0.0
+    for r in cost.terms:
+        Q, q = np.asarray(r.Q), np.asarray(r.q)
+        # r(z) over the box: centre value ± first-order radius ± quadratic remainder bound
+        rc = float(mid @ Q @ mid + q @ mid + r.c)
+        g = 2.0 * Q @ mid + q
+        dev = float(np.abs(g) @ rad + rad @ np.abs(Q) @ rad)
+        if r.param is not None:
+            rmax = max(abs(rc - plo[r.param]), abs(rc - phi[r.param])) + dev
+        else:
+            rmax = abs(rc) + dev
+        gmax = float(np.max(2.0 * np.abs(Q) @ zmax + np.abs(q)))
+        total += 2.0 * r.weight * rmax * gmax
+    return float(total)
+
+
 def offset_gamma(V: Any) -> float:
     """A certified γ with ``‖V d‖₁ >= γ ‖d‖₁`` for all d: ``1 / ‖V⁺‖₁`` (0 if rank-deficient).
 
