@@ -26,7 +26,6 @@ from typing import Any
 
 import numpy as np
 
-from rempc.controllers._certify import plan_report
 from rempc.controllers._design import (
     Feedback,
     check_offset_weights,
@@ -96,7 +95,20 @@ class HorizonController:
     soft_penalty : float
         Exact L1 penalty of the soft problem (w ∉ W).
     tol, max_iter, time_limit_s
-        Solver settings.
+        Solver settings (native SQP; the CasADi backend uses IPOPT at tol 1e-10).
+    Q, R : array_like, optional
+        Tracking weights of :class:`CtTmpc` (ignored by the economic controllers).
+
+    Attributes
+    ----------
+    feedback : Feedback or None
+        The nilpotent disturbance feedback (None for a nominal model).
+    normals, offsets, steady_offsets : ndarray
+        ``H`` of Y (model coordinates), the offsets of ``Y_0 … Y_N`` (N+1, nf) and of ``Y^s``.
+    gamma0 : float or None
+        γ_0 when ``lipschitz`` was given.
+    fail_next : int
+        Test seam: the next ``fail_next`` solver calls report ``fail_status`` without solving.
     """
 
     _stage_cost = "economic_shifted"
@@ -275,8 +287,10 @@ class HorizonController:
         return total
 
     def certify(self, X: np.ndarray, U: np.ndarray, xs: np.ndarray | None) -> dict[str, float]:
-        """Certificate of a plan against this controller's constraints (see ``plan_report``;
-        same quantities, with the matrices prepared once)."""
+        """Certificate of a plan against this controller's constraints.
+
+        The quantities of :func:`rempc.controllers.plan_report` (a test checks they agree),
+        with the matrices prepared once."""
         if not hasattr(self, "_cert"):
             m = self.model
             st = self.offsets[:self.N]
@@ -285,7 +299,6 @@ class HorizonController:
                           (self.normals @ m.D).T.copy(), st, 1.0 / np.maximum(1.0, np.abs(st)),
                           ss, 1.0 / np.maximum(1.0, np.abs(ss)), self.normals @ m.C,
                           self.normals @ m.D, m.A, m.B)
-            _ = plan_report  # the reference implementation this mirrors (tests compare them)
         At, Bt, HCt, HDt, st, ist, ss, iss, HC, HD, A, B = self._cert
         scale = 1.0 + float(np.max(np.abs(X)))
         out = {"dynamics": float(np.max(np.abs(X[1:] - X[:-1] @ At - U @ Bt))) / scale}
