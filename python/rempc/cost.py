@@ -29,7 +29,7 @@ import numpy as np
 
 from rempc.errors import DimensionError, InvalidArgumentError
 
-__all__ = ["QuadraticResidual", "ResidualCost", "CallableCost"]
+__all__ = ["CallableCost", "QuadraticResidual", "ResidualCost"]
 
 
 def _vec(name: str, v: Any, n: int | None = None) -> np.ndarray:
@@ -66,7 +66,7 @@ class QuadraticResidual:
     3.0
     """
 
-    __slots__ = ("_Q", "_q", "_c", "_param", "_weight")
+    __slots__ = ("_Q", "_c", "_param", "_q", "_weight")
 
     def __init__(self, Q: Any, q: Any, c: float, param: int | None = None,
                  weight: float = 1.0) -> None:
@@ -175,7 +175,7 @@ class ResidualCost:
     [[1.0, 0.0], [0.0, 1.0]]
     """
 
-    __slots__ = ("_res", "_n_params", "_native")
+    __slots__ = ("_n_params", "_native", "_res")
 
     def __init__(self, residuals: Sequence[QuadraticResidual], n_params: int) -> None:
         res = list(residuals)
@@ -250,7 +250,7 @@ class ResidualCost:
         """The cost as a CasADi expression of symbolic ``z`` (nz) and ``p`` (n_params)."""
         import casadi as ca
 
-        total = 0
+        total: Any = 0
         for r in self._res:
             e = ca.mtimes([z.T, ca.DM(r.Q), z]) + ca.mtimes(ca.DM(r.q).T, z) + r.c
             if r.param is not None:
@@ -300,6 +300,7 @@ class CallableCost:
 
     def __init__(self, residual: Callable[..., Any], jacobian: Callable[..., Any] | None,
                  dim: int, n_params: int, weights: Any = None) -> None:
+        self._symbolic_ok = False
         self.residual_fn = residual
         self.jacobian_fn = jacobian
         self._dim = int(dim)

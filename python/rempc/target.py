@@ -19,7 +19,7 @@ import numpy as np
 
 from rempc.errors import InfeasibleError, SolverError
 
-__all__ = ["steady_target", "SteadyTarget"]
+__all__ = ["SteadyTarget", "steady_target"]
 
 
 @dataclass(frozen=True)
@@ -104,6 +104,7 @@ def steady_target(model: Any, cost: Any, p: Any, *, feedback: Any = "optimal",
     if backend == "auto":
         backend = "native" if (_native_available() and isinstance(cost, ResidualCost)) \
             else "casadi"
+    solver: Any
     if backend == "native":
         from rempc import _core
 

@@ -20,8 +20,13 @@ import numpy as np
 
 from rempc.errors import InvalidArgumentError
 
-__all__ = ["TuningResult", "tune_tracking_weights", "closed_loop_cost", "cholesky_params",
-           "weights_from_params"]
+__all__ = [
+    "TuningResult",
+    "cholesky_params",
+    "closed_loop_cost",
+    "tune_tracking_weights",
+    "weights_from_params",
+]
 
 _FLOOR = 1e-9
 
@@ -181,7 +186,7 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
     theta0 = cholesky_params(Q0_, R0_)
     ctrl = CtTmpc(model, cost, N=N, QV=QV, RV=RV, feedback=feedback, backend=backend,
                   Q=Q0_, R=R0_, **ctrl_kwargs)
-    evals = {"n": 0, "best": np.inf, "theta": theta0}
+    evals: dict[str, Any] = {"n": 0, "best": np.inf, "theta": theta0}
 
     def objective(theta: np.ndarray) -> float:
         Q, R = weights_from_params(theta, n, m)
@@ -203,7 +208,7 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
     result = TuningResult(Q=Q.tolist(), R=R.tolist(), cost=float(evals["best"]),
                           initial_cost=float(initial), method=method,
                           n_evaluations=int(evals["n"]), elapsed_s=time.perf_counter() - t0,
-                          settings={"N": N, "reference_length": int(len(reference)),
+                          settings={"N": N, "reference_length": len(reference),
                                     "maxiter": int(maxiter), "backend": ctrl.backend})
     if path is not None:
         result.save(path)

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run", "tracking_qp", "main"]
+__all__ = ["main", "run", "tracking_qp"]
 
 
 def _stats(t: list[float]) -> dict[str, float]:
@@ -48,8 +48,8 @@ def tracking_qp(ctrl: Any) -> dict[str, Any]:
     Q, R, QV, RV = ctrl.Q, ctrl.R, ctrl.QV, ctrl.RV
     k1, k2 = QV.shape[0], RV.shape[0]
     nv = N * m + N * n + k1 + k2
-    iu = lambda j: slice(j * m, (j + 1) * m)                      # noqa: E731
-    ix = lambda j: slice(N * m + (j - 1) * n, N * m + j * n)      # noqa: E731  (j >= 1)
+    iu = lambda j: slice(j * m, (j + 1) * m)
+    ix = lambda j: slice(N * m + (j - 1) * n, N * m + j * n)
     isx = slice(N * m + N * n, N * m + N * n + k1)
     isu = slice(N * m + N * n + k1, nv)
     # cost: Σ_j ‖x_j − x_N‖²_Q + ‖u_j − u_{N−1}‖²_R; x_0 is data
@@ -195,6 +195,24 @@ class _CvxpyQP:
         return self.qp["u"](np.asarray(self.v.value)), dt
 
 
+def _cpu() -> str:
+    import os
+
+    name = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    name = line.split(":", 1)[1].strip()
+                    break
+    except OSError:  # pragma: no cover
+        pass
+    load = ""
+    if hasattr(os, "getloadavg"):
+        load = f", load average {os.getloadavg()[0]:.1f}"
+    return f"{name} x{os.cpu_count()}{load}"
+
+
 def _reference(ctrl: Any) -> Any:
     from rempc.reference import ReferenceMpcSolver
 
@@ -256,7 +274,7 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
             if k > 0:
                 times[alt].append(dt)
             j_alt = ctrl.objective(Xa, Ua, xs, us, pk)
-            gaps[alt].append((j_alt - j_mine) / max(abs(j_alt), abs(j_mine), 1e-6))
+            gaps[alt].append((j_alt - j_mine) / max(abs(j_alt), abs(j_mine), 1e-3))
         w = np.zeros(model.n)
         if half is not None:
             w = half * np.where(rng.random(model.n) < 0.3, rng.choice([-1.0, 1.0], model.n),
@@ -270,14 +288,13 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
 def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
         markdown: str | None = None) -> int:
     """Run the benchmark and print (and optionally write) the tables."""
-    from rempc.bench.genset import genset_cost, genset_model
+    from rempc.bench.genset import genset
     from rempc.controllers import CtTempc, CtTmpc
     from rempc.experiments.reference import random_power_reference
 
     if quick:
         steps = 40
-    model = genset_model()
-    cost = genset_cost(model)
+    model, cost = genset()
     reference = random_power_reference(steps * model.dt, dt=model.dt, seed=seed)
     alternatives_nlp = {"casadi+ipopt": _reference}
     alternatives_qp = {"casadi+ipopt": _reference, "cvxpy+clarabel": _CvxpyQP,
@@ -292,12 +309,12 @@ def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
                       R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2))
         ctrl = cls(model, cost, **kw)
         cases.append(_case(name, ctrl, reference, seed, alts))
-    lines = [f"machine: {platform.processor() or platform.machine()}, "
+    lines = [f"machine: {_cpu()}, "
              f"{platform.system()} {platform.release()}, Python {platform.python_version()}; "
              f"model: {type(model).__name__} n={model.n} m={model.m} l={model.l} "
              f"facets={model.Y.n_facets}; {steps} closed-loop steps, seed {seed}", ""]
     lines.append("| case | solver | median ms | p90 ms | p99 ms | max ms | median ratio | "
-                 "objective gap vs rempc, (J_alt − J)/max(|J|, 1e-6), min / max |")
+                 "objective gap vs rempc, (J_alt − J)/max(|J|, 1e-3), min / max |")
     lines.append("|---|---|---|---|---|---|---|---|")
     for c in cases:
         base = c["times"].get("rempc", {}).get("median", float("nan"))

@@ -26,9 +26,12 @@ from typing import Any
 
 import numpy as np
 
-from rempc.controllers._certify import plan_report
-from rempc.controllers._design import (Feedback, check_offset_weights, design_feedback,
-                                       tightened_offsets)
+from rempc.controllers._design import (
+    Feedback,
+    check_offset_weights,
+    design_feedback,
+    tightened_offsets,
+)
 from rempc.controllers._result import StepResult, status_usable
 from rempc.errors import DimensionError, InvalidArgumentError
 
@@ -92,7 +95,20 @@ class HorizonController:
     soft_penalty : float
         Exact L1 penalty of the soft problem (w ∉ W).
     tol, max_iter, time_limit_s
-        Solver settings.
+        Solver settings (native SQP; the CasADi backend uses IPOPT at tol 1e-10).
+    Q, R : array_like, optional
+        Tracking weights of :class:`CtTmpc` (ignored by the economic controllers).
+
+    Attributes
+    ----------
+    feedback : Feedback or None
+        The nilpotent disturbance feedback (None for a nominal model).
+    normals, offsets, steady_offsets : ndarray
+        ``H`` of Y (model coordinates), the offsets of ``Y_0 … Y_N`` (N+1, nf) and of ``Y^s``.
+    gamma0 : float or None
+        γ_0 when ``lipschitz`` was given.
+    fail_next : int
+        Test seam: the next ``fail_next`` solver calls report ``fail_status`` without solving.
     """
 
     _stage_cost = "economic_shifted"
@@ -151,7 +167,8 @@ class HorizonController:
         self.gamma0 = (check_offset_weights(self.QV, self.RV, self.feedback, lipschitz,
                                             stacklevel=4) if self._offset_cost else None)
         self.soft_penalty = float(soft_penalty)
-        self._settings = dict(tol=tol, max_iter=max_iter, time_limit_s=time_limit_s)
+        self._settings: dict[str, Any] = {"tol": tol, "max_iter": max_iter,
+                                          "time_limit_s": time_limit_s}
         self._solver = self._make_solver()
         self._solver.set_offsets(self.offsets[:self.N], self.steady_offsets)
         self._target_solver = self._make_target_solver()
@@ -172,7 +189,7 @@ class HorizonController:
             from rempc import _core
 
             if self._stage_cost != "tracking":
-                kw["economic"] = self._cost_model.native()
+                kw["economic"] = self._cost_model.native()  # type: ignore[union-attr]
             tl = self._settings["time_limit_s"]
             return _core.MpcSolver(np.array(m.A), np.array(m.B), np.array(m.C), np.array(m.D),
                                    self.normals, self.N, tol=self._settings["tol"],
@@ -193,7 +210,7 @@ class HorizonController:
 
             return _core.SteadyTargetSolver(np.array(m.A), np.array(m.B), np.array(m.C),
                                             np.array(m.D), self.normals,
-                                            self._cost_model.native())
+                                            self._cost_model.native())  # type: ignore[union-attr]
         from rempc.reference import ReferenceTargetSolver
 
         return ReferenceTargetSolver(m.A, m.B, m.C, m.D, self.normals, self._cost_model)
@@ -270,10 +287,32 @@ class HorizonController:
         return total
 
     def certify(self, X: np.ndarray, U: np.ndarray, xs: np.ndarray | None) -> dict[str, float]:
-        """Certificate of a plan against this controller's constraints (see ``plan_report``)."""
-        m = self.model
-        return plan_report(m.A, m.B, m.C, m.D, self.normals, self.offsets[:self.N],
-                           self.steady_offsets, X, U, self._terminal, xs)
+        """Certificate of a plan against this controller's constraints.
+
+        The quantities of :func:`rempc.controllers.plan_report` (a test checks they agree),
+        with the matrices prepared once."""
+        if not hasattr(self, "_cert"):
+            m = self.model
+            st = self.offsets[:self.N]
+            ss = self.steady_offsets
+            self._cert = (m.A.T.copy(), m.B.T.copy(), (self.normals @ m.C).T.copy(),
+                          (self.normals @ m.D).T.copy(), st, 1.0 / np.maximum(1.0, np.abs(st)),
+                          ss, 1.0 / np.maximum(1.0, np.abs(ss)), self.normals @ m.C,
+                          self.normals @ m.D, m.A, m.B)
+        At, Bt, HCt, HDt, st, ist, ss, iss, HC, HD, A, B = self._cert
+        scale = 1.0 + float(np.max(np.abs(X)))
+        out = {"dynamics": float(np.max(np.abs(X[1:] - X[:-1] @ At - U @ Bt))) / scale}
+        g = (X[:-1] @ HCt + U @ HDt - st) * ist
+        out["outputs"] = max(0.0, float(np.max(g)))
+        term = 0.0
+        if self._terminal == "steady":
+            xa, ua = X[-1], U[-1]
+            term = float(np.max(np.abs(xa - A @ xa - B @ ua))) / scale
+            term = max(term, float(np.max((HC @ xa + HD @ ua - ss) * iss)))
+        elif self._terminal == "fixed" and xs is not None:
+            term = float(np.max(np.abs(X[-1] - xs))) / scale
+        out["terminal"] = max(0.0, term)
+        return out
 
     def w_in_W(self, w: np.ndarray, tol: float = 1e-7) -> bool:
         """Whether a disturbance (model coordinates) lies in W (relative tolerance)."""
@@ -281,7 +320,8 @@ class HorizonController:
 
         W = self.model.W
         if W is None:
-            return bool(np.max(np.abs(w)) <= tol * (1.0 + np.max(np.abs(self._x_prev))))
+            ref = 0.0 if self._x_prev is None else float(np.max(np.abs(self._x_prev)))
+            return bool(np.max(np.abs(w)) <= tol * (1.0 + ref))
         if isinstance(W, Polytope):
             H, h = np.asarray(W.H), np.asarray(W.h)
             return bool(np.all(H @ w <= h + tol * np.maximum(1.0, np.abs(h))))
@@ -317,14 +357,17 @@ class HorizonController:
         return str(sol["status"]), sol, float(sol.get("solve_time_s", 0.0))
 
     def _accept(self, sol: dict | None, status: str, xs: np.ndarray, soft: bool) -> bool:
+        self._last_report = None
         if sol is None or not status_usable(status) or "u" not in sol:
             return False
         U, X = np.asarray(sol["u"], float), np.asarray(sol["x"], float)
         if not (np.all(np.isfinite(U)) and np.all(np.isfinite(X))):
             return False
+        rep = self.certify(X, U, xs)
+        self._last_report = rep
         if soft:
-            return self.certify(X, U, xs)["dynamics"] <= PLAN_TOL
-        return max(self.certify(X, U, xs).values()) <= PLAN_TOL
+            return rep["dynamics"] <= PLAN_TOL
+        return max(rep.values()) <= PLAN_TOL
 
     # ------------------------------------------------------------------ the step
     def step(self, x_hat: Any, p: Any = ()) -> StepResult:
@@ -359,12 +402,13 @@ class HorizonController:
         U = X = None
         status = tstatus
         sol: dict | None = None
+        self._last_report = None
         if tstatus == "solved":
             soft = w_ok is False
             status, sol, dt = self._solve(x, p_, xs, us, soft)
             solve_time += dt
-            if self._accept(sol, status, xs, soft):
-                U, X = np.asarray(sol["u"], float), np.asarray(sol["x"], float)
+            if sol is not None and self._accept(sol, status, xs, soft):
+                U, X = np.asarray(sol["u"], dtype=float), np.asarray(sol["x"], dtype=float)
                 fallback = "soft" if soft else "none"
                 iterations = int(sol.get("iterations", 0))
         elif tstatus != "infeasible":
@@ -385,9 +429,16 @@ class HorizonController:
         else:
             Y = X[:-1] @ model.C.T + U @ model.D.T
         xs_c = xs if np.all(np.isfinite(xs)) else None
-        report = self.certify(X, U, xs_c) if xs_c is not None or self._terminal != "fixed" \
-            else {"outputs": float("nan")}
-        cost = self.objective(X, U, xs, us, p_) if tstatus == "solved" else float("nan")
+        if fallback in ("none", "soft") and self._last_report is not None:
+            report = self._last_report
+        elif xs_c is not None or self._terminal != "fixed":
+            report = self.certify(X, U, xs_c)
+        else:
+            report = {"outputs": float("nan")}
+        if fallback in ("none", "soft") and sol is not None and "cost" in sol:
+            cost = float(sol["cost"])        # the solver's own objective of its plan
+        else:
+            cost = self.objective(X, U, xs, us, p_) if tstatus == "solved" else float("nan")
         self._plan = U
         self._x_prev = x
         self._u_prev = U[0].copy()
@@ -421,17 +472,22 @@ def _message(status: str, fallback: str, w_ok: bool | None) -> str:
 
 
 def _in_zonotope(v: np.ndarray, G: np.ndarray, tol: float) -> bool:
-    """Whether ``v = G ξ`` for some ``‖ξ‖∞ ≤ 1`` (closed form for square G, else an LP)."""
+    """Whether ``v = G ξ`` for some ``‖ξ‖∞ ≤ 1``.
+
+    Closed form when G has full column rank (ξ is then unique: least squares, accepted if it
+    reproduces v), else a small LP (min ‖ξ‖∞ s.t. G ξ = v)."""
     n, k = G.shape
-    if k == n:
-        try:
-            xi = np.linalg.solve(G, v)
+    scale = 1.0 + float(np.max(np.abs(G))) if G.size else 1.0
+    if k <= n and k > 0:
+        xi, _, rank, _ = np.linalg.lstsq(G, v, rcond=None)
+        if rank == k:
+            if np.max(np.abs(G @ xi - v)) > tol * scale:
+                return False
             return bool(np.max(np.abs(xi)) <= 1.0 + tol)
-        except np.linalg.LinAlgError:
-            pass
+    if k == 0:
+        return bool(np.max(np.abs(v)) <= tol * scale)
     from scipy.optimize import linprog
 
-    # min t s.t. G ξ = v, −t ≤ ξ ≤ t
     c = np.zeros(k + 1)
     c[-1] = 1.0
     A_ub = np.block([[np.eye(k), -np.ones((k, 1))], [-np.eye(k), -np.ones((k, 1))]])
