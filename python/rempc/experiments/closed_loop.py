@@ -234,7 +234,9 @@ def simulate_closed_loop(
     psi : float
         Fuel weight Ψ of the economic cost (the same as the controller's).
     x0 : array_like, shape (5,), optional
-        Initial plant state; default the fuel-optimal steady state for ``p_ref[0]``.
+        Initial plant state; default the plant's steady state for ``p_ref[0]`` at the engine
+        speed of the controller's robust steady target (the fuel-optimal one if the
+        controller has no target).
     noise_std : array_like, shape (3,), optional
         Measurement-noise standard deviations of ``[ω_e, ω_t, x_vgt]``
         (default :data:`DEFAULT_NOISE_STD`; zeros for none).
@@ -269,7 +271,17 @@ def simulate_closed_loop(
     model = controller.model
     augmented = model.n == model.n_physical + model.m
     if x0 is None:
-        ss = genset.steady_state(float(p_ref[0]))
+        # Start in the plant's steady state at the controller's own robust target speed for
+        # the first request: the fuel-optimal plant point can sit exactly on a bound that the
+        # tightened sets keep the controller away from.
+        speed_rpm = None
+        try:
+            tstatus, xs, _ = controller.target_model([float(p_ref[0])])
+            if tstatus == "solved":
+                speed_rpm = float(xs[0] + model.x_offset[0]) / _RPM
+        except (AttributeError, TypeError):
+            speed_rpm = None
+        ss = genset.steady_state(float(p_ref[0]), speed_rpm=speed_rpm)
         x = np.asarray(ss.x, float).copy()
         u_prev = np.asarray(ss.u, float).copy()
     else:
