@@ -108,8 +108,8 @@ def nilpotent_feedback(A: Any, B: Any, method: str = "deadbeat", *, C: Any = Non
                 "use method='optimal' for a shorter sequence if one exists")
         return _pad(F, A, B, N_np)
     if method == "optimal":
-        missing = [name for name, v in (("C", C), ("Y", Y), ("W", W)) if v is None]
-        if missing:
+        if C is None or Y is None or W is None:
+            missing = [name for name, v in (("C", C), ("Y", Y), ("W", W)) if v is None]
             raise InvalidArgumentError(f"method 'optimal' needs {', '.join(missing)}")
         n = np.shape(A)[0] if np.ndim(A) == 2 else 0
         if D is None:

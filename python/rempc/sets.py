@@ -146,10 +146,11 @@ def _cdd_vertices(H: np.ndarray, g: np.ndarray) -> np.ndarray:
 
 
 def _implicit_equalities(P: Polytope) -> np.ndarray:
-    """Rows i with min_{x in P} H_i x = h_i (tight on all of P), within tolerance."""
+    """Rows i with min_{x in P} H_i x = h_i (tight on all of P): the width of P along H_i is
+    negligible against its largest width (scale free)."""
     H, h = P.H, P.h
-    lows = -P.support(-H)
-    return np.flatnonzero(lows >= h - _MERGE_TOL * np.maximum(1.0, np.abs(h)))
+    widths = h + P.support(-H)  # max - min of H_i x over P
+    return np.flatnonzero(widths <= _MERGE_TOL * max(float(widths.max()), 0.0))
 
 
 def _vertices_of(P: Polytope, backend: str) -> np.ndarray:
@@ -159,18 +160,21 @@ def _vertices_of(P: Polytope, backend: str) -> np.ndarray:
         lo, hi = _interval(H, h)
         if not (np.isfinite(lo) and np.isfinite(hi)):
             raise UnboundedError("unbounded: vertices of an unbounded polytope")
-        pts = np.array([[lo], [hi]]) if hi - lo > _MERGE_TOL * max(1.0, abs(lo), abs(hi)) \
-            else np.array([[0.5 * (lo + hi)]])
-        return pts
+        # Distinct unless equal to rounding (relative to the magnitude, not to 1: a segment
+        # of length 1e-9 keeps both ends).
+        if hi - lo > 8 * np.finfo(float).eps * max(abs(lo), abs(hi)):
+            return np.array([[lo], [hi]])
+        return np.array([[0.5 * (lo + hi)]])
     center, radius = P.chebyshev_center()  # raises EmptySetError with a certificate
     if not np.isfinite(radius) or not P.is_bounded():
         raise UnboundedError("unbounded: vertices of an unbounded polytope")
-    lo, hi = P.bounding_box()
-    width = float(np.max(hi - lo))
-    if radius > _MERGE_TOL * max(width, np.finfo(float).tiny) and radius > 0:
+    # Full-dimensional unless the inscribed ball is negligible against the distances from its
+    # centre to the facets (scale free: no LP, no absolute threshold).
+    reach = float(np.max(h - H @ center))
+    if radius > 0 and radius > _MERGE_TOL * reach:
         return _vertices_full(H, h, center, radius, backend)
     # Flat: enumerate inside the affine hull {x : H_E x = h_E}, x = center + N z.
-    if width == 0.0:
+    if reach <= 0.0:
         return center[None, :].copy()
     eq = _implicit_equalities(P)
     _, s, vt = np.linalg.svd(H[eq], full_matrices=True)

@@ -116,3 +116,14 @@ def test_plot_draws_projection():
             P.plot(ax, dims=(0, 0))
     finally:
         plt.close(fig)
+
+
+@pytest.mark.parametrize("scale", [1e-9, 1.0, 1e9])
+def test_vertices_scale_invariant_in_1d_and_2d(scale):
+    np.testing.assert_allclose(rempc.Polytope.box([0.0], [scale]).vertices(), [[0.0], [scale]])
+    V = rempc.Polytope.box([0.0, 0.0], [scale, 2 * scale]).vertices(backend="qhull")
+    np.testing.assert_allclose(V, scale * np.array([[0, 0], [0, 2], [1, 0], [1, 2]]),
+                               rtol=1e-12, atol=1e-15 * scale)
+    # a flat box (a segment in 2-D) at every scale
+    S = rempc.Polytope.box([0.0, scale], [scale, scale]).vertices(backend="qhull")
+    np.testing.assert_allclose(S, [[0.0, scale], [scale, scale]], rtol=1e-12, atol=1e-15 * scale)

@@ -341,8 +341,10 @@ def bench_chebyshev(case: Case, res: list[Result], quick: bool) -> None:
         _run_one(res, op, case, f"polytope.cheby_ball ({solver})", poly_fn,
                  lambda r: _agree(r, r_ref), quick)
     for name, make in _LPS.items():
-        _run_one(res, op, case, name, lambda make=make: _cheby_lp(make(), case.H, case.h),
-                 lambda r: _agree(r, r_ref), quick)
+        def cheby_fn(make: Callable[[], Callable] = make) -> float:
+            return _cheby_lp(make(), case.H, case.h)
+
+        _run_one(res, op, case, name, cheby_fn, lambda r: _agree(r, r_ref), quick)
 
 
 def bench_vertices(case: Case, res: list[Result], quick: bool) -> None:
