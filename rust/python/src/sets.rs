@@ -274,7 +274,8 @@ fn python_helper<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>
 ///
 /// Rows are stored normalised to unit 2-norm (``h`` scaled alike). A zero row is dropped
 /// when ``0 <= h_i`` and otherwise makes the polytope empty (``is_empty()`` is then true).
-/// Tolerances are relative to scale (``tol * max(1, |h_i|)``), see ``rempc-core``'s
+/// Every tolerance is relative to the magnitude of the terms compared, never absolute, so a
+/// box of half-width 1e-8 behaves like the unit box; see ``rempc-core``'s
 /// ``Tolerances``.
 ///
 /// Parameters
@@ -674,7 +675,8 @@ impl PyPolytope {
     /// The irredundant H-representation (rows in their original order).
     ///
     /// A row is redundant when the LP maximum of ``H_i x`` over the other rows is at most
-    /// ``h_i + tol * max(1, |h_i|)`` (``Tolerances.redundancy``, 1e-9). Duplicates keep
+    /// ``h_i + tol * s`` (``Tolerances.redundancy``, 1e-9; ``s`` the magnitude of the terms
+    /// compared, with the Chebyshev radius as a floor). Duplicates keep
     /// their first occurrence.
     ///
     /// Raises
@@ -770,7 +772,8 @@ impl PyPolytope {
         core(py.detach(|| p.is_bounded()))
     }
 
-    /// Membership ``H x <= h + tol * max(1, |h|)``, batched.
+    /// Membership ``H_i x <= h_i + tol * max(|h_i|, sum_j |H_ij x_j|)`` for every row, batched
+    /// (relative to the terms compared: a row through the origin is tested exactly there).
     ///
     /// Parameters
     /// ----------
