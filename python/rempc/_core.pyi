@@ -2,6 +2,19 @@
 
 __version__: str
 
+# pyo3 fills __all__ with every registered name; each section owner adds theirs here.
+__all__ = [
+    "__version__",
+    # sets, tightening, feedback
+    "Polytope",
+    "Zonotope",
+    "NilpotentFeedback",
+    "Tightening",
+    "tighten",
+    "deadbeat_feedback",
+    "optimal_feedback",
+]
+
 # ---------------------------------------------------------------- sets, tightening, feedback
 # (owner: sets-py) Array arguments accept anything numpy converts to a real array.
 
