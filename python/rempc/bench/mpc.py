@@ -314,7 +314,7 @@ def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
              f"model: {type(model).__name__} n={model.n} m={model.m} l={model.l} "
              f"facets={model.Y.n_facets}; {steps} closed-loop steps, seed {seed}", ""]
     lines.append("| case | solver | median ms | p90 ms | p99 ms | max ms | median ratio | "
-                 "objective gap vs rempc, (J_alt − J)/max(|J|, 1e-3), min / max |")
+                 "objective gap vs rempc, (J_alt − J) / max(abs J, 1e-3), min / max |")
     lines.append("|---|---|---|---|---|---|---|---|")
     for c in cases:
         base = c["times"].get("rempc", {}).get("median", float("nan"))
