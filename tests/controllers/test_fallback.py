@@ -126,3 +126,16 @@ def test_zonotope_membership_closed_form_agrees_with_lp(k):
         if r.status == 0 and abs(r.x[-1] - 1.0) < 1e-6:
             continue                                   # on the boundary: either answer is fine
         assert _in_zonotope(v, G, 1e-9) == inside
+
+
+def test_first_step_failure_holds_the_measured_previous_input(helpers):
+    """With no plan yet, a failed first step holds the input applied last: for a slew-augmented
+    model that is the ``u_prev`` block of the state, not the operating-point input."""
+    model, cost = helpers.theorem1_case(HALF)
+    aug = model.augment_slew([0], [2.0])
+    ctrl = CtTempc(aug, cost, N=6, QV=20.0, RV=20.0, feedback="deadbeat")
+    ctrl.fail_next = 1
+    u_prev = np.array([0.3])
+    res = ctrl.step(aug.augment_state(np.zeros(model.n), u_prev), [2.0])
+    assert res.fallback == "hold"
+    np.testing.assert_allclose(res.u, u_prev)

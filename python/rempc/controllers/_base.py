@@ -10,7 +10,8 @@ Per step ``k`` (``step(x_hat, p)``):
    terminal condition, see :func:`rempc.controllers.plan_report`);
 5. otherwise the candidate of Theorem 1, ``û_j = u⁰_{j+1} + M_j w`` (last input repeated), is
    applied (``fallback="candidate"``); with no previous plan (first step after ``reset``) the
-   previous input (or the operating-point input) is held (``fallback="hold"``).
+   previous input is held (``fallback="hold"``): the ``u_prev`` block of a slew-augmented
+   state, else the operating-point input.
 
 The soft problem relaxes every output row, inputs included, so its plan may exceed a bound
 when no admissible plan exists; ``max_violation`` of the result says by how much.
@@ -421,7 +422,13 @@ class HorizonController:
                 U = Uc
                 fallback = "candidate"
         if U is None:
-            u_hold = self._u_prev if self._u_prev is not None else np.zeros(model.m)
+            if self._u_prev is not None:
+                u_hold = self._u_prev
+            elif model.n == model.n_physical + model.m:
+                # slew-augmented state [x; u_prev]: the input applied last is measured
+                u_hold = x[model.n_physical:].copy()
+            else:
+                u_hold = np.zeros(model.m)
             U = np.tile(u_hold, (self.N, 1))
             fallback = "hold"
         if X is None or fallback == "candidate":
