@@ -213,6 +213,7 @@ def simulate_closed_loop(
     *,
     psi: float,
     x0: Any = None,
+    u_prev0: Any = None,
     noise_std: Any = None,
     seed: int | None = 0,
     name: str | None = None,
@@ -237,6 +238,9 @@ def simulate_closed_loop(
         Initial plant state; default the plant's steady state for ``p_ref[0]`` at the engine
         speed of the controller's robust steady target (the fuel-optimal one if the
         controller has no target).
+    u_prev0 : array_like, shape (3,), optional
+        Input applied before the first step (the slew constraint's ``u_prev``); default the
+        steady-state input when ``x0`` is defaulted, else the reduced model's operating input.
     noise_std : array_like, shape (3,), optional
         Measurement-noise standard deviations of ``[ω_e, ω_t, x_vgt]``
         (default :data:`DEFAULT_NOISE_STD`; zeros for none).
@@ -286,7 +290,7 @@ def simulate_closed_loop(
         u_prev = np.asarray(ss.u, float).copy()
     else:
         x = np.asarray(x0, float).copy()
-        u_prev = None
+        u_prev = None if u_prev0 is None else np.asarray(u_prev0, float).copy()
     controller.reset()
     K = p_ref.size
     xs = np.empty((K + 1, 5))

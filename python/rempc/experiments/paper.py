@@ -25,7 +25,7 @@ import numpy as np
 from rempc.errors import InvalidArgumentError
 
 __all__ = ["PaperSettings", "GensetSetup", "genset_setup", "make_controller", "run_one",
-           "reproduce", "CONTROLLER_KINDS"]
+           "reproduce", "CONTROLLER_KINDS", "initial_state"]
 
 _RPM = 2.0 * math.pi / 60.0
 
@@ -197,6 +197,26 @@ def make_controller(kind: str, setup: GensetSetup, w_lo: Any, w_hi: Any, *,
     raise InvalidArgumentError(f"kind: expected one of {CONTROLLER_KINDS}, got {kind!r}")
 
 
+def initial_state(setup: GensetSetup, w_lo: Any, w_hi: Any, p0_kw: float,
+                  settings: PaperSettings) -> tuple[np.ndarray, np.ndarray]:
+    """The common initial plant state of every run: the plant's steady state for ``p0_kw`` at
+    the engine speed of CT-TEMPC's robust target (the fuel-optimal plant point sits on the
+    1500 rpm bound, where measurement noise alone would put any controller outside Y_0).
+
+    Returns
+    -------
+    (x0, u0) : ndarray (5,), ndarray (3,)
+        Plant state and the input that holds it.
+    """
+    ctrl = make_controller("CT-TEMPC", setup, w_lo, w_hi, settings=settings)
+    status, xs, _ = ctrl.target_model([p0_kw])
+    speed = None
+    if status == "solved":
+        speed = float(xs[0] + ctrl.model.x_offset[0]) / _RPM
+    ss = setup.genset.steady_state(p0_kw, speed_rpm=speed)
+    return np.asarray(ss.x, float), np.asarray(ss.u, float)
+
+
 def run_one(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, reference: str,
             seed: int, N: int | None = None) -> dict[str, Any]:
     """One closed-loop run as a picklable task; returns its log as plain arrays and summary.
@@ -228,7 +248,9 @@ def run_one(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, refe
         p = step_reference(s.fig2_duration_s, before_kw=20.0, after_kw=57.0, at_s=10.0)
     else:
         p = random_power_reference(s.run_duration_s, seed=seed, start_kw=20.0)
-    res = simulate_closed_loop(ctrl, setup.genset, setup.reduced, p, psi=s.psi, seed=seed + 7,
+    x0, u0 = initial_state(setup, w_lo, w_hi, float(p[0]), s)
+    res = simulate_closed_loop(ctrl, setup.genset, setup.reduced, p, psi=s.psi, x0=x0,
+                               u_prev0=u0, seed=seed + 7,
                                name=kind if N is None else f"{kind} N={N}")
     return {"summary": res.summary(), "t": res.t, "p_ref": res.p_ref, "power_kw": res.power_kw,
             "omega_e_rpm": res.x[:len(res.t), 0] / _RPM, "lam": res.lam, "w": res.w,
