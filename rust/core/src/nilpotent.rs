@@ -48,8 +48,9 @@ pub struct NilpotentFeedback {
 
 impl NilpotentFeedback {
     /// Checks shapes, `L_0 = I`, the recursion `L_{j+1} = A L_j + B M_j` and
-    /// `L_{N_np} ≈ 0` (relative tolerance `1e-9`), then stores `L_{N_np}` as
-    /// exactly zero.
+    /// `L_{N_np} ≈ 0`, with relative tolerance `1e-9` against the scale of the
+    /// whole sequence, `max_j (‖A‖ ‖L_j‖ + ‖B‖ ‖M_j‖)` (Frobenius norms), then
+    /// stores `L_{N_np}` as exactly zero.
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] for wrong shapes or counts,
@@ -79,23 +80,32 @@ impl NilpotentFeedback {
         if (&l[0] - &eye).amax() > RECURSION_TOL {
             return Err(Error::invalid("L[0]", "must be the identity"));
         }
+        // One scale for the whole sequence: an LP-optimal sequence may put
+        // almost nothing in its last steps, so a per-step scale would demand
+        // an accuracy far below what the sequence as a whole carries.
         let an = a.norm();
         let bn = b.norm();
         let nn = m.len();
+        let scale = (0..nn)
+            .map(|j| an * l[j].norm() + bn * m[j].norm())
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE);
         for j in 0..nn {
             let next = a * &l[j] + b * &m[j];
-            let scale = an * l[j].norm() + bn * m[j].norm();
             let err = (&l[j + 1] - &next).norm();
-            if err > RECURSION_TOL * scale.max(f64::MIN_POSITIVE) {
+            if err > RECURSION_TOL * scale {
                 return Err(Error::invalid(
                     format!("L[{}]", j + 1),
-                    format!("recursion L[j+1] = A L[j] + B M[j] violated by {err:e} (scale {scale:e})"),
+                    format!("recursion L[j+1] = A L[j] + B M[j] violated by {err:e} (sequence scale {scale:e})"),
                 ));
             }
-            if j + 1 == nn && next.norm() > RECURSION_TOL * scale.max(f64::MIN_POSITIVE) {
+            if j + 1 == nn && next.norm() > RECURSION_TOL * scale {
                 return Err(Error::invalid(
                     format!("L[{nn}]"),
-                    format!("A L[N-1] + B M[N-1] must vanish (nilpotency), norm {:e} (scale {scale:e})", next.norm()),
+                    format!(
+                        "A L[N-1] + B M[N-1] must vanish (nilpotency), norm {:e} (sequence scale {scale:e})",
+                        next.norm()
+                    ),
                 ));
             }
         }

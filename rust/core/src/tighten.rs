@@ -115,113 +115,100 @@ pub fn tighten(
     }
     let m = y.n_facets();
     let mut offsets = DMatrix::zeros(n + 1, m);
-    offsets.row_mut(0).copy_from(&y.offsets().transpose());
+    for (i, &h) in y.offsets().iter().enumerate() {
+        offsets[(0, i)] = h;
+    }
     let active = feedback.steps().min(n);
-    // Per-facet maps H C (m × n) and H D (m × nu), computed once, stored as
-    // sparse rows (box-shaped Y and selector C, D make them very sparse); then
-    // the tightening direction of facet i at stage j is
-    // a_ij = (HC)_i L_j + (HD)_i M_j, and for a zonotope W the shrink is
-    // a_ijᵀc + Σ_q |a_ijᵀ G_q| with G's columns also kept sparse.
+    // Stage j: E_j = C L_j + D M_j (ly × nx, column-major), then for a
+    // zonotope W the shrink of facet i is Σ_q |H_i E_j G_q| + H_i E_j c,
+    // computed as T_j = E_j [G c] followed by the (sparse) rows of H. Zeros
+    // of L_j, M_j, G and H are skipped (box sets and selector maps are sparse).
     let hr = y.row_major();
-    let (cs, ds) = (c.as_slice(), d.as_slice()); // column-major
-    let mut hc: Vec<(u32, u32, f64)> = Vec::with_capacity(m * nx); // (facet, state, value)
-    let mut hd: Vec<(u32, u32, f64)> = Vec::with_capacity(m * nu);
-    let mut nz: Vec<(usize, f64)> = Vec::with_capacity(ly);
+    let (cs, ds) = (c.as_slice(), d.as_slice());
+    let mut nz: Vec<(u32, f64)> = Vec::with_capacity(m * 2);
+    let mut nz_at: Vec<usize> = Vec::with_capacity(m + 1);
     for i in 0..m {
-        nz.clear();
-        nz.extend(hr[i * ly..(i + 1) * ly].iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(r, v)| (r, *v)));
-        for k in 0..nx {
-            let col = &cs[k * ly..(k + 1) * ly];
-            let v: f64 = nz.iter().map(|&(r, h)| h * col[r]).sum();
-            if v != 0.0 {
-                hc.push((i as u32, k as u32, v));
-            }
-        }
-        for k in 0..nu {
-            let col = &ds[k * ly..(k + 1) * ly];
-            let v: f64 = nz.iter().map(|&(r, h)| h * col[r]).sum();
-            if v != 0.0 {
-                hd.push((i as u32, k as u32, v));
+        nz_at.push(nz.len());
+        for (r, &h) in hr[i * ly..(i + 1) * ly].iter().enumerate() {
+            if h != 0.0 {
+                nz.push((r as u32, h));
             }
         }
     }
-    let gens: Vec<(u32, u32, f64)> = match w {
-        SetRef::Zonotope(z) => {
-            let g = z.generators();
-            let mut out = Vec::new();
-            for q in 0..g.ncols() {
-                for k in 0..nx {
-                    if g[(k, q)] != 0.0 {
-                        out.push((q as u32, k as u32, g[(k, q)]));
-                    }
-                }
-            }
-            out
-        }
-        SetRef::Polytope(_) => Vec::new(),
+    nz_at.push(nz.len());
+    let pc = match w {
+        SetRef::Zonotope(z) => z.generators().ncols() + 1,
+        SetRef::Polytope(_) => 0,
     };
+    let mut e = vec![0.0; ly * nx];
+    let mut t = vec![0.0; ly * pc];
     let mut shrink = vec![0.0; m];
     let mut dirs = match w {
         SetRef::Polytope(_) => DMatrix::zeros(m, nx),
         SetRef::Zonotope(_) => DMatrix::zeros(0, nx),
     };
-    let mut a_all = vec![0.0; m * nx]; // row-major a_ij for all facets
-    let mut lrow = vec![0.0; nx * nx];
-    let mut mrow = vec![0.0; nu * nx];
-    let mut gq = vec![0.0; if let SetRef::Zonotope(z) = w { z.generators().ncols() } else { 0 }];
     for j in 0..active {
-        let (lj, mj) = (&feedback.l[j], &feedback.m[j]);
-        for r in 0..nx {
-            for k in 0..nx {
-                lrow[r * nx + k] = lj[(r, k)];
+        let (lj, mj) = (feedback.l[j].as_slice(), feedback.m[j].as_slice());
+        e.fill(0.0);
+        for k in 0..nx {
+            let ek = &mut e[k * ly..(k + 1) * ly];
+            for r in 0..nx {
+                let v = lj[k * nx + r];
+                if v != 0.0 {
+                    for (x, cv) in ek.iter_mut().zip(&cs[r * ly..(r + 1) * ly]) {
+                        *x += v * cv;
+                    }
+                }
             }
-        }
-        for s in 0..nu {
-            for k in 0..nx {
-                mrow[s * nx + k] = mj[(s, k)];
-            }
-        }
-        a_all.fill(0.0);
-        for &(i, r, v) in &hc {
-            let dst = &mut a_all[i as usize * nx..(i as usize + 1) * nx];
-            for (x, l) in dst.iter_mut().zip(&lrow[r as usize * nx..(r as usize + 1) * nx]) {
-                *x += v * l;
-            }
-        }
-        for &(i, s, v) in &hd {
-            let dst = &mut a_all[i as usize * nx..(i as usize + 1) * nx];
-            for (x, l) in dst.iter_mut().zip(&mrow[s as usize * nx..(s as usize + 1) * nx]) {
-                *x += v * l;
+            for s in 0..nu {
+                let v = mj[k * nu + s];
+                if v != 0.0 {
+                    for (x, dv) in ek.iter_mut().zip(&ds[s * ly..(s + 1) * ly]) {
+                        *x += v * dv;
+                    }
+                }
             }
         }
         match w {
             SetRef::Zonotope(z) => {
-                let cz = z.center().as_slice();
-                for (i, sh) in shrink.iter_mut().enumerate() {
-                    let a_i = &a_all[i * nx..(i + 1) * nx];
-                    let mut v: f64 = a_i.iter().zip(cz).map(|(x, y)| x * y).sum();
-                    gq.fill(0.0);
-                    for &(q, k, g) in &gens {
-                        gq[q as usize] += a_i[k as usize] * g;
+                let (g, cz) = (z.generators(), z.center());
+                t.fill(0.0);
+                for q in 0..pc {
+                    let tq = &mut t[q * ly..(q + 1) * ly];
+                    for k in 0..nx {
+                        let v = if q + 1 < pc { g[(k, q)] } else { cz[k] };
+                        if v != 0.0 {
+                            for (x, ev) in tq.iter_mut().zip(&e[k * ly..(k + 1) * ly]) {
+                                *x += v * ev;
+                            }
+                        }
                     }
-                    v += gq.iter().map(|u| u.abs()).sum::<f64>();
+                }
+                for (i, sh) in shrink.iter_mut().enumerate() {
+                    let row = &nz[nz_at[i]..nz_at[i + 1]];
+                    let mut v = 0.0;
+                    for q in 0..pc {
+                        let tq = &t[q * ly..(q + 1) * ly];
+                        let u: f64 = row.iter().map(|&(r, h)| h * tq[r as usize]).sum();
+                        v += if q + 1 < pc { u.abs() } else { u };
+                    }
                     *sh = v;
                 }
             }
             SetRef::Polytope(_) => {
                 for i in 0..m {
+                    let row = &nz[nz_at[i]..nz_at[i + 1]];
                     for k in 0..nx {
-                        dirs[(i, k)] = a_all[i * nx + k];
+                        let ek = &e[k * ly..(k + 1) * ly];
+                        dirs[(i, k)] = row.iter().map(|&(r, h)| h * ek[r as usize]).sum();
                     }
                 }
+                let sv = w.support(&dirs)?;
+                if sv.iter().any(|v| *v == f64::NEG_INFINITY) {
+                    return Err(Error::invalid("W", "the disturbance set is empty"));
+                }
+                shrink.copy_from_slice(sv.as_slice());
             }
-        }
-        if let SetRef::Polytope(_) = w {
-            let s = w.support(&dirs)?;
-            if s.iter().any(|v| *v == f64::NEG_INFINITY) {
-                return Err(Error::invalid("W", "the disturbance set is empty"));
-            }
-            shrink.copy_from_slice(s.as_slice());
         }
         for i in 0..m {
             let v = offsets[(j, i)] - shrink[i];
@@ -246,8 +233,25 @@ pub fn tighten(
             col[active + 1..].fill(v);
         }
     }
-    let steady = DVector::from_fn(m, |i, _| offsets[(n, i)] - eps * hr[i * ly..(i + 1) * ly].iter().map(|v| v.abs()).sum::<f64>());
+    let steady = DVector::from_fn(m, |i, _| offsets[(n, i)] - eps * nz[nz_at[i]..nz_at[i + 1]].iter().map(|(_, h)| h.abs()).sum::<f64>());
     let result = Tightening { offsets, steady };
+    // fast path: the (cached) Chebyshev centre of Y lies in Y^s, hence in every stage
+    if let Phase1::Feasible { center, .. } = y.phase1()? {
+        let tol = y.tolerances().feasibility;
+        let inside = (0..m).all(|i| {
+            let (mut s, mut mag) = (0.0, 0.0);
+            for &(r, h) in &nz[nz_at[i]..nz_at[i + 1]] {
+                let v = h * center[r as usize];
+                s += v;
+                mag += v.abs();
+            }
+            let h = result.steady[i];
+            s - h <= tol * h.abs().max(mag)
+        });
+        if inside {
+            return Ok(result);
+        }
+    }
     check_nonempty(y, &result)?;
     Ok(result)
 }
@@ -255,7 +259,6 @@ pub fn tighten(
 /// Non-emptiness of every stage; see the module docs.
 fn check_nonempty(y: &Polytope, t: &Tightening) -> Result<()> {
     let m = y.n_facets();
-    let nx = y.dim();
     if m == 0 {
         return Ok(());
     }
@@ -268,30 +271,6 @@ fn check_nonempty(y: &Polytope, t: &Tightening) -> Result<()> {
             facet,
             certificate: Some(cert.iter().copied().collect()),
         });
-    }
-    // fast path: the Chebyshev centre of Y lies in Y^s
-    let center = match y.phase1()? {
-        Phase1::Feasible { center, .. } => center,
-        Phase1::Infeasible { .. } => return Ok(()), // handled above
-    };
-    let rows = y.row_major();
-    let tol = y.tolerances().feasibility;
-    let inside = |offs: &dyn Fn(usize) -> f64| {
-        (0..m).all(|i| {
-            let row = &rows[i * nx..(i + 1) * nx];
-            let mut s = 0.0;
-            let mut mag = 0.0;
-            for j in 0..nx {
-                let v = row[j] * center[j];
-                s += v;
-                mag += v.abs();
-            }
-            let h = offs(i);
-            s - h <= tol * h.abs().max(mag)
-        })
-    };
-    if inside(&|i| t.steady[i]) {
-        return Ok(());
     }
     let stage_poly = |j: usize| -> Result<Polytope> { t.stage(y, j) };
     let steady = stage_poly(nh + 1)?;

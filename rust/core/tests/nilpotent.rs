@@ -170,3 +170,38 @@ fn default_weights_are_inverse_widths() {
     let w = default_weights(&y).unwrap();
     assert_eq!(w, dvector![0.5, 0.25, 0.5, 0.25]);
 }
+
+/// An LP-optimal sequence longer than the controllability index: its last steps
+/// may be tiny; the recursion/nilpotency checks use the sequence's scale.
+#[test]
+fn optimal_longer_than_minimal_length() {
+    let mut seed = 0x1234_5678_u64;
+    let mut normal = move || {
+        // Box–Muller on a splitmix stream
+        let mut next = || {
+            seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = seed;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 + 1e-300
+        };
+        let (u, v) = (next(), next());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    };
+    for _case in 0..10 {
+        let a = DMatrix::from_fn(3, 3, |_, _| 0.6 * normal());
+        let b = DMatrix::from_fn(3, 2, |_, _| normal());
+        let mut c = DMatrix::zeros(5, 3);
+        c.view_mut((0, 0), (3, 3)).copy_from(&DMatrix::identity(3, 3));
+        let mut d = DMatrix::zeros(5, 2);
+        d.view_mut((3, 0), (2, 2)).copy_from(&DMatrix::identity(2, 2));
+        let y = Polytope::from_box(&DVector::from_element(5, -10.0), &DVector::from_element(5, 10.0)).unwrap();
+        let w = Zonotope::new(DVector::from_fn(3, |_, _| 0.01 * normal()), DMatrix::from_fn(3, 4, |_, _| 0.05 * normal())).unwrap();
+        let db = deadbeat(&a, &b).unwrap();
+        for n_np in db.steps()..db.steps() + 3 {
+            let op = optimal(&a, &b, &c, &d, &y, SetRef::Zonotope(&w), n_np, None).unwrap();
+            assert_eq!(op.steps(), n_np);
+            check_feedback(&a, &b, &op);
+        }
+    }
+}
