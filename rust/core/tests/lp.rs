@@ -104,3 +104,39 @@ fn bad_input_is_an_error() {
     assert!(matches!(maximize(&h, &dvector![f64::NAN], &dvector![1.0, 0.0]), Err(Error::NonFinite { .. })));
     assert!(matches!(maximize(&DMatrix::zeros(1, 0), &dvector![1.0], &DVector::zeros(0)), Err(Error::DimensionMismatch { .. })));
 }
+
+mod sets_util;
+
+/// Independent cross-check: the polished active-set value against clarabel
+/// (interior point, ~1e-8 accurate) on random polytopes in 3–8 dimensions.
+#[test]
+fn support_agrees_with_clarabel() {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+    for n in 3..=8 {
+        let p = sets_util::random_polytope(n, 6 * n, 900 + n as u64);
+        let mut rng = sets_util::Rng(n as u64);
+        let dirs = DMatrix::from_fn(5, n, |_, _| rng.normal());
+        let ours = p.support(&dirs).unwrap();
+        let m = p.n_facets();
+        let (mut ri, mut ci, mut vv) = (vec![], vec![], vec![]);
+        for i in 0..m {
+            for j in 0..n {
+                ri.push(i);
+                ci.push(j);
+                vv.push(p.normals()[(i, j)]);
+            }
+        }
+        let a = CscMatrix::new_from_triplets(m, n, ri, ci, vv);
+        let pm = CscMatrix::zeros((n, n));
+        for k in 0..5 {
+            let q: Vec<f64> = (0..n).map(|j| -dirs[(k, j)]).collect();
+            let settings = DefaultSettingsBuilder::default().verbose(false).build().unwrap();
+            let mut s = DefaultSolver::new(&pm, &q, &a, p.offsets().as_slice(), &[SupportedConeT::NonnegativeConeT(m)], settings).unwrap();
+            s.solve();
+            assert_eq!(s.solution.status, SolverStatus::Solved);
+            let theirs = -s.solution.obj_val;
+            assert!((ours[k] - theirs).abs() <= 1e-7 * theirs.abs().max(1.0), "n {n}: {} vs {theirs}", ours[k]);
+        }
+    }
+}
