@@ -51,8 +51,16 @@ const FACETS: [usize; 4] = [20, 50, 100, 200];
 fn bench_sets(c: &mut Criterion) {
     for &n in &DIMS {
         let mut g = c.benchmark_group(format!("sets/{n}d"));
-        let w = Zonotope::from_box(&DVector::from_element(n, -0.05), &DVector::from_element(n, 0.05)).unwrap();
-        let wp = Polytope::from_box(&DVector::from_element(n, -0.05), &DVector::from_element(n, 0.05)).unwrap();
+        let w = Zonotope::from_box(
+            &DVector::from_element(n, -0.05),
+            &DVector::from_element(n, 0.05),
+        )
+        .unwrap();
+        let wp = Polytope::from_box(
+            &DVector::from_element(n, -0.05),
+            &DVector::from_element(n, 0.05),
+        )
+        .unwrap();
         for &m in &FACETS {
             let p = random_polytope(n, m, 1000 + (n * m) as u64);
             let mut rng = Rng(7);
@@ -67,9 +75,11 @@ fn bench_sets(c: &mut Criterion) {
             g.bench_with_input(BenchmarkId::new("pontryagin_zonotope", m), &p, |bch, p| {
                 bch.iter(|| black_box(p.pontryagin_difference(&w).unwrap()))
             });
-            g.bench_with_input(BenchmarkId::new("pontryagin_polytope_lp", m), &p, |bch, p| {
-                bch.iter(|| black_box(p.pontryagin_difference(&wp).unwrap()))
-            });
+            g.bench_with_input(
+                BenchmarkId::new("pontryagin_polytope_lp", m),
+                &p,
+                |bch, p| bch.iter(|| black_box(p.pontryagin_difference(&wp).unwrap())),
+            );
             g.bench_with_input(BenchmarkId::new("minimal", m), &p, |bch, p| {
                 bch.iter(|| {
                     let q = p.translate(&DVector::zeros(n)).unwrap();
@@ -96,8 +106,16 @@ fn bench_tighten(c: &mut Criterion) {
     let a = DMatrix::from_fn(n, n, |i, j| if i == j { 0.9 } else { 0.1 * rng.normal() });
     let b5 = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.2 * rng.normal() });
     let b2 = DMatrix::from_fn(n, 2, |_, _| rng.normal());
-    let y = Polytope::from_box(&DVector::from_element(2 * n, -10.0), &DVector::from_element(2 * n, 10.0)).unwrap();
-    let w = Zonotope::from_box(&DVector::from_element(n, -0.01), &DVector::from_element(n, 0.01)).unwrap();
+    let y = Polytope::from_box(
+        &DVector::from_element(2 * n, -10.0),
+        &DVector::from_element(2 * n, 10.0),
+    )
+    .unwrap();
+    let w = Zonotope::from_box(
+        &DVector::from_element(n, -0.01),
+        &DVector::from_element(n, 0.01),
+    )
+    .unwrap();
     for (name, b) in [("deadbeat_1step", b5), ("staircase_3step", b2)] {
         let nu = b.ncols();
         let fb = deadbeat(&a, &b).unwrap();
@@ -105,7 +123,11 @@ fn bench_tighten(c: &mut Criterion) {
         let y = if ly == 2 * n {
             y.clone()
         } else {
-            Polytope::from_box(&DVector::from_element(ly, -1000.0), &DVector::from_element(ly, 1000.0)).unwrap()
+            Polytope::from_box(
+                &DVector::from_element(ly, -1000.0),
+                &DVector::from_element(ly, 1000.0),
+            )
+            .unwrap()
         };
         let mut cm = DMatrix::zeros(ly, n);
         let mut dm = DMatrix::zeros(ly, nu);
@@ -117,7 +139,9 @@ fn bench_tighten(c: &mut Criterion) {
         }
         let facets = y.n_facets();
         g.bench_function(format!("{name}_{facets}facets_N16_box_W"), |bch| {
-            bch.iter(|| black_box(tighten(&y, SetRef::Zonotope(&w), &cm, &dm, &fb, 16, 1e-6).unwrap()))
+            bch.iter(|| {
+                black_box(tighten(&y, SetRef::Zonotope(&w), &cm, &dm, &fb, 16, 1e-6).unwrap())
+            })
         });
     }
     g.finish();

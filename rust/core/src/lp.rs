@@ -188,7 +188,11 @@ impl ActiveSet {
 
     /// Magnitude `Σ |y_i h_i|` of the terms of [`Self::value`] (its scale).
     pub fn value_scale(&self, b: &[f64]) -> f64 {
-        self.w.iter().zip(&self.y).map(|(&i, &yi)| (yi * b[i]).abs()).sum()
+        self.w
+            .iter()
+            .zip(&self.y)
+            .map(|(&i, &yi)| (yi * b[i]).abs())
+            .sum()
     }
 
     /// Maximises `cᵀx` over `{x : a_i x ≤ b_i, i enabled}` from the current
@@ -224,7 +228,14 @@ impl ActiveSet {
         self.run(a, b, RowSel::List(rows), c, stop_above)
     }
 
-    fn run(&mut self, a: &[f64], b: &[f64], sel: RowSel<'_>, c: &[f64], stop_above: Option<f64>) -> Result<Status> {
+    fn run(
+        &mut self,
+        a: &[f64],
+        b: &[f64],
+        sel: RowSel<'_>,
+        c: &[f64],
+        stop_above: Option<f64>,
+    ) -> Result<Status> {
         let n = self.n;
         let m = match sel {
             RowSel::List(l) => l.len(),
@@ -310,7 +321,8 @@ impl ActiveSet {
                 best = match best {
                     None => Some((i, t, ad)),
                     Some((bi, bt, bad)) => {
-                        let tie = (t - bt).abs() <= 1e-13 * (t.abs() + bt.abs()) || (t == 0.0 && bt == 0.0);
+                        let tie = (t - bt).abs() <= 1e-13 * (t.abs() + bt.abs())
+                            || (t == 0.0 && bt == 0.0);
                         if tie {
                             if bland {
                                 Some((bi, bt, bad))
@@ -408,7 +420,10 @@ pub(crate) fn phase1(
     }
     if !rmin.is_finite() {
         // no (non-zero) rows: the whole space
-        return Ok(Phase1::Feasible { center: vec![0.0; n], radius: f64::INFINITY });
+        return Ok(Phase1::Feasible {
+            center: vec![0.0; n],
+            radius: f64::INFINITY,
+        });
     }
     let mut x0 = vec![0.0; n1];
     x0[n] = rmin;
@@ -427,16 +442,26 @@ pub(crate) fn phase1(
                 return Ok(Phase1::Infeasible { certificate: cert });
             }
             let center = st.x[..n].to_vec();
-            Ok(Phase1::Feasible { center, radius: r.max(0.0) })
+            Ok(Phase1::Feasible {
+                center,
+                radius: r.max(0.0),
+            })
         }
         Status::Unbounded => {
             let dr = st.ray[n];
             let r = st.x[n];
             let xscale = st.x[..n].iter().fold(0.0f64, |s, v| s.max(v.abs()));
             let bscale = b.iter().fold(0.0f64, |s, v| s.max(v.abs()));
-            let t = if dr > 0.0 { ((-r).max(0.0) + xscale.max(bscale)) / dr } else { 0.0 };
+            let t = if dr > 0.0 {
+                ((-r).max(0.0) + xscale.max(bscale)) / dr
+            } else {
+                0.0
+            };
             let center: Vec<f64> = (0..n).map(|j| st.x[j] + t * st.ray[j]).collect();
-            Ok(Phase1::Feasible { center, radius: f64::INFINITY })
+            Ok(Phase1::Feasible {
+                center,
+                radius: f64::INFINITY,
+            })
         }
     }
 }
@@ -478,7 +503,10 @@ pub(crate) fn check_finite_mat(what: &str, m: &DMatrix<f64>) -> Result<()> {
     for i in 0..r {
         for j in 0..c {
             if !m[(i, j)].is_finite() {
-                return Err(Error::NonFinite { what: what.into(), index: i * c + j });
+                return Err(Error::NonFinite {
+                    what: what.into(),
+                    index: i * c + j,
+                });
             }
         }
     }
@@ -487,7 +515,10 @@ pub(crate) fn check_finite_mat(what: &str, m: &DMatrix<f64>) -> Result<()> {
 
 pub(crate) fn check_finite_vec(what: &str, v: &DVector<f64>) -> Result<()> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(Error::NonFinite { what: what.into(), index }),
+        Some(index) => Err(Error::NonFinite {
+            what: what.into(),
+            index,
+        }),
         None => Ok(()),
     }
 }
@@ -509,10 +540,18 @@ pub fn maximize(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, c: &DVector<f64>) ->
         return Err(Error::dim("H", "at least one column", format!("({m}, 0)")));
     }
     if h_vec.len() != m {
-        return Err(Error::dim("h", format!("length {m}"), format!("length {}", h_vec.len())));
+        return Err(Error::dim(
+            "h",
+            format!("length {m}"),
+            format!("length {}", h_vec.len()),
+        ));
     }
     if c.len() != n {
-        return Err(Error::dim("c", format!("length {n}"), format!("length {}", c.len())));
+        return Err(Error::dim(
+            "c",
+            format!("length {n}"),
+            format!("length {}", c.len()),
+        ));
     }
     check_finite_mat("H", h_mat)?;
     check_finite_vec("h", h_vec)?;
@@ -542,7 +581,16 @@ pub fn maximize(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, c: &DVector<f64>) ->
     }
     match phase1(&a, &b, n, Some(&enabled), tol.feasibility)? {
         Phase1::Infeasible { certificate } => {
-            let cert = DVector::from_iterator(m, (0..m).map(|i| if enabled[i] { certificate[i] / norms[i] } else { 0.0 }));
+            let cert = DVector::from_iterator(
+                m,
+                (0..m).map(|i| {
+                    if enabled[i] {
+                        certificate[i] / norms[i]
+                    } else {
+                        0.0
+                    }
+                }),
+            );
             Ok(LpOutcome::Infeasible { certificate: cert })
         }
         Phase1::Feasible { center, .. } => {

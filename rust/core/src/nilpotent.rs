@@ -56,23 +56,40 @@ impl NilpotentFeedback {
     /// [`Error::DimensionMismatch`] for wrong shapes or counts,
     /// [`Error::NonFinite`], [`Error::InvalidArgument`] if the recursion or
     /// nilpotency does not hold.
-    pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, l: Vec<DMatrix<f64>>, m: Vec<DMatrix<f64>>) -> Result<Self> {
+    pub fn new(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        l: Vec<DMatrix<f64>>,
+        m: Vec<DMatrix<f64>>,
+    ) -> Result<Self> {
         let (n, nu) = check_pair(a, b)?;
         if m.is_empty() {
             return Err(Error::dim("M", "N_np ≥ 1 matrices", "0 matrices"));
         }
         if l.len() != m.len() + 1 {
-            return Err(Error::dim("L", format!("{} matrices (N_np + 1)", m.len() + 1), format!("{} matrices", l.len())));
+            return Err(Error::dim(
+                "L",
+                format!("{} matrices (N_np + 1)", m.len() + 1),
+                format!("{} matrices", l.len()),
+            ));
         }
         for (j, lj) in l.iter().enumerate() {
             if lj.shape() != (n, n) {
-                return Err(Error::dim(format!("L[{j}]"), format!("({n}, {n})"), format!("{:?}", lj.shape())));
+                return Err(Error::dim(
+                    format!("L[{j}]"),
+                    format!("({n}, {n})"),
+                    format!("{:?}", lj.shape()),
+                ));
             }
             lp::check_finite_mat(&format!("L[{j}]"), lj)?;
         }
         for (j, mj) in m.iter().enumerate() {
             if mj.shape() != (nu, n) {
-                return Err(Error::dim(format!("M[{j}]"), format!("({nu}, {n})"), format!("{:?}", mj.shape())));
+                return Err(Error::dim(
+                    format!("M[{j}]"),
+                    format!("({nu}, {n})"),
+                    format!("{:?}", mj.shape()),
+                ));
             }
             lp::check_finite_mat(&format!("M[{j}]"), mj)?;
         }
@@ -134,10 +151,18 @@ impl NilpotentFeedback {
 fn check_pair(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(usize, usize)> {
     let n = a.nrows();
     if n == 0 || a.ncols() != n {
-        return Err(Error::dim("A", "(n, n) with n ≥ 1", format!("{:?}", a.shape())));
+        return Err(Error::dim(
+            "A",
+            "(n, n) with n ≥ 1",
+            format!("{:?}", a.shape()),
+        ));
     }
     if b.nrows() != n || b.ncols() == 0 {
-        return Err(Error::dim("B", format!("({n}, m) with m ≥ 1"), format!("{:?}", b.shape())));
+        return Err(Error::dim(
+            "B",
+            format!("({n}, m) with m ≥ 1"),
+            format!("{:?}", b.shape()),
+        ));
     }
     lp::check_finite_mat("A", a)?;
     lp::check_finite_mat("B", b)?;
@@ -156,8 +181,15 @@ fn range_split(b: &DMatrix<f64>, abs_tol: f64) -> (DMatrix<f64>, Vec<f64>, usize
     order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
     let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
     let smax = sv.first().copied().unwrap_or(0.0);
-    let r = sv.iter().filter(|&&s| s > abs_tol.max(1e-12 * smax)).count();
-    let cols: Vec<DVector<f64>> = order.iter().take(n).map(|&i| u.column(i).into_owned()).collect();
+    let r = sv
+        .iter()
+        .filter(|&&s| s > abs_tol.max(1e-12 * smax))
+        .count();
+    let cols: Vec<DVector<f64>> = order
+        .iter()
+        .take(n)
+        .map(|&i| u.column(i).into_owned())
+        .collect();
     (DMatrix::from_columns(&cols), sv, r)
 }
 
@@ -165,11 +197,19 @@ fn pinv(m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     let smax = m.clone().singular_values().max();
     m.clone()
         .pseudo_inverse(1e-13 * smax.max(f64::MIN_POSITIVE))
-        .map_err(|e| Error::Solver { context: "pseudo-inverse".into(), status: e.to_string() })
+        .map_err(|e| Error::Solver {
+            context: "pseudo-inverse".into(),
+            status: e.to_string(),
+        })
 }
 
 /// Recursive staircase deadbeat: `K` (`m × n`) and its nilpotency index.
-fn staircase(a: &DMatrix<f64>, b: &DMatrix<f64>, abs_tol: f64, depth: usize) -> Result<(DMatrix<f64>, usize)> {
+fn staircase(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    abs_tol: f64,
+    depth: usize,
+) -> Result<(DMatrix<f64>, usize)> {
     let n = a.nrows();
     let nu = b.ncols();
     if n == 0 {
@@ -277,15 +317,27 @@ fn check_output_maps(
 ) -> Result<()> {
     let ly = y.dim();
     if c.shape() != (ly, n) {
-        return Err(Error::dim("C", format!("({ly}, {n})"), format!("{:?}", c.shape())));
+        return Err(Error::dim(
+            "C",
+            format!("({ly}, {n})"),
+            format!("{:?}", c.shape()),
+        ));
     }
     if d.shape() != (ly, nu) {
-        return Err(Error::dim("D", format!("({ly}, {nu})"), format!("{:?}", d.shape())));
+        return Err(Error::dim(
+            "D",
+            format!("({ly}, {nu})"),
+            format!("{:?}", d.shape()),
+        ));
     }
     lp::check_finite_mat("C", c)?;
     lp::check_finite_mat("D", d)?;
     if w.dim() != n {
-        return Err(Error::dim("W", format!("dimension {n} (states)"), format!("dimension {}", w.dim())));
+        return Err(Error::dim(
+            "W",
+            format!("dimension {n} (states)"),
+            format!("dimension {}", w.dim()),
+        ));
     }
     Ok(())
 }
@@ -295,11 +347,18 @@ fn resolve_weights(y: &Polytope, weights: Option<&DVector<f64>>) -> Result<DVect
         None => default_weights(y),
         Some(wt) => {
             if wt.len() != y.n_facets() {
-                return Err(Error::dim("weights", format!("length {}", y.n_facets()), format!("length {}", wt.len())));
+                return Err(Error::dim(
+                    "weights",
+                    format!("length {}", y.n_facets()),
+                    format!("length {}", wt.len()),
+                ));
             }
             lp::check_finite_vec("weights", wt)?;
             if let Some(i) = wt.iter().position(|v| *v < 0.0) {
-                return Err(Error::invalid("weights", format!("must be ≥ 0, weights[{i}] = {}", wt[i])));
+                return Err(Error::invalid(
+                    "weights",
+                    format!("must be ≥ 0, weights[{i}] = {}", wt[i]),
+                ));
             }
             Ok(wt.clone())
         }
@@ -420,7 +479,9 @@ pub fn optimal(
                     context: "disturbance set W is empty".into(),
                     stage: None,
                     facet: None,
-                    certificate: p.emptiness_certificate()?.map(|c| c.iter().copied().collect()),
+                    certificate: p
+                        .emptiness_certificate()?
+                        .map(|c| c.iter().copied().collect()),
                 });
             }
             if !p.is_bounded()? {
@@ -578,21 +639,36 @@ pub fn optimal(
     }
     let n_in = row - n_eq;
     use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+    use clarabel::solver::{
+        DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    };
     let amat = CscMatrix::new_from_triplets(row, nv, ri, ci, vv);
     let pmat = CscMatrix::zeros((nv, nv));
-    let cones = [SupportedConeT::ZeroConeT(n_eq), SupportedConeT::NonnegativeConeT(n_in)];
+    let cones = [
+        SupportedConeT::ZeroConeT(n_eq),
+        SupportedConeT::NonnegativeConeT(n_in),
+    ];
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(500)
         .build()
-        .map_err(|e| Error::Solver { context: "clarabel settings".into(), status: format!("{e:?}") })?;
-    let mut solver = DefaultSolver::new(&pmat, &q, &amat, &rhs, &cones, settings)
-        .map_err(|e| Error::Solver { context: "optimal nilpotent feedback LP".into(), status: format!("{e:?}") })?;
+        .map_err(|e| Error::Solver {
+            context: "clarabel settings".into(),
+            status: format!("{e:?}"),
+        })?;
+    let mut solver = DefaultSolver::new(&pmat, &q, &amat, &rhs, &cones, settings).map_err(|e| {
+        Error::Solver {
+            context: "optimal nilpotent feedback LP".into(),
+            status: format!("{e:?}"),
+        }
+    })?;
     solver.solve();
     let st = solver.solution.status;
     if !matches!(st, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-        return Err(Error::Solver { context: "optimal nilpotent feedback LP (clarabel)".into(), status: format!("{st:?}") });
+        return Err(Error::Solver {
+            context: "optimal nilpotent feedback LP (clarabel)".into(),
+            status: format!("{st:?}"),
+        });
     }
     let x = &solver.solution.x;
     // polish: least-norm correction of the M_j so that L_N = 0 exactly

@@ -68,7 +68,11 @@ impl SupportFunction for SetRef<'_> {
 
 fn check_directions(directions: &DMatrix<f64>, n: usize) -> Result<()> {
     if directions.ncols() != n {
-        return Err(Error::dim("directions", format!("(k, {n})"), format!("{:?}", directions.shape())));
+        return Err(Error::dim(
+            "directions",
+            format!("(k, {n})"),
+            format!("{:?}", directions.shape()),
+        ));
     }
     lp::check_finite_mat("directions", directions)
 }
@@ -106,14 +110,22 @@ impl Polytope {
     ///
     /// # Errors
     /// As [`Polytope::new`], and [`Error::InvalidArgument`] for invalid tolerances.
-    pub fn with_tolerances(h_mat: DMatrix<f64>, h_vec: DVector<f64>, tol: Tolerances) -> Result<Self> {
+    pub fn with_tolerances(
+        h_mat: DMatrix<f64>,
+        h_vec: DVector<f64>,
+        tol: Tolerances,
+    ) -> Result<Self> {
         tol.validate()?;
         let (m, n) = h_mat.shape();
         if n == 0 {
             return Err(Error::dim("H", "(m, n) with n ≥ 1", format!("({m}, 0)")));
         }
         if h_vec.len() != m {
-            return Err(Error::dim("h", format!("length {m} (rows of H)"), format!("length {}", h_vec.len())));
+            return Err(Error::dim(
+                "h",
+                format!("length {m} (rows of H)"),
+                format!("length {}", h_vec.len()),
+            ));
         }
         lp::check_finite_mat("H", &h_mat)?;
         lp::check_finite_vec("h", &h_vec)?;
@@ -126,7 +138,10 @@ impl Polytope {
         let (m, n) = h_mat.shape();
         let norms: Vec<f64> = (0..m).map(|i| h_mat.row(i).norm()).collect();
         let maxnorm = norms.iter().copied().fold(0.0, f64::max);
-        let hscale = h_vec.iter().filter(|v| v.is_finite()).fold(0.0f64, |s, v| s.max(v.abs()));
+        let hscale = h_vec
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, |s, v| s.max(v.abs()));
         let mut keep = Vec::with_capacity(m);
         let mut empty = false;
         for i in 0..m {
@@ -171,7 +186,13 @@ impl Polytope {
                 rows[i * n + j] = h_mat[(i, j)];
             }
         }
-        Polytope { h_mat, h_vec, rows, tol, phase1: OnceLock::new() }
+        Polytope {
+            h_mat,
+            h_vec,
+            rows,
+            tol,
+            phase1: OnceLock::new(),
+        }
     }
 
     fn canonical_empty(n: usize, tol: Tolerances) -> Self {
@@ -189,7 +210,11 @@ impl Polytope {
         if n == 0 {
             return Err(Error::dim("n", "n ≥ 1", "0"));
         }
-        Ok(Self::from_normalised(DMatrix::zeros(0, n), DVector::zeros(0), Tolerances::default()))
+        Ok(Self::from_normalised(
+            DMatrix::zeros(0, n),
+            DVector::zeros(0),
+            Tolerances::default(),
+        ))
     }
 
     /// The box `{x : lo ≤ x ≤ hi}` (rows `e_j ≤ hi_j`, then `−e_j ≤ −lo_j`).
@@ -238,7 +263,11 @@ impl Polytope {
     /// [`Error::InvalidArgument`] for invalid tolerances.
     pub fn with_new_tolerances(&self, tol: Tolerances) -> Result<Self> {
         tol.validate()?;
-        Ok(Self::from_normalised(self.h_mat.clone(), self.h_vec.clone(), tol))
+        Ok(Self::from_normalised(
+            self.h_mat.clone(),
+            self.h_vec.clone(),
+            tol,
+        ))
     }
 
     pub(crate) fn row_major(&self) -> &[f64] {
@@ -249,7 +278,13 @@ impl Polytope {
         if let Some(p) = self.phase1.get() {
             return Ok(p);
         }
-        let p = lp::phase1(&self.rows, self.h_vec.as_slice(), self.dim(), None, self.tol.feasibility)?;
+        let p = lp::phase1(
+            &self.rows,
+            self.h_vec.as_slice(),
+            self.dim(),
+            None,
+            self.tol.feasibility,
+        )?;
         Ok(self.phase1.get_or_init(|| p))
     }
 
@@ -296,10 +331,17 @@ impl Polytope {
     ///
     /// # Errors
     /// As [`Polytope::support`].
-    pub fn support_with_maximizer(&self, direction: &DVector<f64>) -> Result<(f64, Option<DVector<f64>>)> {
+    pub fn support_with_maximizer(
+        &self,
+        direction: &DVector<f64>,
+    ) -> Result<(f64, Option<DVector<f64>>)> {
         let n = self.dim();
         if direction.len() != n {
-            return Err(Error::dim("direction", format!("length {n}"), format!("length {}", direction.len())));
+            return Err(Error::dim(
+                "direction",
+                format!("length {n}"),
+                format!("length {}", direction.len()),
+            ));
         }
         lp::check_finite_vec("direction", direction)?;
         let center = match self.phase1()? {
@@ -324,19 +366,31 @@ impl Polytope {
     /// [`Error::DimensionMismatch`] if the dimensions differ.
     pub fn pontryagin_difference(&self, q: &dyn SupportFunction) -> Result<Polytope> {
         if q.dim() != self.dim() {
-            return Err(Error::dim("Q", format!("dimension {}", self.dim()), format!("dimension {}", q.dim())));
+            return Err(Error::dim(
+                "Q",
+                format!("dimension {}", self.dim()),
+                format!("dimension {}", q.dim()),
+            ));
         }
         if self.n_facets() == 0 {
             return Ok(self.clone());
         }
         let hq = q.support(&self.h_mat)?;
         if hq.iter().any(|v| *v == f64::NEG_INFINITY) {
-            return Ok(Self::from_normalised(DMatrix::zeros(0, self.dim()), DVector::zeros(0), self.tol));
+            return Ok(Self::from_normalised(
+                DMatrix::zeros(0, self.dim()),
+                DVector::zeros(0),
+                self.tol,
+            ));
         }
         if hq.iter().any(|v| *v == f64::INFINITY) {
             return Ok(Self::canonical_empty(self.dim(), self.tol));
         }
-        Ok(Self::from_normalised(self.h_mat.clone(), &self.h_vec - hq, self.tol))
+        Ok(Self::from_normalised(
+            self.h_mat.clone(),
+            &self.h_vec - hq,
+            self.tol,
+        ))
     }
 
     /// Intersection `P ∩ Q` (rows stacked, `P`'s first; no redundancy removal).
@@ -346,7 +400,11 @@ impl Polytope {
     pub fn intersect(&self, other: &Polytope) -> Result<Polytope> {
         let n = self.dim();
         if other.dim() != n {
-            return Err(Error::dim("other", format!("dimension {n}"), format!("dimension {}", other.dim())));
+            return Err(Error::dim(
+                "other",
+                format!("dimension {n}"),
+                format!("dimension {}", other.dim()),
+            ));
         }
         let (m1, m2) = (self.n_facets(), other.n_facets());
         let mut hm = DMatrix::zeros(m1 + m2, n);
@@ -367,10 +425,18 @@ impl Polytope {
     pub fn preimage(&self, m: &DMatrix<f64>, t: &DVector<f64>) -> Result<Polytope> {
         let n = self.dim();
         if m.nrows() != n || m.ncols() == 0 {
-            return Err(Error::dim("M", format!("({n}, k) with k ≥ 1"), format!("{:?}", m.shape())));
+            return Err(Error::dim(
+                "M",
+                format!("({n}, k) with k ≥ 1"),
+                format!("{:?}", m.shape()),
+            ));
         }
         if t.len() != n {
-            return Err(Error::dim("t", format!("length {n}"), format!("length {}", t.len())));
+            return Err(Error::dim(
+                "t",
+                format!("length {n}"),
+                format!("length {}", t.len()),
+            ));
         }
         lp::check_finite_mat("M", m)?;
         lp::check_finite_vec("t", t)?;
@@ -388,7 +454,11 @@ impl Polytope {
     pub fn image(&self, m: &DMatrix<f64>) -> Result<Polytope> {
         let n = self.dim();
         if m.shape() != (n, n) {
-            return Err(Error::dim("M", format!("({n}, {n})"), format!("{:?}", m.shape())));
+            return Err(Error::dim(
+                "M",
+                format!("({n}, {n})"),
+                format!("{:?}", m.shape()),
+            ));
         }
         lp::check_finite_mat("M", m)?;
         let sv = m.clone().singular_values();
@@ -400,7 +470,10 @@ impl Polytope {
                 format!("image needs an invertible matrix (singular values {smin:e} .. {smax:e}); use Zonotope::map for singular maps"),
             ));
         }
-        let inv = m.clone().try_inverse().ok_or_else(|| Error::invalid("M", "matrix is not invertible"))?;
+        let inv = m
+            .clone()
+            .try_inverse()
+            .ok_or_else(|| Error::invalid("M", "matrix is not invertible"))?;
         let hm = &self.h_mat * inv;
         Ok(Self::build(&hm, &self.h_vec, self.tol))
     }
@@ -412,10 +485,18 @@ impl Polytope {
     pub fn translate(&self, t: &DVector<f64>) -> Result<Polytope> {
         let n = self.dim();
         if t.len() != n {
-            return Err(Error::dim("t", format!("length {n}"), format!("length {}", t.len())));
+            return Err(Error::dim(
+                "t",
+                format!("length {n}"),
+                format!("length {}", t.len()),
+            ));
         }
         lp::check_finite_vec("t", t)?;
-        Ok(Self::from_normalised(self.h_mat.clone(), &self.h_vec + &self.h_mat * t, self.tol))
+        Ok(Self::from_normalised(
+            self.h_mat.clone(),
+            &self.h_vec + &self.h_mat * t,
+            self.tol,
+        ))
     }
 
     /// The polytope restricted to the rows `idx` (in that order).
@@ -467,9 +548,15 @@ impl Polytope {
         };
         let a = &self.rows;
         // offsets relative to the centre
-        let b: Vec<f64> = (0..m).map(|i| self.h_vec[i] - lp_dot(&a[i * n..(i + 1) * n], &center)).collect();
+        let b: Vec<f64> = (0..m)
+            .map(|i| self.h_vec[i] - lp_dot(&a[i * n..(i + 1) * n], &center))
+            .collect();
         let bmax = b.iter().fold(0.0f64, |s, v| s.max(v.abs()));
-        let rho = if radius.is_finite() && radius > 0.0 { radius } else { bmax };
+        let rho = if radius.is_finite() && radius > 0.0 {
+            radius
+        } else {
+            bmax
+        };
         let tol = self.tol.redundancy;
         let thresh = |i: usize| tol * b[i].abs().max(rho);
         let mut enabled = vec![true; m];
@@ -478,7 +565,10 @@ impl Polytope {
         // 1. duplicates by hashing the quantised unit normals
         let mut seen: HashMap<Vec<i64>, usize> = HashMap::with_capacity(m);
         for i in 0..m {
-            let key: Vec<i64> = a[i * n..(i + 1) * n].iter().map(|v| (v * 1_099_511_627_776.0).round() as i64).collect();
+            let key: Vec<i64> = a[i * n..(i + 1) * n]
+                .iter()
+                .map(|v| (v * 1_099_511_627_776.0).round() as i64)
+                .collect();
             match seen.get_mut(&key) {
                 None => {
                     seen.insert(key, i);
@@ -627,7 +717,11 @@ impl Polytope {
                     } else {
                         (lp_dot(row, &st.x) - b[k]) / thresh(k).max(f64::MIN_POSITIVE)
                     };
-                    let bad = if status == Status::Unbounded { viol > 1e-12 * lp_dot(&st.ray, &st.ray).sqrt() } else { viol > 0.0 };
+                    let bad = if status == Status::Unbounded {
+                        viol > 1e-12 * lp_dot(&st.ray, &st.ray).sqrt()
+                    } else {
+                        viol > 0.0
+                    };
                     if bad && worst.is_none_or(|(_, v)| viol > v) {
                         worst = Some((k, viol));
                     }
@@ -712,12 +806,19 @@ impl Polytope {
     pub fn contains(&self, points: &DMatrix<f64>, tol: Option<f64>) -> Result<Vec<bool>> {
         let n = self.dim();
         if points.ncols() != n {
-            return Err(Error::dim("points", format!("(k, {n})"), format!("{:?}", points.shape())));
+            return Err(Error::dim(
+                "points",
+                format!("(k, {n})"),
+                format!("{:?}", points.shape()),
+            ));
         }
         lp::check_finite_mat("points", points)?;
         let tol = tol.unwrap_or(self.tol.containment);
         if !tol.is_finite() || tol < 0.0 {
-            return Err(Error::invalid("tol", format!("must be finite and ≥ 0, got {tol}")));
+            return Err(Error::invalid(
+                "tol",
+                format!("must be finite and ≥ 0, got {tol}"),
+            ));
         }
         let m = self.n_facets();
         let mut out = Vec::with_capacity(points.nrows());
@@ -750,7 +851,11 @@ impl Polytope {
     /// [`Error::DimensionMismatch`]; errors of `other.support`.
     pub fn contains_set(&self, other: &dyn SupportFunction) -> Result<bool> {
         if other.dim() != self.dim() {
-            return Err(Error::dim("other", format!("dimension {}", self.dim()), format!("dimension {}", other.dim())));
+            return Err(Error::dim(
+                "other",
+                format!("dimension {}", self.dim()),
+                format!("dimension {}", other.dim()),
+            ));
         }
         if self.n_facets() == 0 {
             return Ok(true);
@@ -760,7 +865,10 @@ impl Polytope {
             return Ok(true);
         }
         let t = self.tol.containment;
-        Ok(hs.iter().zip(self.h_vec.iter()).all(|(&v, &h)| v <= h + t * h.abs().max(v.abs())))
+        Ok(hs
+            .iter()
+            .zip(self.h_vec.iter())
+            .all(|(&v, &h)| v <= h + t * h.abs().max(v.abs())))
     }
 
     /// Bounding box `(lo, hi)` (polished LP values).
@@ -785,9 +893,14 @@ impl Polytope {
         }
         let s = self.support(&dirs)?;
         if let Some(j) = s.iter().position(|v| !v.is_finite()) {
-            return Err(Error::Unbounded { context: format!("bounding box: coordinate {} is unbounded", j % n) });
+            return Err(Error::Unbounded {
+                context: format!("bounding box: coordinate {} is unbounded", j % n),
+            });
         }
-        Ok((DVector::from_fn(n, |j, _| -s[n + j]), DVector::from_fn(n, |j, _| s[j])))
+        Ok((
+            DVector::from_fn(n, |j, _| -s[n + j]),
+            DVector::from_fn(n, |j, _| s[j]),
+        ))
     }
 }
 
@@ -829,12 +942,19 @@ fn check_box(lo: &DVector<f64>, hi: &DVector<f64>) -> Result<()> {
         return Err(Error::dim("lo", "length n ≥ 1", "length 0"));
     }
     if lo.len() != hi.len() {
-        return Err(Error::dim("hi", format!("length {}", lo.len()), format!("length {}", hi.len())));
+        return Err(Error::dim(
+            "hi",
+            format!("length {}", lo.len()),
+            format!("length {}", hi.len()),
+        ));
     }
     lp::check_finite_vec("lo", lo)?;
     lp::check_finite_vec("hi", hi)?;
     if let Some(j) = (0..lo.len()).find(|&j| lo[j] > hi[j]) {
-        return Err(Error::invalid("lo, hi", format!("lo[{j}] = {} > hi[{j}] = {}", lo[j], hi[j])));
+        return Err(Error::invalid(
+            "lo, hi",
+            format!("lo[{j}] = {} > hi[{j}] = {}", lo[j], hi[j]),
+        ));
     }
     Ok(())
 }
@@ -858,7 +978,11 @@ impl Zonotope {
             return Err(Error::dim("center", "length n ≥ 1", "length 0"));
         }
         if generators.nrows() != n {
-            return Err(Error::dim("generators", format!("({n}, p)"), format!("{:?}", generators.shape())));
+            return Err(Error::dim(
+                "generators",
+                format!("({n}, p)"),
+                format!("{:?}", generators.shape()),
+            ));
         }
         lp::check_finite_vec("center", &center)?;
         lp::check_finite_mat("generators", &generators)?;
@@ -873,7 +997,10 @@ impl Zonotope {
         check_box(lo, hi)?;
         let c = (lo + hi) * 0.5;
         let g = DMatrix::from_diagonal(&((hi - lo) * 0.5));
-        Ok(Zonotope { center: c, generators: g })
+        Ok(Zonotope {
+            center: c,
+            generators: g,
+        })
     }
 
     /// Centre `c`.
@@ -895,10 +1022,17 @@ impl Zonotope {
     /// [`Error::DimensionMismatch`] (also for `k = 0`), [`Error::NonFinite`].
     pub fn map(&self, m: &DMatrix<f64>) -> Result<Zonotope> {
         if m.ncols() != self.dim() || m.nrows() == 0 {
-            return Err(Error::dim("M", format!("(k, {}) with k ≥ 1", self.dim()), format!("{:?}", m.shape())));
+            return Err(Error::dim(
+                "M",
+                format!("(k, {}) with k ≥ 1", self.dim()),
+                format!("{:?}", m.shape()),
+            ));
         }
         lp::check_finite_mat("M", m)?;
-        Ok(Zonotope { center: m * &self.center, generators: m * &self.generators })
+        Ok(Zonotope {
+            center: m * &self.center,
+            generators: m * &self.generators,
+        })
     }
 
     /// Minkowski sum: centres added, generators concatenated.
@@ -908,13 +1042,20 @@ impl Zonotope {
     pub fn minkowski_sum(&self, other: &Zonotope) -> Result<Zonotope> {
         let n = self.dim();
         if other.dim() != n {
-            return Err(Error::dim("other", format!("dimension {n}"), format!("dimension {}", other.dim())));
+            return Err(Error::dim(
+                "other",
+                format!("dimension {n}"),
+                format!("dimension {}", other.dim()),
+            ));
         }
         let (p1, p2) = (self.generators.ncols(), other.generators.ncols());
         let mut g = DMatrix::zeros(n, p1 + p2);
         g.columns_mut(0, p1).copy_from(&self.generators);
         g.columns_mut(p1, p2).copy_from(&other.generators);
-        Ok(Zonotope { center: &self.center + &other.center, generators: g })
+        Ok(Zonotope {
+            center: &self.center + &other.center,
+            generators: g,
+        })
     }
 
     /// `h_Z(a) = aᵀc + ‖Gᵀa‖₁` for each row `a` of `directions`.
@@ -948,7 +1089,9 @@ impl Zonotope {
 
     /// Axis-aligned bounding box `c ± Σ_g |G_{·g}|`.
     pub fn bounding_box(&self) -> (DVector<f64>, DVector<f64>) {
-        let r = DVector::from_fn(self.dim(), |j, _| self.generators.row(j).iter().map(|v| v.abs()).sum::<f64>());
+        let r = DVector::from_fn(self.dim(), |j, _| {
+            self.generators.row(j).iter().map(|v| v.abs()).sum::<f64>()
+        });
         (&self.center - &r, &self.center + &r)
     }
 
@@ -972,7 +1115,11 @@ impl Zonotope {
                 format!("to_polytope is implemented for dimension ≤ 4 (exact facet enumeration), got {n}; use support functions"),
             ));
         }
-        let gmax = self.generators.column_iter().map(|g| g.norm()).fold(0.0, f64::max);
+        let gmax = self
+            .generators
+            .column_iter()
+            .map(|g| g.norm())
+            .fold(0.0, f64::max);
         let gens: Vec<DVector<f64>> = self
             .generators
             .column_iter()
@@ -986,17 +1133,34 @@ impl Zonotope {
         } else {
             let gm = DMatrix::from_columns(&gens);
             let svd = gm.clone().svd(true, false);
-            let u = svd.u.ok_or_else(|| Error::Solver { context: "zonotope SVD".into(), status: "no U".into() })?;
+            let u = svd.u.ok_or_else(|| Error::Solver {
+                context: "zonotope SVD".into(),
+                status: "no U".into(),
+            })?;
             let smax = svd.singular_values.max();
             let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
             order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
-            let r = order.iter().filter(|&&i| svd.singular_values[i] > 1e-12 * smax * (n.max(p) as f64)).count();
-            let cols: Vec<DVector<f64>> = order[..r].iter().map(|&i| u.column(i).into_owned()).collect();
-            (if r == 0 { DMatrix::zeros(n, 0) } else { DMatrix::from_columns(&cols) }, r)
+            let r = order
+                .iter()
+                .filter(|&&i| svd.singular_values[i] > 1e-12 * smax * (n.max(p) as f64))
+                .count();
+            let cols: Vec<DVector<f64>> = order[..r]
+                .iter()
+                .map(|&i| u.column(i).into_owned())
+                .collect();
+            (
+                if r == 0 {
+                    DMatrix::zeros(n, 0)
+                } else {
+                    DMatrix::from_columns(&cols)
+                },
+                r,
+            )
         };
         // orthogonal complement of range(G): equality pairs
         if rank < n {
-            let mut basis: Vec<DVector<f64>> = (0..rank).map(|k| u_basis.column(k).into_owned()).collect();
+            let mut basis: Vec<DVector<f64>> =
+                (0..rank).map(|k| u_basis.column(k).into_owned()).collect();
             for e in 0..n {
                 let mut v = DVector::zeros(n);
                 v[e] = 1.0;
@@ -1059,7 +1223,10 @@ impl Zonotope {
         let mut seen: HashMap<Vec<i64>, ()> = HashMap::new();
         let mut uniq: Vec<DVector<f64>> = Vec::new();
         for v in normals {
-            let key: Vec<i64> = v.iter().map(|x| (x * 1_099_511_627_776.0).round() as i64).collect();
+            let key: Vec<i64> = v
+                .iter()
+                .map(|x| (x * 1_099_511_627_776.0).round() as i64)
+                .collect();
             if seen.insert(key, ()).is_none() {
                 uniq.push(v);
             }

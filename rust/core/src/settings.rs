@@ -47,7 +47,12 @@ pub struct Tolerances {
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Tolerances { feasibility: 1e-9, redundancy: 1e-9, zero_row: 1e-12, containment: 1e-9 }
+        Tolerances {
+            feasibility: 1e-9,
+            redundancy: 1e-9,
+            zero_row: 1e-12,
+            containment: 1e-9,
+        }
     }
 }
 

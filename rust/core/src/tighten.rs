@@ -22,9 +22,9 @@
 //! [`Error::EmptySet`] with the first empty stage, a facet and a Farkas
 //! certificate.
 
+use crate::lp::Phase1;
 use crate::nilpotent::NilpotentFeedback;
 use crate::sets::{Polytope, SetRef, SupportFunction};
-use crate::lp::Phase1;
 use crate::{lp, Error, Result};
 use nalgebra::{DMatrix, DVector};
 
@@ -52,7 +52,11 @@ impl Tightening {
     pub fn stage(&self, y: &Polytope, j: usize) -> Result<Polytope> {
         let nf = self.offsets.ncols();
         if y.n_facets() != nf {
-            return Err(Error::dim("Y", format!("{nf} facets"), format!("{} facets", y.n_facets())));
+            return Err(Error::dim(
+                "Y",
+                format!("{nf} facets"),
+                format!("{} facets", y.n_facets()),
+            ));
         }
         let nh = self.horizon();
         let h = if j <= nh {
@@ -60,7 +64,10 @@ impl Tightening {
         } else if j == nh + 1 {
             self.steady.clone()
         } else {
-            return Err(Error::invalid("j", format!("stage index must be ≤ N + 1 = {}, got {j}", nh + 1)));
+            return Err(Error::invalid(
+                "j",
+                format!("stage index must be ≤ N + 1 = {}, got {j}", nh + 1),
+            ));
         };
         Polytope::with_tolerances(y.normals().clone(), h, *y.tolerances())
     }
@@ -100,18 +107,33 @@ pub fn tighten(
     let nx = feedback.n_states();
     let nu = feedback.n_inputs();
     if c.shape() != (ly, nx) {
-        return Err(Error::dim("C", format!("({ly}, {nx})"), format!("{:?}", c.shape())));
+        return Err(Error::dim(
+            "C",
+            format!("({ly}, {nx})"),
+            format!("{:?}", c.shape()),
+        ));
     }
     if d.shape() != (ly, nu) {
-        return Err(Error::dim("D", format!("({ly}, {nu})"), format!("{:?}", d.shape())));
+        return Err(Error::dim(
+            "D",
+            format!("({ly}, {nu})"),
+            format!("{:?}", d.shape()),
+        ));
     }
     if w.dim() != nx {
-        return Err(Error::dim("W", format!("dimension {nx} (states)"), format!("dimension {}", w.dim())));
+        return Err(Error::dim(
+            "W",
+            format!("dimension {nx} (states)"),
+            format!("dimension {}", w.dim()),
+        ));
     }
     lp::check_finite_mat("C", c)?;
     lp::check_finite_mat("D", d)?;
     if !eps.is_finite() || eps < 0.0 {
-        return Err(Error::invalid("eps", format!("must be finite and ≥ 0, got {eps}")));
+        return Err(Error::invalid(
+            "eps",
+            format!("must be finite and ≥ 0, got {eps}"),
+        ));
     }
     let m = y.n_facets();
     let mut offsets = DMatrix::zeros(n + 1, m);
@@ -233,7 +255,14 @@ pub fn tighten(
             col[active + 1..].fill(v);
         }
     }
-    let steady = DVector::from_fn(m, |i, _| offsets[(n, i)] - eps * nz[nz_at[i]..nz_at[i + 1]].iter().map(|(_, h)| h.abs()).sum::<f64>());
+    let steady = DVector::from_fn(m, |i, _| {
+        offsets[(n, i)]
+            - eps
+                * nz[nz_at[i]..nz_at[i + 1]]
+                    .iter()
+                    .map(|(_, h)| h.abs())
+                    .sum::<f64>()
+    });
     let result = Tightening { offsets, steady };
     // fast path: the (cached) Chebyshev centre of Y lies in Y^s, hence in every stage
     if let Phase1::Feasible { center, .. } = y.phase1()? {
@@ -288,18 +317,40 @@ fn check_nonempty(y: &Polytope, t: &Tightening) -> Result<()> {
         }
     }
     let p = stage_poly(hi)?;
-    let cert = p.emptiness_certificate()?.unwrap_or_else(|| DVector::zeros(m));
+    let cert = p
+        .emptiness_certificate()?
+        .unwrap_or_else(|| DVector::zeros(m));
     let shrink_at = |i: usize| -> f64 {
-        let prev = if hi == nh + 1 { t.offsets[(nh, i)] } else { t.offsets[(hi - 1, i)] };
-        let cur = if hi == nh + 1 { t.steady[i] } else { t.offsets[(hi, i)] };
+        let prev = if hi == nh + 1 {
+            t.offsets[(nh, i)]
+        } else {
+            t.offsets[(hi - 1, i)]
+        };
+        let cur = if hi == nh + 1 {
+            t.steady[i]
+        } else {
+            t.offsets[(hi, i)]
+        };
         prev - cur
     };
     let facet = (0..m)
         .filter(|&i| cert[i] > 0.0)
         .max_by(|&a, &b| (cert[a] * shrink_at(a)).total_cmp(&(cert[b] * shrink_at(b))))
         .or_else(|| (0..m).max_by(|&a, &b| cert[a].total_cmp(&cert[b])));
-    let what = if hi == nh + 1 { "the steady-state set Y^s".to_string() } else { format!("tightened stage {hi}") };
-    let off = facet.map(|i| if hi == nh + 1 { t.steady[i] } else { t.offsets[(hi, i)] }).unwrap_or(f64::NAN);
+    let what = if hi == nh + 1 {
+        "the steady-state set Y^s".to_string()
+    } else {
+        format!("tightened stage {hi}")
+    };
+    let off = facet
+        .map(|i| {
+            if hi == nh + 1 {
+                t.steady[i]
+            } else {
+                t.offsets[(hi, i)]
+            }
+        })
+        .unwrap_or(f64::NAN);
     Err(Error::EmptySet {
         context: format!(
             "{what} is empty (facet {} with offset {off:.6e} closes it); reduce W, the horizon's tightening or eps",

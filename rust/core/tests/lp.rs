@@ -10,7 +10,12 @@ fn optimal_vertex_and_multipliers() {
     let h = dmatrix![3.0, 0.0; 0.0, 7.0; 1.0, 2.0];
     let b = dvector![1.0, 2.0, 10.0];
     match maximize(&h, &b, &dvector![1.0, 1.0]).unwrap() {
-        LpOutcome::Optimal { x, value, multipliers, .. } => {
+        LpOutcome::Optimal {
+            x,
+            value,
+            multipliers,
+            ..
+        } => {
             assert_eq!(value, 1.0 / 3.0 + 2.0 / 7.0);
             assert!((x[0] - 1.0 / 3.0).abs() < 1e-16 && (x[1] - 2.0 / 7.0).abs() < 1e-16);
             // dual feasibility Hᵀy = c, y ≥ 0, complementary
@@ -99,10 +104,22 @@ fn degenerate_vertex_does_not_cycle() {
 #[test]
 fn bad_input_is_an_error() {
     let h = dmatrix![1.0, 0.0];
-    assert!(matches!(maximize(&h, &dvector![1.0, 2.0], &dvector![1.0, 0.0]), Err(Error::DimensionMismatch { .. })));
-    assert!(matches!(maximize(&h, &dvector![1.0], &dvector![1.0]), Err(Error::DimensionMismatch { .. })));
-    assert!(matches!(maximize(&h, &dvector![f64::NAN], &dvector![1.0, 0.0]), Err(Error::NonFinite { .. })));
-    assert!(matches!(maximize(&DMatrix::zeros(1, 0), &dvector![1.0], &DVector::zeros(0)), Err(Error::DimensionMismatch { .. })));
+    assert!(matches!(
+        maximize(&h, &dvector![1.0, 2.0], &dvector![1.0, 0.0]),
+        Err(Error::DimensionMismatch { .. })
+    ));
+    assert!(matches!(
+        maximize(&h, &dvector![1.0], &dvector![1.0]),
+        Err(Error::DimensionMismatch { .. })
+    ));
+    assert!(matches!(
+        maximize(&h, &dvector![f64::NAN], &dvector![1.0, 0.0]),
+        Err(Error::NonFinite { .. })
+    ));
+    assert!(matches!(
+        maximize(&DMatrix::zeros(1, 0), &dvector![1.0], &DVector::zeros(0)),
+        Err(Error::DimensionMismatch { .. })
+    ));
 }
 
 mod sets_util;
@@ -112,7 +129,9 @@ mod sets_util;
 #[test]
 fn support_agrees_with_clarabel() {
     use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+    use clarabel::solver::{
+        DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    };
     for n in 3..=8 {
         let p = sets_util::random_polytope(n, 6 * n, 900 + n as u64);
         let mut rng = sets_util::Rng(n as u64);
@@ -131,12 +150,27 @@ fn support_agrees_with_clarabel() {
         let pm = CscMatrix::zeros((n, n));
         for k in 0..5 {
             let q: Vec<f64> = (0..n).map(|j| -dirs[(k, j)]).collect();
-            let settings = DefaultSettingsBuilder::default().verbose(false).build().unwrap();
-            let mut s = DefaultSolver::new(&pm, &q, &a, p.offsets().as_slice(), &[SupportedConeT::NonnegativeConeT(m)], settings).unwrap();
+            let settings = DefaultSettingsBuilder::default()
+                .verbose(false)
+                .build()
+                .unwrap();
+            let mut s = DefaultSolver::new(
+                &pm,
+                &q,
+                &a,
+                p.offsets().as_slice(),
+                &[SupportedConeT::NonnegativeConeT(m)],
+                settings,
+            )
+            .unwrap();
             s.solve();
             assert_eq!(s.solution.status, SolverStatus::Solved);
             let theirs = -s.solution.obj_val;
-            assert!((ours[k] - theirs).abs() <= 1e-7 * theirs.abs().max(1.0), "n {n}: {} vs {theirs}", ours[k]);
+            assert!(
+                (ours[k] - theirs).abs() <= 1e-7 * theirs.abs().max(1.0),
+                "n {n}: {} vs {theirs}",
+                ours[k]
+            );
         }
     }
 }

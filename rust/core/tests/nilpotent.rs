@@ -1,7 +1,9 @@
 //! Nilpotent feedback: deadbeat (staircase) and the LP-optimal sequence.
 
 use nalgebra::{dmatrix, dvector, DMatrix, DVector};
-use rempc_core::nilpotent::{deadbeat, default_weights, optimal, total_tightening, NilpotentFeedback, SetRef};
+use rempc_core::nilpotent::{
+    deadbeat, default_weights, optimal, total_tightening, NilpotentFeedback, SetRef,
+};
 use rempc_core::sets::{Polytope, Zonotope};
 use rempc_core::Error;
 
@@ -17,7 +19,8 @@ fn slew_augmented() -> (DMatrix<f64>, DMatrix<f64>) {
     at.view_mut((0, 0), (3, 3)).copy_from(&a);
     let mut bt = DMatrix::zeros(6, 3);
     bt.view_mut((0, 0), (3, 3)).copy_from(&b);
-    bt.view_mut((3, 0), (3, 3)).copy_from(&DMatrix::identity(3, 3));
+    bt.view_mut((3, 0), (3, 3))
+        .copy_from(&DMatrix::identity(3, 3));
     (at, bt)
 }
 
@@ -56,7 +59,8 @@ fn deadbeat_slew_augmented_two_steps() {
 #[test]
 fn deadbeat_single_input_chain_needs_n_steps() {
     // a 4-state integrator chain with one input: controllability index 4
-    let a = dmatrix![1.0, 1.0, 0.0, 0.0; 0.0, 1.0, 1.0, 0.0; 0.0, 0.0, 1.0, 1.0; 0.0, 0.0, 0.0, 1.0];
+    let a =
+        dmatrix![1.0, 1.0, 0.0, 0.0; 0.0, 1.0, 1.0, 0.0; 0.0, 0.0, 1.0, 1.0; 0.0, 0.0, 0.0, 1.0];
     let b = dmatrix![0.0; 0.0; 0.0; 1.0];
     let fb = deadbeat(&a, &b).unwrap();
     assert_eq!(fb.steps(), 4);
@@ -74,7 +78,9 @@ fn uncontrollable_pair_is_rejected_clearly() {
     let a = dmatrix![1.0, 0.0; 0.0, 0.5];
     let b = dmatrix![1.0; 0.0];
     match deadbeat(&a, &b) {
-        Err(Error::InvalidArgument { reason, .. }) => assert!(reason.contains("not controllable"), "{reason}"),
+        Err(Error::InvalidArgument { reason, .. }) => {
+            assert!(reason.contains("not controllable"), "{reason}")
+        }
         other => panic!("expected InvalidArgument, got {other:?}"),
     }
     // an uncontrollable mode at zero is fine: a deadbeat gain exists
@@ -87,9 +93,20 @@ fn uncontrollable_pair_is_rejected_clearly() {
 fn feedback_constructor_checks_recursion_and_nilpotency() {
     let a = dmatrix![1.0];
     let b = dmatrix![1.0];
-    assert!(NilpotentFeedback::new(&a, &b, vec![dmatrix![1.0], dmatrix![0.0]], vec![dmatrix![-1.0]]).is_ok());
+    assert!(NilpotentFeedback::new(
+        &a,
+        &b,
+        vec![dmatrix![1.0], dmatrix![0.0]],
+        vec![dmatrix![-1.0]]
+    )
+    .is_ok());
     assert!(matches!(
-        NilpotentFeedback::new(&a, &b, vec![dmatrix![1.0], dmatrix![0.0]], vec![dmatrix![-0.5]]),
+        NilpotentFeedback::new(
+            &a,
+            &b,
+            vec![dmatrix![1.0], dmatrix![0.0]],
+            vec![dmatrix![-0.5]]
+        ),
         Err(Error::InvalidArgument { .. })
     ));
     assert!(matches!(
@@ -99,13 +116,24 @@ fn feedback_constructor_checks_recursion_and_nilpotency() {
 }
 
 /// y = [x; u] with a box Y and a box W on the physical states.
-fn genset_problem(aug: bool) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, Polytope, Zonotope) {
+fn genset_problem(
+    aug: bool,
+) -> (
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    Polytope,
+    Zonotope,
+) {
     let (a, b) = if aug { slew_augmented() } else { genset() };
     let n = a.nrows();
     let mut c = DMatrix::zeros(n + 3, n);
-    c.view_mut((0, 0), (n, n)).copy_from(&DMatrix::identity(n, n));
+    c.view_mut((0, 0), (n, n))
+        .copy_from(&DMatrix::identity(n, n));
     let mut d = DMatrix::zeros(n + 3, 3);
-    d.view_mut((n, 0), (3, 3)).copy_from(&DMatrix::identity(3, 3));
+    d.view_mut((n, 0), (3, 3))
+        .copy_from(&DMatrix::identity(3, 3));
     let mut hi = vec![200.0, 30000.0, 0.5];
     if aug {
         hi.extend([0.3, 200.0, 0.5]);
@@ -134,9 +162,15 @@ fn optimal_tightens_less_than_deadbeat_on_genset() {
             check_feedback(&a, &b, &op);
             let t_op = total_tightening(&op, &c, &d, &y, SetRef::Zonotope(&w), None).unwrap();
             // deadbeat (padded with zeros) is feasible for the LP: never worse
-            assert!(t_op <= t_db * (1.0 + 1e-6), "aug {aug} N {n_np}: {t_op} > {t_db}");
+            assert!(
+                t_op <= t_db * (1.0 + 1e-6),
+                "aug {aug} N {n_np}: {t_op} > {t_db}"
+            );
             if n_np > db.steps() {
-                assert!(t_op < 0.9 * t_db, "aug {aug} N {n_np}: {t_op} vs deadbeat {t_db}");
+                assert!(
+                    t_op < 0.9 * t_db,
+                    "aug {aug} N {n_np}: {t_op} vs deadbeat {t_db}"
+                );
             }
         }
     }
@@ -161,7 +195,10 @@ fn impossible_horizon_is_rejected() {
         Err(Error::InvalidArgument { what, .. }) => assert_eq!(what, "n_np"),
         other => panic!("expected InvalidArgument, got {other:?}"),
     }
-    assert!(matches!(optimal(&a, &b, &c, &d, &y, SetRef::Zonotope(&w), 0, None), Err(Error::InvalidArgument { .. })));
+    assert!(matches!(
+        optimal(&a, &b, &c, &d, &y, SetRef::Zonotope(&w), 0, None),
+        Err(Error::InvalidArgument { .. })
+    ));
 }
 
 #[test]
@@ -192,11 +229,21 @@ fn optimal_longer_than_minimal_length() {
         let a = DMatrix::from_fn(3, 3, |_, _| 0.6 * normal());
         let b = DMatrix::from_fn(3, 2, |_, _| normal());
         let mut c = DMatrix::zeros(5, 3);
-        c.view_mut((0, 0), (3, 3)).copy_from(&DMatrix::identity(3, 3));
+        c.view_mut((0, 0), (3, 3))
+            .copy_from(&DMatrix::identity(3, 3));
         let mut d = DMatrix::zeros(5, 2);
-        d.view_mut((3, 0), (2, 2)).copy_from(&DMatrix::identity(2, 2));
-        let y = Polytope::from_box(&DVector::from_element(5, -10.0), &DVector::from_element(5, 10.0)).unwrap();
-        let w = Zonotope::new(DVector::from_fn(3, |_, _| 0.01 * normal()), DMatrix::from_fn(3, 4, |_, _| 0.05 * normal())).unwrap();
+        d.view_mut((3, 0), (2, 2))
+            .copy_from(&DMatrix::identity(2, 2));
+        let y = Polytope::from_box(
+            &DVector::from_element(5, -10.0),
+            &DVector::from_element(5, 10.0),
+        )
+        .unwrap();
+        let w = Zonotope::new(
+            DVector::from_fn(3, |_, _| 0.01 * normal()),
+            DMatrix::from_fn(3, 4, |_, _| 0.05 * normal()),
+        )
+        .unwrap();
         let db = deadbeat(&a, &b).unwrap();
         for n_np in db.steps()..db.steps() + 3 {
             let op = optimal(&a, &b, &c, &d, &y, SetRef::Zonotope(&w), n_np, None).unwrap();

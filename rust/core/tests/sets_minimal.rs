@@ -21,7 +21,9 @@ fn brute_force(p: &Polytope) -> Vec<usize> {
         let c = p.normals().row(i).transpose();
         let irredundant = match maximize(&h, &b, &c).unwrap() {
             LpOutcome::Unbounded { .. } => true,
-            LpOutcome::Optimal { value, .. } => value > p.offsets()[i] + 1e-7 * p.offsets()[i].abs().max(1.0),
+            LpOutcome::Optimal { value, .. } => {
+                value > p.offsets()[i] + 1e-7 * p.offsets()[i].abs().max(1.0)
+            }
             LpOutcome::Infeasible { .. } => panic!("non-empty by construction"),
         };
         if irredundant {
@@ -49,7 +51,10 @@ fn minimal_keeps_the_set_sampled_both_ways() {
         let p = random_polytope(n, 10 * n, 77 + n as u64);
         let q = p.minimal().unwrap();
         let pts = samples(&mut rng, &vec![-1.5; n], &vec![1.5; n], 2000);
-        assert_eq!(p.contains(&pts, Some(0.0)).unwrap(), q.contains(&pts, Some(0.0)).unwrap());
+        assert_eq!(
+            p.contains(&pts, Some(0.0)).unwrap(),
+            q.contains(&pts, Some(0.0)).unwrap()
+        );
         assert!(q.contains_set(&p).unwrap() && p.contains_set(&q).unwrap());
     }
 }
@@ -69,7 +74,12 @@ fn minimal_is_row_order_independent() {
             let h = DMatrix::from_fn(m, n, |r, j| p.normals()[(perm[r], j)]);
             let b = DVector::from_fn(m, |r, _| p.offsets()[perm[r]]);
             let q = Polytope::new(h, b).unwrap();
-            let mut mapped: Vec<usize> = q.minimal_indices().unwrap().iter().map(|&r| perm[r]).collect();
+            let mut mapped: Vec<usize> = q
+                .minimal_indices()
+                .unwrap()
+                .iter()
+                .map(|&r| perm[r])
+                .collect();
             mapped.sort();
             assert_eq!(mapped, keep);
         }
@@ -143,7 +153,15 @@ fn degenerate_apex_and_scaled_duplicates() {
     let keep = q.minimal_indices().unwrap();
     let mut rng = Rng(1);
     let m = q.n_facets();
-    let scale: Vec<f64> = (0..2 * m).map(|r| if r >= m { 1.0 + 9.0 * rng.uniform() } else { 1.0 }).collect();
+    let scale: Vec<f64> = (0..2 * m)
+        .map(|r| {
+            if r >= m {
+                1.0 + 9.0 * rng.uniform()
+            } else {
+                1.0
+            }
+        })
+        .collect();
     let h2 = DMatrix::from_fn(2 * m, 4, |r, j| q.normals()[(r % m, j)] * scale[r]);
     let b2 = DVector::from_fn(2 * m, |r, _| {
         let s = h2.row(r).norm();

@@ -46,7 +46,15 @@ fn support_of_box_is_exact() {
     let dirs = DMatrix::from_fn(50, 3, |_, _| rng.normal());
     let s = p.support(&dirs).unwrap();
     for r in 0..50 {
-        let exact: f64 = (0..3).map(|j| if dirs[(r, j)] > 0.0 { dirs[(r, j)] * hi[j] } else { dirs[(r, j)] * lo[j] }).sum();
+        let exact: f64 = (0..3)
+            .map(|j| {
+                if dirs[(r, j)] > 0.0 {
+                    dirs[(r, j)] * hi[j]
+                } else {
+                    dirs[(r, j)] * lo[j]
+                }
+            })
+            .sum();
         assert!(rel(s[r], exact) <= 1e-13, "{} vs {}", s[r], exact);
     }
 }
@@ -59,12 +67,21 @@ fn support_matches_vertex_maximum_in_2d() {
         let mut rng = Rng(100 + seed);
         for _ in 0..20 {
             let a = rng.unit(2);
-            let exact = verts.iter().map(|v| a[0] * v[0] + a[1] * v[1]).fold(f64::NEG_INFINITY, f64::max);
+            let exact = verts
+                .iter()
+                .map(|v| a[0] * v[0] + a[1] * v[1])
+                .fold(f64::NEG_INFINITY, f64::max);
             let (s, x) = p.support_with_maximizer(&a).unwrap();
-            assert!((s - exact).abs() <= 1e-12 * exact.abs().max(1.0), "seed {seed}: {s} vs {exact}");
+            assert!(
+                (s - exact).abs() <= 1e-12 * exact.abs().max(1.0),
+                "seed {seed}: {s} vs {exact}"
+            );
             let x = x.unwrap();
             assert!((a.dot(&x) - s).abs() <= 1e-12 * s.abs().max(1.0));
-            assert!(p.contains(&DMatrix::from_row_slice(1, 2, x.as_slice()), Some(1e-12)).unwrap()[0]);
+            assert!(
+                p.contains(&DMatrix::from_row_slice(1, 2, x.as_slice()), Some(1e-12))
+                    .unwrap()[0]
+            );
         }
     }
 }
@@ -72,7 +89,9 @@ fn support_matches_vertex_maximum_in_2d() {
 #[test]
 fn unbounded_and_empty_support() {
     let half = Polytope::new(dmatrix![1.0, 0.0], dvector![1.0]).unwrap();
-    let s = half.support(&dmatrix![1.0, 0.0; -1.0, 0.0; 0.0, 1.0; 0.0, 0.0]).unwrap();
+    let s = half
+        .support(&dmatrix![1.0, 0.0; -1.0, 0.0; 0.0, 1.0; 0.0, 0.0])
+        .unwrap();
     assert_eq!(s[0], 1.0);
     assert_eq!(s[1], f64::INFINITY);
     assert_eq!(s[2], f64::INFINITY);
@@ -80,12 +99,21 @@ fn unbounded_and_empty_support() {
     assert!(!half.is_bounded().unwrap());
     let (c, r) = half.chebyshev_center().unwrap();
     assert!(r.is_infinite());
-    assert!(half.contains(&DMatrix::from_row_slice(1, 2, c.as_slice()), None).unwrap()[0]);
+    assert!(
+        half.contains(&DMatrix::from_row_slice(1, 2, c.as_slice()), None)
+            .unwrap()[0]
+    );
     let empty = Polytope::new(dmatrix![1.0; -1.0], dvector![0.0, -1.0]).unwrap();
     assert!(empty.is_empty().unwrap());
     assert_eq!(empty.support(&dmatrix![1.0]).unwrap()[0], f64::NEG_INFINITY);
     check_farkas(&empty, &empty.emptiness_certificate().unwrap().unwrap());
-    assert!(matches!(empty.chebyshev_center(), Err(Error::EmptySet { certificate: Some(_), .. })));
+    assert!(matches!(
+        empty.chebyshev_center(),
+        Err(Error::EmptySet {
+            certificate: Some(_),
+            ..
+        })
+    ));
     assert!(matches!(empty.bounding_box(), Err(Error::EmptySet { .. })));
     assert!(matches!(half.bounding_box(), Err(Error::Unbounded { .. })));
 }
@@ -132,7 +160,10 @@ fn intersect_preimage_image_translate() {
     let img = p.image(&m).unwrap();
     let (lo, hi) = img.bounding_box().unwrap();
     assert_eq!((lo[0], hi[0], lo[1], hi[1]), (-2.0, 2.0, -2.0, 2.0));
-    assert!(matches!(p.image(&dmatrix![1.0, 1.0; 1.0, 1.0]), Err(Error::InvalidArgument { .. })));
+    assert!(matches!(
+        p.image(&dmatrix![1.0, 1.0; 1.0, 1.0]),
+        Err(Error::InvalidArgument { .. })
+    ));
     let t = p.translate(&dvector![3.0, 0.0]).unwrap();
     let (lo, _) = t.bounding_box().unwrap();
     assert_eq!(lo[0], 2.0);
@@ -142,8 +173,14 @@ fn intersect_preimage_image_translate() {
 fn contains_points_and_sets() {
     let p = Polytope::from_box(&dvector![-1.0, -1.0], &dvector![1.0, 1.0]).unwrap();
     let pts = dmatrix![0.0, 0.0; 1.0, 1.0; 1.0 + 1e-12, 0.0; 1.1, 0.0];
-    assert_eq!(p.contains(&pts, None).unwrap(), vec![true, true, true, false]);
-    assert_eq!(p.contains(&pts, Some(0.0)).unwrap(), vec![true, true, false, false]);
+    assert_eq!(
+        p.contains(&pts, None).unwrap(),
+        vec![true, true, true, false]
+    );
+    assert_eq!(
+        p.contains(&pts, Some(0.0)).unwrap(),
+        vec![true, true, false, false]
+    );
     let z = Zonotope::new(dvector![0.0, 0.0], dmatrix![0.5, 0.5; 0.5, -0.5]).unwrap();
     assert!(p.contains_set(&z).unwrap());
     let z2 = Zonotope::new(dvector![0.0, 0.0], dmatrix![0.6, 0.5; 0.5, -0.5]).unwrap();
@@ -157,7 +194,11 @@ fn chebyshev_center_of_box_and_triangle() {
     assert_eq!(r, 1.0);
     assert!((c[1] - 1.0).abs() < 1e-15 && c[0] >= 1.0 - 1e-15 && c[0] <= 3.0 + 1e-15);
     // right triangle x ≥ 0, y ≥ 0, x + y ≤ 1: r = 1/(2+√2)
-    let t = Polytope::new(dmatrix![-1.0, 0.0; 0.0, -1.0; 1.0, 1.0], dvector![0.0, 0.0, 1.0]).unwrap();
+    let t = Polytope::new(
+        dmatrix![-1.0, 0.0; 0.0, -1.0; 1.0, 1.0],
+        dvector![0.0, 0.0, 1.0],
+    )
+    .unwrap();
     let (c, r) = t.chebyshev_center().unwrap();
     let exact = 1.0 / (2.0 + 2f64.sqrt());
     assert!(rel(r, exact) < 1e-14, "{r} vs {exact}");
@@ -195,14 +236,19 @@ fn scale_invariance_of_every_decision() {
         assert!(rel(r, r1 * scale) < 1e-13);
         assert!((&c - &c1 * scale).amax() < 1e-12 * scale);
         assert_eq!(p.minimal_indices().unwrap(), m1, "scale {scale}");
-        assert_eq!(p.contains(&(&pts * scale), None).unwrap(), in1, "scale {scale}");
+        assert_eq!(
+            p.contains(&(&pts * scale), None).unwrap(),
+            in1,
+            "scale {scale}"
+        );
         let bb = p.bounding_box().unwrap();
         let bb1 = unit.bounding_box().unwrap();
         assert!((&bb.1 - &bb1.1 * scale).amax() < 1e-13 * scale);
     }
     // and the plain box at both scales
     for w in [1e-8, 1.0, 1e8] {
-        let b = Polytope::from_box(&DVector::from_element(2, -w), &DVector::from_element(2, w)).unwrap();
+        let b = Polytope::from_box(&DVector::from_element(2, -w), &DVector::from_element(2, w))
+            .unwrap();
         assert!(!b.is_empty().unwrap());
         assert_eq!(b.chebyshev_center().unwrap().1, w);
         assert_eq!(b.minimal_indices().unwrap(), vec![0, 1, 2, 3]);

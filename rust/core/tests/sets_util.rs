@@ -74,7 +74,8 @@ pub fn vertices_2d(p: &Polytope) -> Vec<[f64; 2]> {
             }
             let x = (b[i] * h[(j, 1)] - h[(i, 1)] * b[j]) / det;
             let y = (h[(i, 0)] * b[j] - b[i] * h[(j, 0)]) / det;
-            let ok = (0..m).all(|k| h[(k, 0)] * x + h[(k, 1)] * y <= b[k] + 1e-9 * (1.0 + b[k].abs()));
+            let ok =
+                (0..m).all(|k| h[(k, 0)] * x + h[(k, 1)] * y <= b[k] + 1e-9 * (1.0 + b[k].abs()));
             if ok {
                 out.push([x, y]);
             }

@@ -15,7 +15,10 @@ fn support_closed_form_and_box() {
     let b = Zonotope::from_box(&dvector![0.0, 2.0], &dvector![2.0, 6.0]).unwrap();
     assert_eq!(b.center(), &dvector![1.0, 4.0]);
     assert_eq!(b.bounding_box(), (dvector![0.0, 2.0], dvector![2.0, 6.0]));
-    assert!(matches!(Zonotope::from_box(&dvector![1.0], &dvector![0.0]), Err(Error::InvalidArgument { .. })));
+    assert!(matches!(
+        Zonotope::from_box(&dvector![1.0], &dvector![0.0]),
+        Err(Error::InvalidArgument { .. })
+    ));
 }
 
 #[test]
@@ -54,10 +57,19 @@ fn to_polytope_is_exact_up_to_dim_4() {
             let hz = z.support(&dirs).unwrap();
             let hp = poly.support(&dirs).unwrap();
             for k in 0..30 {
-                assert!((hz[k] - hp[k]).abs() <= 1e-10 * hz[k].abs().max(1.0), "n {n} p {p}: {} vs {}", hz[k], hp[k]);
+                assert!(
+                    (hz[k] - hp[k]).abs() <= 1e-10 * hz[k].abs().max(1.0),
+                    "n {n} p {p}: {} vs {}",
+                    hz[k],
+                    hp[k]
+                );
             }
             // every row is a facet (no redundant rows)
-            assert_eq!(poly.minimal_indices().unwrap().len(), poly.n_facets(), "n {n} p {p}");
+            assert_eq!(
+                poly.minimal_indices().unwrap().len(),
+                poly.n_facets(),
+                "n {n} p {p}"
+            );
         }
     }
 }
@@ -72,13 +84,22 @@ fn to_polytope_flat_and_degenerate() {
     let hp = p.support(&dirs).unwrap();
     assert!((hz - hp).amax() < 1e-12);
     // a point
-    let pt = Zonotope::new(dvector![1.0, 2.0], DMatrix::zeros(2, 0)).unwrap().to_polytope().unwrap();
-    assert_eq!(pt.bounding_box().unwrap(), (dvector![1.0, 2.0], dvector![1.0, 2.0]));
+    let pt = Zonotope::new(dvector![1.0, 2.0], DMatrix::zeros(2, 0))
+        .unwrap()
+        .to_polytope()
+        .unwrap();
+    assert_eq!(
+        pt.bounding_box().unwrap(),
+        (dvector![1.0, 2.0], dvector![1.0, 2.0])
+    );
     // parallel generators merge
     let z = Zonotope::new(dvector![0.0, 0.0], dmatrix![1.0, 2.0, 0.0; 0.0, 0.0, 1.0]).unwrap();
     let p: Polytope = z.to_polytope().unwrap();
     assert_eq!(p.n_facets(), 4);
-    assert_eq!(p.bounding_box().unwrap(), (dvector![-3.0, -1.0], dvector![3.0, 1.0]));
+    assert_eq!(
+        p.bounding_box().unwrap(),
+        (dvector![-3.0, -1.0], dvector![3.0, 1.0])
+    );
 }
 
 #[test]

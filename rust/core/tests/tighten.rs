@@ -32,7 +32,9 @@ fn zonotope_closed_form_equals_polytope_lp_and_exact() {
     for j in 0..n {
         for i in 0..6 {
             assert!((tz.offsets[(j, i)] - expect[i]).abs() <= 1e-12 * expect[i].abs().max(1.0));
-            assert!((tp.offsets[(j, i)] - tz.offsets[(j, i)]).abs() <= 1e-12 * expect[i].abs().max(1.0));
+            assert!(
+                (tp.offsets[(j, i)] - tz.offsets[(j, i)]).abs() <= 1e-12 * expect[i].abs().max(1.0)
+            );
         }
         if j < fb.steps() {
             let e = &c * &fb.l[j] + &d * &fb.m[j];
@@ -66,7 +68,12 @@ fn empty_stage_is_named_with_certificate() {
     // u row: stage 1 shrinks |M_0| w a lot; make W large enough to empty stage 1 but not Y
     let big = Zonotope::from_box(&dvector![-0.1, -0.1], &dvector![0.1, 0.1]).unwrap();
     match tighten(&y, SetRef::Zonotope(&big), &c, &d, &fb, 5, 0.0) {
-        Err(Error::EmptySet { stage: Some(s), facet: Some(f), certificate: Some(cert), .. }) => {
+        Err(Error::EmptySet {
+            stage: Some(s),
+            facet: Some(f),
+            certificate: Some(cert),
+            ..
+        }) => {
             assert!((1..=2).contains(&s), "stage {s}");
             assert!(cert[f] > 0.0);
             let p = Polytope::new(y.normals().clone(), DVector::zeros(6)).unwrap();
@@ -89,9 +96,11 @@ fn genset_optimal_tightening_is_nonempty_and_nested() {
     let a = dmatrix![0.949, 3.5e-4, -0.054; 15.9, 0.789, 19.6; 0.0, 0.0, 0.368];
     let b = dmatrix![94.0, -0.162, -0.033; 2797.0, -1.39, 12.2; 0.0, 0.0, 0.632];
     let mut c = DMatrix::zeros(6, 3);
-    c.view_mut((0, 0), (3, 3)).copy_from(&DMatrix::identity(3, 3));
+    c.view_mut((0, 0), (3, 3))
+        .copy_from(&DMatrix::identity(3, 3));
     let mut d = DMatrix::zeros(6, 3);
-    d.view_mut((3, 0), (3, 3)).copy_from(&DMatrix::identity(3, 3));
+    d.view_mut((3, 0), (3, 3))
+        .copy_from(&DMatrix::identity(3, 3));
     let hi = dvector![200.0, 30000.0, 0.5, 2.0, 2000.0, 1.0];
     let y = Polytope::from_box(&(-&hi), &hi).unwrap();
     let wh = dvector![2.0, 3000.0, 0.001];
@@ -112,10 +121,25 @@ fn shape_errors() {
     let fb = deadbeat(&a, &b).unwrap();
     let y = Polytope::from_box(&dvector![-5.0, -2.0, -1.0], &dvector![5.0, 2.0, 1.0]).unwrap();
     let w = Zonotope::from_box(&dvector![-0.1, -0.1], &dvector![0.1, 0.1]).unwrap();
-    assert!(matches!(tighten(&y, SetRef::Zonotope(&w), &d, &d, &fb, 5, 0.0), Err(Error::DimensionMismatch { .. })));
-    assert!(matches!(tighten(&y, SetRef::Zonotope(&w), &c, &c, &fb, 5, 0.0), Err(Error::DimensionMismatch { .. })));
-    assert!(matches!(tighten(&y, SetRef::Zonotope(&w), &c, &d, &fb, 5, -1.0), Err(Error::InvalidArgument { .. })));
-    assert!(matches!(tighten(&y, SetRef::Zonotope(&w), &c, &d, &fb, 5, f64::NAN), Err(Error::InvalidArgument { .. })));
+    assert!(matches!(
+        tighten(&y, SetRef::Zonotope(&w), &d, &d, &fb, 5, 0.0),
+        Err(Error::DimensionMismatch { .. })
+    ));
+    assert!(matches!(
+        tighten(&y, SetRef::Zonotope(&w), &c, &c, &fb, 5, 0.0),
+        Err(Error::DimensionMismatch { .. })
+    ));
+    assert!(matches!(
+        tighten(&y, SetRef::Zonotope(&w), &c, &d, &fb, 5, -1.0),
+        Err(Error::InvalidArgument { .. })
+    ));
+    assert!(matches!(
+        tighten(&y, SetRef::Zonotope(&w), &c, &d, &fb, 5, f64::NAN),
+        Err(Error::InvalidArgument { .. })
+    ));
     let w3 = Zonotope::from_box(&dvector![-0.1, -0.1, 0.0], &dvector![0.1, 0.1, 0.0]).unwrap();
-    assert!(matches!(tighten(&y, SetRef::Zonotope(&w3), &c, &d, &fb, 5, 0.0), Err(Error::DimensionMismatch { .. })));
+    assert!(matches!(
+        tighten(&y, SetRef::Zonotope(&w3), &c, &d, &fb, 5, 0.0),
+        Err(Error::DimensionMismatch { .. })
+    ));
 }
