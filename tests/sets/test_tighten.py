@@ -57,10 +57,6 @@ def test_offsets_match_reference_and_are_nested(method, rng):
     assert T.Y is Y or np.array_equal(T.Y.h, Y.h)
 
 
-@pytest.mark.xfail(raises=rempc.InvalidArgumentError, strict=True,
-                   reason="rempc-core NilpotentFeedback::new checks L[N_np] = 0 relative to the "
-                          "last step's scale (~1e-8 here), not the sequence's: an LP-optimal "
-                          "sequence longer than the minimal length is rejected")
 def test_optimal_longer_than_minimal_length(rng):
     A, B, C, D = _system(rng)
     Y = rempc.Polytope.box(-10 * np.ones(5), 10 * np.ones(5))
