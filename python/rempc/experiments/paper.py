@@ -376,7 +376,7 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     for task, log in zip(tasks, logs):
         runs[log["summary"]["name"]] = log
 
-    cost = {k: runs[k]["summary"]["cumulative_cost"] for k in kinds}
+    cost = {k: runs[k]["summary"]["cumulative_cost"] for k in runs}
     empc_err = {str(n): runs[f"CT-EMPC N={n}"]["summary"]["steady_state_error_kw"]
                 for n in s.fig2_horizons}
     d_log = runs["CT-EMPC-D"]
@@ -401,7 +401,7 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
                        "converged": ident.converged},
         "violations": {k: runs[k]["summary"]["violations"] for k in runs},
         "cumulative_cost": cost,
-        "steady_state_error_kw": {k: runs[k]["summary"]["steady_state_error_kw"] for k in kinds},
+        "steady_state_error_kw": {k: runs[k]["summary"]["steady_state_error_kw"] for k in runs},
         "solve_time_ms": {k: runs[k]["summary"]["solve_time_ms"] for k in runs},
         "fallback_steps": {k: runs[k]["summary"]["fallback_steps"] for k in runs},
         "seed": s.seed,

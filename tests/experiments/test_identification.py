@@ -1,0 +1,96 @@
+"""Monte Carlo identification of W: percentiles, convergence, coverage, executors, Dask."""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+import rempc
+from rempc.experiments.identification import (coverage_miss, identify_disturbance_set,
+                                              percentile_box, run_campaign)
+
+TRUE_HALF = np.array([2.0, 300.0, 0.01])
+
+
+def synthetic_errors(w_lo, w_hi, seed):
+    """A stand-in campaign whose errors do not depend on W: uniform in the true box."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-TRUE_HALF, TRUE_HALF, size=(4000, 3))
+
+
+def shrinking_errors(w_lo, w_hi, seed):
+    """Errors that grow with the W the controller ran with (a more cautious controller moves
+    more gently): the iteration must find the fixed point."""
+    rng = np.random.default_rng(seed)
+    scale = 0.5 * TRUE_HALF + 0.5 * (np.asarray(w_hi) - np.asarray(w_lo)) / 2.0
+    return rng.uniform(-scale, scale, size=(4000, 3))
+
+
+def test_percentile_box_and_coverage():
+    rng = np.random.default_rng(1)
+    w = rng.uniform(-1.0, 1.0, size=(200_000, 2))
+    lo, hi = percentile_box(w)
+    np.testing.assert_allclose(hi, 0.998, atol=2e-3)
+    np.testing.assert_allclose(lo, -0.998, atol=2e-3)
+    miss = coverage_miss(w, lo, hi)
+    assert 0.002 < miss < 0.006       # two components, 0.2 % outside each
+    lo1, hi1 = percentile_box(np.abs(w))   # a box must contain 0 (Assumption 1)
+    assert np.all(lo1 == 0.0) and np.all(hi1 > 0.9)
+
+
+def test_iteration_converges_to_the_fixed_point():
+    res = identify_disturbance_set(shrinking_errors, -10 * TRUE_HALF, 10 * TRUE_HALF,
+                                   runs_per_round=2, max_rounds=30, rtol=0.02, seed=4)
+    assert res.converged
+    assert len(res.rounds) > 3
+    np.testing.assert_allclose(res.w_hi, TRUE_HALF, rtol=0.06)
+    np.testing.assert_allclose(res.w_lo, -TRUE_HALF, rtol=0.06)
+    assert res.coverage_miss < 0.01
+    # every round reports coverage against the W it ran with and the one it produced
+    assert res.rounds[0].coverage_miss == 0.0 and res.rounds[-1].max_rel_change <= 0.02
+
+
+def test_round_limit_is_respected():
+    res = identify_disturbance_set(shrinking_errors, -10 * TRUE_HALF, 10 * TRUE_HALF,
+                                   runs_per_round=1, max_rounds=2)
+    assert len(res.rounds) == 2 and not res.converged
+
+
+def test_executors_give_the_same_answer():
+    serial = identify_disturbance_set(synthetic_errors, -TRUE_HALF, TRUE_HALF, runs_per_round=3,
+                                      max_rounds=1)
+    with ThreadPoolExecutor(2) as ex:
+        threaded = identify_disturbance_set(synthetic_errors, -TRUE_HALF, TRUE_HALF,
+                                            runs_per_round=3, max_rounds=1, executor=ex)
+    procs = identify_disturbance_set(synthetic_errors, -TRUE_HALF, TRUE_HALF, runs_per_round=3,
+                                     max_rounds=1, workers=2)
+    for other in (threaded, procs):
+        np.testing.assert_array_equal(serial.w_lo, other.w_lo)
+        np.testing.assert_array_equal(serial.w_hi, other.w_hi)
+
+
+def test_dask_local_cluster():
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
+        res = identify_disturbance_set(synthetic_errors, -TRUE_HALF, TRUE_HALF,
+                                       runs_per_round=3, max_rounds=1,
+                                       scheduler=cluster.scheduler_address)
+    serial = identify_disturbance_set(synthetic_errors, -TRUE_HALF, TRUE_HALF,
+                                      runs_per_round=3, max_rounds=1)
+    np.testing.assert_array_equal(serial.w_hi, res.w_hi)
+
+
+def test_run_campaign_keeps_order():
+    assert run_campaign(pow, [(2, k) for k in range(6)], workers=2) == [2**k for k in range(6)]
+
+
+def test_bad_arguments():
+    with pytest.raises(rempc.InvalidArgumentError, match="w0_lo"):
+        identify_disturbance_set(synthetic_errors, TRUE_HALF, 2 * TRUE_HALF)
+    with pytest.raises(rempc.InvalidArgumentError, match="w:"):
+        percentile_box(np.array([1.0, 2.0]))
+    with pytest.raises(ValueError, match="lower, upper"):
+        percentile_box(np.zeros((5, 2)), 50.0, 10.0)
