@@ -402,12 +402,12 @@ impl Triplets {
     }
 }
 
-/// `P += scale · Mᵀ H M` (upper entries) for a stage map `M = ∂ζ/∂v_local`.
-fn add_local(p_nz: &mut [f64], st: &StageMap, h: &DMatrix<f64>, scale: f64) {
-    let nz = st.konst.len();
-    for k1 in 0..nz {
-        for k2 in 0..nz {
-            let hk = h[(k1, k2)];
+/// `P += scale · Mᵀ H M` (upper entries) for a stage map `M = ∂ζ/∂v_local`, where `H` is
+/// supported on `act × act` (`h` is the `|act| × |act|` block).
+fn add_local(p_nz: &mut [f64], st: &StageMap, act: &[usize], h: &DMatrix<f64>, scale: f64) {
+    for (i1, &k1) in act.iter().enumerate() {
+        for (i2, &k2) in act.iter().enumerate() {
+            let hk = h[(i1, i2)];
             if hk == 0.0 {
                 continue;
             }
@@ -420,6 +420,32 @@ fn add_local(p_nz: &mut [f64], st: &StageMap, h: &DMatrix<f64>, scale: f64) {
             }
         }
     }
+}
+
+/// The components of `ζ` the stage Hessian can touch: those of `W`'s nonzero rows (Tracking),
+/// or every component some weighted residual depends on (its gradient `2 Q_i ζ + q_i` and its
+/// curvature `Q_i` vanish elsewhere, so the Hessian is exactly zero outside `act × act`).
+/// Building `P`'s pattern on this support only keeps structural zeros out of the KKT factor.
+fn active_components(
+    nz: usize,
+    econ: Option<&ResidualCost>,
+    track_w: Option<&DMatrix<f64>>,
+) -> Vec<usize> {
+    (0..nz)
+        .filter(|&k| {
+            if let Some(w) = track_w {
+                return (0..nz).any(|j| w[(k, j)] != 0.0 || w[(j, k)] != 0.0);
+            }
+            econ.is_some_and(|c| {
+                c.residual_terms().iter().any(|r| {
+                    r.weight() != 0.0
+                        && (r.q_vec()[k] != 0.0
+                            || (0..nz)
+                                .any(|j| r.q_mat()[(k, j)] != 0.0 || r.q_mat()[(j, k)] != 0.0))
+                })
+            })
+        })
+        .collect()
 }
 
 struct SqpOutcome {
@@ -446,7 +472,15 @@ struct Engine {
     a_rowval: Vec<usize>,
     a_nz: Vec<f64>,
     n_eq: usize,
+    n_ineq: usize,
     b: Vec<f64>,
+    /// Column scaling `D` of the QP: clarabel sees `ṽ = D⁻¹ v`, `A D ṽ + s = b`
+    /// (see [`Engine::set_scaling`]).
+    col_scale: Vec<f64>,
+    /// Scratch for the scaled P values, q and b handed to clarabel.
+    p_scaled: Vec<f64>,
+    q_scaled: Vec<f64>,
+    b_scaled: Vec<f64>,
     solver: DefaultSolver<f64>,
     // scratch
     q: Vec<f64>,
@@ -457,7 +491,12 @@ struct Engine {
     zeta: Vec<f64>,
     gz: Vec<f64>,
     gloc: Vec<f64>,
+    /// Components of ζ the stage Hessian lives on (see [`active_components`]).
+    act: Vec<usize>,
+    /// The stage Hessian on `act × act`.
     hz: DMatrix<f64>,
+    /// Tracking weight restricted to `act × act`.
+    track_w_act: DMatrix<f64>,
 }
 
 impl Engine {
@@ -474,22 +513,43 @@ impl Engine {
         n_ineq: usize,
         settings: &SqpSettings,
     ) -> Result<Self> {
+        let nz_stage = stages.first().map_or(0, |s| s.konst.len());
+        let act = active_components(nz_stage, econ.as_ref(), track_w.as_ref());
+        // P's pattern: the diagonal plus, per stage, every pair of variables two active
+        // components of ζ reach (the Hessian is dense on act × act at worst)
         let mut entries: Vec<(usize, usize)> = (0..nv).map(|i| (i, i)).collect();
-        for st in &stages {
-            for (b, &gb) in st.globals.iter().enumerate() {
-                for &ga in &st.globals[..=b] {
-                    entries.push((ga, gb));
+        let reach = |k1: usize, k2: usize| match track_w.as_ref() {
+            // a fixed weight reaches only its own nonzeros
+            Some(w) => w[(k1, k2)] != 0.0 || w[(k2, k1)] != 0.0,
+            None => true,
+        };
+        let stage_pairs = |st: &StageMap| {
+            let mut pairs = Vec::new();
+            for &k1 in &act {
+                for &k2 in act.iter().filter(|&&k2| reach(k1, k2)) {
+                    for &(pa, _) in &st.terms[k1] {
+                        for &(pb, _) in &st.terms[k2] {
+                            if pa <= pb {
+                                pairs.push((pa, pb));
+                            }
+                        }
+                    }
                 }
+            }
+            pairs
+        };
+        for st in &stages {
+            for (pa, pb) in stage_pairs(st) {
+                entries.push((st.globals[pa], st.globals[pb]));
             }
         }
         let pat = Pattern::new(nv, entries);
         for st in stages.iter_mut() {
             let g = st.globals.len();
-            let mut idx = Vec::with_capacity(g * (g + 1) / 2);
-            for b in 0..g {
-                for a in 0..=b {
-                    idx.push(pat.index(st.globals[a], st.globals[b]));
-                }
+            // pairs no active component reaches are never written
+            let mut idx = vec![usize::MAX; g * (g + 1) / 2];
+            for (pa, pb) in stage_pairs(st) {
+                idx[pb * (pb + 1) / 2 + pa] = pat.index(st.globals[pa], st.globals[pb]);
             }
             st.pair_idx = idx;
         }
@@ -499,6 +559,10 @@ impl Engine {
         let gmax = stages.iter().map(|s| s.globals.len()).max().unwrap_or(0);
         let m = n_eq + n_ineq;
         let a = CscMatrix::new_from_triplets(m, nv, trip.i, trip.j, trip.v);
+        let track_w_act = match track_w.as_ref() {
+            Some(w) => DMatrix::from_fn(act.len(), act.len(), |i, j| w[(act[i], act[j])]),
+            None => DMatrix::zeros(0, 0),
+        };
         let mut eng = Self {
             nv,
             stages,
@@ -515,7 +579,12 @@ impl Engine {
             a_rowval: a.rowval.clone(),
             a_nz: a.nzval.clone(),
             n_eq,
+            n_ineq,
             b: vec![0.0; m],
+            col_scale: vec![1.0; nv],
+            p_scaled: vec![0.0; nnz],
+            q_scaled: vec![0.0; nv],
+            b_scaled: vec![0.0; m],
             // placeholder, replaced below once P's initial values are known
             solver: Self::dummy_solver(settings)?,
             q: vec![0.0; nv],
@@ -526,12 +595,20 @@ impl Engine {
             zeta: vec![0.0; nzmax],
             gz: vec![0.0; nzmax],
             gloc: vec![0.0; gmax],
-            hz: DMatrix::zeros(nzmax, nzmax),
+            hz: DMatrix::zeros(act.len(), act.len()),
+            track_w_act,
+            act,
         };
         // constant P (Tracking: 2 Mᵀ W M per stage) and the initial values used for equilibration
-        if let Some(w) = eng.track_w.clone() {
+        if eng.track_w.is_some() {
             for s in 0..eng.stages.len() {
-                eng.add_quadratic_stage(s, &w);
+                add_local(
+                    &mut eng.p_nz,
+                    &eng.stages[s],
+                    &eng.act,
+                    &eng.track_w_act,
+                    2.0,
+                );
             }
             eng.p_const.copy_from_slice(&eng.p_nz);
         } else {
@@ -539,24 +616,90 @@ impl Engine {
             let p0 = vec![0.0; eng.econ.as_ref().map_or(0, |c| c.n_params())];
             eng.assemble_gn(&v0, &p0);
         }
-        let p = CscMatrix::new(nv, nv, pat.colptr, pat.rowval, eng.p_nz.clone());
-        let cones = [
-            SupportedConeT::ZeroConeT(n_eq),
-            SupportedConeT::NonnegativeConeT(n_ineq),
-        ];
-        let cones: Vec<_> = cones
-            .into_iter()
-            .filter(|c| match c {
-                SupportedConeT::ZeroConeT(k) | SupportedConeT::NonnegativeConeT(k) => *k > 0,
-                _ => true,
-            })
-            .collect();
-        eng.solver = DefaultSolver::new(&p, &eng.q, &a, &eng.b, &cones, settings.clarabel())
-            .map_err(|e| Error::Solver {
-                context: "building the horizon QP".into(),
-                status: e.to_string(),
-            })?;
+        eng.build_solver(settings)?;
         Ok(eng)
+    }
+
+    /// (Re)build the clarabel solver for the current column scaling (P's initial values are
+    /// the current ones). Rows are not scaled: the constraint residuals clarabel drives to
+    /// its tolerance stay in the model's own units, so `max_violation` does not grow by the
+    /// variable scales (row scaling on top of clarabel's own equilibration gave 1e-6 rad/s
+    /// terminal-equality residuals in ω_t on the genset instance).
+    fn build_solver(&mut self, settings: &SqpSettings) -> Result<()> {
+        let (nv, m) = (self.nv, self.b.len());
+        let mut a_scaled = self.a_nz.clone();
+        for c in 0..nv {
+            for k in self.a_colptr[c]..self.a_colptr[c + 1] {
+                a_scaled[k] *= self.col_scale[c];
+            }
+        }
+        let a = CscMatrix::new(
+            m,
+            nv,
+            self.a_colptr.clone(),
+            self.a_rowval.clone(),
+            a_scaled,
+        );
+        self.scale_data();
+        let p = CscMatrix::new(
+            nv,
+            nv,
+            self.p_colptr.clone(),
+            self.p_rowval.clone(),
+            self.p_scaled.clone(),
+        );
+        let cones: Vec<_> = [
+            SupportedConeT::ZeroConeT(self.n_eq),
+            SupportedConeT::NonnegativeConeT(self.n_ineq),
+        ]
+        .into_iter()
+        .filter(|c| match c {
+            SupportedConeT::ZeroConeT(k) | SupportedConeT::NonnegativeConeT(k) => *k > 0,
+            _ => true,
+        })
+        .collect();
+        self.solver = DefaultSolver::new(
+            &p,
+            &self.q_scaled,
+            &a,
+            &self.b_scaled,
+            &cones,
+            settings.clarabel(),
+        )
+        .map_err(|e| Error::Solver {
+            context: "building the horizon QP".into(),
+            status: e.to_string(),
+        })?;
+        Ok(())
+    }
+
+    /// Use the column scaling `D = diag(scale)` (every entry finite and > 0); rebuilds the
+    /// solver only when some entry changes by more than a factor 2, so repeated calls with
+    /// similar data cost nothing.
+    fn set_scaling(&mut self, scale: &[f64], settings: &SqpSettings) -> Result<()> {
+        let changed = scale
+            .iter()
+            .zip(&self.col_scale)
+            .any(|(&a, &b)| a > 2.0 * b || b > 2.0 * a);
+        if changed {
+            self.col_scale.copy_from_slice(scale);
+            self.build_solver(settings)?;
+        }
+        Ok(())
+    }
+
+    /// P̃ = D P D, q̃ = D q from the current P values and q (b is not scaled).
+    fn scale_data(&mut self) {
+        let d = &self.col_scale;
+        for c in 0..self.nv {
+            for k in self.p_colptr[c]..self.p_colptr[c + 1] {
+                self.p_scaled[k] = self.p_nz[k] * d[self.p_rowval[k]] * d[c];
+            }
+        }
+        for ((qs, q), di) in self.q_scaled.iter_mut().zip(&self.q).zip(d) {
+            *qs = q * di;
+        }
+        self.b_scaled.copy_from_slice(&self.b);
     }
 
     fn dummy_solver(settings: &SqpSettings) -> Result<DefaultSolver<f64>> {
@@ -579,11 +722,6 @@ impl Engine {
     fn update_settings(&mut self, settings: &SqpSettings) {
         // only tolerances and limits change: always an allowed update
         let _ = self.solver.update_settings(settings.clarabel());
-    }
-
-    /// P += 2 Mᵀ W M for stage s (M = ∂ζ/∂v_local).
-    fn add_quadratic_stage(&mut self, s: usize, w: &DMatrix<f64>) {
-        add_local(&mut self.p_nz, &self.stages[s], w, 2.0);
     }
 
     /// ζ_sᵀ W ζ_s summed, and the gradient of that into `grad` (Tracking), at `v`.
@@ -634,8 +772,9 @@ impl Engine {
     /// crawls along the curved level sets of `ω_e τ_eng`).
     fn assemble_gn(&mut self, v: &[f64], p: &[f64]) {
         self.p_nz.copy_from_slice(&self.p_const);
-        for &d in &self.diag_idx {
-            self.p_nz[d] += self.mu;
+        // μ I in the scaled variables ṽ = D⁻¹ v
+        for (&d, &sc) in self.diag_idx.iter().zip(&self.col_scale) {
+            self.p_nz[d] += self.mu / (sc * sc);
         }
         self.grad.copy_from_slice(&self.lin);
         let Some(cost) = self.econ.as_ref() else {
@@ -661,9 +800,9 @@ impl Engine {
                     self.grad[gl] += 2.0 * w * ri * self.gloc[pos];
                 }
                 let qm = r.q_mat();
-                for k2 in 0..nz {
-                    for k1 in 0..nz {
-                        self.hz[(k1, k2)] +=
+                for (i2, &k2) in self.act.iter().enumerate() {
+                    for (i1, &k1) in self.act.iter().enumerate() {
+                        self.hz[(i1, i2)] +=
                             2.0 * w * (self.gz[k1] * self.gz[k2] + 2.0 * ri * qm[(k1, k2)]);
                     }
                 }
@@ -678,7 +817,7 @@ impl Engine {
                         * eig.eigenvectors.transpose();
                 }
             }
-            add_local(&mut self.p_nz, st, &self.hz, 1.0);
+            add_local(&mut self.p_nz, st, &self.act, &self.hz, 1.0);
         }
     }
 
@@ -715,17 +854,22 @@ impl Engine {
 
     /// Solve the QP with the current P values (`p_nz`) and `q`. The solution lands in `w`.
     fn solve_qp(&mut self, update_p: bool) -> (SolveStatus, usize) {
-        if update_p && self.solver.update_P(&self.p_nz).is_err() {
+        self.scale_data();
+        if update_p && self.solver.update_P(&self.p_scaled).is_err() {
             return (SolveStatus::NumericalError, 0);
         }
-        if self.solver.update_q(&self.q).is_err() || self.solver.update_b(&self.b).is_err() {
+        if self.solver.update_q(&self.q_scaled).is_err()
+            || self.solver.update_b(&self.b_scaled).is_err()
+        {
             return (SolveStatus::NumericalError, 0);
         }
         self.solver.solve();
         let sol = &self.solver.solution;
         let status = map_clarabel_status(sol.status);
         if status == SolveStatus::Solved {
-            self.w.copy_from_slice(&sol.x);
+            for ((w, x), d) in self.w.iter_mut().zip(&sol.x).zip(&self.col_scale) {
+                *w = x * d;
+            }
             if self.w.iter().any(|x| !x.is_finite()) {
                 return (SolveStatus::NumericalError, sol.iterations as usize);
             }
@@ -1236,7 +1380,56 @@ impl MpcSolver {
         self.stage_off.copy_from(stage);
         self.steady_off.copy_from(steady);
         self.offsets_set = true;
+        let (xs, us) = self.variable_scales();
+        for (eng, lay) in [
+            (&mut self.hard, &self.lay),
+            (&mut self.soft, &self.lay_soft),
+        ] {
+            let mut col = vec![1.0; lay.nv()];
+            for j in 0..lay.horizon {
+                col[lay.u(j)..lay.u(j) + lay.m].copy_from_slice(&us);
+                col[lay.x(j + 1)..lay.x(j + 1) + lay.n].copy_from_slice(&xs);
+            }
+            eng.set_scaling(&col, &self.settings)?;
+        }
         Ok(())
+    }
+
+    /// Typical magnitudes of each state and input: the largest bound an output row that
+    /// involves only that variable puts on it (over all stages and `Y^s`), 1 when no row
+    /// bounds it alone. The QP is posed in `v / scale` so that ω_t (~1e3) and t_δ (~0.1)
+    /// are both O(1) and clarabel's relative tolerances mean the same for every variable.
+    fn variable_scales(&self) -> (Vec<f64>, Vec<f64>) {
+        let (n, m) = (self.lay.n, self.lay.m);
+        let hd = &self.spec.normals * &self.spec.d;
+        let mut xs = vec![0.0f64; n];
+        let mut us = vec![0.0f64; m];
+        for f in 0..self.spec.normals.nrows() {
+            let nzx: Vec<usize> = (0..n).filter(|&k| self.hc[(f, k)] != 0.0).collect();
+            let nzu: Vec<usize> = (0..m).filter(|&k| hd[(f, k)] != 0.0).collect();
+            let (slot, coef) = match (nzx.as_slice(), nzu.as_slice()) {
+                ([k], []) => (&mut xs[*k], self.hc[(f, *k)]),
+                ([], [k]) => (&mut us[*k], hd[(f, *k)]),
+                _ => continue,
+            };
+            let worst = (0..self.lay.horizon)
+                .map(|j| self.stage_off[(j, f)])
+                .chain(std::iter::once(self.steady_off[f]))
+                .fold(0.0f64, |a, h| a.max((h / coef).abs()));
+            *slot = slot.max(worst);
+        }
+        let clean = |v: &mut Vec<f64>| {
+            v.iter_mut().for_each(|x| {
+                *x = if x.is_finite() && *x > 0.0 {
+                    x.clamp(1e-6, 1e6)
+                } else {
+                    1.0
+                }
+            })
+        };
+        clean(&mut xs);
+        clean(&mut us);
+        (xs, us)
     }
 
     /// Replace the tolerances and limits (the problem structure is kept).
