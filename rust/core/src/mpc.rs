@@ -34,6 +34,15 @@
 //! predicted decrease `−∇fᵀd ≤ tol (1 + |f|)` (first-order stationarity: a cost blind to some
 //! variable leaves a flat direction along which the QP step is only noise).
 //!
+//! Inexact SQP with a model certificate: after a full step to the QP solution `w`, compare the
+//! true gradient `∇f(w)` with the QP model's `∇f(v_k) + (G + μI)(w − v_k)`. The QP's
+//! multipliers make `w` a KKT point of the model with the real (linear) constraints, so the
+//! gap is exactly the real problem's stationarity residual: when `‖D(∇f(w) − g_model)‖∞ ≤
+//! max(tol, qp_tol)·(1 + ‖D∇f(w)‖∞)` (`D` the variable scaling) after a QP solved at `qp_tol`,
+//! the SQP stops without a confirming QP. QPs whose model is still inaccurate (relative gap
+//! above [`TIGHTEN_MISMATCH`], e.g. the first one from the shifted plan) run at the looser
+//! [`INTERMEDIATE_QP_TOL`]; the step-based stop above only ends the SQP after a tight QP.
+//!
 //! Tracking is a pure QP: solved once.
 //!
 //! The clarabel problem is built once per solver (sparsity of `P` = the union of every
@@ -57,6 +66,16 @@ use crate::error::{Error, Result};
 
 /// The proximal regularisation `μ` added to every Gauss–Newton Hessian (see the module docs).
 pub const GN_REGULARISATION: f64 = 1e-9;
+
+/// clarabel's tolerance for the intermediate QPs of the SQP (those whose Hessian was taken away
+/// from the solution; their step is corrected by the next QP anyway). Never tighter than
+/// `qp_tol`.
+pub const INTERMEDIATE_QP_TOL: f64 = 1e-6;
+
+/// The relative model mismatch (see the module docs) below which the next QP runs at the tight
+/// `qp_tol`: the previous model predicted the gradient this well, so this QP is expected to be
+/// the last one.
+pub const TIGHTEN_MISMATCH: f64 = 1e-4;
 
 /// The stage cost of the horizon problem.
 #[derive(Clone, Debug)]
@@ -491,6 +510,10 @@ struct Engine {
     zeta: Vec<f64>,
     gz: Vec<f64>,
     gloc: Vec<f64>,
+    /// The last QP model's gradient at its own solution, `∇f(v) + P (w − v)`.
+    g_model: Vec<f64>,
+    /// The QP tolerance clarabel currently holds (intermediate QPs run looser).
+    qp_tol_now: f64,
     /// Components of ζ the stage Hessian lives on (see [`active_components`]).
     act: Vec<usize>,
     /// The stage Hessian on `act × act`.
@@ -595,6 +618,8 @@ impl Engine {
             zeta: vec![0.0; nzmax],
             gz: vec![0.0; nzmax],
             gloc: vec![0.0; gmax],
+            g_model: vec![0.0; nv],
+            qp_tol_now: settings.qp_tol,
             hz: DMatrix::zeros(act.len(), act.len()),
             track_w_act,
             act,
@@ -722,6 +747,32 @@ impl Engine {
     fn update_settings(&mut self, settings: &SqpSettings) {
         // only tolerances and limits change: always an allowed update
         let _ = self.solver.update_settings(settings.clarabel());
+        self.qp_tol_now = settings.qp_tol;
+    }
+
+    /// Hand clarabel the QP tolerance `tol` (a no-op when it already holds it).
+    fn set_qp_tol(&mut self, settings: &SqpSettings, tol: f64) {
+        if self.qp_tol_now != tol {
+            let s = SqpSettings {
+                qp_tol: tol,
+                ..*settings
+            };
+            let _ = self.solver.update_settings(s.clarabel());
+            self.qp_tol_now = tol;
+        }
+    }
+
+    /// Relative mismatch between the true gradient `∇f(v)` (in `grad`, just assembled) and the
+    /// previous QP model's prediction `g_model`, in the scaled variables clarabel works in:
+    /// `‖D (∇f − g_model)‖∞ / (1 + ‖D ∇f‖∞)`.
+    fn model_mismatch(&self) -> f64 {
+        let mut err: f64 = 0.0;
+        let mut big: f64 = 0.0;
+        for ((g, gm), d) in self.grad.iter().zip(&self.g_model).zip(&self.col_scale) {
+            err = err.max((d * (g - gm)).abs());
+            big = big.max((d * g).abs());
+        }
+        err / (1.0 + big)
     }
 
     /// ζ_sᵀ W ζ_s summed, and the gradient of that into `grad` (Tracking), at `v`.
@@ -909,6 +960,15 @@ impl Engine {
     }
 
     /// Gauss–Newton SQP from `self.v`. On return `self.v` is the last accepted iterate.
+    ///
+    /// Inexact SQP (see the module docs): a QP whose Hessian was taken far from the solution
+    /// runs at the loose tolerance [`INTERMEDIATE_QP_TOL`]; once the previous model predicted
+    /// the gradient at the new point to [`TIGHTEN_MISMATCH`], the next QP runs at `qp_tol`.
+    /// After a full step to the solution `w` of a tight QP, the QP's multipliers `y` satisfy
+    /// `g_model(w) + Aᵀy ≈ 0` with the constraints and complementarity of the real problem
+    /// (the constraints are linear and the same), so the real problem's stationarity residual
+    /// is `∇f(w) − g_model(w)`: when that is `≤ tol` (relative, scaled variables) the iterate
+    /// is a KKT point to tolerance and no confirming QP is solved.
     fn sqp(
         &mut self,
         p: &[f64],
@@ -921,10 +981,35 @@ impl Engine {
         let v0 = std::mem::take(&mut self.v);
         let mut f = self.objective(&v0, p);
         self.v = v0;
+        // whether g_model holds the last QP's prediction at the current v (full step taken)
+        let mut have_model = false;
+        // whether that QP was solved at the tight tolerance
+        let mut model_tight = false;
+        // set when a loose step could not decrease f: the rest runs tight
+        let mut force_tight = false;
+        let loose = INTERMEDIATE_QP_TOL.max(settings.qp_tol);
+        let certify_tol = settings.tol.max(settings.qp_tol);
         for it in 1..=settings.max_iter {
             let v = std::mem::take(&mut self.v);
             self.assemble_gn(&v, p);
+            self.v = v;
+            let mismatch = if have_model {
+                self.model_mismatch()
+            } else {
+                f64::INFINITY
+            };
+            if model_tight && mismatch <= certify_tol {
+                return SqpOutcome {
+                    status: SolveStatus::Solved,
+                    iterations: it - 1,
+                    qp_iterations: qp_total,
+                };
+            }
+            // tight once the model is accurate (this QP is expected to be the last one)
+            let tight = force_tight || mismatch <= TIGHTEN_MISMATCH;
+            self.set_qp_tol(settings, if tight { settings.qp_tol } else { loose });
             // q = ∇f − P v
+            let v = std::mem::take(&mut self.v);
             let mut pv = std::mem::take(&mut self.trial);
             self.p_times(&v, &mut pv);
             for i in 0..self.nv {
@@ -942,16 +1027,25 @@ impl Engine {
                     qp_iterations: qp_total,
                 };
             }
-            // d = w − v; directional derivative ∇fᵀd
+            // d = w − v; directional derivative ∇fᵀd; the model's gradient at w
             let mut dnorm: f64 = 0.0;
             let mut vnorm: f64 = 0.0;
             let mut slope = 0.0;
+            let mut d = std::mem::take(&mut self.g_model);
             for i in 0..self.nv {
-                let d = self.w[i] - self.v[i];
-                dnorm = dnorm.max(d.abs());
+                d[i] = self.w[i] - self.v[i];
+                dnorm = dnorm.max(d[i].abs());
                 vnorm = vnorm.max(self.v[i].abs());
-                slope += self.grad[i] * d;
+                slope += self.grad[i] * d[i];
             }
+            let mut pd = std::mem::take(&mut self.trial);
+            self.p_times(&d, &mut pd);
+            for i in 0..self.nv {
+                d[i] = self.grad[i] + pd[i];
+            }
+            self.trial = pd;
+            self.g_model = d;
+            model_tight = tight;
             let f_old = f;
             if !feasible {
                 std::mem::swap(&mut self.v, &mut self.w);
@@ -959,6 +1053,7 @@ impl Engine {
                 f = self.objective(&v, p);
                 self.v = v;
                 feasible = true;
+                have_model = true;
                 if it == settings.max_iter {
                     return SqpOutcome {
                         status: SolveStatus::MaxIterations,
@@ -988,9 +1083,16 @@ impl Engine {
             if !accepted {
                 self.trial = trial;
                 // no decrease possible: converged to QP accuracy, or stuck
-                let status = if dnorm <= settings.tol.sqrt() * (1.0 + vnorm)
-                    || -slope <= settings.tol * (1.0 + f.abs())
-                {
+                let converged = dnorm <= settings.tol.sqrt() * (1.0 + vnorm)
+                    || -slope <= settings.tol * (1.0 + f.abs());
+                if converged && !tight {
+                    // a loose QP's step is only as good as its tolerance: retry tight
+                    have_model = false;
+                    model_tight = false;
+                    force_tight = true;
+                    continue;
+                }
+                let status = if converged {
                     SolveStatus::Solved
                 } else {
                     SolveStatus::NumericalError
@@ -1004,11 +1106,12 @@ impl Engine {
             std::mem::swap(&mut self.v, &mut trial);
             self.trial = trial;
             f = f_new;
+            have_model = alpha == 1.0;
             let small_decrease = (f_old - f) <= settings.tol * (1.0 + f_old.abs());
             // the predicted decrease −∇fᵀd measures stationarity where a flat direction of ℓ
             // (a cost blind to some variable) leaves the step itself at QP-noise level
             let stationary = -slope <= settings.tol * (1.0 + f_old.abs());
-            if (small_step || stationary) && small_decrease {
+            if tight && (small_step || stationary) && small_decrease {
                 return SqpOutcome {
                     status: SolveStatus::Solved,
                     iterations: it,
@@ -1855,6 +1958,8 @@ impl SteadyTargetSolver {
             Some(z) => self.eng.v.copy_from_slice(z.as_slice()),
             None => {
                 // feasibility QP: min ‖z‖²
+                let settings = self.settings;
+                self.eng.set_qp_tol(&settings, settings.qp_tol);
                 self.eng.p_nz.iter_mut().for_each(|x| *x = 0.0);
                 for &dg in &self.eng.diag_idx {
                     self.eng.p_nz[dg] = 2.0;

@@ -407,3 +407,39 @@ fn warm_start_reduces_iterations() {
         "warm {warm:?} vs cold {cold:?}"
     );
 }
+
+#[test]
+fn certified_stop_reaches_the_tight_optimum() {
+    // The SQP stops without a confirming QP when the true gradient at the new point matches
+    // the QP model's prediction (the QP's multipliers then certify KKT of the real problem).
+    // Cross-check every closed-loop step against a far tighter cold solve.
+    let (a, b) = genset_ab();
+    let (xt, ut) = target(35.0);
+    let mut s = genset_solver(10, StageCost::EconomicShifted, Terminal::SteadyState, true);
+    let mut tight = genset_solver(10, StageCost::EconomicShifted, Terminal::SteadyState, true);
+    tight
+        .set_settings(SqpSettings {
+            tol: 1e-13,
+            qp_tol: 1e-11,
+            max_iter: 200,
+            warm_start: false,
+            ..SqpSettings::default()
+        })
+        .unwrap();
+    let mut x = DVector::from_vec(vec![40.0, 2000.0, 5.0]);
+    let p = DVector::from_vec(vec![35.0]);
+    for k in 0..6 {
+        let sol = s.solve(&x, &p, &xt, &ut, false).unwrap();
+        let refs = tight.solve(&x, &p, &xt, &ut, false).unwrap();
+        assert_eq!(sol.status, SolveStatus::Solved, "step {k}");
+        assert!(refs.iterations >= sol.iterations, "step {k}");
+        assert!(sol.max_violation < 1e-6, "step {k}");
+        assert!(
+            (sol.cost - refs.cost).abs() <= 1e-7 * (1.0 + refs.cost.abs()),
+            "step {k}: {} vs tight {}",
+            sol.cost,
+            refs.cost
+        );
+        x = &a * &x + &b * sol.u.row(0).transpose();
+    }
+}
