@@ -328,6 +328,10 @@ class HorizonController:
         if isinstance(W, Zonotope):
             if not hasattr(self, "_zono"):
                 G = np.asarray(W.generators, float).reshape(self.model.n, -1)
+                # zero generators (a box with zero width on the previous-input block) do not
+                # change the set; dropping them keeps G full column rank, so membership is the
+                # closed form instead of an LP per step (2.6 ms of a ~10 ms genset step)
+                G = G[:, np.any(G != 0.0, axis=0)]
                 self._zono = (np.asarray(W.center, float), G)
             c, G = self._zono
             return _in_zonotope(w - c, G, tol)
