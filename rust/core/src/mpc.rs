@@ -1855,6 +1855,24 @@ impl MpcSolver {
 
 /// The economic steady-state target (controllers.md §3):
 /// `min l(x, u, p)` s.t. `x = Ax + Bu`, `H(Cx + Du) ≤ h_s`. Same Gauss–Newton SQP.
+///
+/// # Tie-break (on by default, [`SteadyTargetSolver::set_tie_break`])
+///
+/// `l` depends on `z = (x, u)` only through the features `L z` (`L` an orthonormal basis of
+/// the span of every residual's `q` and the rows of its `Q`), so the minimisers form a flat
+/// set wherever the constraints leave directions of `ker L` free (the genset cost ignores
+/// `ω_t`, `x_vgt`, …): the SQP's answer on it depends on numerics and history. A second,
+/// strictly convex QP picks the point of that set nearest the operating point (`z = 0` in
+/// model coordinates) in the variable scaling `S` (the typical magnitudes the one-variable
+/// facets of `H` put on each variable):
+///
+/// ```text
+///   min ‖S⁻¹ z‖²  s.t.  x = Ax + Bu,  H(Cx + Du) ≤ h_s,  L z = L z*
+/// ```
+///
+/// `z*` is feasible for it and `l` is constant on `L z = L z*`, so the economic cost is the
+/// untied optimum's to the QP's equality tolerance, and the target is unique (and the same
+/// whatever `z_init`, up to the tolerance).
 pub struct SteadyTargetSolver {
     n: usize,
     m: usize,
@@ -1862,6 +1880,19 @@ pub struct SteadyTargetSolver {
     settings: SqpSettings,
     eng: Engine,
     n_params: usize,
+    /// The tie-break QP (None when `L` has full rank: the optimum is then isolated).
+    tie: Option<TieBreak>,
+    tie_on: bool,
+}
+
+/// The tie-break QP of [`SteadyTargetSolver`] and what it needs per solve.
+struct TieBreak {
+    eng: Engine,
+    /// Orthonormal feature rows `L` (r × (n+m)).
+    l: DMatrix<f64>,
+    /// `H C` and `H D` (variable scales from the one-variable facets).
+    hc: DMatrix<f64>,
+    hd: DMatrix<f64>,
 }
 
 impl SteadyTargetSolver {
@@ -1911,6 +1942,53 @@ impl SteadyTargetSolver {
         let raw: Vec<_> = (0..n + m).map(|k| (k, k, 1.0)).collect();
         let stages = vec![StageMap::new(n + m, &raw)];
         let n_params = cost.n_params();
+        // the features the cost sees: span of every q_i and of Q_i's rows
+        let nz = n + m;
+        let mut rows: Vec<DVector<f64>> = Vec::new();
+        for r in cost.residual_terms().iter().filter(|r| r.weight() != 0.0) {
+            rows.push(r.q_vec().clone());
+            for k in 0..nz {
+                rows.push(r.q_mat().row(k).transpose());
+            }
+        }
+        let feat = DMatrix::from_fn(rows.len(), nz, |i, j| rows[i][j]);
+        let tie = if feat.nrows() == 0 {
+            None
+        } else {
+            let svd = feat.svd(false, true);
+            let smax = svd.singular_values.max();
+            let vt = svd.v_t.unwrap_or_else(|| DMatrix::zeros(0, nz));
+            let keep: Vec<usize> = (0..svd.singular_values.len())
+                .filter(|&i| smax > 0.0 && svd.singular_values[i] > 1e-10 * smax)
+                .collect();
+            let l = DMatrix::from_fn(keep.len(), nz, |i, j| vt[(keep[i], j)]);
+            if l.nrows() >= nz {
+                None
+            } else {
+                let r = l.nrows();
+                let mut tt = Triplets::default();
+                tt.block(0, 0, &(&a - DMatrix::<f64>::identity(n, n)), 1.0);
+                tt.block(0, n, &b, 1.0);
+                tt.block(n, 0, &l, 1.0);
+                let hc = &normals * &c;
+                let hd = &normals * &d;
+                tt.block(n + r, 0, &hc, 1.0);
+                tt.block(n + r, n, &hd, 1.0);
+                let raw: Vec<_> = (0..nz).map(|k| (k, k, 1.0)).collect();
+                let eng = Engine::new(
+                    nz,
+                    vec![StageMap::new(nz, &raw)],
+                    None,
+                    None,
+                    vec![0.0; nz],
+                    tt,
+                    n + r,
+                    nf,
+                    &settings,
+                )?;
+                Some(TieBreak { eng, l, hc, hd })
+            }
+        };
         let eng = Engine::new(
             n + m,
             stages,
@@ -1929,7 +2007,57 @@ impl SteadyTargetSolver {
             settings,
             eng,
             n_params,
+            tie,
+            tie_on: true,
         })
+    }
+
+    /// Turn the tie-break on the flat set of minimisers on or off (default on; see the type's
+    /// docs). Off, the target is the SQP's point on that set.
+    pub fn set_tie_break(&mut self, on: bool) {
+        self.tie_on = on;
+    }
+
+    /// The nearest point to the operating point on `{L z = L z*}` ∩ `Z_s` (see the type's
+    /// docs); `None` when the QP does not solve (the caller keeps `z*`).
+    fn tie_break(&mut self, steady_offsets: &DVector<f64>, z_star: &[f64]) -> Option<Vec<f64>> {
+        let (n, m, nf) = (self.n, self.m, self.nf);
+        let settings = self.settings;
+        let tb = self.tie.as_mut()?;
+        let r = tb.l.nrows();
+        // scales: the largest bound a one-variable facet puts on each variable, else 1
+        let mut sc = vec![0.0f64; n + m];
+        for f in 0..nf {
+            let nzx: Vec<usize> = (0..n).filter(|&k| tb.hc[(f, k)] != 0.0).collect();
+            let nzu: Vec<usize> = (0..m).filter(|&k| tb.hd[(f, k)] != 0.0).collect();
+            let (k, coef) = match (nzx.as_slice(), nzu.as_slice()) {
+                ([k], []) => (*k, tb.hc[(f, *k)]),
+                ([], [k]) => (n + *k, tb.hd[(f, *k)]),
+                _ => continue,
+            };
+            sc[k] = sc[k].max((steady_offsets[f] / coef).abs());
+        }
+        sc.iter_mut().for_each(|x| {
+            *x = if x.is_finite() && *x > 0.0 {
+                x.clamp(1e-6, 1e6)
+            } else {
+                1.0
+            }
+        });
+        tb.eng.set_scaling(&sc, &settings).ok()?;
+        tb.eng.set_qp_tol(&settings, settings.qp_tol);
+        tb.eng.b.iter_mut().for_each(|x| *x = 0.0);
+        for i in 0..r {
+            tb.eng.b[n + i] = (0..n + m).map(|j| tb.l[(i, j)] * z_star[j]).sum();
+        }
+        tb.eng.b[n + r..].copy_from_slice(steady_offsets.as_slice());
+        tb.eng.p_nz.iter_mut().for_each(|x| *x = 0.0);
+        for (k, &dg) in tb.eng.diag_idx.iter().enumerate() {
+            tb.eng.p_nz[dg] = 2.0 / (sc[k] * sc[k]);
+        }
+        tb.eng.q.iter_mut().for_each(|x| *x = 0.0);
+        let (st, _) = tb.eng.solve_qp(true);
+        (st == SolveStatus::Solved).then(|| tb.eng.w.clone())
     }
 
     /// Solve for `(x*_s, u*_s)`. Without `z_init` the SQP starts from the minimum-norm
@@ -1982,7 +2110,12 @@ impl SteadyTargetSolver {
                 .sqp(p.as_slice(), &self.settings, start_feasible, &clock);
             (out.status, out.iterations)
         };
-        let v = self.eng.v.clone();
+        let mut v = self.eng.v.clone();
+        if self.tie_on && status == SolveStatus::Solved {
+            if let Some(z) = self.tie_break(steady_offsets, &v) {
+                v = z;
+            }
+        }
         let cost = self.eng.stage_cost_value(&v, p.as_slice());
         Ok(TargetSolution {
             status,

@@ -12,10 +12,16 @@ use rempc_core::mpc::{
 };
 
 fn target(p_ref: f64) -> (DVector<f64>, DVector<f64>) {
+    target_with(p_ref, true)
+}
+
+/// The target with or without the tie-break on the flat set of economic minimisers.
+fn target_with(p_ref: f64, tie_break: bool) -> (DVector<f64>, DVector<f64>) {
     let (a, b) = genset_ab();
     let (c, d, h, off) = genset_cd();
     let mut ts =
         SteadyTargetSolver::new(a, b, c, d, h, genset_cost(), SqpSettings::default()).unwrap();
+    ts.set_tie_break(tie_break);
     let t = ts
         .solve(&off, &DVector::from_vec(vec![p_ref]), None)
         .unwrap();
@@ -386,7 +392,10 @@ fn warm_start_reduces_iterations() {
             ..SqpSettings::default()
         })
         .unwrap();
-        let (xt, ut) = target(35.0);
+        // the instance this test was designed on: the untied target (ω_t ≈ 1e3 away from the
+        // operating point); with the tied target the cold start (the target repeated) is
+        // itself close and warm and cold do about the same work
+        let (xt, ut) = target_with(35.0, false);
         let mut x = DVector::from_vec(vec![40.0, 2000.0, 5.0]);
         let (mut total, mut qp) = (0, 0);
         for _ in 0..6 {
@@ -442,4 +451,82 @@ fn certified_stop_reaches_the_tight_optimum() {
         );
         x = &a * &x + &b * sol.u.row(0).transpose();
     }
+}
+
+#[test]
+fn target_tie_break_is_unique_and_keeps_the_economic_cost() {
+    let (a, b) = genset_ab();
+    let (c, d, h, off) = genset_cd();
+    let new = || {
+        SteadyTargetSolver::new(
+            a.clone(),
+            b.clone(),
+            c.clone(),
+            d.clone(),
+            h.clone(),
+            genset_cost(),
+            SqpSettings::default(),
+        )
+        .unwrap()
+    };
+    let mut tied = new();
+    let mut untied = new();
+    untied.set_tie_break(false);
+    let cost = genset_cost();
+    // each variable's range in Y^s (box rows ω_e, ω_t, then t_δ, τ, u_vgt; x_vgt = u_vgt)
+    let r = |i: usize| off[i] + off[5 + i];
+    let range = [r(0), r(1), r(4), r(2), r(3), r(4)];
+    let mut spread_untied: f64 = 0.0;
+    for p_ref in [30.0, 38.0, 45.0] {
+        let p = DVector::from_vec(vec![p_ref]);
+        // different starts land on different points of the flat set without the tie-break
+        let starts = [
+            None,
+            Some(DVector::from_vec(vec![0.0; 6])),
+            Some(DVector::from_vec(vec![3.0, 400.0, 2.0, 0.05, 0.3, 1.0])),
+            Some(DVector::from_vec(vec![-3.0, -500.0, -1.0, -0.05, -0.2, -1.0])),
+        ];
+        let base = untied.solve(&off, &p, None).unwrap();
+        assert_eq!(base.status, SolveStatus::Solved);
+        let mut first: Option<DVector<f64>> = None;
+        let base_z = DVector::from_iterator(6, base.x.iter().chain(base.u.iter()).copied());
+        for z0 in &starts {
+            let t = tied.solve(&off, &p, z0.as_ref()).unwrap();
+            assert_eq!(t.status, SolveStatus::Solved);
+            // feasible
+            assert!((&t.x - &a * &t.x - &b * &t.u).amax() < 1e-7);
+            assert!(tied.violation(&t.x, &t.u) < 1e-7);
+            // the economic cost of the untied optimum (independently evaluated)
+            let z = DVector::from_iterator(6, t.x.iter().chain(t.u.iter()).copied());
+            let f = cost.value(&z, &p).unwrap();
+            assert!((f - t.cost).abs() <= 1e-12 * (1.0 + f));
+            assert!(
+                (f - base.cost).abs() <= 1e-8 * (1.0 + base.cost.abs()),
+                "p {p_ref}: tied {f} vs untied {}",
+                base.cost
+            );
+            // unique: the same point from every start, to the economic problem's own
+            // accuracy (its optimum is flat in ω_e: a 1e-3 rad/s move changes l by ~1e-11),
+            // relative to each variable's range in Y^s; without the tie-break ω_t alone moves
+            // by hundreds of rad/s across these starts
+            let zu = untied.solve(&off, &p, z0.as_ref()).unwrap();
+            let zu = DVector::from_iterator(6, zu.x.iter().chain(zu.u.iter()).copied());
+            match &first {
+                None => first = Some(z),
+                Some(z1) => {
+                    for k in 0..6 {
+                        assert!(
+                            (z[k] - z1[k]).abs() <= 1e-4 * range[k],
+                            "p {p_ref}: component {k}: {} vs {}",
+                            z[k],
+                            z1[k]
+                        );
+                    }
+                }
+            }
+            spread_untied = spread_untied.max((zu[1] - base_z[1]).abs() / range[1]);
+        }
+    }
+    // the flat set is real: the untied targets do move (else this test shows nothing)
+    assert!(spread_untied > 1e-2, "untied spread {spread_untied}");
 }
