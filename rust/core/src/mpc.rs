@@ -34,6 +34,15 @@
 //! predicted decrease `−∇fᵀd ≤ tol (1 + |f|)` (first-order stationarity: a cost blind to some
 //! variable leaves a flat direction along which the QP step is only noise).
 //!
+//! Inexact SQP with a model certificate: after a full step to the QP solution `w`, compare the
+//! true gradient `∇f(w)` with the QP model's `∇f(v_k) + (G + μI)(w − v_k)`. The QP's
+//! multipliers make `w` a KKT point of the model with the real (linear) constraints, so the
+//! gap is exactly the real problem's stationarity residual: when `‖D(∇f(w) − g_model)‖∞ ≤
+//! max(tol, qp_tol)·(1 + ‖D∇f(w)‖∞)` (`D` the variable scaling) after a QP solved at `qp_tol`,
+//! the SQP stops without a confirming QP. QPs whose model is still inaccurate (relative gap
+//! above [`TIGHTEN_MISMATCH`], e.g. the first one from the shifted plan) run at the looser
+//! [`INTERMEDIATE_QP_TOL`]; the step-based stop above only ends the SQP after a tight QP.
+//!
 //! Tracking is a pure QP: solved once.
 //!
 //! The clarabel problem is built once per solver (sparsity of `P` = the union of every
@@ -57,6 +66,16 @@ use crate::error::{Error, Result};
 
 /// The proximal regularisation `μ` added to every Gauss–Newton Hessian (see the module docs).
 pub const GN_REGULARISATION: f64 = 1e-9;
+
+/// clarabel's tolerance for the intermediate QPs of the SQP (those whose Hessian was taken away
+/// from the solution; their step is corrected by the next QP anyway). Never tighter than
+/// `qp_tol`.
+pub const INTERMEDIATE_QP_TOL: f64 = 1e-6;
+
+/// The relative model mismatch (see the module docs) below which the next QP runs at the tight
+/// `qp_tol`: the previous model predicted the gradient this well, so this QP is expected to be
+/// the last one.
+pub const TIGHTEN_MISMATCH: f64 = 1e-4;
 
 /// The stage cost of the horizon problem.
 #[derive(Clone, Debug)]
@@ -402,12 +421,12 @@ impl Triplets {
     }
 }
 
-/// `P += scale · Mᵀ H M` (upper entries) for a stage map `M = ∂ζ/∂v_local`.
-fn add_local(p_nz: &mut [f64], st: &StageMap, h: &DMatrix<f64>, scale: f64) {
-    let nz = st.konst.len();
-    for k1 in 0..nz {
-        for k2 in 0..nz {
-            let hk = h[(k1, k2)];
+/// `P += scale · Mᵀ H M` (upper entries) for a stage map `M = ∂ζ/∂v_local`, where `H` is
+/// supported on `act × act` (`h` is the `|act| × |act|` block).
+fn add_local(p_nz: &mut [f64], st: &StageMap, act: &[usize], h: &DMatrix<f64>, scale: f64) {
+    for (i1, &k1) in act.iter().enumerate() {
+        for (i2, &k2) in act.iter().enumerate() {
+            let hk = h[(i1, i2)];
             if hk == 0.0 {
                 continue;
             }
@@ -420,6 +439,32 @@ fn add_local(p_nz: &mut [f64], st: &StageMap, h: &DMatrix<f64>, scale: f64) {
             }
         }
     }
+}
+
+/// The components of `ζ` the stage Hessian can touch: those of `W`'s nonzero rows (Tracking),
+/// or every component some weighted residual depends on (its gradient `2 Q_i ζ + q_i` and its
+/// curvature `Q_i` vanish elsewhere, so the Hessian is exactly zero outside `act × act`).
+/// Building `P`'s pattern on this support only keeps structural zeros out of the KKT factor.
+fn active_components(
+    nz: usize,
+    econ: Option<&ResidualCost>,
+    track_w: Option<&DMatrix<f64>>,
+) -> Vec<usize> {
+    (0..nz)
+        .filter(|&k| {
+            if let Some(w) = track_w {
+                return (0..nz).any(|j| w[(k, j)] != 0.0 || w[(j, k)] != 0.0);
+            }
+            econ.is_some_and(|c| {
+                c.residual_terms().iter().any(|r| {
+                    r.weight() != 0.0
+                        && (r.q_vec()[k] != 0.0
+                            || (0..nz)
+                                .any(|j| r.q_mat()[(k, j)] != 0.0 || r.q_mat()[(j, k)] != 0.0))
+                })
+            })
+        })
+        .collect()
 }
 
 struct SqpOutcome {
@@ -446,7 +491,15 @@ struct Engine {
     a_rowval: Vec<usize>,
     a_nz: Vec<f64>,
     n_eq: usize,
+    n_ineq: usize,
     b: Vec<f64>,
+    /// Column scaling `D` of the QP: clarabel sees `ṽ = D⁻¹ v`, `A D ṽ + s = b`
+    /// (see [`Engine::set_scaling`]).
+    col_scale: Vec<f64>,
+    /// Scratch for the scaled P values, q and b handed to clarabel.
+    p_scaled: Vec<f64>,
+    q_scaled: Vec<f64>,
+    b_scaled: Vec<f64>,
     solver: DefaultSolver<f64>,
     // scratch
     q: Vec<f64>,
@@ -457,7 +510,16 @@ struct Engine {
     zeta: Vec<f64>,
     gz: Vec<f64>,
     gloc: Vec<f64>,
+    /// The last QP model's gradient at its own solution, `∇f(v) + P (w − v)`.
+    g_model: Vec<f64>,
+    /// The QP tolerance clarabel currently holds (intermediate QPs run looser).
+    qp_tol_now: f64,
+    /// Components of ζ the stage Hessian lives on (see [`active_components`]).
+    act: Vec<usize>,
+    /// The stage Hessian on `act × act`.
     hz: DMatrix<f64>,
+    /// Tracking weight restricted to `act × act`.
+    track_w_act: DMatrix<f64>,
 }
 
 impl Engine {
@@ -474,22 +536,43 @@ impl Engine {
         n_ineq: usize,
         settings: &SqpSettings,
     ) -> Result<Self> {
+        let nz_stage = stages.first().map_or(0, |s| s.konst.len());
+        let act = active_components(nz_stage, econ.as_ref(), track_w.as_ref());
+        // P's pattern: the diagonal plus, per stage, every pair of variables two active
+        // components of ζ reach (the Hessian is dense on act × act at worst)
         let mut entries: Vec<(usize, usize)> = (0..nv).map(|i| (i, i)).collect();
-        for st in &stages {
-            for (b, &gb) in st.globals.iter().enumerate() {
-                for &ga in &st.globals[..=b] {
-                    entries.push((ga, gb));
+        let reach = |k1: usize, k2: usize| match track_w.as_ref() {
+            // a fixed weight reaches only its own nonzeros
+            Some(w) => w[(k1, k2)] != 0.0 || w[(k2, k1)] != 0.0,
+            None => true,
+        };
+        let stage_pairs = |st: &StageMap| {
+            let mut pairs = Vec::new();
+            for &k1 in &act {
+                for &k2 in act.iter().filter(|&&k2| reach(k1, k2)) {
+                    for &(pa, _) in &st.terms[k1] {
+                        for &(pb, _) in &st.terms[k2] {
+                            if pa <= pb {
+                                pairs.push((pa, pb));
+                            }
+                        }
+                    }
                 }
+            }
+            pairs
+        };
+        for st in &stages {
+            for (pa, pb) in stage_pairs(st) {
+                entries.push((st.globals[pa], st.globals[pb]));
             }
         }
         let pat = Pattern::new(nv, entries);
         for st in stages.iter_mut() {
             let g = st.globals.len();
-            let mut idx = Vec::with_capacity(g * (g + 1) / 2);
-            for b in 0..g {
-                for a in 0..=b {
-                    idx.push(pat.index(st.globals[a], st.globals[b]));
-                }
+            // pairs no active component reaches are never written
+            let mut idx = vec![usize::MAX; g * (g + 1) / 2];
+            for (pa, pb) in stage_pairs(st) {
+                idx[pb * (pb + 1) / 2 + pa] = pat.index(st.globals[pa], st.globals[pb]);
             }
             st.pair_idx = idx;
         }
@@ -499,6 +582,10 @@ impl Engine {
         let gmax = stages.iter().map(|s| s.globals.len()).max().unwrap_or(0);
         let m = n_eq + n_ineq;
         let a = CscMatrix::new_from_triplets(m, nv, trip.i, trip.j, trip.v);
+        let track_w_act = match track_w.as_ref() {
+            Some(w) => DMatrix::from_fn(act.len(), act.len(), |i, j| w[(act[i], act[j])]),
+            None => DMatrix::zeros(0, 0),
+        };
         let mut eng = Self {
             nv,
             stages,
@@ -515,7 +602,12 @@ impl Engine {
             a_rowval: a.rowval.clone(),
             a_nz: a.nzval.clone(),
             n_eq,
+            n_ineq,
             b: vec![0.0; m],
+            col_scale: vec![1.0; nv],
+            p_scaled: vec![0.0; nnz],
+            q_scaled: vec![0.0; nv],
+            b_scaled: vec![0.0; m],
             // placeholder, replaced below once P's initial values are known
             solver: Self::dummy_solver(settings)?,
             q: vec![0.0; nv],
@@ -526,12 +618,22 @@ impl Engine {
             zeta: vec![0.0; nzmax],
             gz: vec![0.0; nzmax],
             gloc: vec![0.0; gmax],
-            hz: DMatrix::zeros(nzmax, nzmax),
+            g_model: vec![0.0; nv],
+            qp_tol_now: settings.qp_tol,
+            hz: DMatrix::zeros(act.len(), act.len()),
+            track_w_act,
+            act,
         };
         // constant P (Tracking: 2 Mᵀ W M per stage) and the initial values used for equilibration
-        if let Some(w) = eng.track_w.clone() {
+        if eng.track_w.is_some() {
             for s in 0..eng.stages.len() {
-                eng.add_quadratic_stage(s, &w);
+                add_local(
+                    &mut eng.p_nz,
+                    &eng.stages[s],
+                    &eng.act,
+                    &eng.track_w_act,
+                    2.0,
+                );
             }
             eng.p_const.copy_from_slice(&eng.p_nz);
         } else {
@@ -539,24 +641,90 @@ impl Engine {
             let p0 = vec![0.0; eng.econ.as_ref().map_or(0, |c| c.n_params())];
             eng.assemble_gn(&v0, &p0);
         }
-        let p = CscMatrix::new(nv, nv, pat.colptr, pat.rowval, eng.p_nz.clone());
-        let cones = [
-            SupportedConeT::ZeroConeT(n_eq),
-            SupportedConeT::NonnegativeConeT(n_ineq),
-        ];
-        let cones: Vec<_> = cones
-            .into_iter()
-            .filter(|c| match c {
-                SupportedConeT::ZeroConeT(k) | SupportedConeT::NonnegativeConeT(k) => *k > 0,
-                _ => true,
-            })
-            .collect();
-        eng.solver = DefaultSolver::new(&p, &eng.q, &a, &eng.b, &cones, settings.clarabel())
-            .map_err(|e| Error::Solver {
-                context: "building the horizon QP".into(),
-                status: e.to_string(),
-            })?;
+        eng.build_solver(settings)?;
         Ok(eng)
+    }
+
+    /// (Re)build the clarabel solver for the current column scaling (P's initial values are
+    /// the current ones). Rows are not scaled: the constraint residuals clarabel drives to
+    /// its tolerance stay in the model's own units, so `max_violation` does not grow by the
+    /// variable scales (row scaling on top of clarabel's own equilibration gave 1e-6 rad/s
+    /// terminal-equality residuals in ω_t on the genset instance).
+    fn build_solver(&mut self, settings: &SqpSettings) -> Result<()> {
+        let (nv, m) = (self.nv, self.b.len());
+        let mut a_scaled = self.a_nz.clone();
+        for c in 0..nv {
+            for k in self.a_colptr[c]..self.a_colptr[c + 1] {
+                a_scaled[k] *= self.col_scale[c];
+            }
+        }
+        let a = CscMatrix::new(
+            m,
+            nv,
+            self.a_colptr.clone(),
+            self.a_rowval.clone(),
+            a_scaled,
+        );
+        self.scale_data();
+        let p = CscMatrix::new(
+            nv,
+            nv,
+            self.p_colptr.clone(),
+            self.p_rowval.clone(),
+            self.p_scaled.clone(),
+        );
+        let cones: Vec<_> = [
+            SupportedConeT::ZeroConeT(self.n_eq),
+            SupportedConeT::NonnegativeConeT(self.n_ineq),
+        ]
+        .into_iter()
+        .filter(|c| match c {
+            SupportedConeT::ZeroConeT(k) | SupportedConeT::NonnegativeConeT(k) => *k > 0,
+            _ => true,
+        })
+        .collect();
+        self.solver = DefaultSolver::new(
+            &p,
+            &self.q_scaled,
+            &a,
+            &self.b_scaled,
+            &cones,
+            settings.clarabel(),
+        )
+        .map_err(|e| Error::Solver {
+            context: "building the horizon QP".into(),
+            status: e.to_string(),
+        })?;
+        Ok(())
+    }
+
+    /// Use the column scaling `D = diag(scale)` (every entry finite and > 0); rebuilds the
+    /// solver only when some entry changes by more than a factor 2, so repeated calls with
+    /// similar data cost nothing.
+    fn set_scaling(&mut self, scale: &[f64], settings: &SqpSettings) -> Result<()> {
+        let changed = scale
+            .iter()
+            .zip(&self.col_scale)
+            .any(|(&a, &b)| a > 2.0 * b || b > 2.0 * a);
+        if changed {
+            self.col_scale.copy_from_slice(scale);
+            self.build_solver(settings)?;
+        }
+        Ok(())
+    }
+
+    /// P̃ = D P D, q̃ = D q from the current P values and q (b is not scaled).
+    fn scale_data(&mut self) {
+        let d = &self.col_scale;
+        for c in 0..self.nv {
+            for k in self.p_colptr[c]..self.p_colptr[c + 1] {
+                self.p_scaled[k] = self.p_nz[k] * d[self.p_rowval[k]] * d[c];
+            }
+        }
+        for ((qs, q), di) in self.q_scaled.iter_mut().zip(&self.q).zip(d) {
+            *qs = q * di;
+        }
+        self.b_scaled.copy_from_slice(&self.b);
     }
 
     fn dummy_solver(settings: &SqpSettings) -> Result<DefaultSolver<f64>> {
@@ -579,11 +747,32 @@ impl Engine {
     fn update_settings(&mut self, settings: &SqpSettings) {
         // only tolerances and limits change: always an allowed update
         let _ = self.solver.update_settings(settings.clarabel());
+        self.qp_tol_now = settings.qp_tol;
     }
 
-    /// P += 2 Mᵀ W M for stage s (M = ∂ζ/∂v_local).
-    fn add_quadratic_stage(&mut self, s: usize, w: &DMatrix<f64>) {
-        add_local(&mut self.p_nz, &self.stages[s], w, 2.0);
+    /// Hand clarabel the QP tolerance `tol` (a no-op when it already holds it).
+    fn set_qp_tol(&mut self, settings: &SqpSettings, tol: f64) {
+        if self.qp_tol_now != tol {
+            let s = SqpSettings {
+                qp_tol: tol,
+                ..*settings
+            };
+            let _ = self.solver.update_settings(s.clarabel());
+            self.qp_tol_now = tol;
+        }
+    }
+
+    /// Relative mismatch between the true gradient `∇f(v)` (in `grad`, just assembled) and the
+    /// previous QP model's prediction `g_model`, in the scaled variables clarabel works in:
+    /// `‖D (∇f − g_model)‖∞ / (1 + ‖D ∇f‖∞)`.
+    fn model_mismatch(&self) -> f64 {
+        let mut err: f64 = 0.0;
+        let mut big: f64 = 0.0;
+        for ((g, gm), d) in self.grad.iter().zip(&self.g_model).zip(&self.col_scale) {
+            err = err.max((d * (g - gm)).abs());
+            big = big.max((d * g).abs());
+        }
+        err / (1.0 + big)
     }
 
     /// ζ_sᵀ W ζ_s summed, and the gradient of that into `grad` (Tracking), at `v`.
@@ -634,8 +823,9 @@ impl Engine {
     /// crawls along the curved level sets of `ω_e τ_eng`).
     fn assemble_gn(&mut self, v: &[f64], p: &[f64]) {
         self.p_nz.copy_from_slice(&self.p_const);
-        for &d in &self.diag_idx {
-            self.p_nz[d] += self.mu;
+        // μ I in the scaled variables ṽ = D⁻¹ v
+        for (&d, &sc) in self.diag_idx.iter().zip(&self.col_scale) {
+            self.p_nz[d] += self.mu / (sc * sc);
         }
         self.grad.copy_from_slice(&self.lin);
         let Some(cost) = self.econ.as_ref() else {
@@ -661,9 +851,9 @@ impl Engine {
                     self.grad[gl] += 2.0 * w * ri * self.gloc[pos];
                 }
                 let qm = r.q_mat();
-                for k2 in 0..nz {
-                    for k1 in 0..nz {
-                        self.hz[(k1, k2)] +=
+                for (i2, &k2) in self.act.iter().enumerate() {
+                    for (i1, &k1) in self.act.iter().enumerate() {
+                        self.hz[(i1, i2)] +=
                             2.0 * w * (self.gz[k1] * self.gz[k2] + 2.0 * ri * qm[(k1, k2)]);
                     }
                 }
@@ -678,7 +868,7 @@ impl Engine {
                         * eig.eigenvectors.transpose();
                 }
             }
-            add_local(&mut self.p_nz, st, &self.hz, 1.0);
+            add_local(&mut self.p_nz, st, &self.act, &self.hz, 1.0);
         }
     }
 
@@ -715,17 +905,22 @@ impl Engine {
 
     /// Solve the QP with the current P values (`p_nz`) and `q`. The solution lands in `w`.
     fn solve_qp(&mut self, update_p: bool) -> (SolveStatus, usize) {
-        if update_p && self.solver.update_P(&self.p_nz).is_err() {
+        self.scale_data();
+        if update_p && self.solver.update_P(&self.p_scaled).is_err() {
             return (SolveStatus::NumericalError, 0);
         }
-        if self.solver.update_q(&self.q).is_err() || self.solver.update_b(&self.b).is_err() {
+        if self.solver.update_q(&self.q_scaled).is_err()
+            || self.solver.update_b(&self.b_scaled).is_err()
+        {
             return (SolveStatus::NumericalError, 0);
         }
         self.solver.solve();
         let sol = &self.solver.solution;
         let status = map_clarabel_status(sol.status);
         if status == SolveStatus::Solved {
-            self.w.copy_from_slice(&sol.x);
+            for ((w, x), d) in self.w.iter_mut().zip(&sol.x).zip(&self.col_scale) {
+                *w = x * d;
+            }
             if self.w.iter().any(|x| !x.is_finite()) {
                 return (SolveStatus::NumericalError, sol.iterations as usize);
             }
@@ -765,6 +960,15 @@ impl Engine {
     }
 
     /// Gauss–Newton SQP from `self.v`. On return `self.v` is the last accepted iterate.
+    ///
+    /// Inexact SQP (see the module docs): a QP whose Hessian was taken far from the solution
+    /// runs at the loose tolerance [`INTERMEDIATE_QP_TOL`]; once the previous model predicted
+    /// the gradient at the new point to [`TIGHTEN_MISMATCH`], the next QP runs at `qp_tol`.
+    /// After a full step to the solution `w` of a tight QP, the QP's multipliers `y` satisfy
+    /// `g_model(w) + Aᵀy ≈ 0` with the constraints and complementarity of the real problem
+    /// (the constraints are linear and the same), so the real problem's stationarity residual
+    /// is `∇f(w) − g_model(w)`: when that is `≤ tol` (relative, scaled variables) the iterate
+    /// is a KKT point to tolerance and no confirming QP is solved.
     fn sqp(
         &mut self,
         p: &[f64],
@@ -777,10 +981,35 @@ impl Engine {
         let v0 = std::mem::take(&mut self.v);
         let mut f = self.objective(&v0, p);
         self.v = v0;
+        // whether g_model holds the last QP's prediction at the current v (full step taken)
+        let mut have_model = false;
+        // whether that QP was solved at the tight tolerance
+        let mut model_tight = false;
+        // set when a loose step could not decrease f: the rest runs tight
+        let mut force_tight = false;
+        let loose = INTERMEDIATE_QP_TOL.max(settings.qp_tol);
+        let certify_tol = settings.tol.max(settings.qp_tol);
         for it in 1..=settings.max_iter {
             let v = std::mem::take(&mut self.v);
             self.assemble_gn(&v, p);
+            self.v = v;
+            let mismatch = if have_model {
+                self.model_mismatch()
+            } else {
+                f64::INFINITY
+            };
+            if model_tight && mismatch <= certify_tol {
+                return SqpOutcome {
+                    status: SolveStatus::Solved,
+                    iterations: it - 1,
+                    qp_iterations: qp_total,
+                };
+            }
+            // tight once the model is accurate (this QP is expected to be the last one)
+            let tight = force_tight || mismatch <= TIGHTEN_MISMATCH;
+            self.set_qp_tol(settings, if tight { settings.qp_tol } else { loose });
             // q = ∇f − P v
+            let v = std::mem::take(&mut self.v);
             let mut pv = std::mem::take(&mut self.trial);
             self.p_times(&v, &mut pv);
             for i in 0..self.nv {
@@ -798,16 +1027,25 @@ impl Engine {
                     qp_iterations: qp_total,
                 };
             }
-            // d = w − v; directional derivative ∇fᵀd
+            // d = w − v; directional derivative ∇fᵀd; the model's gradient at w
             let mut dnorm: f64 = 0.0;
             let mut vnorm: f64 = 0.0;
             let mut slope = 0.0;
+            let mut d = std::mem::take(&mut self.g_model);
             for i in 0..self.nv {
-                let d = self.w[i] - self.v[i];
-                dnorm = dnorm.max(d.abs());
+                d[i] = self.w[i] - self.v[i];
+                dnorm = dnorm.max(d[i].abs());
                 vnorm = vnorm.max(self.v[i].abs());
-                slope += self.grad[i] * d;
+                slope += self.grad[i] * d[i];
             }
+            let mut pd = std::mem::take(&mut self.trial);
+            self.p_times(&d, &mut pd);
+            for i in 0..self.nv {
+                d[i] = self.grad[i] + pd[i];
+            }
+            self.trial = pd;
+            self.g_model = d;
+            model_tight = tight;
             let f_old = f;
             if !feasible {
                 std::mem::swap(&mut self.v, &mut self.w);
@@ -815,6 +1053,7 @@ impl Engine {
                 f = self.objective(&v, p);
                 self.v = v;
                 feasible = true;
+                have_model = true;
                 if it == settings.max_iter {
                     return SqpOutcome {
                         status: SolveStatus::MaxIterations,
@@ -844,9 +1083,16 @@ impl Engine {
             if !accepted {
                 self.trial = trial;
                 // no decrease possible: converged to QP accuracy, or stuck
-                let status = if dnorm <= settings.tol.sqrt() * (1.0 + vnorm)
-                    || -slope <= settings.tol * (1.0 + f.abs())
-                {
+                let converged = dnorm <= settings.tol.sqrt() * (1.0 + vnorm)
+                    || -slope <= settings.tol * (1.0 + f.abs());
+                if converged && !tight {
+                    // a loose QP's step is only as good as its tolerance: retry tight
+                    have_model = false;
+                    model_tight = false;
+                    force_tight = true;
+                    continue;
+                }
+                let status = if converged {
                     SolveStatus::Solved
                 } else {
                     SolveStatus::NumericalError
@@ -860,11 +1106,12 @@ impl Engine {
             std::mem::swap(&mut self.v, &mut trial);
             self.trial = trial;
             f = f_new;
+            have_model = alpha == 1.0;
             let small_decrease = (f_old - f) <= settings.tol * (1.0 + f_old.abs());
             // the predicted decrease −∇fᵀd measures stationarity where a flat direction of ℓ
             // (a cost blind to some variable) leaves the step itself at QP-noise level
             let stationary = -slope <= settings.tol * (1.0 + f_old.abs());
-            if (small_step || stationary) && small_decrease {
+            if tight && (small_step || stationary) && small_decrease {
                 return SqpOutcome {
                     status: SolveStatus::Solved,
                     iterations: it,
@@ -1236,7 +1483,56 @@ impl MpcSolver {
         self.stage_off.copy_from(stage);
         self.steady_off.copy_from(steady);
         self.offsets_set = true;
+        let (xs, us) = self.variable_scales();
+        for (eng, lay) in [
+            (&mut self.hard, &self.lay),
+            (&mut self.soft, &self.lay_soft),
+        ] {
+            let mut col = vec![1.0; lay.nv()];
+            for j in 0..lay.horizon {
+                col[lay.u(j)..lay.u(j) + lay.m].copy_from_slice(&us);
+                col[lay.x(j + 1)..lay.x(j + 1) + lay.n].copy_from_slice(&xs);
+            }
+            eng.set_scaling(&col, &self.settings)?;
+        }
         Ok(())
+    }
+
+    /// Typical magnitudes of each state and input: the largest bound an output row that
+    /// involves only that variable puts on it (over all stages and `Y^s`), 1 when no row
+    /// bounds it alone. The QP is posed in `v / scale` so that ω_t (~1e3) and t_δ (~0.1)
+    /// are both O(1) and clarabel's relative tolerances mean the same for every variable.
+    fn variable_scales(&self) -> (Vec<f64>, Vec<f64>) {
+        let (n, m) = (self.lay.n, self.lay.m);
+        let hd = &self.spec.normals * &self.spec.d;
+        let mut xs = vec![0.0f64; n];
+        let mut us = vec![0.0f64; m];
+        for f in 0..self.spec.normals.nrows() {
+            let nzx: Vec<usize> = (0..n).filter(|&k| self.hc[(f, k)] != 0.0).collect();
+            let nzu: Vec<usize> = (0..m).filter(|&k| hd[(f, k)] != 0.0).collect();
+            let (slot, coef) = match (nzx.as_slice(), nzu.as_slice()) {
+                ([k], []) => (&mut xs[*k], self.hc[(f, *k)]),
+                ([], [k]) => (&mut us[*k], hd[(f, *k)]),
+                _ => continue,
+            };
+            let worst = (0..self.lay.horizon)
+                .map(|j| self.stage_off[(j, f)])
+                .chain(std::iter::once(self.steady_off[f]))
+                .fold(0.0f64, |a, h| a.max((h / coef).abs()));
+            *slot = slot.max(worst);
+        }
+        let clean = |v: &mut Vec<f64>| {
+            v.iter_mut().for_each(|x| {
+                *x = if x.is_finite() && *x > 0.0 {
+                    x.clamp(1e-6, 1e6)
+                } else {
+                    1.0
+                }
+            })
+        };
+        clean(&mut xs);
+        clean(&mut us);
+        (xs, us)
     }
 
     /// Replace the tolerances and limits (the problem structure is kept).
@@ -1559,6 +1855,24 @@ impl MpcSolver {
 
 /// The economic steady-state target (controllers.md §3):
 /// `min l(x, u, p)` s.t. `x = Ax + Bu`, `H(Cx + Du) ≤ h_s`. Same Gauss–Newton SQP.
+///
+/// # Tie-break (on by default, [`SteadyTargetSolver::set_tie_break`])
+///
+/// `l` depends on `z = (x, u)` only through the features `L z` (`L` an orthonormal basis of
+/// the span of every residual's `q` and the rows of its `Q`), so the minimisers form a flat
+/// set wherever the constraints leave directions of `ker L` free (the genset cost ignores
+/// `ω_t`, `x_vgt`, …): the SQP's answer on it depends on numerics and history. A second,
+/// strictly convex QP picks the point of that set nearest the operating point (`z = 0` in
+/// model coordinates) in the variable scaling `S` (the typical magnitudes the one-variable
+/// facets of `H` put on each variable):
+///
+/// ```text
+///   min ‖S⁻¹ z‖²  s.t.  x = Ax + Bu,  H(Cx + Du) ≤ h_s,  L z = L z*
+/// ```
+///
+/// `z*` is feasible for it and `l` is constant on `L z = L z*`, so the economic cost is the
+/// untied optimum's to the QP's equality tolerance, and the target is unique (and the same
+/// whatever `z_init`, up to the tolerance).
 pub struct SteadyTargetSolver {
     n: usize,
     m: usize,
@@ -1566,6 +1880,19 @@ pub struct SteadyTargetSolver {
     settings: SqpSettings,
     eng: Engine,
     n_params: usize,
+    /// The tie-break QP (None when `L` has full rank: the optimum is then isolated).
+    tie: Option<TieBreak>,
+    tie_on: bool,
+}
+
+/// The tie-break QP of [`SteadyTargetSolver`] and what it needs per solve.
+struct TieBreak {
+    eng: Engine,
+    /// Orthonormal feature rows `L` (r × (n+m)).
+    l: DMatrix<f64>,
+    /// `H C` and `H D` (variable scales from the one-variable facets).
+    hc: DMatrix<f64>,
+    hd: DMatrix<f64>,
 }
 
 impl SteadyTargetSolver {
@@ -1615,6 +1942,53 @@ impl SteadyTargetSolver {
         let raw: Vec<_> = (0..n + m).map(|k| (k, k, 1.0)).collect();
         let stages = vec![StageMap::new(n + m, &raw)];
         let n_params = cost.n_params();
+        // the features the cost sees: span of every q_i and of Q_i's rows
+        let nz = n + m;
+        let mut rows: Vec<DVector<f64>> = Vec::new();
+        for r in cost.residual_terms().iter().filter(|r| r.weight() != 0.0) {
+            rows.push(r.q_vec().clone());
+            for k in 0..nz {
+                rows.push(r.q_mat().row(k).transpose());
+            }
+        }
+        let feat = DMatrix::from_fn(rows.len(), nz, |i, j| rows[i][j]);
+        let tie = if feat.nrows() == 0 {
+            None
+        } else {
+            let svd = feat.svd(false, true);
+            let smax = svd.singular_values.max();
+            let vt = svd.v_t.unwrap_or_else(|| DMatrix::zeros(0, nz));
+            let keep: Vec<usize> = (0..svd.singular_values.len())
+                .filter(|&i| smax > 0.0 && svd.singular_values[i] > 1e-10 * smax)
+                .collect();
+            let l = DMatrix::from_fn(keep.len(), nz, |i, j| vt[(keep[i], j)]);
+            if l.nrows() >= nz {
+                None
+            } else {
+                let r = l.nrows();
+                let mut tt = Triplets::default();
+                tt.block(0, 0, &(&a - DMatrix::<f64>::identity(n, n)), 1.0);
+                tt.block(0, n, &b, 1.0);
+                tt.block(n, 0, &l, 1.0);
+                let hc = &normals * &c;
+                let hd = &normals * &d;
+                tt.block(n + r, 0, &hc, 1.0);
+                tt.block(n + r, n, &hd, 1.0);
+                let raw: Vec<_> = (0..nz).map(|k| (k, k, 1.0)).collect();
+                let eng = Engine::new(
+                    nz,
+                    vec![StageMap::new(nz, &raw)],
+                    None,
+                    None,
+                    vec![0.0; nz],
+                    tt,
+                    n + r,
+                    nf,
+                    &settings,
+                )?;
+                Some(TieBreak { eng, l, hc, hd })
+            }
+        };
         let eng = Engine::new(
             n + m,
             stages,
@@ -1633,7 +2007,57 @@ impl SteadyTargetSolver {
             settings,
             eng,
             n_params,
+            tie,
+            tie_on: true,
         })
+    }
+
+    /// Turn the tie-break on the flat set of minimisers on or off (default on; see the type's
+    /// docs). Off, the target is the SQP's point on that set.
+    pub fn set_tie_break(&mut self, on: bool) {
+        self.tie_on = on;
+    }
+
+    /// The nearest point to the operating point on `{L z = L z*}` ∩ `Z_s` (see the type's
+    /// docs); `None` when the QP does not solve (the caller keeps `z*`).
+    fn tie_break(&mut self, steady_offsets: &DVector<f64>, z_star: &[f64]) -> Option<Vec<f64>> {
+        let (n, m, nf) = (self.n, self.m, self.nf);
+        let settings = self.settings;
+        let tb = self.tie.as_mut()?;
+        let r = tb.l.nrows();
+        // scales: the largest bound a one-variable facet puts on each variable, else 1
+        let mut sc = vec![0.0f64; n + m];
+        for f in 0..nf {
+            let nzx: Vec<usize> = (0..n).filter(|&k| tb.hc[(f, k)] != 0.0).collect();
+            let nzu: Vec<usize> = (0..m).filter(|&k| tb.hd[(f, k)] != 0.0).collect();
+            let (k, coef) = match (nzx.as_slice(), nzu.as_slice()) {
+                ([k], []) => (*k, tb.hc[(f, *k)]),
+                ([], [k]) => (n + *k, tb.hd[(f, *k)]),
+                _ => continue,
+            };
+            sc[k] = sc[k].max((steady_offsets[f] / coef).abs());
+        }
+        sc.iter_mut().for_each(|x| {
+            *x = if x.is_finite() && *x > 0.0 {
+                x.clamp(1e-6, 1e6)
+            } else {
+                1.0
+            }
+        });
+        tb.eng.set_scaling(&sc, &settings).ok()?;
+        tb.eng.set_qp_tol(&settings, settings.qp_tol);
+        tb.eng.b.iter_mut().for_each(|x| *x = 0.0);
+        for i in 0..r {
+            tb.eng.b[n + i] = (0..n + m).map(|j| tb.l[(i, j)] * z_star[j]).sum();
+        }
+        tb.eng.b[n + r..].copy_from_slice(steady_offsets.as_slice());
+        tb.eng.p_nz.iter_mut().for_each(|x| *x = 0.0);
+        for (k, &dg) in tb.eng.diag_idx.iter().enumerate() {
+            tb.eng.p_nz[dg] = 2.0 / (sc[k] * sc[k]);
+        }
+        tb.eng.q.iter_mut().for_each(|x| *x = 0.0);
+        let (st, _) = tb.eng.solve_qp(true);
+        (st == SolveStatus::Solved).then(|| tb.eng.w.clone())
     }
 
     /// Solve for `(x*_s, u*_s)`. Without `z_init` the SQP starts from the minimum-norm
@@ -1662,6 +2086,8 @@ impl SteadyTargetSolver {
             Some(z) => self.eng.v.copy_from_slice(z.as_slice()),
             None => {
                 // feasibility QP: min ‖z‖²
+                let settings = self.settings;
+                self.eng.set_qp_tol(&settings, settings.qp_tol);
                 self.eng.p_nz.iter_mut().for_each(|x| *x = 0.0);
                 for &dg in &self.eng.diag_idx {
                     self.eng.p_nz[dg] = 2.0;
@@ -1684,7 +2110,12 @@ impl SteadyTargetSolver {
                 .sqp(p.as_slice(), &self.settings, start_feasible, &clock);
             (out.status, out.iterations)
         };
-        let v = self.eng.v.clone();
+        let mut v = self.eng.v.clone();
+        if self.tie_on && status == SolveStatus::Solved {
+            if let Some(z) = self.tie_break(steady_offsets, &v) {
+                v = z;
+            }
+        }
         let cost = self.eng.stage_cost_value(&v, p.as_slice());
         Ok(TargetSolution {
             status,
