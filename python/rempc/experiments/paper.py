@@ -25,7 +25,8 @@ import numpy as np
 from rempc.errors import InvalidArgumentError
 
 __all__ = ["PaperSettings", "GensetSetup", "genset_setup", "make_controller", "run_one",
-           "reproduce", "CONTROLLER_KINDS", "initial_state"]
+           "reproduce", "CONTROLLER_KINDS", "initial_state",
+           "tracking_weights", "default_tracking_weights", "with_disturbance_box", "TUNING_FILE"]
 
 _RPM = 2.0 * math.pi / 60.0
 
@@ -130,7 +131,7 @@ def genset_setup(op_kw: float = 38.5, psi: float = 100.0) -> GensetSetup:
     return _SETUP_CACHE[key]
 
 
-def _with_w(model: Any, w_lo: Any, w_hi: Any) -> Any:
+def with_disturbance_box(model: Any, w_lo: Any, w_hi: Any) -> Any:
     """The model with the box W on its physical states (zero on the previous-input block)."""
     import rempc
 
@@ -140,17 +141,28 @@ def _with_w(model: Any, w_lo: Any, w_hi: Any) -> Any:
     return model.replace(W=rempc.Zonotope.box(lo, hi))
 
 
-def _tracking_weights(model: Any) -> tuple[np.ndarray, np.ndarray]:
-    """CT-TMPC's Q, R: the recorded offline tuning if present, else a scaled diagonal."""
+TUNING_FILE = _TUNING_FILE
+
+
+def default_tracking_weights(model: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The untuned starting point of CT-TMPC's Q, R: diagonal, scaled by the size of each
+    signal (ω_e and ω_t in rad/s, x_vgt in %; t_δ in ms, τ in Nm, u_vgt in %), zero weight on
+    the previous-input block of the slew-augmented state."""
+    q = np.zeros(model.n)
+    q[:3] = [1.0, 1e-4, 0.1]
+    return np.diag(q + 1e-9), np.diag([10.0, 1e-3, 0.01])
+
+
+def tracking_weights(model: Any) -> tuple[np.ndarray, np.ndarray]:
+    """CT-TMPC's Q, R: the recorded offline tuning (``examples/tune_ct_tmpc.py``) if present
+    and of the model's size, else :func:`default_tracking_weights`."""
     if _TUNING_FILE.exists():
         from rempc.tuning import TuningResult
 
         Q, R = TuningResult.load(_TUNING_FILE).weights()
         if Q.shape == (model.n, model.n) and R.shape == (model.m, model.m):
             return Q, R
-    q = np.zeros(model.n)
-    q[:3] = [1.0, 1e-4, 0.1]
-    return np.diag(q + 1e-9), np.diag([10.0, 1e-3, 0.01])
+    return default_tracking_weights(model)
 
 
 def make_controller(kind: str, setup: GensetSetup, w_lo: Any, w_hi: Any, *,
@@ -174,7 +186,7 @@ def make_controller(kind: str, setup: GensetSetup, w_lo: Any, w_hi: Any, *,
     """
     from rempc import controllers as c
 
-    model = _with_w(setup.model, w_lo, w_hi)
+    model = with_disturbance_box(setup.model, w_lo, w_hi)
     N = settings.N if N is None else int(N)
     qv = np.zeros(model.n)
     qv[:3] = settings.qv
@@ -192,7 +204,7 @@ def make_controller(kind: str, setup: GensetSetup, w_lo: Any, w_hi: Any, *,
     if kind == "CT-EMPC-D":
         return c.CtEmpcD(model, setup.cost, **common)
     if kind == "CT-TMPC":
-        Q, R = _tracking_weights(model)
+        Q, R = tracking_weights(model)
         return c.CtTmpc(model, setup.cost, QV=QV, RV=RV, Q=Q, R=R, **common)
     raise InvalidArgumentError(f"kind: expected one of {CONTROLLER_KINDS}, got {kind!r}")
 
