@@ -128,11 +128,6 @@ def optimal_feedback(A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike, Y: 
 
 # ---------------------------------------------------------------- cost and MPC solver
 
-from typing import Any, final
-
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
-
 __all__ += ["QuadraticResidual", "ResidualCost"]
 
 @final
