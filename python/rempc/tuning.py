@@ -129,8 +129,10 @@ class TuningResult:
         return np.asarray(self.Q, float), np.asarray(self.R, float)
 
     def save(self, path: str | Path) -> None:
-        """Write the result as JSON."""
-        Path(path).write_text(json.dumps(asdict(self), indent=2))
+        """Write the result as JSON (creating the folder if needed)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(asdict(self), indent=2))
 
     @classmethod
     def load(cls, path: str | Path) -> TuningResult:
