@@ -40,3 +40,13 @@ def test_tuning_improves_and_records(helpers, tmp_path):
     # a second call loads the record instead of retuning
     again = tune_tracking_weights(model, cost, reference, path=path)
     assert again == TuningResult.load(path) and again.Q == res.Q
+
+
+def test_saved_result_creates_its_folder_and_round_trips(tmp_path):
+    from rempc.tuning import TuningResult
+
+    res = TuningResult(Q=[[1.0]], R=[[2.0]], cost=1.0, initial_cost=2.0, method="Nelder-Mead",
+                       n_evaluations=3, elapsed_s=0.1, settings={"N": 5})
+    path = tmp_path / "not" / "there" / "weights.json"
+    res.save(path)
+    assert TuningResult.load(path) == res
