@@ -71,12 +71,23 @@ pub enum Error {
 
 impl Error {
     /// Shorthand for [`Error::DimensionMismatch`].
-    pub fn dim(what: impl Into<String>, expected: impl Into<String>, got: impl Into<String>) -> Self {
-        Error::DimensionMismatch { what: what.into(), expected: expected.into(), got: got.into() }
+    pub fn dim(
+        what: impl Into<String>,
+        expected: impl Into<String>,
+        got: impl Into<String>,
+    ) -> Self {
+        Error::DimensionMismatch {
+            what: what.into(),
+            expected: expected.into(),
+            got: got.into(),
+        }
     }
 
     /// Shorthand for [`Error::InvalidArgument`].
     pub fn invalid(what: impl Into<String>, reason: impl Into<String>) -> Self {
-        Error::InvalidArgument { what: what.into(), reason: reason.into() }
+        Error::InvalidArgument {
+            what: what.into(),
+            reason: reason.into(),
+        }
     }
 }

@@ -18,13 +18,13 @@
 //! Python exceptions.
 #![warn(missing_docs)]
 
-pub mod error;
-pub mod settings;
-pub mod lp;
-pub mod sets;
-pub mod tighten;
-pub mod nilpotent;
 pub mod cost;
+pub mod error;
+pub mod lp;
 pub mod mpc;
+pub mod nilpotent;
+pub mod sets;
+pub mod settings;
+pub mod tighten;
 
 pub use error::{Error, Result};

@@ -484,7 +484,9 @@ fn target_tie_break_is_unique_and_keeps_the_economic_cost() {
             None,
             Some(DVector::from_vec(vec![0.0; 6])),
             Some(DVector::from_vec(vec![3.0, 400.0, 2.0, 0.05, 0.3, 1.0])),
-            Some(DVector::from_vec(vec![-3.0, -500.0, -1.0, -0.05, -0.2, -1.0])),
+            Some(DVector::from_vec(vec![
+                -3.0, -500.0, -1.0, -0.05, -0.2, -1.0,
+            ])),
         ];
         let base = untied.solve(&off, &p, None).unwrap();
         assert_eq!(base.status, SolveStatus::Solved);

@@ -26,10 +26,15 @@ impl From<CoreError> for PyErr {
     fn from(e: CoreError) -> PyErr {
         let msg = e.0.to_string();
         match e.0 {
-            Error::DimensionMismatch { .. } | Error::NonFinite { .. } => DimensionError::new_err(msg),
-            Error::EmptySet { stage, facet, certificate, .. } => {
-                EmptySetError::new_err((msg, stage, facet, certificate))
+            Error::DimensionMismatch { .. } | Error::NonFinite { .. } => {
+                DimensionError::new_err(msg)
             }
+            Error::EmptySet {
+                stage,
+                facet,
+                certificate,
+                ..
+            } => EmptySetError::new_err((msg, stage, facet, certificate)),
             Error::Unbounded { .. } => UnboundedError::new_err(msg),
             Error::Solver { .. } => SolverError::new_err(msg),
             Error::InvalidArgument { .. } => InvalidArgumentError::new_err(msg),
