@@ -15,8 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from rempc.experiments.paper import (TUNING_FILE, PaperSettings, default_tracking_weights,
-                                     genset_setup, with_disturbance_box)
+from rempc.experiments.paper import (
+    TUNING_FILE,
+    PaperSettings,
+    default_tracking_weights,
+    genset_setup,
+    with_disturbance_box,
+)
 from rempc.experiments.reference import random_power_reference
 from rempc.tuning import tune_tracking_weights
 

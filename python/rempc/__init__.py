@@ -7,8 +7,10 @@ diesel-generator case study.
 
 from __future__ import annotations
 
-from rempc import errors
+from rempc import controllers, errors
 from rempc._core import __version__
+from rempc.controllers import OffsetWeightWarning, RempcWarning
+from rempc.cost import CallableCost, QuadraticResidual, ResidualCost
 from rempc.errors import (
     DimensionError,
     DomainError,
@@ -20,13 +22,10 @@ from rempc.errors import (
     UnboundedError,
 )
 from rempc.feedback import NilpotentFeedback, nilpotent_feedback
-from rempc.sets import Polytope, Zonotope
-from rempc.tightening import Tightening, tighten
 from rempc.model import LinearModel
-from rempc.cost import CallableCost, QuadraticResidual, ResidualCost
+from rempc.sets import Polytope, Zonotope
 from rempc.target import SteadyTarget, steady_target
-from rempc import controllers
-from rempc.controllers import OffsetWeightWarning, RempcWarning
+from rempc.tightening import Tightening, tighten
 
 __all__ = [
     "__version__",

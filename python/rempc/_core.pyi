@@ -98,7 +98,9 @@ class Zonotope:
 
 @final
 class NilpotentFeedback:
-    def __new__(cls, A: ArrayLike, B: ArrayLike, L: ArrayLike, M: ArrayLike) -> NilpotentFeedback: ...
+    def __new__(
+        cls, A: ArrayLike, B: ArrayLike, L: ArrayLike, M: ArrayLike
+    ) -> NilpotentFeedback: ...
     @property
     def L(self) -> _F: ...
     @property
@@ -128,11 +130,6 @@ def optimal_feedback(A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike, Y: 
 
 # ---------------------------------------------------------------- cost and MPC solver
 
-from typing import Any, final
-
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
-
 __all__ += ["QuadraticResidual", "ResidualCost"]
 
 @final
@@ -144,10 +141,17 @@ class QuadraticResidual:
     ) -> QuadraticResidual: ...
     @staticmethod
     def product(
-        a1: ArrayLike, b1: float, a2: ArrayLike, b2: float, param: int | None = None, weight: float = 1.0
+        a1: ArrayLike,
+        b1: float,
+        a2: ArrayLike,
+        b2: float,
+        param: int | None = None,
+        weight: float = 1.0,
     ) -> QuadraticResidual: ...
     @staticmethod
-    def affine(a: ArrayLike, b: float, param: int | None = None, weight: float = 1.0) -> QuadraticResidual: ...
+    def affine(
+        a: ArrayLike, b: float, param: int | None = None, weight: float = 1.0
+    ) -> QuadraticResidual: ...
     def compose_affine(self, S: ArrayLike, s0: ArrayLike) -> QuadraticResidual: ...
     def value(self, z: ArrayLike, p: ArrayLike) -> float: ...
     @property
@@ -212,7 +216,12 @@ class MpcSolver:
     ) -> MpcSolver: ...
     def set_offsets(self, stage_offsets: ArrayLike, steady_offsets: ArrayLike) -> None: ...
     def solve(
-        self, x0: ArrayLike, p: ArrayLike, x_target: ArrayLike, u_target: ArrayLike, soft: bool = False
+        self,
+        x0: ArrayLike,
+        p: ArrayLike,
+        x_target: ArrayLike,
+        u_target: ArrayLike,
+        soft: bool = False,
     ) -> dict[str, Any]: ...
     def reset_warm_start(self) -> None: ...
     @property
@@ -234,4 +243,6 @@ class SteadyTargetSolver:
         tol: float = 1e-10,
         max_iter: int = 100,
     ) -> SteadyTargetSolver: ...
-    def solve(self, steady_offsets: ArrayLike, p: ArrayLike, z_init: ArrayLike | None = None) -> dict[str, Any]: ...
+    def solve(
+        self, steady_offsets: ArrayLike, p: ArrayLike, z_init: ArrayLike | None = None
+    ) -> dict[str, Any]: ...

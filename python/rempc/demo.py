@@ -112,7 +112,7 @@ def main() -> int:
           f" on [ω_e, ω_t, x_vgt];  horizon N = {N_HORIZON}, ε = {EPS:g}\n")
     lo, hi = _bounds(Y)
     print(f"  {'constraint':22s} {'Y lower':>10s} {'Y upper':>10s}")
-    for name, a, b in zip(OUTPUTS, lo, hi):
+    for name, a, b in zip(OUTPUTS, lo, hi, strict=True):
         print(f"  {name:22s} {a:10.4g} {b:10.4g}")
     for label, method, n_np in [("deadbeat K = -B⁻¹A", "deadbeat", None),
                                 ("LP-optimal, N_np = 2", "optimal", 2),

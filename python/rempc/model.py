@@ -42,7 +42,9 @@ def _matrix(name: str, value: Any, shape: tuple[int | None, int | None]) -> np.n
     if arr.ndim == 0 and shape == (1, 1):
         arr = arr.reshape(1, 1)
     exp = "(" + ", ".join("?" if s is None else str(s) for s in shape) + ")"
-    if arr.ndim != 2 or any(s is not None and s != g for s, g in zip(shape, arr.shape)):
+    if arr.ndim != 2 or any(
+        s is not None and s != g for s, g in zip(shape, arr.shape, strict=True)
+    ):
         raise DimensionError(f"{name}: expected shape {exp}, got {np.shape(value)}")
     if not np.all(np.isfinite(arr)):
         raise DimensionError(f"{name}: expected finite entries, got NaN or inf")
@@ -357,7 +359,9 @@ class LinearModel:
             else:
                 i = int(r)
                 if not 0 <= i < self.m:
-                    raise InvalidArgumentError(f"rows: input index {i} out of range 0..{self.m - 1}")
+                    raise InvalidArgumentError(
+                        f"rows: input index {i} out of range 0..{self.m - 1}"
+                    )
                 idx.append(i)
         if len(set(idx)) != len(idx) or not idx:
             raise InvalidArgumentError(f"rows: expected distinct inputs, got {list(rows)}")

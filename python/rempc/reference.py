@@ -6,7 +6,8 @@ solver with the exact Hessian), so that optima can be cross-checked:
 
 .. math::
 
-    \\min_{u_0..u_{N-1}} \\; \\sum_{j=0}^{N-1} \\ell_j + V_O(x_a, u_a) [+ \\rho \\textstyle\\sum \\sigma]
+    \\min_{u_0..u_{N-1}} \\; \\sum_{j=0}^{N-1} \\ell_j + V_O(x_a, u_a)
+    [+ \\rho \\textstyle\\sum \\sigma]
     \\quad \\text{s.t.} \\quad x_0 = \\hat x,\\; x_{j+1} = A x_j + B u_j,\\;
     H (C x_j + D u_j) \\le h_j [+ \\sigma_j],
 

@@ -77,7 +77,7 @@ def closed_loop_cost(ctrl: Any, reference: Any, x0: Any = None) -> tuple[float, 
     model, cost = ctrl.model, ctrl.cost
     ref = np.asarray(reference, float).reshape(len(reference), -1)
     if x0 is None:
-        st, xs, _ = ctrl.target_model(ref[0])
+        _, xs, _ = ctrl.target_model(ref[0])
         x = xs + model.x_offset
     else:
         x = np.asarray(x0, float)

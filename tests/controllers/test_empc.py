@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -56,5 +58,5 @@ def test_ct_empc_steady_state_error_shrinks_with_N():
         for _ in range(200):
             x = model.next_state(x, ctrl.step(x, [1.0]).u)
         errors.append(abs(x[0] - xs))
-    assert all(a > b for a, b in zip(errors, errors[1:])), errors
+    assert all(a > b for a, b in itertools.pairwise(errors)), errors
     assert errors[0] > 0.05 and errors[-1] < errors[0] / 4

@@ -12,7 +12,7 @@ from rempc.controllers import CtTempc, OffsetWeightWarning, gamma0, offset_gamma
 
 
 def test_gamma0_formula(helpers):
-    model, cost = helpers.theorem1_case()
+    model, _ = helpers.theorem1_case()
     F = rempc.nilpotent_feedback(model.A, model.B, "deadbeat")
     expected = 3.0 * (sum(np.abs(L).sum(axis=0).max() for L in F.L)
                       + sum(np.abs(M).sum(axis=0).max() for M in F.M))

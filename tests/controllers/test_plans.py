@@ -43,7 +43,7 @@ def check_plan(ctrl, res, x_hat):
     assert np.allclose(steady, ctrl.steady_offsets, atol=1e-9)
     viol = (Y @ H.T - off[:ctrl.N]) / np.maximum(1, np.abs(off[:ctrl.N]))
     assert viol.max() <= TOL
-    xs, us = (v - o for v, o in zip(res.target, (m.x_offset, m.u_offset)))
+    xs, _ = (v - o for v, o in zip(res.target, (m.x_offset, m.u_offset), strict=True))
     if ctrl._terminal == "steady":
         xa, ua = X[-1], U[-1]
         assert np.abs(xa - m.A @ xa - m.B @ ua).max() <= TOL * scale

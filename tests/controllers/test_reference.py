@@ -27,7 +27,7 @@ def compare(ctrl, x_abs, p):
     the same independent numpy objective) and certify both plans."""
     m = ctrl.model
     res = ctrl.step(x_abs, p)
-    st, xs, us = ctrl.target_model(p)
+    _, xs, us = ctrl.target_model(p)
     ref = reference_for(ctrl).solve(m.to_model_state(x_abs), [] if ctrl._stage_cost ==
                                     "tracking" else p, xs, us)
     if res.status == "infeasible":      # both must agree that no admissible plan exists
@@ -49,7 +49,7 @@ def test_native_matches_reference_on_random_instances(helpers, native, cls, seed
     model, cost = helpers.random_instance(seed)
     ctrl = cls(model, cost, N=8, QV=5.0, RV=5.0, feedback="optimal", backend="native")
     rng = np.random.default_rng(100 + seed)
-    st, xs, _ = ctrl.target_model([1.0])
+    _, xs, _ = ctrl.target_model([1.0])
     x = xs + rng.normal(scale=0.2, size=model.n)
     for k in range(3):
         res = compare(ctrl, x, [1.0 + 0.5 * k])
@@ -64,7 +64,7 @@ def test_native_matches_reference_on_the_genset(native, cls, N):
     cost = genset_cost(model)
     ctrl = cls(model, cost, N=N, QV=10.0, RV=10.0, feedback="optimal", backend="native")
     x = model.x_offset.copy()
-    for k, P in enumerate((40.0, 45.0, 50.0)):
+    for P in (40.0, 45.0, 50.0):
         res = compare(ctrl, x, [P])
         x = model.next_state(x, res.u)
 
@@ -73,7 +73,7 @@ def test_casadi_backend_is_the_reference(helpers):
     """The controllers' casadi backend and a freshly built reference agree exactly."""
     model, cost = helpers.random_instance(7)
     ctrl = CtTempc(model, cost, N=6, backend="casadi")
-    st, xs, _ = ctrl.target_model([1.0])
+    _, xs, _ = ctrl.target_model([1.0])
     compare(ctrl, xs + 0.1, [1.0])
 
 

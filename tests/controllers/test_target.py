@@ -30,7 +30,7 @@ def test_target_matches_scipy(helpers, seed, backend):
     for p in ([1.0], [-2.0], [4.0]):
         status, xs, us = ctrl.target_model(p)
         assert status == "solved"
-        z, f = scipy_target(model, cost, ctrl.normals, ctrl.steady_offsets, p,
+        _, f = scipy_target(model, cost, ctrl.normals, ctrl.steady_offsets, p,
                             np.zeros(model.n + model.m))
         mine = ctrl._cost_model.value(np.concatenate([xs, us]), p)
         assert mine <= f + 1e-7 * max(1.0, abs(f))

@@ -35,7 +35,7 @@ def test_tuning_improves_and_records(helpers, tmp_path):
     # the recorded weights reproduce the recorded cost
     Q, R = res.weights()
     ctrl = CtTmpc(model, cost, N=6, QV=20.0, RV=20.0, Q=Q, R=R)
-    total, info = closed_loop_cost(ctrl, reference)
+    total, _ = closed_loop_cost(ctrl, reference)
     assert np.isclose(total, res.cost, rtol=1e-6)
     # a second call loads the record instead of retuning
     again = tune_tracking_weights(model, cost, reference, path=path)

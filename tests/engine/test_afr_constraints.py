@@ -71,9 +71,13 @@ def test_output_constraints_layout(reduced, afr):
     oc = constraints(reduced, afr)
     n_afr = afr.H.shape[0]
     assert oc.output_names == (
-        ("omega_e", "omega_t", "t_delta", "tau_load", "u_vgt")
-        + tuple(f"afr_{k}" for k in range(n_afr))
-        + ("du_vgt",)
+        "omega_e",
+        "omega_t",
+        "t_delta",
+        "tau_load",
+        "u_vgt",
+        *(f"afr_{k}" for k in range(n_afr)),
+        "du_vgt",
     )
     l = len(oc.output_names)
     assert oc.C.shape == oc.D.shape == oc.C_prev.shape == (l, 3)

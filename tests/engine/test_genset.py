@@ -111,7 +111,8 @@ def test_step_is_zero_order_hold_and_shapes(genset, optimal):
 def test_outputs_named_fields(genset, optimal):
     ss = optimal[57.0]
     y = genset.outputs(ss.x, ss.u)
-    for name in ("tau_eng", "power", "mdot_f", "lam", "W_c", "W_ei", "W_t", "T_em", "eta_c", "eta_t"):
+    names = ("tau_eng", "power", "mdot_f", "lam", "W_c", "W_ei", "W_t", "T_em", "eta_c", "eta_t")
+    for name in names:
         assert np.isfinite(getattr(y, name))
     assert y.power == pytest.approx(ss.x[0] * y.tau_eng)
     batch = genset.outputs(np.tile(ss.x, (4, 1)), ss.u)

@@ -28,7 +28,9 @@ def test_ad_jacobians_match_finite_differences(reduced):
         h = 1e-5 * max(1.0, abs(z0[i]))
         dz = np.zeros(6)
         dz[i] = h
-        J[:, i] = (rm.rhs(z0[:3] + dz[:3], z0[3:] + dz[3:]) - rm.rhs(z0[:3] - dz[:3], z0[3:] - dz[3:])) / (2 * h)
+        J[:, i] = (
+            rm.rhs(z0[:3] + dz[:3], z0[3:] + dz[3:]) - rm.rhs(z0[:3] - dz[:3], z0[3:] - dz[3:])
+        ) / (2 * h)
     J_ad = np.c_[rm.Ac, rm.Bc]
     scale = np.abs(J_ad).max(axis=1, keepdims=True)
     assert np.max(np.abs(J - J_ad) / scale) < 1e-6

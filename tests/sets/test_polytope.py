@@ -79,7 +79,7 @@ def test_pontryagin_difference_is_support_shift(seed, n, m, random_polytope, ref
     np.testing.assert_allclose(Dp.h, exact, rtol=1e-12, atol=1e-14)
     # (P ⊖ W) ⊕ W ⊆ P: sampled points of D plus vertices of W stay in P.
     c, _ = D.chebyshev_center()
-    corners = np.array(np.meshgrid(*zip(lo, hi))).reshape(n, -1).T
+    corners = np.array(np.meshgrid(*zip(lo, hi, strict=True))).reshape(n, -1).T
     assert np.all(P.contains(c + corners))
     assert (D - W).n_facets == D.n_facets  # alias
 
@@ -158,7 +158,10 @@ def test_minimal_matches_cdd(seed, n, m, random_polytope):
     cdd_rows = np.array(mat.array, dtype=float)
     assert len(cdd_rows) == ours.n_facets
     theirs = -cdd_rows[:, 1:] / np.linalg.norm(cdd_rows[:, 1:], axis=1, keepdims=True)
-    key = lambda A: A[np.lexsort(np.round(A, 8).T[::-1])]
+
+    def key(A):
+        return A[np.lexsort(np.round(A, 8).T[::-1])]
+
     np.testing.assert_allclose(key(theirs), key(ours.H), atol=1e-9)
 
 

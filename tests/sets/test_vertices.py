@@ -75,7 +75,7 @@ def test_flat_polytopes():
     V = rempc.Polytope(H, h).vertices(backend="qhull")
     np.testing.assert_allclose(V, [[-1.0, 0.5, 0.0], [2.0, 0.5, 0.0]], atol=1e-12)
     # A triangle in a tilted plane of R^3.
-    T = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]) + [1.0, 2.0, 4.0]
+    T = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]) + np.array([1.0, 2.0, 4.0])
     P = rempc.Polytope.from_vertices(T, backend="qhull")
     assert P.contains(T).all()
     assert not P.contains([[1.2, 2.2, 4.1]])  # off the plane

@@ -14,7 +14,9 @@ def main(argv: list[str] | None = None) -> int:
     s = sub.add_parser("sets", help="set operations and whole-horizon tightening")
     s.add_argument("--quick", action="store_true", help="small grid, few repeats (smoke run)")
     s.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
-    c = sub.add_parser("mpc", help="per-step MPC solve times on the genset vs CasADi/cvxpy/Clarabel")
+    c = sub.add_parser(
+        "mpc", help="per-step MPC solve times on the genset vs CasADi/cvxpy/Clarabel"
+    )
     from rempc.bench.mpc import add_arguments
 
     add_arguments(c)
@@ -26,8 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.suite == "mpc":
         from rempc.bench.mpc import run as run_mpc
 
-        return run_mpc(steps=args.steps, seed=args.seed, quick=args.quick,
-                       markdown=args.markdown)
+        return run_mpc(steps=args.steps, seed=args.seed, quick=args.quick, markdown=args.markdown)
     return 2  # pragma: no cover
 
 

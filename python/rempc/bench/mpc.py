@@ -48,8 +48,13 @@ def tracking_qp(ctrl: Any) -> dict[str, Any]:
     Q, R, QV, RV = ctrl.Q, ctrl.R, ctrl.QV, ctrl.RV
     k1, k2 = QV.shape[0], RV.shape[0]
     nv = N * m + N * n + k1 + k2
-    iu = lambda j: slice(j * m, (j + 1) * m)
-    ix = lambda j: slice(N * m + (j - 1) * n, N * m + j * n)
+
+    def iu(j: int) -> slice:
+        return slice(j * m, (j + 1) * m)
+
+    def ix(j: int) -> slice:
+        return slice(N * m + (j - 1) * n, N * m + j * n)
+
     isx = slice(N * m + N * n, N * m + N * n + k1)
     isu = slice(N * m + N * n + k1, nv)
     # cost: Σ_j ‖x_j − x_N‖²_Q + ‖u_j − u_{N−1}‖²_R; x_0 is data
@@ -236,7 +241,7 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
         G = np.asarray(W.generators).reshape(model.n, -1)
         half = np.abs(G).sum(axis=1)
     x = model.x_offset.copy()
-    st0, xs0, us0 = ctrl.target_model(reference[:1])
+    st0, xs0, _ = ctrl.target_model(reference[:1])
     if st0 == "solved":
         x = xs0 + model.x_offset
     times: dict[str, list[float]] = {"rempc": [], "rempc step": []}

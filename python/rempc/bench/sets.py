@@ -235,7 +235,8 @@ def _run_one(results: list[Result], op: str, case: Case, impl: str, fn: Callable
 def bench_support(case: Case, res: list[Result], quick: bool) -> None:
     op = "support, 20 directions"
     dirs = np.random.default_rng(SEED).standard_normal((20, case.n))
-    ref = _run_one(res, op, case, "rempc", lambda: rempc.Polytope(case.H, case.h).support(dirs), None, quick, True)
+    ref = _run_one(res, op, case, "rempc", lambda: rempc.Polytope(case.H, case.h).support(dirs),
+                   None, quick, True)
     for name, make in _LPS.items():
         def fn(make=make):
             return _lp_support(make(), case.H, case.h, dirs)
@@ -317,8 +318,8 @@ def bench_minimal(case: Case, res: list[Result], quick: bool) -> None:
 
 def bench_chebyshev(case: Case, res: list[Result], quick: bool) -> None:
     op = "Chebyshev centre"
-    out = _run_one(res, op, case, "rempc", lambda: rempc.Polytope(case.H, case.h).chebyshev_center(),
-                   None, quick, True)
+    out = _run_one(res, op, case, "rempc",
+                   lambda: rempc.Polytope(case.H, case.h).chebyshev_center(), None, quick, True)
     r_ref = out[1] if out is not None else np.nan
 
     def radius_of(c: np.ndarray) -> float:
@@ -349,7 +350,8 @@ def bench_chebyshev(case: Case, res: list[Result], quick: bool) -> None:
 
 def bench_vertices(case: Case, res: list[Result], quick: bool) -> None:
     op = "vertices"
-    ref = _run_one(res, op, case, "rempc (qhull)", lambda: rempc.Polytope(case.H, case.h).vertices(backend="qhull"),
+    ref = _run_one(res, op, case, "rempc (qhull)",
+                   lambda: rempc.Polytope(case.H, case.h).vertices(backend="qhull"),
                    None, quick, True)
     nv = None if ref is None else len(ref)
 

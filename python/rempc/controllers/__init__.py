@@ -2,7 +2,7 @@
 
 | class | stage cost | constraints |
 |---|---|---|
-| :class:`CtTempc` | ``Σ l(z_j − z_a + z*_s, p) + V_O(z_a)`` | tightened ``Y_j``, terminal steady state in ``Y^s`` |
+| :class:`CtTempc` | ``Σ l(z_j − z_a + z*_s, p) + V_O`` | tightened ``Y_j``, ``z_a`` in ``Y^s`` |
 | :class:`CtTempcH` | same, large ``Q_V``, ``R_V`` (default 1000 I) | same |
 | :class:`Tempc` | same as CT-TEMPC | no tightening (``W`` ignored) |
 | :class:`CtEmpc` | ``Σ l(z_j, p)`` | tightened ``Y_j``, no terminal constraint |
@@ -128,5 +128,5 @@ class CtTmpc(HorizonController):
             raise DimensionError(f"Q, R: expected ({n}, {n}) and ({m}, {m})")
         self.Q, self.R = Q_, R_
         self._solver = self._make_solver()
-        self._solver.set_offsets(self.offsets[:self.N], self.steady_offsets)
+        self._solver.set_offsets(self.offsets[: self.N], self.steady_offsets)
         self.reset()

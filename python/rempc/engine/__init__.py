@@ -11,8 +11,8 @@ from ._constraints import OutputConstraints, constraints
 from ._control import controller_model
 from ._genset import Genset, GensetOutputs, SteadyState
 from ._params import KRPM, RPM, GensetParams, Limits
-from .cost import paper_cost
 from ._reduce import LINEAR_OUTPUT_NAMES, REDUCED_STATE_NAMES, ReducedModel, reduce
+from .cost import paper_cost
 
 __all__ = [
     "paper_cost",

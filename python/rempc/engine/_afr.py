@@ -44,7 +44,10 @@ def intake_pressure(genset: Genset, omega_e: Any, omega_t: Any) -> np.ndarray:
     def g1(pim: np.ndarray) -> np.ndarray:
         one = np.ones_like(pim)
         _, out = model_equations(
-            [we, pim, p.p_amb * one, wt, 50.0 * one], [0.5 * one, 0.0 * one, 50.0 * one], p, NUMPY_OPS
+            [we, pim, p.p_amb * one, wt, 50.0 * one],
+            [0.5 * one, 0.0 * one, 50.0 * one],
+            p,
+            NUMPY_OPS,
         )
         return out["W_c"] - out["W_ei"]
 
@@ -73,7 +76,10 @@ def smoke_limit_t_delta(genset: Genset, omega_e: Any, omega_t: Any) -> np.ndarra
     pim_s = np.where(ok, pim, p.p_amb)
     one = np.ones_like(pim_s)
     _, out = model_equations(
-        [we * one, pim_s, p.p_amb * one, wt * one, 50.0 * one], [0.5 * one, 0 * one, 50 * one], p, NUMPY_OPS
+        [we * one, pim_s, p.p_amb * one, wt * one, 50.0 * one],
+        [0.5 * one, 0 * one, 50 * one],
+        p,
+        NUMPY_OPS,
     )
     # W_f = c_inj (t_d/1000 - t_0) n_cyl omega_e / (4 pi)
     k = p.c_inj * p.n_cyl * we / (4.0 * math.pi)
@@ -155,8 +161,8 @@ def afr_polytope(
     and every extra plane can only remove volume. The planes are therefore chosen greedily:
     candidates are tangent at an ``n_speed x n_turbo`` grid of speeds over the envelope, and
     ``n_planes`` of them are picked one at a time, each maximising the kept fraction of the
-    lambda-feasible check grid. Three planes (default) keep about 94 % of it; more planes trade volume
-    for a description that stays tight over more of the envelope.
+    lambda-feasible check grid. Three planes (default) keep about 94 % of it; more planes trade
+    volume for a description that stays tight over more of the envelope.
 
     Parameters
     ----------
@@ -191,8 +197,15 @@ def afr_polytope(
     """
     if not isinstance(genset, Genset):
         raise InvalidArgumentError(f"genset must be a Genset, got {type(genset).__name__}")
-    if int(n_speed) < 1 or int(n_turbo) < 1 or int(n_planes) < 1 or any(int(c) < 2 for c in check_grid):
-        raise InvalidArgumentError("n_speed, n_turbo, n_planes must be >= 1 and check_grid sizes >= 2")
+    if (
+        int(n_speed) < 1
+        or int(n_turbo) < 1
+        or int(n_planes) < 1
+        or any(int(c) < 2 for c in check_grid)
+    ):
+        raise InvalidArgumentError(
+            "n_speed, n_turbo, n_planes must be >= 1 and check_grid sizes >= 2"
+        )
     if not (tol >= 0.0):
         raise InvalidArgumentError(f"tol must be >= 0, got {tol}")
     lim = genset.limits
@@ -299,4 +312,3 @@ def afr_polytope(
         kept_fraction=kept,
         min_lambda=min_lam,
     )
-

@@ -63,7 +63,10 @@ class OutputConstraints:
     row_uses_u_prev: np.ndarray
 
     def augmented(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(C~, D~)`` for the augmented state ``x~ = [dx; du_prev]``: ``C~ = [C, C_prev]``, ``D~ = D``."""
+        """``(C~, D~)`` for the augmented state ``x~ = [dx; du_prev]``.
+
+        ``C~ = [C, C_prev]``, ``D~ = D``.
+        """
         return np.hstack([self.C, self.C_prev]), self.D.copy()
 
     def without_slew(self) -> OutputConstraints:
@@ -71,7 +74,7 @@ class OutputConstraints:
         keep = ~self.needs_u_prev
         rows = ~self.row_uses_u_prev
         return OutputConstraints(
-            output_names=tuple(n for n, k in zip(self.output_names, keep) if k),
+            output_names=tuple(n for n, k in zip(self.output_names, keep, strict=True) if k),
             C=self.C[keep],
             D=self.D[keep],
             C_prev=self.C_prev[keep],
@@ -80,7 +83,7 @@ class OutputConstraints:
             H=self.H[np.ix_(rows, keep)],
             h=self.h[rows],
             h_abs=self.h_abs[rows],
-            row_names=tuple(n for n, k in zip(self.row_names, rows) if k),
+            row_names=tuple(n for n, k in zip(self.row_names, rows, strict=True) if k),
             row_uses_u_prev=self.row_uses_u_prev[rows],
         )
 
@@ -89,7 +92,9 @@ class OutputConstraints:
         dxa = np.asarray(dx, dtype=float)
         dua = np.asarray(du, dtype=float)
         if dxa.shape[-1:] != (3,) or dua.shape[-1:] != (3,):
-            raise DimensionError(f"dx and du must have shape (..., 3), got {dxa.shape}, {dua.shape}")
+            raise DimensionError(
+                f"dx and du must have shape (..., 3), got {dxa.shape}, {dua.shape}"
+            )
         y = dxa @ self.C.T + dua @ self.D.T
         if du_prev is not None:
             dpa = np.asarray(du_prev, dtype=float)
@@ -99,7 +104,10 @@ class OutputConstraints:
         return y
 
     def satisfied(self, dx: Any, du: Any, du_prev: Any = None, tol: float = 1e-9) -> np.ndarray:
-        """Whether every row holds at deviation points (rows needing ``u_prev`` skipped without it)."""
+        """Whether every row holds at deviation points.
+
+        Rows that need ``u_prev`` are skipped when it is not given.
+        """
         y = self.outputs(dx, du, du_prev)
         lhs = y @ self.H.T
         ok = lhs <= self.h + tol
@@ -180,13 +188,33 @@ def constraints(
 
     i = add("omega_e", e[0], z3, z3, reduced.x_op[0], False)
     rows += [
-        (i, 1.0, lim.omega_e[1], f"omega_e <= {lim.omega_e[1]:.4g} rad/s ({lim.omega_e[1] / RPM:.0f} rpm)"),
-        (i, -1.0, lim.omega_e[0], f"omega_e >= {lim.omega_e[0]:.4g} rad/s ({lim.omega_e[0] / RPM:.0f} rpm)"),
+        (
+            i,
+            1.0,
+            lim.omega_e[1],
+            f"omega_e <= {lim.omega_e[1]:.4g} rad/s ({lim.omega_e[1] / RPM:.0f} rpm)",
+        ),
+        (
+            i,
+            -1.0,
+            lim.omega_e[0],
+            f"omega_e >= {lim.omega_e[0]:.4g} rad/s ({lim.omega_e[0] / RPM:.0f} rpm)",
+        ),
     ]
     i = add("omega_t", e[1], z3, z3, reduced.x_op[1], False)
     rows += [
-        (i, 1.0, lim.omega_t[1], f"omega_t <= {lim.omega_t[1]:.5g} rad/s ({lim.omega_t[1] / KRPM:.0f} krpm)"),
-        (i, -1.0, lim.omega_t[0], f"omega_t >= {lim.omega_t[0]:.5g} rad/s ({lim.omega_t[0] / KRPM:.0f} krpm)"),
+        (
+            i,
+            1.0,
+            lim.omega_t[1],
+            f"omega_t <= {lim.omega_t[1]:.5g} rad/s ({lim.omega_t[1] / KRPM:.0f} krpm)",
+        ),
+        (
+            i,
+            -1.0,
+            lim.omega_t[0],
+            f"omega_t >= {lim.omega_t[0]:.5g} rad/s ({lim.omega_t[0] / KRPM:.0f} krpm)",
+        ),
     ]
     for j, (nm, unit) in enumerate((("t_delta", "ms"), ("tau_load", "Nm"), ("u_vgt", "%"))):
         i = add(nm, z3, e[j], z3, reduced.u_op[j], False)
@@ -195,7 +223,9 @@ def constraints(
     for k in range(afr.H.shape[0]):
         hz = afr.H[k]
         i = add(f"afr_{k}", hz[:3].copy(), hz[3:].copy(), z3, float(hz @ z_op), False)
-        rows.append((i, 1.0, float(afr.h[k]), f"afr_{k} <= {afr.h[k]:.6g} ms (lambda >= {lim.lambda_min})"))
+        rows.append(
+            (i, 1.0, float(afr.h[k]), f"afr_{k} <= {afr.h[k]:.6g} ms (lambda >= {lim.lambda_min})")
+        )
     if slew:
         i = add("du_vgt", z3, e[2], -e[2], 0.0, True)
         rows += [

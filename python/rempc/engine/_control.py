@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from rempc.errors import InvalidArgumentError
 
 from ._afr import AfrPolytope

@@ -1,8 +1,8 @@
 """The mean value engine model equations (engine.md §2), written once for two back ends.
 
 :func:`model_equations` takes the state and input components and an ``ops`` namespace that
-provides ``fmax``, ``fmin``, ``sqrt`` and ``exp``; with :mod:`numpy` it evaluates (vectorised over any
-leading shape), with :mod:`casadi` it builds the symbolic graph that the integrator, the
+provides ``fmax``, ``fmin``, ``sqrt`` and ``exp``; with :mod:`numpy` it evaluates (vectorised
+over any leading shape), with :mod:`casadi` it builds the symbolic graph that the integrator, the
 Jacobians and the model reduction use. Every map is guarded (``fmax``) so that the right-hand
 side is finite, with finite derivatives, for every finite state a simulation can visit.
 """
@@ -157,13 +157,7 @@ def model_equations(
     # --- turbine ---------------------------------------------------------------------------
     Pi_t = p.p_es / p_em_g
     f_vgt = fmax(1.0 - p.c_v * x_vgt / 100.0, 0.05)
-    W_t = (
-        p.A_vgt
-        * f_vgt
-        * p_em_g
-        * sqrt(fmax(1.0 - Pi_t**p.K_t, _EPS))
-        / sqrt(p.R_e * T_em)
-    )
+    W_t = p.A_vgt * f_vgt * p_em_g * sqrt(fmax(1.0 - Pi_t**p.K_t, _EPS)) / sqrt(p.R_e * T_em)
     dh = fmax(1.0 - Pi_t ** (1.0 - 1.0 / p.gamma_e), _EPS)
     BSR = p.R_t * w_t_g / sqrt(2.0 * p.c_pe * T_em * dh)
     cm1, cm2, cm3 = p.c_m

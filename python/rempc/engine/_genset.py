@@ -442,7 +442,7 @@ class Genset:
         h = as_positive_float("dt", dt)
         check_state_domain(xa, "x")
         check_input_domain(ua, "u")
-        n_sub = max(1, int(math.ceil(h / MAX_SUBSTEP - 1e-9)))
+        n_sub = max(1, math.ceil(h / MAX_SUBSTEP - 1e-9))
         xn = np.array(self._stepper(n_sub)(xa, ua, h)).ravel()
         check_state_domain(xn, f"the state after step(dt={h})")
         return xn
@@ -484,7 +484,9 @@ class Genset:
     def _idx(self, name: str) -> int:
         return OUTPUT_NAMES.index(name)
 
-    def manifold(self, omega_e: float, omega_t: float, x_vgt: float, t_delta: float) -> tuple[float, float]:
+    def manifold(
+        self, omega_e: float, omega_t: float, x_vgt: float, t_delta: float
+    ) -> tuple[float, float]:
         """Quasi-steady manifold pressures (engine.md §5, step 1).
 
         Solves ``W_c(p_im, omega_t) = W_ei(p_im, omega_e)`` for ``p_im`` (a bracketed 1-D
@@ -538,7 +540,9 @@ class Genset:
         p_em = brentq(g2, lo, hi, xtol=1e-6, rtol=1e-13)
         return float(p_im), float(p_em)
 
-    def _equilibrium(self, omega_e: float, x_vgt: float, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    def _equilibrium(
+        self, omega_e: float, x_vgt: float, tau: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Equilibrium at given speed, VGT and load torque (nested bracketed roots)."""
         p = self._p
         it = self._idx("tau_eng")
@@ -549,7 +553,9 @@ class Genset:
             def g_tau(td: float) -> float:
                 p_im, p_em = self.manifold(omega_e, w_t, x_vgt, td)
                 cache["p"] = (p_im, p_em)
-                y = self._out_vec(np.array([omega_e, p_im, p_em, w_t, x_vgt]), np.array([td, tau, x_vgt]))
+                y = self._out_vec(
+                    np.array([omega_e, p_im, p_em, w_t, x_vgt]), np.array([td, tau, x_vgt])
+                )
                 return y[it] - tau
 
             td = brentq(g_tau, p.t_0 * 1e3 + 1e-6, 1.6, xtol=1e-7, rtol=1e-7)
@@ -558,7 +564,9 @@ class Genset:
 
         def g_turbo(w_t: float) -> float:
             td, p_im, p_em = inner(w_t)
-            y = self._out_vec(np.array([omega_e, p_im, p_em, w_t, x_vgt]), np.array([td, tau, x_vgt]))
+            y = self._out_vec(
+                np.array([omega_e, p_im, p_em, w_t, x_vgt]), np.array([td, tau, x_vgt])
+            )
             return (y[ipt] - y[ipc]) / 1e3
 
         # bracket the turbo balance: scan upward from a slow turbo
@@ -758,8 +766,28 @@ class Genset:
         lim = self._lim
         solver, scale = self._ss_nlp
         optimised = tuple(n for n, fx in (("speed", w_fix), ("vgt", v_fix)) if fx is None)
-        lbz = np.array([lim.omega_e[0], 0.3e5, 0.3e5, lim.omega_t[0], lim.u_vgt[0], lim.t_delta[0], lim.tau_load[0]])
-        ubz = np.array([lim.omega_e[1], 6e5, 10e5, lim.omega_t[1], lim.u_vgt[1], lim.t_delta[1], lim.tau_load[1]])
+        lbz = np.array(
+            [
+                lim.omega_e[0],
+                0.3e5,
+                0.3e5,
+                lim.omega_t[0],
+                lim.u_vgt[0],
+                lim.t_delta[0],
+                lim.tau_load[0],
+            ]
+        )
+        ubz = np.array(
+            [
+                lim.omega_e[1],
+                6e5,
+                10e5,
+                lim.omega_t[1],
+                lim.u_vgt[1],
+                lim.t_delta[1],
+                lim.tau_load[1],
+            ]
+        )
         if w_fix is not None:
             lbz[0] = ubz[0] = w_fix
         if v_fix is not None:

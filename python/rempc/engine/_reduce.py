@@ -105,11 +105,20 @@ class _ReducedSymbolic:
             Xf[1],
             Xf[2],
         )
-        self.rhs = ca.Function("reduced_rhs", [G, Xr, U], [fr, PQ], ["guess", "x", "u"], ["xdot", "pq"])
+        self.rhs = ca.Function(
+            "reduced_rhs", [G, Xr, U], [fr, PQ], ["guess", "x", "u"], ["xdot", "pq"]
+        )
         self.lin = ca.Function(
             "reduced_lin",
             [G, Xr, U],
-            [ca.jacobian(fr, Xr), ca.jacobian(fr, U), ca.jacobian(ylin, Xr), ca.jacobian(ylin, U), ylin, fr],
+            [
+                ca.jacobian(fr, Xr),
+                ca.jacobian(fr, U),
+                ca.jacobian(ylin, Xr),
+                ca.jacobian(ylin, U),
+                ylin,
+                fr,
+            ],
         )
         self.ylin = ca.Function("reduced_y", [G, Xr, U], [ylin])
         # one RK4 step of the reduced model, pressures re-solved at every stage
@@ -215,7 +224,9 @@ class ReducedModel:
         dxa = np.asarray(dx, dtype=float)
         dua = np.asarray(du, dtype=float)
         if dxa.shape[-1:] != (3,) or dua.shape[-1:] != (3,):
-            raise DimensionError(f"dx and du must have shape (..., 3), got {dxa.shape}, {dua.shape}")
+            raise DimensionError(
+                f"dx and du must have shape (..., 3), got {dxa.shape}, {dua.shape}"
+            )
         return dxa + self.x_op, dua + self.u_op
 
     def project(self, x_full: Any) -> np.ndarray:
@@ -291,7 +302,9 @@ class ReducedModel:
         dx, du = self.to_deviation(x, u)
         return self.x_op + dx @ self.A.T + du @ self.B.T
 
-    def linear_model_parts(self, constraints: Any = None, *, augmented: bool = False) -> dict[str, Any]:
+    def linear_model_parts(
+        self, constraints: Any = None, *, augmented: bool = False
+    ) -> dict[str, Any]:
         """The pieces a ``rempc.LinearModel(A, B, C, D, Y, W, dt)`` needs, in deviation coordinates.
 
         Parameters
@@ -371,7 +384,9 @@ class ReducedModel:
 
     def _check(self, x: np.ndarray, u: np.ndarray) -> None:
         if x[0] <= 0 or x[1] <= 0:
-            raise DomainError(f"x left the model's physical domain: speeds must be > 0, got {x[:2]}")
+            raise DomainError(
+                f"x left the model's physical domain: speeds must be > 0, got {x[:2]}"
+            )
         if u[0] < 0 or not 0 <= u[2] <= 100:
             raise DomainError("u: t_delta must be >= 0 ms and u_vgt in [0, 100] %")
 
@@ -431,7 +446,7 @@ class ReducedModel:
         ua = as_vector("u", u, 3)
         h = self.dt if dt is None else as_positive_float("dt", dt)
         self._check(xa, ua)
-        n = max(1, int(math.ceil(h / 0.01 - 1e-9)))
+        n = max(1, math.ceil(h / 0.01 - 1e-9))
         sym = _symbolic(self.genset)
         for _ in range(n):
             try:
@@ -540,9 +555,11 @@ def reduce(genset: Genset, operating_point: Any = None, dt: float = 0.1) -> Redu
     sym = _symbolic(genset)
     guess = xf[1:3] / 1e5
     try:
-        Ac, Bc, Cy, Dy, y0, f0 = sym.lin(guess, xr, uo)
+        Ac, Bc, Cy, Dy, y0, _f0 = sym.lin(guess, xr, uo)
     except RuntimeError as exc:
-        raise SolverError(f"manifold equations could not be solved at the operating point: {exc}") from exc
+        raise SolverError(
+            f"manifold equations could not be solved at the operating point: {exc}"
+        ) from exc
     Ac, Bc, Cy, Dy = (np.array(M) for M in (Ac, Bc, Cy, Dy))
     y0 = np.array(y0).ravel()
     if not (np.all(np.isfinite(Ac)) and np.all(np.isfinite(Bc))):

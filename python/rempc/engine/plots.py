@@ -76,7 +76,8 @@ def steady_state_maps(
     plt = _pyplot()
     fig, axs = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
     for ax, data, title in zip(
-        axs, (bsfc, lam, nt), ("BSFC (g/kWh)", "air-fuel ratio lambda", "turbo speed (krpm)")
+        axs, (bsfc, lam, nt), ("BSFC (g/kWh)", "air-fuel ratio lambda", "turbo speed (krpm)"),
+        strict=True,
     ):
         cs = ax.contourf(N, P, data, levels=14, cmap="viridis")
         fig.colorbar(cs, ax=ax)
@@ -126,7 +127,7 @@ def step_response_data(
     step = np.asarray(du, dtype=float)
     if step.shape != (3,):
         raise InvalidArgumentError(f"du must have shape (3,), got {step.shape}")
-    K = int(round(t_end / rm.dt))
+    K = round(t_end / rm.dt)
     u = rm.u_op + step
     xf = rm.x_full_op.copy()
     xr = rm.x_op.copy()
@@ -171,7 +172,8 @@ def step_response(
         ax.set_xlabel("time (s)")
         ax.set_ylabel(labels[k])
     axs[0].legend()
-    fig.suptitle(f"input step du = {[float(v) for v in np.asarray(du, float)]} (ms, Nm, %) at the operating point")
+    du_list = [float(v) for v in np.asarray(du, float)]
+    fig.suptitle(f"input step du = {du_list} (ms, Nm, %) at the operating point")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return d
