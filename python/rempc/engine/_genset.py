@@ -660,7 +660,7 @@ class Genset:
         )
         obj = y[self._idx("mdot_f")] * 1e3
         nlp = {"x": z, "p": P, "f": obj, "g": g}
-        opts = {
+        opts: dict[str, bool | int | float | str] = {
             "ipopt.print_level": 0,
             "print_time": False,
             "ipopt.sb": "yes",
