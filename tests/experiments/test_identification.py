@@ -8,8 +8,12 @@ import numpy as np
 import pytest
 
 import rempc
-from rempc.experiments.identification import (coverage_miss, identify_disturbance_set,
-                                              percentile_box, run_campaign)
+from rempc.experiments.identification import (
+    coverage_miss,
+    identify_disturbance_set,
+    percentile_box,
+    run_campaign,
+)
 
 TRUE_HALF = np.array([2.0, 300.0, 0.01])
 

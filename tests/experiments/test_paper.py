@@ -30,7 +30,7 @@ def runs(tmp_path_factory):
 
 
 def test_writes_figures_results_and_report(runs):
-    out, res, _, _ = runs
+    out, _, _, _ = runs
     for name in ("fig1.png", "fig2.png", "fig3.png", "fig4.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
@@ -40,11 +40,13 @@ def test_writes_figures_results_and_report(runs):
     assert len(results["w_bounds"]["lo"]) == len(results["w_bounds"]["hi"]) == 3
     assert 0.0 <= results["w_coverage"]["miss_fraction"] <= 1.0
     assert results["seed"] == 3 and results["quick"] is True
-    names = [k for k in CONTROLLER_KINDS if k != "CT-EMPC"] + [f"CT-EMPC N={n}" for n in (10, 13, 16)]
+    names = [k for k in CONTROLLER_KINDS if k != "CT-EMPC"]
+    names += [f"CT-EMPC N={n}" for n in (10, 13, 16)]
     for name in names:
         assert name in results["violations"] and name in results["solve_time_ms"]
     report = (out / "REPORT.md").read_text()
-    assert "28 %" in report and "CT-EMPC-D" in report and "| claim | paper | ours | verdict |" in report
+    assert "28 %" in report and "CT-EMPC-D" in report
+    assert "| claim | paper | ours | verdict |" in report
 
 
 def test_qualitative_claims_hold(runs):

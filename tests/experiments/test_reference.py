@@ -13,7 +13,7 @@ from rempc.experiments.reference import random_power_reference, step_reference
 @given(seed=st.integers(0, 2**32 - 1), duration=st.floats(5.0, 300.0))
 def test_bounds_steps_and_holding(seed, duration):
     p = random_power_reference(duration, seed=seed)
-    assert p.shape == (int(round(duration / 0.1)),)
+    assert p.shape == (round(duration / 0.1),)
     assert np.all(p >= 20.0) and np.all(p <= 57.0)
     d = np.diff(p)
     assert np.all(np.abs(d) <= 20.0 + 1e-12)

@@ -7,8 +7,11 @@
 """
 
 from rempc.experiments.closed_loop import ClosedLoopResult, simulate_closed_loop
-from rempc.experiments.identification import (IdentificationResult, identify_disturbance_set,
-                                              run_campaign)
+from rempc.experiments.identification import (
+    IdentificationResult,
+    identify_disturbance_set,
+    run_campaign,
+)
 from rempc.experiments.reference import random_power_reference, step_reference
 
 __all__ = ["ClosedLoopResult", "simulate_closed_loop", "IdentificationResult",

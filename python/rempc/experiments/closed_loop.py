@@ -129,7 +129,7 @@ class ClosedLoopResult:
         """When the controller first lost feasibility: the first step whose optimisation was
         not solved (a controller without the candidate fallback stops there), or the step at
         which the plant left its domain; None if neither happened."""
-        for k, (s, f) in enumerate(zip(self.status, self.fallback)):
+        for k, (s, f) in enumerate(zip(self.status, self.fallback, strict=True)):
             if s != "solved" and f not in ("none", "soft"):
                 return float(self.t[k])
         if self.failed_at is not None:
@@ -140,8 +140,8 @@ class ClosedLoopResult:
         """Mean absolute power error over the last ``5 − settle_s`` s before each request change
         (and before the end), i.e. after the transient of each 5 s level has settled: the
         paper's "final tracking error" (Fig. 2)."""
-        k_settle = int(round(settle_s / self.dt))
-        changes = list(np.flatnonzero(np.diff(self.p_ref) != 0.0) + 1) + [len(self.p_ref)]
+        k_settle = round(settle_s / self.dt)
+        changes = [*(np.flatnonzero(np.diff(self.p_ref) != 0.0) + 1), len(self.p_ref)]
         errs = []
         start = 0
         for end in changes:
@@ -157,7 +157,7 @@ class ClosedLoopResult:
         st = np.asarray(self.solve_time_s) * 1e3
         return {
             "name": self.name,
-            "steps": int(len(self.t)),
+            "steps": len(self.t),
             "cumulative_cost": self.cumulative_cost,
             "violations": {"count": self.n_violations, "worst": worst, "worst_constraint": name,
                            "first_time_s": self.first_violation_time_s},

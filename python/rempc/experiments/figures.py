@@ -56,7 +56,7 @@ def fig2(path: str | Path, logs: Sequence[dict[str, Any]], horizons: Sequence[in
     """CT-EMPC after a 20 → 57 kW step for each horizon, and the final tracking error."""
     plt = _plt()
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 3.6), gridspec_kw={"width_ratios": [2, 1]})
-    for log, n in zip(logs, horizons):
+    for log, n in zip(logs, horizons, strict=True):
         ax.plot(log["t"], log["power_kw"], label=f"N={n}")
     ax.plot(logs[0]["t"], logs[0]["p_ref"], "k--", label="Ref")
     ax.set_xlabel("Time (s)")

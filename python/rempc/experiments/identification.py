@@ -124,9 +124,9 @@ class IdentificationResult:
         return self.rounds[-1].coverage_miss_next if self.rounds else float("nan")
 
 
-def run_campaign(task: Callable[..., np.ndarray], args: Sequence[tuple[Any, ...]], *,
+def run_campaign(task: Callable[..., Any], args: Sequence[tuple[Any, ...]], *,
                  executor: Executor | None = None, workers: int | None = None,
-                 scheduler: str | None = None) -> list[np.ndarray]:
+                 scheduler: str | None = None) -> list[Any]:
     """Map ``task(*a)`` over ``args`` on an executor, a Dask cluster, or serially.
 
     Parameters
@@ -159,11 +159,11 @@ def run_campaign(task: Callable[..., np.ndarray], args: Sequence[tuple[Any, ...]
             futures = [client.submit(task, *a, pure=False) for a in args]
             return list(client.gather(futures))
     if executor is not None:
-        return list(executor.map(task, *zip(*args))) if args else []
+        return list(executor.map(task, *zip(*args, strict=True))) if args else []
     if workers is None or workers <= 1 or len(args) <= 1:
         return [task(*a) for a in args]
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(task, *zip(*args)))
+        return list(pool.map(task, *zip(*args, strict=True)))
 
 
 def identify_disturbance_set(

@@ -252,8 +252,9 @@ def run_one(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, refe
     from rempc.experiments.closed_loop import simulate_closed_loop
     from rempc.experiments.reference import random_power_reference, step_reference
 
-    s = PaperSettings(**{k: tuple(v) if isinstance(v, list) else v
-                         for k, v in settings_dict.items()})
+    fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
+                              for k, v in settings_dict.items()}
+    s = PaperSettings(**fields)
     setup = genset_setup(s.op_kw, s.psi)
     ctrl = make_controller(kind, setup, w_lo, w_hi, settings=s, N=N)
     if reference == "step":
@@ -385,7 +386,7 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     logs = campaign(tasks)
     tick("closed loops run")
     runs: dict[str, dict[str, Any]] = {}
-    for task, log in zip(tasks, logs):
+    for log in logs:
         runs[log["summary"]["name"]] = log
 
     cost = {k: runs[k]["summary"]["cumulative_cost"] for k in runs}

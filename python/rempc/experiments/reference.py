@@ -80,20 +80,23 @@ def random_power_reference(
     hold_s = _check_positive("hold_s", hold_s)
     max_step_kw = _check_positive("max_step_kw", max_step_kw)
     if not (math.isfinite(lo_kw) and math.isfinite(hi_kw) and lo_kw <= hi_kw):
-        raise InvalidArgumentError(f"lo_kw, hi_kw: expected finite lo_kw <= hi_kw, got {lo_kw}, {hi_kw}")
+        raise InvalidArgumentError(
+            f"lo_kw, hi_kw: expected finite lo_kw <= hi_kw, got {lo_kw}, {hi_kw}")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    n = int(round(duration_s / dt))
-    hold = max(1, int(round(hold_s / dt)))
+    n = round(duration_s / dt)
+    hold = max(1, round(hold_s / dt))
     if start_kw is None:
         level = float(rng.uniform(lo_kw, hi_kw))
     else:
         level = float(start_kw)
         if not lo_kw <= level <= hi_kw:
-            raise InvalidArgumentError(f"start_kw: expected a value in [{lo_kw}, {hi_kw}], got {level}")
+            raise InvalidArgumentError(
+                f"start_kw: expected a value in [{lo_kw}, {hi_kw}], got {level}")
     out = np.empty(n)
     for k0 in range(0, n, hold):
         if k0 > 0:
-            level = float(rng.uniform(max(lo_kw, level - max_step_kw), min(hi_kw, level + max_step_kw)))
+            level = float(rng.uniform(max(lo_kw, level - max_step_kw),
+                                      min(hi_kw, level + max_step_kw)))
         out[k0:k0 + hold] = level
     return out
 
@@ -126,8 +129,8 @@ def step_reference(duration_s: float, *, dt: float = 0.1, before_kw: float = 20.
     """
     duration_s = _check_positive("duration_s", duration_s)
     dt = _check_positive("dt", dt)
-    n = int(round(duration_s / dt))
-    k = int(round(at_s / dt))
+    n = round(duration_s / dt)
+    k = round(at_s / dt)
     out = np.full(n, float(before_kw))
     out[k:] = float(after_kw)
     return out

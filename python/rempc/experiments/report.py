@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from itertools import pairwise
 from typing import Any
 
 __all__ = ["render", "claims"]
@@ -52,7 +53,7 @@ def claims(r: dict[str, Any]) -> list[dict[str, str]]:
     errs = r.get("ct_empc_steady_error_kw") or {}
     keys = sorted(errs, key=int)
     e = [errs[k] for k in keys if errs[k] is not None]
-    shrinking = len(e) >= 2 and all(a >= b - 1e-9 for a, b in zip(e, e[1:]))
+    shrinking = len(e) >= 2 and all(a >= b - 1e-9 for a, b in pairwise(e))
     out.append({
         "claim": "CT-EMPC has a steady-state error unless N ≥ 16",
         "paper": "large error at N = 10, 13; small at 16",
@@ -64,7 +65,8 @@ def claims(r: dict[str, Any]) -> list[dict[str, str]]:
         "claim": "CT-EMPC-D becomes infeasible after request changes at N = 10",
         "paper": "infeasible",
         "ours": (f"infeasible at {r.get('ct_empc_d_infeasible_steps')} steps, first at "
-                 f"{_fmt(r.get('ct_empc_d_first_infeasible_time_s'))} s" if d else "always feasible"),
+                 f"{_fmt(r.get('ct_empc_d_first_infeasible_time_s'))} s"
+                 if d else "always feasible"),
         "verdict": "agree" if d else "disagree",
     })
     return out
@@ -74,7 +76,8 @@ def render(r: dict[str, Any]) -> str:
     """Render ``REPORT.md`` from ``results.json`` contents."""
     lines = ["# rempc reproduction of Broomhead et al. (CDC 2014), §V", ""]
     mode = "quick (shortened runs)" if r.get("quick") else "full"
-    lines += [f"Mode: **{mode}**, seed {r.get('seed')}, elapsed {_fmt(r.get('elapsed_s'), '.0f')} s.",
+    elapsed = _fmt(r.get("elapsed_s"), ".0f")
+    lines += [f"Mode: **{mode}**, seed {r.get('seed')}, elapsed {elapsed} s.",
               "", "## The paper's claims beside ours", "",
               "| claim | paper | ours | verdict |", "|---|---|---|---|"]
     for c in claims(r):
