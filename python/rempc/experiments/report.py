@@ -33,32 +33,49 @@ def claims(r: dict[str, Any]) -> list[dict[str, str]]:
     """
     out = []
     ratio = r.get("cost_ratio_ct_tempc_vs_ct_tmpc")
+    if ratio is None or ratio >= 1.0:
+        verdict = "disagree"
+    elif ratio < 0.55:
+        verdict = "same direction, a much larger margin than the paper's"
+    elif ratio <= 0.9:
+        verdict = "agree"
+    else:
+        verdict = "same direction, a smaller margin than the paper's"
     out.append({
         "claim": "CT-TEMPC's cumulative economic cost is 28 % below CT-TMPC's",
         "paper": "ratio 0.72",
         "ours": f"ratio {_fmt(ratio)}",
-        "verdict": ("agree" if ratio is not None and ratio < 0.9 else
-                    "same direction, smaller margin" if ratio is not None and ratio < 1.0 else
-                    "disagree"),
+        "verdict": verdict,
     })
     tf = r.get("tempc_failure_time_s")
     tv = r.get("tempc_first_violation_time_s")
+    first = min((t for t in (tf, tv) if t is not None), default=None)
+    if first is None:
+        verdict = "disagree: TEMPC survived this run"
+    elif abs(first - 3.0) <= 2.0:
+        verdict = "agree"
+    else:
+        verdict = f"agree that it fails, but at {_fmt(first)} s, not ≈ 3 s (another reference)"
     out.append({
         "claim": "TEMPC (no tightening) violates the engine-speed bound and fails ≈ 3 s in",
         "paper": "fails at ≈ 3 s",
         "ours": f"first violation {_fmt(tv)} s, loss of feasibility {_fmt(tf)} s",
-        "verdict": ("agree (timing depends on the reference)" if (tf is not None or tv is not None)
-                    else "disagree: TEMPC survived this run"),
+        "verdict": verdict,
     })
     errs = r.get("ct_empc_steady_error_kw") or {}
-    keys = sorted(errs, key=int)
-    e = [errs[k] for k in keys if errs[k] is not None]
-    shrinking = len(e) >= 2 and all(a >= b - 1e-9 for a, b in pairwise(e))
+    keys = sorted((k for k in errs if errs[k] is not None), key=int)
+    e = [errs[k] for k in keys]
+    if len(e) >= 2 and e[-1] < 0.5 * min(e[:-1]):
+        verdict = f"agree: only N = {keys[-1]} tracks"
+    elif len(e) >= 2 and all(a >= b - 1e-9 for a, b in pairwise(e)):
+        verdict = "partly: the error shrinks with N but no horizon stands out"
+    else:
+        verdict = "disagree (not decreasing in N)"
     out.append({
         "claim": "CT-EMPC has a steady-state error unless N ≥ 16",
         "paper": "large error at N = 10, 13; small at 16",
         "ours": ", ".join(f"N={k}: {_fmt(errs[k])} kW" for k in keys),
-        "verdict": "agree (error shrinks with N)" if shrinking else "disagree (not monotone in N)",
+        "verdict": verdict,
     })
     d = r.get("ct_empc_d_infeasible_n10")
     out.append({
