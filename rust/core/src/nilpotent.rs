@@ -307,7 +307,9 @@ pub fn default_weights(y: &Polytope) -> Result<DVector<f64>> {
     }))
 }
 
-fn check_output_maps(
+/// Validate the output maps `C` (l × n), `D` (l × nu) against `Y` (dimension l) and the
+/// disturbance set `W` (dimension n): shapes and finiteness.
+pub(crate) fn check_output_maps(
     n: usize,
     nu: usize,
     c: &DMatrix<f64>,

@@ -23,9 +23,9 @@
 //! certificate.
 
 use crate::lp::Phase1;
-use crate::nilpotent::NilpotentFeedback;
+use crate::nilpotent::{check_output_maps, NilpotentFeedback};
 use crate::sets::{Polytope, SetRef, SupportFunction};
-use crate::{lp, Error, Result};
+use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
 /// Offsets of the tightened sets `Y_0 … Y_N` and `Y^s` (normals those of `Y`).
@@ -106,29 +106,7 @@ pub fn tighten(
     let ly = y.dim();
     let nx = feedback.n_states();
     let nu = feedback.n_inputs();
-    if c.shape() != (ly, nx) {
-        return Err(Error::dim(
-            "C",
-            format!("({ly}, {nx})"),
-            format!("{:?}", c.shape()),
-        ));
-    }
-    if d.shape() != (ly, nu) {
-        return Err(Error::dim(
-            "D",
-            format!("({ly}, {nu})"),
-            format!("{:?}", d.shape()),
-        ));
-    }
-    if w.dim() != nx {
-        return Err(Error::dim(
-            "W",
-            format!("dimension {nx} (states)"),
-            format!("dimension {}", w.dim()),
-        ));
-    }
-    lp::check_finite_mat("C", c)?;
-    lp::check_finite_mat("D", d)?;
+    check_output_maps(nx, nu, c, d, y, &w)?;
     if !eps.is_finite() || eps < 0.0 {
         return Err(Error::invalid(
             "eps",

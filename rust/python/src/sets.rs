@@ -268,6 +268,26 @@ fn python_helper<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>
     py.import("rempc.sets")?.getattr(name)
 }
 
+/// `rempc.sets._plot(obj, ax, dims, **kwargs)`: the one matplotlib front end of both set types.
+fn plot_via_python(
+    obj: &Bound<'_, PyAny>,
+    ax: Option<&Bound<'_, PyAny>>,
+    dims: (i64, i64),
+    kwargs: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Py<PyAny>> {
+    let py = obj.py();
+    let kw = kwargs.cloned().unwrap_or_else(|| PyDict::new(py));
+    let args = PyTuple::new(
+        py,
+        [
+            obj.clone(),
+            ax.map_or_else(|| py.None().into_bound(py), |a| a.clone()),
+            dims.into_pyobject(py)?.into_any(),
+        ],
+    )?;
+    Ok(python_helper(py, "_plot")?.call(args, Some(&kw))?.unbind())
+}
+
 // ----------------------------------------------------------------------------------- Polytope
 
 /// The H-polytope ``{x : H x <= h}``, an immutable value.
@@ -905,17 +925,7 @@ impl PyPolytope {
         dims: (i64, i64),
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Py<PyAny>> {
-        let py = slf.py();
-        let kw = kwargs.cloned().unwrap_or_else(|| PyDict::new(py));
-        let args = PyTuple::new(
-            py,
-            [
-                slf.as_any().clone(),
-                ax.map_or_else(|| py.None().into_bound(py), |a| a.clone()),
-                dims.into_pyobject(py)?.into_any(),
-            ],
-        )?;
-        Ok(python_helper(py, "_plot")?.call(args, Some(&kw))?.unbind())
+        plot_via_python(slf.as_any(), ax, dims, kwargs)
     }
 
     fn __reduce__<'py>(
@@ -1158,17 +1168,7 @@ impl PyZonotope {
         dims: (i64, i64),
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Py<PyAny>> {
-        let py = slf.py();
-        let kw = kwargs.cloned().unwrap_or_else(|| PyDict::new(py));
-        let args = PyTuple::new(
-            py,
-            [
-                slf.as_any().clone(),
-                ax.map_or_else(|| py.None().into_bound(py), |a| a.clone()),
-                dims.into_pyobject(py)?.into_any(),
-            ],
-        )?;
-        Ok(python_helper(py, "_plot")?.call(args, Some(&kw))?.unbind())
+        plot_via_python(slf.as_any(), ax, dims, kwargs)
     }
 
     fn __reduce__<'py>(
