@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from rempc.errors import InvalidArgumentError
+from rempc.errors import InfeasibleError, InvalidArgumentError
 
 __all__ = [
     "TuningResult",
@@ -73,11 +73,19 @@ def closed_loop_cost(ctrl: Any, reference: Any, x0: Any = None) -> tuple[float, 
     info : dict
         ``x`` (K+1, n), ``u`` (K, m), ``stage_cost`` (K,), ``fallbacks`` (count of steps
         not on the solver's plan).
+
+    Raises
+    ------
+    InfeasibleError
+        If ``x0`` is defaulted and the target of ``reference[0]`` is not admissible.
     """
     model, cost = ctrl.model, ctrl.cost
     ref = np.asarray(reference, float).reshape(len(reference), -1)
     if x0 is None:
-        _, xs, _ = ctrl.target_model(ref[0])
+        status, xs, _ = ctrl.target_model(ref[0])
+        if status != "solved":
+            raise InfeasibleError(f"x0: no admissible steady target for reference[0] = "
+                                  f"{ref[0]} (status {status!r}); pass x0 explicitly")
         x = xs + model.x_offset
     else:
         x = np.asarray(x0, float)

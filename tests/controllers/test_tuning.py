@@ -50,3 +50,20 @@ def test_saved_result_creates_its_folder_and_round_trips(tmp_path):
     path = tmp_path / "not" / "there" / "weights.json"
     res.save(path)
     assert TuningResult.load(path) == res
+
+
+def test_closed_loop_cost_needs_an_admissible_start():
+    """Without x0 the loop starts at the target of the first reference; an empty Z_s is an
+    InfeasibleError naming x0, not a loop started from NaN."""
+    import pytest
+
+    import rempc
+    from rempc.tuning import closed_loop_cost
+
+    # an integrator is steady only with u = 0, which the input bounds exclude
+    Y = rempc.Polytope.box([-1.0, 0.5], [1.0, 1.0])
+    model = rempc.LinearModel([[1.0]], [[1.0]], [[1.0], [0.0]], [[0.0], [1.0]], Y, dt=1.0)
+    cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0], 0.0, param=0)], 1)
+    ctrl = CtTmpc(model, cost, N=4, Q=[[1.0]], R=[[1.0]])
+    with pytest.raises(rempc.InfeasibleError, match="x0"):
+        closed_loop_cost(ctrl, [0.5, 0.5])
