@@ -90,6 +90,25 @@ def _as_polytope(Y: Any, l: int) -> Any:
     return Y
 
 
+def _lift_disturbance(W: Any, extra: int) -> Any:
+    """``W × {0}``: a disturbance set extended by ``extra`` zero coordinates (the previous-input
+    block of a slew-augmented state, on which no disturbance acts)."""
+    from rempc import Polytope, Zonotope
+
+    if W is None or extra == 0:
+        return W
+    if isinstance(W, Zonotope):
+        G = np.asarray(W.generators, dtype=float).reshape(W.dim, -1)
+        return Zonotope(np.concatenate([np.asarray(W.center), np.zeros(extra)]),
+                        np.vstack([G, np.zeros((extra, G.shape[1]))]))
+    HW, hW = np.asarray(W.H), np.asarray(W.h)
+    n = HW.shape[1]
+    HWa = np.block([[HW, np.zeros((HW.shape[0], extra))],
+                    [np.zeros((extra, n)), np.eye(extra)],
+                    [np.zeros((extra, n)), -np.eye(extra)]])
+    return Polytope(HWa, np.concatenate([hW, np.zeros(2 * extra)]))
+
+
 def _as_disturbance(W: Any, n: int) -> Any:
     """A Zonotope or Polytope of dimension n, or None for the nominal model."""
     from rempc import Polytope, Zonotope
@@ -289,6 +308,32 @@ class LinearModel:
         out._n_physical = n_phys
         return out
 
+    def with_disturbance(self, W: Any) -> LinearModel:
+        """A copy with the disturbance set ``W`` on the state.
+
+        Parameters
+        ----------
+        W : rempc.Zonotope, rempc.Polytope or None
+            A set of dimension ``n``, or, for a slew-augmented model, of dimension
+            ``n_physical``: it is then extended by zeros on the previous-input block.
+
+        Returns
+        -------
+        LinearModel
+
+        Examples
+        --------
+        >>> import rempc
+        >>> Y = rempc.Polytope.box([-1.0, -1.0], [1.0, 1.0])
+        >>> m = rempc.LinearModel([[0.9]], [[0.5]], [[1.0], [0.0]], [[0.0], [1.0]], Y)
+        >>> aug = m.augment_slew([0], [0.2])
+        >>> aug.with_disturbance(rempc.Zonotope.box([-0.1], [0.1])).W.dim
+        2
+        """
+        if W is not None and getattr(W, "dim", None) == self._n_physical != self.n:
+            W = _lift_disturbance(W, self.n - self._n_physical)
+        return self.replace(W=W)
+
     @classmethod
     def from_statespace(cls, sys: Any, Y: Any, W: Any = None, **kwargs: Any) -> LinearModel:
         """Build from a discrete python-control ``StateSpace``.
@@ -346,7 +391,7 @@ class LinearModel:
         InvalidArgumentError
             Unknown input, a repeated row, a non-positive limit, or an already augmented model.
         """
-        from rempc import Polytope, Zonotope
+        from rempc import Polytope
 
         if self.n != self._n_physical:
             raise InvalidArgumentError("augment_slew: the model is already slew-augmented")
@@ -389,18 +434,8 @@ class LinearModel:
         Hs[nf:nf + k, l:] = np.eye(k)
         Hs[nf + k:, l:] = -np.eye(k)
         Y = Polytope(Hs, np.concatenate([h, hi, -lo]))
-        W = self._W
-        if isinstance(W, Zonotope):
-            G = np.asarray(W.generators, dtype=float).reshape(n, -1)
-            W = Zonotope(np.concatenate([np.asarray(W.center), np.zeros(m)]),
-                         np.vstack([G, np.zeros((m, G.shape[1]))]))
-        elif isinstance(W, Polytope):
-            HW, hW = np.asarray(W.H), np.asarray(W.h)
-            HWa = np.block([[HW, np.zeros((HW.shape[0], m))],
-                            [np.zeros((m, n)), np.eye(m)], [np.zeros((m, n)), -np.eye(m)]])
-            W = Polytope(HWa, np.concatenate([hW, np.zeros(2 * m)]))
         return self.replace(
-            A=A, B=B, C=C, D=D, Y=Y, W=W,
+            A=A, B=B, C=C, D=D, Y=Y, W=_lift_disturbance(self._W, m),
             x_names=self._x_names + tuple(f"{u}_prev" for u in self._u_names),
             y_names=self._y_names + tuple(f"d_{self._u_names[i]}" for i in idx),
             x_offset=np.concatenate([self._x_offset, self._u_offset]),

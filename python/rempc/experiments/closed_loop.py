@@ -19,16 +19,16 @@ from typing import Any
 
 import numpy as np
 
+from rempc.engine import RPM
 from rempc.errors import DomainError, InvalidArgumentError
 
 __all__ = ["ClosedLoopResult", "simulate_closed_loop", "DEFAULT_NOISE_STD", "plant_violations"]
 
-_RPM = 2.0 * math.pi / 60.0
 
 #: Standard deviation of the measurement noise on the reduced state ``[ω_e, ω_t, x_vgt]``
 #: (rad/s, rad/s, %): 0.5 rpm, 150 rpm and 0.005 % — small against the model error, as in the
 #: paper ("a small normally distributed disturbance is added to the simulated states").
-DEFAULT_NOISE_STD = np.array([0.5 * _RPM, 150.0 * _RPM, 0.005])
+DEFAULT_NOISE_STD = np.array([0.5 * RPM, 150.0 * RPM, 0.005])
 
 #: Constraint names checked on the plant, in the column order of ``ClosedLoopResult.margins``.
 CONSTRAINT_NAMES = ("omega_e_min", "omega_e_max", "omega_t_min", "omega_t_max", "t_delta_min",
@@ -282,7 +282,7 @@ def simulate_closed_loop(
         try:
             tstatus, xs, _ = controller.target_model([float(p_ref[0])])
             if tstatus == "solved":
-                speed_rpm = float(xs[0] + model.x_offset[0]) / _RPM
+                speed_rpm = float(xs[0] + model.x_offset[0]) / RPM
         except (AttributeError, TypeError):
             speed_rpm = None
         ss = genset.steady_state(float(p_ref[0]), speed_rpm=speed_rpm)

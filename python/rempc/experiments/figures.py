@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["fig1", "fig2", "fig3", "fig4"]
+from rempc.engine import RPM
 
-_RPM = 2.0 * math.pi / 60.0
+__all__ = ["fig1", "fig2", "fig3", "fig4"]
 
 
 def _plt() -> Any:
@@ -34,7 +33,7 @@ def fig1(path: str | Path, ident: Any) -> None:
     """
     plt = _plt()
     w = np.asarray(ident.samples)
-    scale = np.array([1.0 / _RPM, 1e-3 / _RPM, 1.0])
+    scale = np.array([1.0 / RPM, 1e-3 / RPM, 1.0])
     titles = ("Engine speed (rpm)", "Turbine speed (rpm × 10³)", "VGT position (%)")
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
     for j, ax in enumerate(axes):

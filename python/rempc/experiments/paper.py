@@ -22,13 +22,13 @@ from typing import Any
 
 import numpy as np
 
+from rempc.engine import RPM
 from rempc.errors import InvalidArgumentError
 
 __all__ = ["PaperSettings", "GensetSetup", "genset_setup", "make_controller", "run_one",
            "reproduce", "CONTROLLER_KINDS", "initial_state",
            "tracking_weights", "default_tracking_weights", "with_disturbance_box", "TUNING_FILE"]
 
-_RPM = 2.0 * math.pi / 60.0
 
 #: The controllers of the comparison, by the paper's names.
 CONTROLLER_KINDS = ("CT-TEMPC", "CT-TEMPC-H", "TEMPC", "CT-EMPC", "CT-EMPC-D", "CT-TMPC")
@@ -70,7 +70,7 @@ class PaperSettings:
     qv: tuple[float, float, float] = (1.0, 0.01, 1.0)
     rv: float = 1.0
     qv_h: float = 1000.0
-    w0_hi: tuple[float, float, float] = (5.0 * _RPM * 6.0, 3000.0 * _RPM, 0.05)
+    w0_hi: tuple[float, float, float] = (5.0 * RPM * 6.0, 3000.0 * RPM, 0.05)
     ident_rounds: int = 0          # 0: 2 (quick) / 5 (full)
     ident_runs: int = 0            # 0: 2 (quick) / 8 (full)
     ident_duration_s: float = 0.0  # 0: 20 s (quick) / 60 s (full)
@@ -135,10 +135,7 @@ def with_disturbance_box(model: Any, w_lo: Any, w_hi: Any) -> Any:
     """The model with the box W on its physical states (zero on the previous-input block)."""
     import rempc
 
-    n_extra = model.n - model.n_physical
-    lo = np.concatenate([np.asarray(w_lo, float), np.zeros(n_extra)])
-    hi = np.concatenate([np.asarray(w_hi, float), np.zeros(n_extra)])
-    return model.replace(W=rempc.Zonotope.box(lo, hi))
+    return model.with_disturbance(rempc.Zonotope.box(w_lo, w_hi))
 
 
 TUNING_FILE = _TUNING_FILE
@@ -224,7 +221,7 @@ def initial_state(setup: GensetSetup, w_lo: Any, w_hi: Any, p0_kw: float,
     status, xs, _ = ctrl.target_model([p0_kw])
     speed = None
     if status == "solved":
-        speed = float(xs[0] + ctrl.model.x_offset[0]) / _RPM
+        speed = float(xs[0] + ctrl.model.x_offset[0]) / RPM
     ss = setup.genset.steady_state(p0_kw, speed_rpm=speed)
     return np.asarray(ss.x, float), np.asarray(ss.u, float)
 
@@ -266,7 +263,7 @@ def run_one(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, refe
                                u_prev0=u0, seed=seed + 7,
                                name=kind if N is None else f"{kind} N={N}")
     return {"summary": res.summary(), "t": res.t, "p_ref": res.p_ref, "power_kw": res.power_kw,
-            "omega_e_rpm": res.x[:len(res.t), 0] / _RPM, "lam": res.lam, "w": res.w,
+            "omega_e_rpm": res.x[:len(res.t), 0] / RPM, "lam": res.lam, "w": res.w,
             "status": res.status, "fallback": res.fallback, "solve_time_s": res.solve_time_s,
             "stage_cost": res.stage_cost}
 
@@ -404,8 +401,8 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
         "ct_empc_d_first_infeasible_time_s": (float(d_log["t"][d_infeasible[0]])
                                               if d_infeasible else None),
         "w_bounds": {"lo": w_lo, "hi": w_hi, "units": ["rad/s", "rad/s", "%"],
-                     "lo_rpm_rpm_pct": w_lo / np.array([_RPM, _RPM, 1.0]),
-                     "hi_rpm_rpm_pct": w_hi / np.array([_RPM, _RPM, 1.0])},
+                     "lo_rpm_rpm_pct": w_lo / np.array([RPM, RPM, 1.0]),
+                     "hi_rpm_rpm_pct": w_hi / np.array([RPM, RPM, 1.0])},
         "w_coverage": {"miss_fraction": ident.coverage_miss,
                        "rounds": [{"index": r.index, "miss_with_own_W": r.coverage_miss,
                                    "miss_with_next_W": r.coverage_miss_next,
