@@ -12,6 +12,7 @@
 //! * [`nilpotent`]: nilpotent disturbance-feedback gains (deadbeat, LP-optimal).
 //! * [`cost`]: economic costs as weighted sums of squared quadratic residuals.
 //! * [`mpc`]: the horizon QP/SQP, built once and solved each step (clarabel).
+//! * [`qp`]: small dense QPs by the Goldfarb–Idnani dual active-set method, allocation-free.
 //!
 //! Nothing here knows about Python: `cargo test` and `cargo bench` need no
 //! interpreter. The `rempc-py` crate converts arrays and maps [`Error`] to
@@ -23,6 +24,7 @@ pub mod error;
 pub mod lp;
 pub mod mpc;
 pub mod nilpotent;
+pub mod qp;
 pub mod sets;
 pub mod settings;
 pub mod tighten;

@@ -1,0 +1,983 @@
+//! Dense convex QPs by the Goldfarb–Idnani dual active-set method.
+//!
+//! [`DenseQp`] solves
+//!
+//! ```text
+//!     minimise  ½ xᵀHx + fᵀx   subject to  A_eq x = b_eq,   A_in x ≤ b_in,
+//! ```
+//!
+//! with `H` symmetric positive definite, for the small dense problems of an
+//! MPC SQP loop (n ≈ 20–80 variables, a few equalities, a few hundred
+//! inequalities), thousands of times per second. The workspace is built once
+//! for given sizes and a solve allocates nothing.
+//!
+//! # Method
+//!
+//! This is the algorithm of Goldfarb and Idnani (1983), organised as in the
+//! well-known `quadprog` code. With `H = LLᵀ` (Cholesky) the method keeps
+//!
+//! * `J = L⁻ᵀQ` (n × n) and an upper-triangular `R` (q × q) such that
+//!   `JᵀN = [R; 0]`, where the columns of `N` are the normals `n_k = −a_k` of
+//!   the `q` constraints in the active set (so `J Jᵀ = H⁻¹`, the first `q`
+//!   columns of `J` span `H⁻¹N` and the last `n − q` columns span the null space
+//!   of `Nᵀ` in the `H⁻¹` metric);
+//! * an iterate `x` that minimises the objective on the active set with
+//!   multipliers `u ≥ 0` for the active inequalities (dual feasibility).
+//!
+//! It starts at the unconstrained minimiser `x = −H⁻¹f` with `J = L⁻ᵀ`, adds the
+//! equality rows one after the other (full steps, multipliers free), then
+//! repeatedly adds the **most violated** inequality `p` (largest violation over
+//! row norm, i.e. the farthest half-space): with `d = Jᵀn_p`, the primal step
+//! direction is `z = J₂d₂` (the part of `H⁻¹n_p` that keeps the active rows
+//! fixed) and the dual direction is `r = R⁻¹d₁`. The full step `t₂ = −s_p/‖d₂‖²`
+//! makes `p` active; the partial step `t₁ = min_{r_k > 0} u_k/r_k` is where an
+//! active inequality's multiplier would turn negative. The smaller step is
+//! taken: a full step adds `p` (Givens rotations zero `d₂` below its first entry
+//! and append a column to `R`), a partial step drops the blocking constraint
+//! (Givens rotations restore `R`'s triangular form) and the loop continues with
+//! the same `p`. When `p` is linearly dependent on the active set (`z ≈ 0`)
+//! only the dual step exists; if no multiplier blocks it the dual is unbounded
+//! and the QP is **infeasible** ([`QpStatus::Infeasible`]). The dual objective
+//! increases strictly on every primal step, so no active set repeats.
+//!
+//! When no inactive row is violated the active set is final and the answer is
+//! **polished**: `x` and the multipliers are recomputed from the active set as
+//! the solution of the equality-constrained KKT system, using the factors `J`,
+//! `R` as the solver, followed by one step of iterative refinement with the
+//! residuals computed from the original `H`, `A` and `b`. The active rows then
+//! hold to about 1e-13 relative (rounding) even for Hessians with condition
+//! numbers around 1e10, where the incremental iterate may have drifted by
+//! 1e-9.
+//!
+//! # Tolerances
+//!
+//! All decisions are relative ([`QpTolerances`]); like the rest of the crate
+//! (see [`crate::settings`]) the scales are homogeneous, without an absolute
+//! floor, so scaling a row or the whole problem changes no decision:
+//!
+//! * inequality `i` is *violated* when `a_iᵀx − b_i > feasibility · (|b_i| + ‖a_i‖‖x‖)`
+//!   (the right side bounds the rounding error of the residual);
+//! * the new row `p` is *linearly dependent* on the active set when
+//!   `‖d₂‖ ≤ dependence · ‖J‖_F ‖a_p‖` (`‖J‖_F = ‖L⁻¹‖_F` is invariant under the
+//!   rotations and bounds the rounding error of `d₂`);
+//! * a dependent row whose violation is at most `degenerate · (|b_p| + ‖a_p‖‖x‖)`
+//!   (a degenerate vertex, more active rows than the dimension allows, seen
+//!   through rounding) is treated as satisfied instead of as a Farkas
+//!   certificate; such a row is reconsidered after the next primal step. A
+//!   dependent consistent equality row (redundant equality) is skipped the
+//!   same way and gets multiplier 0;
+//! * `H` is *not positive definite* when a Cholesky pivot falls to
+//!   `n · ε · H_jj` or below ([`QpStatus::NotConvex`]).
+//!
+//! # Complexity
+//!
+//! [`DenseQp::solve`] factors `H` (Cholesky, `n³/3` flops, and the inverse of
+//! `L`, `n³/6`); [`DenseQp::resolve`] reuses the factor. Each iteration (one
+//! constraint added or dropped) costs `O(n² + m n)` with `m` the number of
+//! inequality rows: `m n` for the residuals, `n²` for `d`, `z` and the Givens
+//! rotations. The number of iterations is typically the number of active
+//! inequalities plus a few drops.
+//!
+//! # Non-finite data
+//!
+//! NaN or infinite entries in any argument are rejected with
+//! [`Error::NonFinite`] naming the argument (nothing is solved). A breakdown
+//! inside the method on finite data (overflow, a rank-deficient active set that
+//! the dependence test did not catch) returns [`QpStatus::NumericalError`].
+
+use nalgebra::DMatrix;
+
+use crate::cost::check_finite;
+use crate::error::{Error, Result};
+
+/// Outcome of [`DenseQp::solve`] / [`DenseQp::resolve`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QpStatus {
+    /// Optimal: `x`, the multipliers and the active set satisfy the KKT conditions.
+    Solved,
+    /// The constraints have no common point (the dual is unbounded); `x` is the
+    /// last iterate and is not feasible.
+    Infeasible,
+    /// The iteration limit was reached; `x` is the last (dual feasible, primal
+    /// infeasible) iterate.
+    MaxIterations,
+    /// `H` is not (numerically) positive definite: its Cholesky factorisation
+    /// failed. Nothing was solved and the factor of a previous call is lost.
+    NotConvex,
+    /// A breakdown on finite data (overflow or a rank-deficient active set).
+    NumericalError,
+}
+
+/// The relative tolerances of [`DenseQp`] (see the module docs for where each
+/// one enters).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QpTolerances {
+    /// Inequality violation accepted as satisfied, relative to
+    /// `|b_i| + ‖a_i‖‖x‖` (default `1e-10`).
+    pub feasibility: f64,
+    /// Linear dependence of a new row on the active set: `‖d₂‖ ≤ dependence ·
+    /// ‖J‖_F ‖a_p‖` (default `1e-12`).
+    pub dependence: f64,
+    /// Violation of a linearly dependent row (or residual of a dependent
+    /// equality row) that is accepted as degenerate rather than infeasible,
+    /// relative as for `feasibility` (default `1e-8`).
+    pub degenerate: f64,
+}
+
+impl Default for QpTolerances {
+    fn default() -> Self {
+        QpTolerances {
+            feasibility: 1e-10,
+            dependence: 1e-12,
+            degenerate: 1e-8,
+        }
+    }
+}
+
+/// Workspace of the dense Goldfarb–Idnani solver for fixed sizes `n`, `n_eq`,
+/// `n_in`; every buffer is allocated in [`DenseQp::new`] and a solve allocates
+/// nothing.
+#[derive(Clone, Debug)]
+pub struct DenseQp {
+    n: usize,
+    n_eq: usize,
+    n_in: usize,
+    tol: QpTolerances,
+    /// Copy of the caller's H (for residuals and the objective).
+    h: DMatrix<f64>,
+    /// Cholesky factor (lower triangle) and scratch for L⁻¹.
+    l: DMatrix<f64>,
+    /// L⁻ᵀ, the starting J of every solve.
+    j0: DMatrix<f64>,
+    /// Frobenius norm of J (invariant under the rotations).
+    j_frob: f64,
+    factored: bool,
+    j: DMatrix<f64>,
+    r: DMatrix<f64>,
+    x: Vec<f64>,
+    /// Slacks b_in − A_in x.
+    s: Vec<f64>,
+    row_norm: Vec<f64>,
+    /// Normal of the constraint being added (−a_p).
+    np: Vec<f64>,
+    d: Vec<f64>,
+    z: Vec<f64>,
+    rv: Vec<f64>,
+    /// Multipliers and constraint ids (eq row i → i, inequality row p → n_eq + p)
+    /// of the active set, in the order of R's columns.
+    u: Vec<f64>,
+    act: Vec<usize>,
+    q: usize,
+    is_active: Vec<bool>,
+    ignored: Vec<bool>,
+    // polish scratch
+    px: Vec<f64>,
+    pu: Vec<f64>,
+    rg: Vec<f64>,
+    rh: Vec<f64>,
+    y_eq: Vec<f64>,
+    y_in: Vec<f64>,
+    active: Vec<usize>,
+    obj: f64,
+    iters: usize,
+    viol: f64,
+    status: QpStatus,
+}
+
+/// Argument checks shared by `solve` and `resolve`.
+fn check_mat(what: &str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
+    if m.nrows() != rows || (m.ncols() != cols && rows > 0) {
+        return Err(Error::dim(
+            what,
+            format!("({rows}, {cols})"),
+            format!("({}, {})", m.nrows(), m.ncols()),
+        ));
+    }
+    if m.as_slice().iter().any(|v| !v.is_finite()) {
+        // report the first offending entry in row-major order
+        let mut index = usize::MAX;
+        for c in 0..m.ncols() {
+            for i in 0..m.nrows() {
+                if !m[(i, c)].is_finite() {
+                    index = index.min(i * m.ncols() + c);
+                }
+            }
+        }
+        return Err(Error::NonFinite {
+            what: what.to_string(),
+            index,
+        });
+    }
+    Ok(())
+}
+
+fn check_vec(what: &str, v: &[f64], len: usize) -> Result<()> {
+    if v.len() != len {
+        return Err(Error::dim(
+            what,
+            format!("length {len}"),
+            format!("length {}", v.len()),
+        ));
+    }
+    check_finite(what, v)
+}
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[inline]
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// Plane rotation with `c·a + s·b = h ≥ 0`, `−s·a + c·b = 0`.
+#[inline]
+fn givens(a: f64, b: f64) -> (f64, f64, f64) {
+    let h = a.hypot(b);
+    if h == 0.0 {
+        (1.0, 0.0, 0.0)
+    } else {
+        (a / h, b / h, h)
+    }
+}
+
+/// Columns `k`, `k + 1` of the column-major `n`-row matrix `m` ← rotated:
+/// `m_k ← c m_k + s m_{k+1}`, `m_{k+1} ← −s m_k + c m_{k+1}`.
+#[inline]
+fn rotate_cols(m: &mut [f64], n: usize, k: usize, c: f64, s: f64) {
+    let (a, b) = m[k * n..(k + 2) * n].split_at_mut(n);
+    for (ai, bi) in a.iter_mut().zip(b.iter_mut()) {
+        let (x, y) = (*ai, *bi);
+        *ai = c * x + s * y;
+        *bi = c * y - s * x;
+    }
+}
+
+/// Back substitution `v ← R⁻¹v` with R the leading q × q upper triangle of the
+/// column-major n-row `r`.
+fn back_subst(r: &[f64], n: usize, q: usize, v: &mut [f64]) {
+    for k in (0..q).rev() {
+        let col = &r[k * n..k * n + k + 1];
+        v[k] /= col[k];
+        let vk = v[k];
+        axpy(-vk, &col[..k], &mut v[..k]);
+    }
+}
+
+/// Forward substitution `v ← R⁻ᵀv`.
+fn forward_subst_t(r: &[f64], n: usize, q: usize, v: &mut [f64]) {
+    for k in 0..q {
+        let col = &r[k * n..k * n + k + 1];
+        v[k] = (v[k] - dot(&col[..k], &v[..k])) / col[k];
+    }
+}
+
+/// Copy constraint `id`'s row into `out` (`a_eq` rows first, then `a_in`).
+#[inline]
+fn row_of(id: usize, n_eq: usize, a_eq: &DMatrix<f64>, a_in: &DMatrix<f64>, out: &mut [f64]) {
+    let (a, i) = if id < n_eq {
+        (a_eq, id)
+    } else {
+        (a_in, id - n_eq)
+    };
+    for (c, o) in out.iter_mut().enumerate() {
+        *o = a[(i, c)];
+    }
+}
+
+impl DenseQp {
+    /// A workspace for `n` variables, `n_eq` equality rows and `n_in`
+    /// inequality rows, with the default [`QpTolerances`].
+    pub fn new(n: usize, n_eq: usize, n_in: usize) -> Self {
+        DenseQp {
+            n,
+            n_eq,
+            n_in,
+            tol: QpTolerances::default(),
+            h: DMatrix::zeros(n, n),
+            l: DMatrix::zeros(n, n),
+            j0: DMatrix::zeros(n, n),
+            j_frob: 0.0,
+            factored: false,
+            j: DMatrix::zeros(n, n),
+            r: DMatrix::zeros(n, n),
+            x: vec![0.0; n],
+            s: vec![0.0; n_in],
+            row_norm: vec![0.0; n_in],
+            np: vec![0.0; n],
+            d: vec![0.0; n],
+            z: vec![0.0; n],
+            rv: vec![0.0; n],
+            u: vec![0.0; n],
+            act: vec![0; n],
+            q: 0,
+            is_active: vec![false; n_in],
+            ignored: vec![false; n_in],
+            px: vec![0.0; n],
+            pu: vec![0.0; n],
+            rg: vec![0.0; n],
+            rh: vec![0.0; n],
+            y_eq: vec![0.0; n_eq],
+            y_in: vec![0.0; n_in],
+            active: Vec::with_capacity(n),
+            obj: 0.0,
+            iters: 0,
+            viol: 0.0,
+            status: QpStatus::NotConvex,
+        }
+    }
+
+    /// The tolerances in use.
+    pub fn tolerances(&self) -> QpTolerances {
+        self.tol
+    }
+
+    /// Replace the tolerances.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] unless every field is finite and in `[0, 1)`.
+    pub fn set_tolerances(&mut self, tol: QpTolerances) -> Result<()> {
+        for (name, v) in [
+            ("feasibility", tol.feasibility),
+            ("dependence", tol.dependence),
+            ("degenerate", tol.degenerate),
+        ] {
+            if !v.is_finite() || !(0.0..1.0).contains(&v) {
+                return Err(Error::invalid(
+                    format!("QpTolerances.{name}"),
+                    format!("must be finite and in [0, 1), got {v}"),
+                ));
+            }
+        }
+        self.tol = tol;
+        Ok(())
+    }
+
+    /// Solve `min ½xᵀHx + fᵀx  s.t.  A_eq x = b_eq,  A_in x ≤ b_in`.
+    ///
+    /// `h` is n × n, symmetric positive definite (only its lower triangle is
+    /// read; symmetry is assumed), `a_eq` is `n_eq × n` and `a_in` is
+    /// `n_in × n` (row i is constraint i); a matrix with zero rows may have any
+    /// number of columns. At most `max_iter` iterations (one inequality added or
+    /// dropped each) are taken. The Cholesky factor of `h` is kept for
+    /// [`DenseQp::resolve`].
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] naming the argument and its expected shape;
+    /// [`Error::NonFinite`] for NaN or infinite entries. Solver outcomes are the
+    /// returned [`QpStatus`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve(
+        &mut self,
+        h: &DMatrix<f64>,
+        f: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        a_in: &DMatrix<f64>,
+        b_in: &[f64],
+        max_iter: usize,
+    ) -> Result<QpStatus> {
+        check_mat("H", h, self.n, self.n)?;
+        if h.ncols() != self.n {
+            return Err(Error::dim(
+                "H",
+                format!("({0}, {0})", self.n),
+                format!("({}, {})", h.nrows(), h.ncols()),
+            ));
+        }
+        self.check_data(f, a_eq, b_eq, a_in, b_in)?;
+        if !self.factor(h) {
+            self.reset_outputs();
+            self.status = QpStatus::NotConvex;
+            return Ok(self.status);
+        }
+        Ok(self.run(f, a_eq, b_eq, a_in, b_in, max_iter))
+    }
+
+    /// As [`DenseQp::solve`] with the `H` (and its Cholesky factor) of the last
+    /// successful factorisation; only `f`, the constraint matrices and the
+    /// right-hand sides may change. Saves the `O(n³)` factorisation.
+    ///
+    /// # Errors
+    /// As [`DenseQp::solve`], and [`Error::InvalidArgument`] when no factor is
+    /// available (no previous `solve`, or its `H` was not positive definite).
+    pub fn resolve(
+        &mut self,
+        f: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        a_in: &DMatrix<f64>,
+        b_in: &[f64],
+        max_iter: usize,
+    ) -> Result<QpStatus> {
+        if !self.factored {
+            return Err(Error::invalid(
+                "DenseQp::resolve",
+                "no factor of H: call solve (with a positive definite H) first",
+            ));
+        }
+        self.check_data(f, a_eq, b_eq, a_in, b_in)?;
+        Ok(self.run(f, a_eq, b_eq, a_in, b_in, max_iter))
+    }
+
+    /// The solution (or last iterate, see [`QpStatus`]).
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// `½xᵀHx + fᵀx` at [`DenseQp::x`].
+    pub fn objective(&self) -> f64 {
+        self.obj
+    }
+
+    /// Multipliers of the equality rows (KKT:
+    /// `Hx + f + A_eqᵀ y_eq + A_inᵀ y_in = 0`). A redundant (dependent,
+    /// consistent) equality row gets 0.
+    pub fn y_eq(&self) -> &[f64] {
+        &self.y_eq
+    }
+
+    /// Multipliers of the inequality rows, ≥ 0 and zero off the active set.
+    pub fn y_in(&self) -> &[f64] {
+        &self.y_in
+    }
+
+    /// Indices of the active inequality rows at the solution (ascending).
+    pub fn active(&self) -> &[usize] {
+        &self.active
+    }
+
+    /// Iterations of the last solve (inequalities added or dropped).
+    pub fn iterations(&self) -> usize {
+        self.iters
+    }
+
+    /// Status of the last solve.
+    pub fn status(&self) -> QpStatus {
+        self.status
+    }
+
+    /// Largest constraint violation at [`DenseQp::x`], in the units of `b`:
+    /// `max(max_i |a_eq,iᵀx − b_eq,i|, max_i (a_in,iᵀx − b_in,i)⁺)`.
+    pub fn max_violation(&self) -> f64 {
+        self.viol
+    }
+
+    fn check_data(
+        &self,
+        f: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        a_in: &DMatrix<f64>,
+        b_in: &[f64],
+    ) -> Result<()> {
+        check_vec("f", f, self.n)?;
+        check_mat("A_eq", a_eq, self.n_eq, self.n)?;
+        check_vec("b_eq", b_eq, self.n_eq)?;
+        check_mat("A_in", a_in, self.n_in, self.n)?;
+        check_vec("b_in", b_in, self.n_in)
+    }
+
+    fn reset_outputs(&mut self) {
+        self.x.fill(0.0);
+        self.y_eq.fill(0.0);
+        self.y_in.fill(0.0);
+        self.active.clear();
+        self.obj = 0.0;
+        self.iters = 0;
+        self.viol = f64::INFINITY;
+    }
+
+    /// Cholesky H = LLᵀ in place, then J₀ = L⁻ᵀ. False when H is not PD.
+    fn factor(&mut self, h: &DMatrix<f64>) -> bool {
+        let n = self.n;
+        self.factored = false;
+        self.h.copy_from(h);
+        let thresh = n as f64 * f64::EPSILON;
+        {
+            let l = self.l.as_mut_slice();
+            let hs = h.as_slice();
+            for j in 0..n {
+                l[j * n + j..(j + 1) * n].copy_from_slice(&hs[j * n + j..(j + 1) * n]);
+            }
+            // left-looking by columns
+            for j in 0..n {
+                let (left, right) = l.split_at_mut(j * n);
+                let colj = &mut right[..n];
+                for k in 0..j {
+                    let ljk = left[k * n + j];
+                    if ljk != 0.0 {
+                        axpy(-ljk, &left[k * n + j..(k + 1) * n], &mut colj[j..]);
+                    }
+                }
+                let hjj = hs[j * n + j];
+                let piv = colj[j];
+                if !(hjj > 0.0 && piv > thresh * hjj && piv.is_finite()) {
+                    return false;
+                }
+                let ljj = piv.sqrt();
+                colj[j] = ljj;
+                let inv = 1.0 / ljj;
+                for v in &mut colj[j + 1..] {
+                    *v *= inv;
+                }
+            }
+        }
+        // X = L⁻¹ (lower) into j, column by column; J₀ = Xᵀ
+        {
+            let l = self.l.as_slice();
+            let x = self.j.as_mut_slice();
+            x.fill(0.0);
+            for c in 0..n {
+                let col = &mut x[c * n..(c + 1) * n];
+                col[c] = 1.0;
+                for k in c..n {
+                    col[k] /= l[k * n + k];
+                    let xk = col[k];
+                    if xk != 0.0 {
+                        let (_, rest) = col.split_at_mut(k + 1);
+                        axpy(-xk, &l[k * n + k + 1..(k + 1) * n], rest);
+                    }
+                }
+            }
+        }
+        let mut fro = 0.0;
+        for c in 0..n {
+            for i in 0..n {
+                let v = self.j[(i, c)];
+                self.j0[(c, i)] = v;
+                fro += v * v;
+            }
+        }
+        self.j_frob = fro.sqrt();
+        if !self.j_frob.is_finite() {
+            return false;
+        }
+        self.factored = true;
+        true
+    }
+
+    /// From `np` (the normal of the row being added): `d = Jᵀnp`, `z = J₂d₂`,
+    /// `rv = R⁻¹d₁`; returns `‖d₂‖²`.
+    fn directions(&mut self) -> f64 {
+        let (n, q) = (self.n, self.q);
+        let js = self.j.as_slice();
+        for (k, dk) in self.d.iter_mut().enumerate() {
+            *dk = dot(&js[k * n..(k + 1) * n], &self.np);
+        }
+        self.z.fill(0.0);
+        let mut d2 = 0.0;
+        for k in q..n {
+            let dk = self.d[k];
+            d2 += dk * dk;
+            axpy(dk, &js[k * n..(k + 1) * n], &mut self.z);
+        }
+        self.rv[..q].copy_from_slice(&self.d[..q]);
+        back_subst(self.r.as_slice(), n, q, &mut self.rv);
+        d2
+    }
+
+    /// Append `np` (whose `d = Jᵀnp` is current) to the active set with id
+    /// and multiplier `up`. False if the new diagonal of R vanishes.
+    fn add_constraint(&mut self, id: usize, up: f64) -> bool {
+        let (n, q) = (self.n, self.q);
+        let js = self.j.as_mut_slice();
+        for k in (q + 1..n).rev() {
+            let (c, s, h) = givens(self.d[k - 1], self.d[k]);
+            if h == 0.0 {
+                continue;
+            }
+            self.d[k - 1] = h;
+            self.d[k] = 0.0;
+            rotate_cols(js, n, k - 1, c, s);
+        }
+        if self.d[q] == 0.0 || !self.d[q].is_finite() {
+            return false;
+        }
+        self.r.as_mut_slice()[q * n..q * n + q + 1].copy_from_slice(&self.d[..=q]);
+        self.u[q] = up;
+        self.act[q] = id;
+        self.q += 1;
+        true
+    }
+
+    /// Remove the active constraint at position `l` and retriangularise R.
+    fn drop_constraint(&mut self, l: usize) {
+        let n = self.n;
+        let q = self.q;
+        let rs = self.r.as_mut_slice();
+        for k in l..q - 1 {
+            self.u[k] = self.u[k + 1];
+            self.act[k] = self.act[k + 1];
+            rs.copy_within((k + 1) * n..(k + 1) * n + k + 2, k * n);
+        }
+        let q = q - 1;
+        self.q = q;
+        let js = self.j.as_mut_slice();
+        for jj in l..q {
+            let (c, s, h) = givens(rs[jj * n + jj], rs[jj * n + jj + 1]);
+            if h == 0.0 {
+                continue;
+            }
+            rs[jj * n + jj] = h;
+            rs[jj * n + jj + 1] = 0.0;
+            for k in jj + 1..q {
+                let (a, b) = (rs[k * n + jj], rs[k * n + jj + 1]);
+                rs[k * n + jj] = c * a + s * b;
+                rs[k * n + jj + 1] = c * b - s * a;
+            }
+            rotate_cols(js, n, jj, c, s);
+        }
+    }
+
+    /// The inactive, not ignored, violated row farthest from its half-space
+    /// (violation over row norm; a zero row with `b < 0` comes first).
+    fn most_violated(&self, b_in: &[f64], xn: f64) -> Option<usize> {
+        let feas = self.tol.feasibility;
+        let mut p = None;
+        let mut best = 0.0;
+        for (i, ((&s, &bi), &nrm)) in self.s.iter().zip(b_in).zip(&self.row_norm).enumerate() {
+            if self.is_active[i] || self.ignored[i] {
+                continue;
+            }
+            let v = -s;
+            if v <= feas * (bi.abs() + nrm * xn) {
+                continue;
+            }
+            let m = if nrm > 0.0 { v / nrm } else { f64::INFINITY };
+            if p.is_none() || m > best {
+                best = m;
+                p = Some(i);
+            }
+        }
+        p
+    }
+
+    /// s = b_in − A_in x.
+    fn slacks(&mut self, a_in: &DMatrix<f64>, b_in: &[f64]) {
+        self.s.copy_from_slice(b_in);
+        if self.n_in == 0 {
+            return;
+        }
+        let m = self.n_in;
+        let a = a_in.as_slice();
+        for (c, &xc) in self.x.iter().enumerate() {
+            if xc != 0.0 {
+                axpy(-xc, &a[c * m..(c + 1) * m], &mut self.s);
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &mut self,
+        f: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        a_in: &DMatrix<f64>,
+        b_in: &[f64],
+        max_iter: usize,
+    ) -> QpStatus {
+        let status = self.iterate(f, a_eq, b_eq, a_in, b_in, max_iter);
+        let status = if status == QpStatus::Solved {
+            self.polish(f, a_eq, b_eq, a_in, b_in)
+        } else {
+            status
+        };
+        self.finish(f, a_eq, b_eq, a_in, b_in);
+        let status = if status == QpStatus::Solved
+            && !(self.obj.is_finite() && self.x.iter().all(|v| v.is_finite()))
+        {
+            QpStatus::NumericalError
+        } else {
+            status
+        };
+        self.status = status;
+        status
+    }
+
+    /// The Goldfarb–Idnani iterations; leaves x, u, act, q.
+    #[allow(clippy::too_many_arguments)]
+    fn iterate(
+        &mut self,
+        f: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        a_in: &DMatrix<f64>,
+        b_in: &[f64],
+        max_iter: usize,
+    ) -> QpStatus {
+        let n = self.n;
+        let n_eq = self.n_eq;
+        let tol = self.tol;
+        self.j.copy_from(&self.j0);
+        self.q = 0;
+        self.iters = 0;
+        self.is_active.fill(false);
+        self.ignored.fill(false);
+        // unconstrained minimiser x = −J₀J₀ᵀf
+        {
+            let js = self.j0.as_slice();
+            self.x.fill(0.0);
+            for k in 0..n {
+                let c = dot(&js[k * n..(k + 1) * n], f);
+                axpy(-c, &js[k * n..(k + 1) * n], &mut self.x);
+            }
+        }
+        let xnorm = |x: &[f64]| dot(x, x).sqrt();
+
+        // equality rows: full steps, free multipliers
+        for (i, &bi) in b_eq.iter().enumerate() {
+            row_of(i, n_eq, a_eq, a_in, &mut self.np);
+            let nrm = xnorm(&self.np);
+            for v in &mut self.np {
+                *v = -*v;
+            }
+            let sp = bi + dot(&self.np, &self.x);
+            let d2 = self.directions();
+            if d2.sqrt() <= tol.dependence * self.j_frob * nrm {
+                if sp.abs() <= tol.degenerate * (bi.abs() + nrm * xnorm(&self.x)) {
+                    continue; // redundant equality row
+                }
+                return QpStatus::Infeasible;
+            }
+            let t = -sp / d2;
+            axpy(t, &self.z, &mut self.x);
+            let q = self.q;
+            axpy(-t, &self.rv[..q], &mut self.u[..q]);
+            if !self.add_constraint(i, t) {
+                return QpStatus::NumericalError;
+            }
+        }
+        let q_eq = self.q;
+
+        // row norms of A_in
+        self.row_norm.fill(0.0);
+        for c in 0..n.min(a_in.ncols()) {
+            for (rn, a) in self.row_norm.iter_mut().zip(a_in.column(c).iter()) {
+                *rn += a * a;
+            }
+        }
+        for rn in &mut self.row_norm {
+            *rn = rn.sqrt();
+        }
+
+        loop {
+            self.slacks(a_in, b_in);
+            let xn = xnorm(&self.x);
+            if !xn.is_finite() {
+                return QpStatus::NumericalError;
+            }
+            let Some(p) = self.most_violated(b_in, xn) else {
+                return QpStatus::Solved;
+            };
+            row_of(n_eq + p, n_eq, a_eq, a_in, &mut self.np);
+            for v in &mut self.np {
+                *v = -*v;
+            }
+            let nrm = self.row_norm[p];
+            let mut sp = self.s[p];
+            let mut up = 0.0;
+            let mut first = true;
+            loop {
+                if self.iters >= max_iter {
+                    return QpStatus::MaxIterations;
+                }
+                self.iters += 1;
+                let d2 = self.directions();
+                let dependent = d2.sqrt() <= tol.dependence * self.j_frob * nrm;
+                if first
+                    && dependent
+                    && -sp <= tol.degenerate * (b_in[p].abs() + nrm * xnorm(&self.x))
+                {
+                    // degenerate vertex seen through rounding: satisfied
+                    self.ignored[p] = true;
+                    self.iters -= 1;
+                    break;
+                }
+                first = false;
+                let q = self.q;
+                let mut t1 = f64::INFINITY;
+                let mut l = usize::MAX;
+                for k in q_eq..q {
+                    if self.rv[k] > 0.0 {
+                        let t = self.u[k] / self.rv[k];
+                        if t < t1 {
+                            t1 = t;
+                            l = k;
+                        }
+                    }
+                }
+                let t2 = if dependent {
+                    f64::INFINITY
+                } else {
+                    (-sp / d2).max(0.0)
+                };
+                if l == usize::MAX && dependent {
+                    return QpStatus::Infeasible;
+                }
+                if !(t1.is_finite() || t2.is_finite()) || t1.is_nan() || t2.is_nan() {
+                    return QpStatus::NumericalError;
+                }
+                if t2 <= t1 {
+                    // full step: p becomes active
+                    axpy(t2, &self.z, &mut self.x);
+                    axpy(-t2, &self.rv[..q], &mut self.u[..q]);
+                    up += t2;
+                    if !self.add_constraint(n_eq + p, up) {
+                        return QpStatus::NumericalError;
+                    }
+                    self.is_active[p] = true;
+                    self.ignored.fill(false);
+                    break;
+                }
+                // partial (or pure dual) step, then drop the blocking row
+                if !dependent {
+                    axpy(t1, &self.z, &mut self.x);
+                    self.ignored.fill(false);
+                }
+                axpy(-t1, &self.rv[..q], &mut self.u[..q]);
+                up += t1;
+                self.u[l] = 0.0;
+                let dropped = self.act[l] - n_eq;
+                self.is_active[dropped] = false;
+                self.drop_constraint(l);
+                sp = b_in[p] + dot(&self.np, &self.x);
+            }
+        }
+    }
+
+    /// Solve `H x − N u = g`, `Nᵀx = hh` (N = normals of the active set) with
+    /// the factors J, R: x → px, u → pu. Uses `d` as scratch.
+    fn kkt_solve(&mut self, g: &[f64], hh: &[f64]) {
+        let (n, q) = (self.n, self.q);
+        let js = self.j.as_slice();
+        let rs = self.r.as_slice();
+        for (k, dk) in self.d.iter_mut().enumerate() {
+            *dk = dot(&js[k * n..(k + 1) * n], g);
+        }
+        // w₁ = R⁻ᵀ hh (in pu), u = R⁻¹(w₁ − (Jᵀg)₁)
+        self.pu[..q].copy_from_slice(&hh[..q]);
+        forward_subst_t(rs, n, q, &mut self.pu);
+        self.px.fill(0.0);
+        for k in 0..n {
+            let w = if k < q { self.pu[k] } else { self.d[k] };
+            axpy(w, &js[k * n..(k + 1) * n], &mut self.px);
+        }
+        for k in 0..q {
+            self.pu[k] -= self.d[k];
+        }
+        back_subst(rs, n, q, &mut self.pu);
+    }
+
+    /// Recompute x and the multipliers from the final active set, with one
+    /// step of iterative refinement on the original data.
+    fn polish(
+        &mut self,
+        f: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        a_in: &DMatrix<f64>,
+        b_in: &[f64],
+    ) -> QpStatus {
+        let (n, n_eq, q) = (self.n, self.n_eq, self.q);
+        let b_of = |id: usize| if id < n_eq { b_eq[id] } else { b_in[id - n_eq] };
+        // KKT in the normals n_k = −a_k: Hx − Nu = −f, Nᵀx = −b
+        let mut g = std::mem::take(&mut self.rg);
+        let mut hh = std::mem::take(&mut self.rh);
+        for (gi, fi) in g.iter_mut().zip(f) {
+            *gi = -fi;
+        }
+        for (hk, &id) in hh.iter_mut().zip(&self.act[..q]) {
+            *hk = -b_of(id);
+        }
+        self.kkt_solve(&g, &hh);
+        // refinement: residuals on the original data, solve, correct
+        self.u[..q].copy_from_slice(&self.pu[..q]);
+        self.x.copy_from_slice(&self.px);
+        // rg = −f − Hx − Σ u_k a_k ;  rh_k = a_kᵀx − b_k
+        for (gi, fi) in g.iter_mut().zip(f) {
+            *gi = -fi;
+        }
+        {
+            let hs = self.h.as_slice();
+            for c in 0..n {
+                // H symmetric: use the lower triangle, column c and row c
+                let xc = self.x[c];
+                let col = &hs[c * n..(c + 1) * n];
+                // diagonal and below
+                g[c] -= col[c] * xc;
+                for i in c + 1..n {
+                    g[i] -= col[i] * xc;
+                    g[c] -= col[i] * self.x[i];
+                }
+            }
+        }
+        for (k, hk) in hh.iter_mut().enumerate().take(q) {
+            let id = self.act[k];
+            row_of(id, n_eq, a_eq, a_in, &mut self.np);
+            axpy(-self.u[k], &self.np, &mut g);
+            *hk = dot(&self.np, &self.x) - b_of(id);
+        }
+        self.kkt_solve(&g, &hh);
+        self.rg = g;
+        self.rh = hh;
+        if self.px.iter().chain(&self.pu[..q]).any(|v| !v.is_finite()) {
+            return QpStatus::NumericalError;
+        }
+        axpy(1.0, &self.px, &mut self.x);
+        for k in 0..q {
+            self.u[k] += self.pu[k];
+        }
+        QpStatus::Solved
+    }
+
+    /// Multipliers, active list, objective and violation from the state.
+    fn finish(
+        &mut self,
+        f: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        a_in: &DMatrix<f64>,
+        b_in: &[f64],
+    ) {
+        let (n, n_eq) = (self.n, self.n_eq);
+        self.y_eq.fill(0.0);
+        self.y_in.fill(0.0);
+        self.active.clear();
+        for k in 0..self.q {
+            let id = self.act[k];
+            if id < n_eq {
+                self.y_eq[id] = self.u[k];
+            } else {
+                self.y_in[id - n_eq] = self.u[k];
+                self.active.push(id - n_eq);
+            }
+        }
+        self.active.sort_unstable();
+        // objective ½xᵀHx + fᵀx from the lower triangle
+        let hs = self.h.as_slice();
+        let mut quad = 0.0;
+        for c in 0..n {
+            let col = &hs[c * n..(c + 1) * n];
+            let xc = self.x[c];
+            quad += 0.5 * col[c] * xc * xc + xc * dot(&col[c + 1..], &self.x[c + 1..]);
+        }
+        self.obj = quad + dot(f, &self.x);
+        // violation
+        self.slacks(a_in, b_in);
+        let mut viol: f64 = self.s.iter().fold(0.0, |m, &s| m.max(-s));
+        for i in 0..n_eq {
+            let mut ax = 0.0;
+            for c in 0..n {
+                ax += a_eq[(i, c)] * self.x[c];
+            }
+            viol = viol.max((ax - b_eq[i]).abs());
+        }
+        self.viol = viol;
+    }
+}
