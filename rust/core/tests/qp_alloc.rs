@@ -1,0 +1,79 @@
+//! `DenseQp::solve` and `resolve` allocate nothing once the workspace exists (a counting
+//! global allocator; only allocations made on the test's own thread while counting count).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use nalgebra::DMatrix;
+use rempc_core::qp::{DenseQp, QpStatus};
+
+struct Counting;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    COUNT.with(|c| c.set(0));
+    COUNTING.with(|c| c.set(true));
+    let r = f();
+    COUNTING.with(|c| c.set(false));
+    (r, COUNT.with(|c| c.get()))
+}
+
+#[test]
+fn solve_and_resolve_allocate_nothing() {
+    // deterministic data: a dense SPD H, rows through a known feasible point
+    let (n, n_eq, n_in) = (30, 4, 90);
+    let m = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 13) % 17) as f64 / 17.0 - 0.5);
+    let h = m.transpose() * &m + DMatrix::identity(n, n) * 0.1;
+    let f: Vec<f64> = (0..n).map(|i| 5.0 * ((i * 37 % 11) as f64 - 5.0)).collect();
+    let a_eq = DMatrix::from_fn(n_eq, n, |i, j| (((i + 1) * (j + 3)) % 7) as f64 - 3.0);
+    let a_in = DMatrix::from_fn(n_in, n, |i, j| ((i * 5 + j * 11) % 13) as f64 / 6.5 - 1.0);
+    let b_eq = vec![0.0; n_eq];
+    let b_in: Vec<f64> = (0..n_in).map(|i| (i % 3) as f64 * 0.3).collect();
+    let mut qp = DenseQp::new(n, n_eq, n_in);
+    // the counter sees allocations
+    let (v, count) = allocations(|| vec![1.0f64; 8]);
+    assert_eq!((v.len(), count), (8, 1));
+    let (st, count) = allocations(|| qp.solve(&h, &f, &a_eq, &b_eq, &a_in, &b_in, 500));
+    assert_eq!(st.unwrap(), QpStatus::Solved);
+    assert!(qp.active().len() > 3, "{:?}", qp.active());
+    assert!(qp.iterations() > 3);
+    assert_eq!(count, 0, "solve allocated");
+    let (st, count) = allocations(|| qp.resolve(&f, &a_eq, &b_eq, &a_in, &b_in, 500));
+    assert_eq!(st.unwrap(), QpStatus::Solved);
+    assert_eq!(count, 0, "resolve allocated");
+    // infeasible and non-convex outcomes allocate nothing either
+    let mut bad = b_in.clone();
+    bad[0] = -1e3;
+    bad[1] = -1e3;
+    let (_, count) = allocations(|| qp.resolve(&f, &a_eq, &b_eq, &a_in, &bad, 500));
+    assert_eq!(count, 0);
+    let neg = -&h;
+    let (st, count) = allocations(|| qp.solve(&neg, &f, &a_eq, &b_eq, &a_in, &b_in, 500));
+    assert_eq!(st.unwrap(), QpStatus::NotConvex);
+    assert_eq!(count, 0);
+}
