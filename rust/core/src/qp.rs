@@ -222,9 +222,27 @@ fn check_vec(what: &str, v: &[f64], len: usize) -> Result<()> {
     check_finite(what, v)
 }
 
+/// Dot product with four partial sums (independent chains the compiler can
+/// vectorise; a single running sum is latency-bound).
 #[inline]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut acc = [0.0f64; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
 #[inline]
@@ -234,10 +252,40 @@ fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// `y += alpha · A x` for the column-major `rows`-row `a` with `x.len()` columns,
+/// four columns per sweep (a quarter of the loads and stores of `y`).
+fn gemv_acc(alpha: f64, a: &[f64], rows: usize, x: &[f64], y: &mut [f64]) {
+    if rows == 0 {
+        return;
+    }
+    let y = &mut y[..rows];
+    let mut cols = a.chunks_exact(4 * rows);
+    let mut xs = x.chunks_exact(4);
+    for (blk, x4) in (&mut cols).zip(&mut xs) {
+        let (c0, rest) = blk.split_at(rows);
+        let (c1, rest) = rest.split_at(rows);
+        let (c2, c3) = rest.split_at(rows);
+        let (x0, x1, x2, x3) = (alpha * x4[0], alpha * x4[1], alpha * x4[2], alpha * x4[3]);
+        for ((((yi, a0), a1), a2), a3) in y.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
+            *yi += (a0 * x0 + a1 * x1) + (a2 * x2 + a3 * x3);
+        }
+    }
+    for (col, &xc) in cols.remainder().chunks_exact(rows).zip(xs.remainder()) {
+        axpy(alpha * xc, col, y);
+    }
+}
+
 /// Plane rotation with `c·a + s·b = h ≥ 0`, `−s·a + c·b = 0`.
 #[inline]
 fn givens(a: f64, b: f64) -> (f64, f64, f64) {
-    let h = a.hypot(b);
+    // √(a² + b²) directly (libm's hypot is slow); hypot only when the squares
+    // could over- or underflow
+    let ss = a * a + b * b;
+    let h = if ss > 1e-290 && ss < 1e290 {
+        ss.sqrt()
+    } else {
+        a.hypot(b)
+    };
     if h == 0.0 {
         (1.0, 0.0, 0.0)
     } else {
@@ -570,12 +618,8 @@ impl DenseQp {
             *dk = dot(&js[k * n..(k + 1) * n], &self.np);
         }
         self.z.fill(0.0);
-        let mut d2 = 0.0;
-        for k in q..n {
-            let dk = self.d[k];
-            d2 += dk * dk;
-            axpy(dk, &js[k * n..(k + 1) * n], &mut self.z);
-        }
+        gemv_acc(1.0, &js[q * n..], n, &self.d[q..], &mut self.z);
+        let d2 = dot(&self.d[q..], &self.d[q..]);
         self.rv[..q].copy_from_slice(&self.d[..q]);
         back_subst(self.r.as_slice(), n, q, &mut self.rv);
         d2
@@ -664,12 +708,13 @@ impl DenseQp {
             return;
         }
         let m = self.n_in;
-        let a = a_in.as_slice();
-        for (c, &xc) in self.x.iter().enumerate() {
-            if xc != 0.0 {
-                axpy(-xc, &a[c * m..(c + 1) * m], &mut self.s);
-            }
-        }
+        gemv_acc(
+            -1.0,
+            &a_in.as_slice()[..m * self.n],
+            m,
+            &self.x,
+            &mut self.s,
+        );
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -757,9 +802,12 @@ impl DenseQp {
 
         // row norms of A_in
         self.row_norm.fill(0.0);
-        for c in 0..n.min(a_in.ncols()) {
-            for (rn, a) in self.row_norm.iter_mut().zip(a_in.column(c).iter()) {
-                *rn += a * a;
+        let m = self.n_in;
+        if m > 0 {
+            for col in a_in.as_slice().chunks_exact(m) {
+                for (rn, a) in self.row_norm.iter_mut().zip(col) {
+                    *rn += a * a;
+                }
             }
         }
         for rn in &mut self.row_norm {
@@ -864,12 +912,10 @@ impl DenseQp {
         self.pu[..q].copy_from_slice(&hh[..q]);
         forward_subst_t(rs, n, q, &mut self.pu);
         self.px.fill(0.0);
-        for k in 0..n {
-            let w = if k < q { self.pu[k] } else { self.d[k] };
-            axpy(w, &js[k * n..(k + 1) * n], &mut self.px);
-        }
-        for k in 0..q {
-            self.pu[k] -= self.d[k];
+        gemv_acc(1.0, &js[..q * n], n, &self.pu[..q], &mut self.px);
+        gemv_acc(1.0, &js[q * n..], n, &self.d[q..], &mut self.px);
+        for (pk, dk) in self.pu[..q].iter_mut().zip(&self.d[..q]) {
+            *pk -= dk;
         }
         back_subst(rs, n, q, &mut self.pu);
     }
