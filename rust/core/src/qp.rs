@@ -45,9 +45,10 @@
 //! the solution of the equality-constrained KKT system, using the factors `J`,
 //! `R` as the solver, followed by one step of iterative refinement with the
 //! residuals computed from the original `H`, `A` and `b`. The active rows then
-//! hold to about 1e-13 relative (rounding) even for Hessians with condition
-//! numbers around 1e10, where the incremental iterate may have drifted by
-//! 1e-9.
+//! hold to rounding (≈1e-16 relative to `|b_i| + ‖a_i‖‖x‖` in the tests) even
+//! for Hessians with condition numbers around 1e10 (regularised Gauss–Newton
+//! Hessians with 1e-6-curvature slack variables), where the incremental
+//! iterate leaves stationarity residuals of order 1e-7.
 //!
 //! # Tolerances
 //!

@@ -631,3 +631,35 @@ proptest! {
         prop_assert!(rel(s.objective(), oc) <= 1e-8, "{} vs {}", s.objective(), oc);
     }
 }
+
+/// Many problems at the MPC sizes (n 20..80, 0..10 equalities, 50..300 inequalities),
+/// random and ill-conditioned; `cargo test --release --test qp -- --ignored`.
+#[test]
+#[ignore]
+fn stress_mpc_sizes() {
+    let mut rng = Rng(123_456);
+    let mut worst: f64 = 0.0;
+    for trial in 0..300 {
+        let qp = if trial % 3 == 2 {
+            let nx = 15 + rng.below(40);
+            let nt = 5 + rng.below(20);
+            ill_conditioned(&mut rng, nx, nt, trial % 2 == 0)
+        } else {
+            let n = 20 + rng.below(61);
+            let n_eq = rng.below(11);
+            let n_in = 50 + rng.below(251);
+            random_qp(&mut rng, n, n_eq, n_in)
+        };
+        let s = solve(&qp);
+        check_kkt(&qp, &s, 1e-8);
+        let (_, oc) = clarabel(&qp);
+        let r = rel(s.objective(), oc);
+        worst = worst.max(r);
+        assert!(
+            r <= 1e-7,
+            "trial {trial}: {} vs {oc} ({r:e})",
+            s.objective()
+        );
+    }
+    eprintln!("worst relative objective difference to clarabel: {worst:e}");
+}
