@@ -50,6 +50,25 @@
 //! Hessians with 1e-6-curvature slack variables), where the incremental
 //! iterate leaves stationarity residuals of order 1e-7.
 //!
+//! # Warm start
+//!
+//! In an SQP consecutive QPs almost always share their active set, and the cold
+//! start above spends one add (and often some drops) per active row.
+//! [`DenseQp::solve_warm`] / [`DenseQp::resolve_warm`] take a guess of the
+//! active inequality rows and, after the equalities, add them as if they were
+//! equalities (full steps, multipliers free; out-of-range, duplicate and
+//! linearly dependent rows, by the `dependence` test below, are skipped). Then,
+//! while a guessed row has a negative multiplier, the most negative one is
+//! dropped; each time `x` and the multipliers on the remaining working set are
+//! recomputed from `J`, `R` as in the polish (no new factorisation of `H`). That
+//! restores the invariant of the method — `x` minimises the QP with the active
+//! rows as equalities and the active inequalities have multipliers `≥ 0` — and
+//! the ordinary iteration continues from there with all its tolerances,
+//! statuses and the final polish. An exact guess therefore costs one add per
+//! row (`d = Jᵀn_p` and the rotations, about `3n²` flops each), one polish and
+//! one slack scan, and takes no step of the ordinary iteration
+//! ([`DenseQp::iterations`] is 0). An empty guess is exactly the cold start.
+//!
 //! # Tolerances
 //!
 //! All decisions are relative ([`QpTolerances`]); like the rest of the crate
@@ -181,6 +200,11 @@ pub struct DenseQp {
     active: Vec<usize>,
     obj: f64,
     iters: usize,
+    /// Guessed rows kept / dropped (negative multiplier) in the warm-start phase.
+    warm_added: usize,
+    warm_dropped: usize,
+    /// The warm-start phase left a polished iterate (x, u recomputed from the factors).
+    warm_polished: bool,
     viol: f64,
     status: QpStatus,
 }
@@ -375,6 +399,9 @@ impl DenseQp {
             active: Vec::with_capacity(n),
             obj: 0.0,
             iters: 0,
+            warm_added: 0,
+            warm_dropped: 0,
+            warm_polished: false,
             viol: 0.0,
             status: QpStatus::NotConvex,
         }
@@ -430,21 +457,7 @@ impl DenseQp {
         b_in: &[f64],
         max_iter: usize,
     ) -> Result<QpStatus> {
-        check_mat("H", h, self.n, self.n)?;
-        if h.ncols() != self.n {
-            return Err(Error::dim(
-                "H",
-                format!("({0}, {0})", self.n),
-                format!("({}, {})", h.nrows(), h.ncols()),
-            ));
-        }
-        self.check_data(f, a_eq, b_eq, a_in, b_in)?;
-        if !self.factor(h) {
-            self.reset_outputs();
-            self.status = QpStatus::NotConvex;
-            return Ok(self.status);
-        }
-        Ok(self.run(f, a_eq, b_eq, a_in, b_in, max_iter))
+        self.solve_warm(h, f, a_eq, b_eq, a_in, b_in, &[], max_iter)
     }
 
     /// As [`DenseQp::solve`] with the `H` (and its Cholesky factor) of the last
@@ -463,6 +476,68 @@ impl DenseQp {
         b_in: &[f64],
         max_iter: usize,
     ) -> Result<QpStatus> {
+        self.resolve_warm(f, a_eq, b_eq, a_in, b_in, &[], max_iter)
+    }
+
+    /// Like [`DenseQp::solve`], but first adds the inequality rows `guess`
+    /// (indices into `A_in`, any order; out-of-range, duplicate or linearly
+    /// dependent ones are skipped) to the active set — the warm start for a
+    /// sequence of QPs whose active sets change little (see
+    /// [Warm start](self#warm-start)).
+    ///
+    /// An empty `guess` is exactly [`DenseQp::solve`]. When `guess` is the
+    /// optimal active set the ordinary iteration takes no step:
+    /// [`DenseQp::iterations`] counts only the steps after the guess phase, and
+    /// [`DenseQp::warm_added`] / [`DenseQp::warm_dropped`] say what happened to
+    /// the guess.
+    ///
+    /// # Errors
+    /// As [`DenseQp::solve`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve_warm(
+        &mut self,
+        h: &DMatrix<f64>,
+        f: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        a_in: &DMatrix<f64>,
+        b_in: &[f64],
+        guess: &[usize],
+        max_iter: usize,
+    ) -> Result<QpStatus> {
+        check_mat("H", h, self.n, self.n)?;
+        if h.ncols() != self.n {
+            return Err(Error::dim(
+                "H",
+                format!("({0}, {0})", self.n),
+                format!("({}, {})", h.nrows(), h.ncols()),
+            ));
+        }
+        self.check_data(f, a_eq, b_eq, a_in, b_in)?;
+        if !self.factor(h) {
+            self.reset_outputs();
+            self.status = QpStatus::NotConvex;
+            return Ok(self.status);
+        }
+        Ok(self.run(f, a_eq, b_eq, a_in, b_in, guess, max_iter))
+    }
+
+    /// As [`DenseQp::resolve`] with the warm start of [`DenseQp::solve_warm`]:
+    /// the factor of the last `H` and the inequality rows `guess` added first.
+    ///
+    /// # Errors
+    /// As [`DenseQp::resolve`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn resolve_warm(
+        &mut self,
+        f: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        a_in: &DMatrix<f64>,
+        b_in: &[f64],
+        guess: &[usize],
+        max_iter: usize,
+    ) -> Result<QpStatus> {
         if !self.factored {
             return Err(Error::invalid(
                 "DenseQp::resolve",
@@ -470,7 +545,7 @@ impl DenseQp {
             ));
         }
         self.check_data(f, a_eq, b_eq, a_in, b_in)?;
-        Ok(self.run(f, a_eq, b_eq, a_in, b_in, max_iter))
+        Ok(self.run(f, a_eq, b_eq, a_in, b_in, guess, max_iter))
     }
 
     /// The solution (or last iterate, see [`QpStatus`]).
@@ -500,9 +575,24 @@ impl DenseQp {
         &self.active
     }
 
-    /// Iterations of the last solve (inequalities added or dropped).
+    /// Iterations of the last solve (inequalities added or dropped). After a
+    /// warm start only the steps of the ordinary iteration count, not the
+    /// guess phase: 0 when the guess was the optimal active set.
     pub fn iterations(&self) -> usize {
         self.iters
+    }
+
+    /// Guessed rows kept by the warm start of the last solve: added (not
+    /// skipped as out of range, duplicate or dependent) and not dropped for a
+    /// negative multiplier. 0 after a cold solve.
+    pub fn warm_added(&self) -> usize {
+        self.warm_added
+    }
+
+    /// Guessed rows the warm start of the last solve added and then dropped
+    /// again for a negative multiplier.
+    pub fn warm_dropped(&self) -> usize {
+        self.warm_dropped
     }
 
     /// Status of the last solve.
@@ -538,6 +628,8 @@ impl DenseQp {
         self.active.clear();
         self.obj = 0.0;
         self.iters = 0;
+        self.warm_added = 0;
+        self.warm_dropped = 0;
         self.viol = f64::INFINITY;
     }
 
@@ -726,10 +818,12 @@ impl DenseQp {
         b_eq: &[f64],
         a_in: &DMatrix<f64>,
         b_in: &[f64],
+        guess: &[usize],
         max_iter: usize,
     ) -> QpStatus {
-        let status = self.iterate(f, a_eq, b_eq, a_in, b_in, max_iter);
-        let status = if status == QpStatus::Solved {
+        let status = self.iterate(f, a_eq, b_eq, a_in, b_in, guess, max_iter);
+        // a warm start whose guess was already optimal left a polished iterate
+        let status = if status == QpStatus::Solved && !(self.warm_polished && self.iters == 0) {
             self.polish(f, a_eq, b_eq, a_in, b_in)
         } else {
             status
@@ -746,7 +840,8 @@ impl DenseQp {
         status
     }
 
-    /// The Goldfarb–Idnani iterations; leaves x, u, act, q.
+    /// The Goldfarb–Idnani iterations, after the warm start from `guess`;
+    /// leaves x, u, act, q.
     #[allow(clippy::too_many_arguments)]
     fn iterate(
         &mut self,
@@ -755,6 +850,7 @@ impl DenseQp {
         b_eq: &[f64],
         a_in: &DMatrix<f64>,
         b_in: &[f64],
+        guess: &[usize],
         max_iter: usize,
     ) -> QpStatus {
         let n = self.n;
@@ -763,6 +859,9 @@ impl DenseQp {
         self.j.copy_from(&self.j0);
         self.q = 0;
         self.iters = 0;
+        self.warm_added = 0;
+        self.warm_dropped = 0;
+        self.warm_polished = false;
         self.is_active.fill(false);
         self.ignored.fill(false);
         // unconstrained minimiser x = −J₀J₀ᵀf
@@ -813,6 +912,12 @@ impl DenseQp {
         }
         for rn in &mut self.row_norm {
             *rn = rn.sqrt();
+        }
+
+        if !guess.is_empty() {
+            if let Err(status) = self.warm_start(f, a_eq, b_eq, a_in, b_in, guess, q_eq) {
+                return status;
+            }
         }
 
         loop {
@@ -898,6 +1003,81 @@ impl DenseQp {
                 sp = b_in[p] + dot(&self.np, &self.x);
             }
         }
+    }
+
+    /// The guess phase of a warm start, after the equality rows (the first
+    /// `q_eq` columns of R): the guessed rows are added as if they were
+    /// equalities, then the most negative multiplier among them is dropped
+    /// until none is negative. Leaves the G-I invariant (x minimises the QP with
+    /// the active rows as equalities, u ≥ 0 on the active inequalities) with x
+    /// and u recomputed from the factors; `Err` carries a breakdown status.
+    #[allow(clippy::too_many_arguments)]
+    fn warm_start(
+        &mut self,
+        f: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        a_in: &DMatrix<f64>,
+        b_in: &[f64],
+        guess: &[usize],
+        q_eq: usize,
+    ) -> std::result::Result<(), QpStatus> {
+        let (n, n_eq) = (self.n, self.n_eq);
+        let tol = self.tol;
+        // Only the factors depend on the order of the adds, not on x: the full
+        // steps onto each row (multipliers free) end at the minimiser on the
+        // whole set, which the polish below computes directly, so an add only
+        // needs d = Jᵀn_p and the rotations.
+        for &g in guess {
+            if g >= self.n_in || self.is_active[g] || self.q >= n {
+                continue;
+            }
+            row_of(n_eq + g, n_eq, a_eq, a_in, &mut self.np);
+            for v in &mut self.np {
+                *v = -*v;
+            }
+            let js = self.j.as_slice();
+            for (k, dk) in self.d.iter_mut().enumerate() {
+                *dk = dot(&js[k * n..(k + 1) * n], &self.np);
+            }
+            let d2 = dot(&self.d[self.q..], &self.d[self.q..]);
+            if !d2.is_finite() {
+                return Err(QpStatus::NumericalError);
+            }
+            if d2.sqrt() <= tol.dependence * self.j_frob * self.row_norm[g] {
+                continue; // dependent on the rows already active
+            }
+            if !self.add_constraint(n_eq + g, 0.0) {
+                return Err(QpStatus::NumericalError);
+            }
+            self.is_active[g] = true;
+        }
+        if self.q == q_eq {
+            return Ok(()); // nothing added: the cold start's iterate stands
+        }
+        loop {
+            // x and the multipliers on the current working set
+            if self.polish(f, a_eq, b_eq, a_in, b_in) != QpStatus::Solved {
+                return Err(QpStatus::NumericalError);
+            }
+            let mut l = usize::MAX;
+            let mut worst = 0.0;
+            for k in q_eq..self.q {
+                if self.u[k] < worst {
+                    worst = self.u[k];
+                    l = k;
+                }
+            }
+            if l == usize::MAX {
+                break;
+            }
+            self.is_active[self.act[l] - n_eq] = false;
+            self.drop_constraint(l);
+            self.warm_dropped += 1;
+        }
+        self.warm_added = self.q - q_eq;
+        self.warm_polished = true;
+        Ok(())
     }
 
     /// Solve `H x − N u = g`, `Nᵀx = hh` (N = normals of the active set) with
