@@ -632,6 +632,24 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+    #[test]
+    fn small_problems_warm_from_any_guess(
+        qp in small_qp(),
+        guess in proptest::collection::vec(0usize..14, 0..16),
+    ) {
+        let cold = solve(&qp);
+        let warm = solve_warm(&qp, &guess);
+        check_kkt(&qp, &warm, 1e-9);
+        let (dx, dobj) = distance(&warm, &cold);
+        prop_assert!(dobj <= 1e-9, "objective {} vs {}", warm.objective(), cold.objective());
+        prop_assert!(dx <= 1e-6, "dx {dx:e}");
+        let exact = solve_warm(&qp, cold.active());
+        prop_assert_eq!(exact.iterations(), 0);
+    }
+}
+
 /// Many problems at the MPC sizes (n 20..80, 0..10 equalities, 50..300 inequalities),
 /// random and ill-conditioned; `cargo test --release --test qp -- --ignored`.
 #[test]
@@ -639,6 +657,7 @@ proptest! {
 fn stress_mpc_sizes() {
     let mut rng = Rng(123_456);
     let mut worst: f64 = 0.0;
+    let mut iters = (0, 0);
     for trial in 0..300 {
         let qp = if trial % 3 == 2 {
             let nx = 15 + rng.below(40);
@@ -650,7 +669,7 @@ fn stress_mpc_sizes() {
             let n_in = 50 + rng.below(251);
             random_qp(&mut rng, n, n_eq, n_in)
         };
-        let s = solve(&qp);
+        let mut s = solve(&qp);
         check_kkt(&qp, &s, 1e-8);
         let (_, oc) = clarabel(&qp);
         let r = rel(s.objective(), oc);
@@ -660,6 +679,353 @@ fn stress_mpc_sizes() {
             "trial {trial}: {} vs {oc} ({r:e})",
             s.objective()
         );
+        // warm: the exact guess, then a small change of f and b
+        let guess = s.active().to_vec();
+        let warm = solve_warm(&qp, &guess);
+        assert_eq!(warm.iterations(), 0, "trial {trial}");
+        assert!(distance(&warm, &s).1 <= 1e-10, "trial {trial}");
+        let p = perturbed(&mut rng, &qp, 1e-3);
+        let cold = solve(&p);
+        let st = s
+            .resolve_warm(&p.f, &p.a_eq, &p.b_eq, &p.a_in, &p.b_in, &guess, 1000)
+            .unwrap();
+        assert_eq!(st, QpStatus::Solved);
+        check_kkt(&p, &s, 1e-8);
+        assert!(distance(&s, &cold).1 <= 1e-8, "trial {trial}, perturbed");
+        iters.0 += cold.iterations();
+        iters.1 += s.iterations();
     }
+    eprintln!(
+        "after a 1e-3 change: {} iterations warm vs {} cold",
+        iters.1, iters.0
+    );
     eprintln!("worst relative objective difference to clarabel: {worst:e}");
+}
+
+// ---------------------------------------------------------------------------------------
+// Warm start from a guessed active set
+
+/// The random family of `random_problems_match_clarabel` (same seed and sizes).
+fn random_family() -> Vec<Qp> {
+    let mut rng = Rng(20240611);
+    (0..40)
+        .map(|_| {
+            let n = 5 + rng.below(55);
+            let n_eq = rng.below(n / 4 + 1);
+            random_qp(&mut rng, n, n_eq, 2 * n)
+        })
+        .collect()
+}
+
+/// The ill-conditioned family of `ill_conditioned_one_norm_problems_match_clarabel`.
+fn ill_family() -> Vec<Qp> {
+    let mut rng = Rng(7);
+    (0..16)
+        .map(|trial| {
+            let (nx, nt) = if trial < 8 { (24, 12) } else { (40, 20) };
+            ill_conditioned(&mut rng, nx, nt, trial % 2 == 1)
+        })
+        .collect()
+}
+
+fn solve_warm(qp: &Qp, guess: &[usize]) -> DenseQp {
+    let mut s = DenseQp::new(qp.n(), qp.b_eq.len(), qp.b_in.len());
+    let st = s
+        .solve_warm(
+            &qp.h, &qp.f, &qp.a_eq, &qp.b_eq, &qp.a_in, &qp.b_in, guess, 1000,
+        )
+        .unwrap();
+    assert_eq!(st, QpStatus::Solved, "guess {guess:?}");
+    s
+}
+
+/// Largest difference of x relative to 1 + ‖x‖∞, and the relative objective difference.
+fn distance(a: &DenseQp, b: &DenseQp) -> (f64, f64) {
+    let xn = b.x().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let dx = a
+        .x()
+        .iter()
+        .zip(b.x())
+        .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+    (dx / (1.0 + xn), rel(a.objective(), b.objective()))
+}
+
+fn shuffle(rng: &mut Rng, v: &mut [usize]) {
+    for i in (1..v.len()).rev() {
+        v.swap(i, rng.below(i + 1));
+    }
+}
+
+/// A small perturbation that keeps the problem feasible: the feasible set is shifted
+/// by a random δ (b ← b + Aδ) and the inequalities loosened a little; f changes too.
+fn perturbed(rng: &mut Rng, qp: &Qp, size: f64) -> Qp {
+    let n = qp.n();
+    let delta = nalgebra::DVector::from_fn(n, |_, _| size * rng.sym());
+    let mut p = qp.clone();
+    for (fi, v) in p.f.iter_mut().zip(qp.f.iter()) {
+        *fi = v + size * rng.sym() * (1.0 + v.abs());
+    }
+    let de = &qp.a_eq * &delta;
+    for (b, d) in p.b_eq.iter_mut().zip(de.iter()) {
+        *b += d;
+    }
+    let di = &qp.a_in * &delta;
+    for (b, d) in p.b_in.iter_mut().zip(di.iter()) {
+        *b += d + size * rng.unif();
+    }
+    p
+}
+
+#[test]
+fn warm_start_from_the_optimal_active_set_takes_no_step() {
+    let mut rng = Rng(1);
+    let mut worst: (f64, f64) = (0.0, 0.0);
+    for (fam, qps) in [("random", random_family()), ("ill", ill_family())] {
+        let tol = if fam == "random" { 1e-9 } else { 1e-8 };
+        for (trial, qp) in qps.iter().enumerate() {
+            let cold = solve(qp);
+            let mut guess = cold.active().to_vec();
+            shuffle(&mut rng, &mut guess);
+            let warm = solve_warm(qp, &guess);
+            check_kkt(qp, &warm, tol);
+            let (dx, dobj) = distance(&warm, &cold);
+            worst = (worst.0.max(dx), worst.1.max(dobj));
+            assert!(
+                dx <= 1e-10 && dobj <= 1e-10,
+                "{fam} {trial}: dx {dx:e}, objective {dobj:e}"
+            );
+            assert_eq!(warm.iterations(), 0, "{fam} {trial}");
+            assert_eq!(
+                warm.warm_added() + warm.warm_dropped(),
+                guess.len(),
+                "{fam} {trial}"
+            );
+        }
+    }
+    eprintln!(
+        "exact guess: |dx| {:e}, objective {:e} relative",
+        worst.0, worst.1
+    );
+}
+
+/// Drop some active rows, add inactive ones, duplicates, an out-of-range index and
+/// rows that are dependent on the rest (the t ≥ 0 rows of active 1-norm pairs; more
+/// rows than variables).
+#[test]
+fn warm_start_from_a_perturbed_guess_reaches_the_same_optimum() {
+    let mut rng = Rng(2);
+    let (mut it_cold, mut it_warm, mut dropped) = (0, 0, 0);
+    for (fam, qps) in [("random", random_family()), ("ill", ill_family())] {
+        let tol = if fam == "random" { 1e-9 } else { 1e-8 };
+        for (trial, qp) in qps.iter().enumerate() {
+            let (n, m) = (qp.n(), qp.b_in.len());
+            let cold = solve(qp);
+            let act = cold.active();
+            let mut guess: Vec<usize> = act
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| k % 3 != 1)
+                .map(|(_, &i)| i)
+                .collect();
+            let inactive: Vec<usize> = (0..m).filter(|i| !act.contains(i)).collect();
+            for _ in 0..1 + rng.below(n / 2 + 1) {
+                guess.push(inactive[rng.below(inactive.len())]);
+            }
+            if fam == "ill" {
+                // nt from n_in = 3 nt + 2 nx and n = nx + nt
+                let nt = m - 2 * n;
+                let nx = n - nt;
+                for k in 0..nt {
+                    if act.contains(&k) && act.contains(&(nt + k)) {
+                        guess.push(2 * nt + 2 * nx + k);
+                    }
+                    guess.push(k); // both rows of a pair: dependent with the t ≥ 0 row
+                }
+            }
+            guess.push(m + 3);
+            if let Some(&g) = guess.first() {
+                guess.push(g);
+            }
+            shuffle(&mut rng, &mut guess);
+            let warm = solve_warm(qp, &guess);
+            check_kkt(qp, &warm, tol);
+            let (dx, dobj) = distance(&warm, &cold);
+            assert!(
+                dx <= 1e-8 && dobj <= 1e-8,
+                "{fam} {trial}: dx {dx:e}, objective {dobj:e}"
+            );
+            it_cold += cold.iterations();
+            it_warm += warm.iterations();
+            dropped += warm.warm_dropped();
+            // every row at once: the working set fills up (q = n) and is pruned by drops
+            let all: Vec<usize> = (0..m).rev().collect();
+            let warm = solve_warm(qp, &all);
+            check_kkt(qp, &warm, tol);
+            let (dx, dobj) = distance(&warm, &cold);
+            assert!(
+                dx <= 1e-8 && dobj <= 1e-8,
+                "{fam} {trial}, all rows: dx {dx:e}, objective {dobj:e}"
+            );
+        }
+    }
+    eprintln!("perturbed guess: {it_warm} iterations warm ({dropped} guessed rows dropped) vs {it_cold} cold");
+    assert!(it_warm < it_cold);
+}
+
+#[test]
+fn warm_start_with_an_empty_guess_is_solve() {
+    for qp in random_family().iter().chain(ill_family().iter()) {
+        let cold = solve(qp);
+        let warm = solve_warm(qp, &[]);
+        assert_eq!(warm.x(), cold.x());
+        assert_eq!(warm.y_in(), cold.y_in());
+        assert_eq!(warm.y_eq(), cold.y_eq());
+        assert_eq!(warm.active(), cold.active());
+        assert_eq!(warm.objective(), cold.objective());
+        assert_eq!(warm.iterations(), cold.iterations());
+        assert_eq!(warm.max_violation(), cold.max_violation());
+        assert_eq!((warm.warm_added(), warm.warm_dropped()), (0, 0));
+        // so does a guess of nothing but skipped rows
+        let skipped = solve_warm(qp, &[qp.b_in.len(), usize::MAX]);
+        assert_eq!(skipped.x(), cold.x());
+        assert_eq!(skipped.iterations(), cold.iterations());
+    }
+}
+
+#[test]
+fn resolve_warm_after_a_small_change_matches_a_cold_solve() {
+    let mut rng = Rng(3);
+    let (mut it_cold, mut it_warm) = (0, 0);
+    for (fam, qps) in [("random", random_family()), ("ill", ill_family())] {
+        let tol = if fam == "random" { 1e-9 } else { 1e-8 };
+        for (trial, qp) in qps.iter().enumerate() {
+            let mut s = solve(qp);
+            let guess = s.active().to_vec();
+            let p = perturbed(&mut rng, qp, 1e-3);
+            let cold = solve(&p);
+            let st = s
+                .resolve_warm(&p.f, &p.a_eq, &p.b_eq, &p.a_in, &p.b_in, &guess, 1000)
+                .unwrap();
+            assert_eq!(st, QpStatus::Solved);
+            check_kkt(&p, &s, tol);
+            let (dx, dobj) = distance(&s, &cold);
+            assert!(
+                dx <= 1e-8 && dobj <= 1e-8,
+                "{fam} {trial}: dx {dx:e}, objective {dobj:e}"
+            );
+            it_cold += cold.iterations();
+            it_warm += s.iterations();
+        }
+    }
+    eprintln!("after a 1e-3 change: {it_warm} iterations warm vs {it_cold} cold");
+    assert!(4 * it_warm < it_cold);
+}
+
+#[test]
+fn warm_start_still_reports_infeasible() {
+    let h = DMatrix::identity(2, 2);
+    let none = DMatrix::zeros(0, 2);
+    // x₀ ≤ 0 and x₀ ≥ 1, both guessed (the second is dependent and skipped)
+    let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, -1.0, 0.0]);
+    let mut s = DenseQp::new(2, 0, 2);
+    for guess in [&[0usize, 1][..], &[1, 0], &[1], &[0]] {
+        let st = s
+            .solve_warm(&h, &[0.0, 0.0], &none, &[], &a, &[0.0, -1.0], guess, 50)
+            .unwrap();
+        assert_eq!(st, QpStatus::Infeasible, "{guess:?}");
+    }
+    // x₀ + x₁ ≤ 0, x₀ ≥ 1, x₁ ≥ 1
+    let a = DMatrix::from_row_slice(3, 2, &[1.0, 1.0, -1.0, 0.0, 0.0, -1.0]);
+    let mut s = DenseQp::new(2, 0, 3);
+    for guess in [&[0usize, 1, 2][..], &[2, 1, 0], &[1, 2], &[0]] {
+        let st = s
+            .solve_warm(
+                &h,
+                &[1.0, -2.0],
+                &none,
+                &[],
+                &a,
+                &[0.0, -1.0, -1.0],
+                guess,
+                50,
+            )
+            .unwrap();
+        assert_eq!(st, QpStatus::Infeasible, "{guess:?}");
+    }
+    // an equality that excludes a guessed inequality
+    let aeq = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
+    let ain = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
+    let mut s = DenseQp::new(2, 1, 1);
+    let st = s
+        .solve_warm(&h, &[0.0, 0.0], &aeq, &[1.0], &ain, &[0.0], &[0], 50)
+        .unwrap();
+    assert_eq!(st, QpStatus::Infeasible);
+    // random problems with a cut-off row, warm from the feasible problem's active set
+    let mut rng = Rng(99);
+    for _ in 0..10 {
+        let n = 6 + rng.below(20);
+        let base = random_qp(&mut rng, n, 1, 2 * n);
+        let mut guess = solve(&base).active().to_vec();
+        let mut a_in = DMatrix::zeros(2 * n + 1, n);
+        a_in.view_mut((0, 0), (2 * n, n)).copy_from(&base.a_in);
+        let r = -base.a_in.row(0);
+        a_in.row_mut(2 * n).copy_from(&r);
+        let mut b_in = base.b_in.clone();
+        b_in.push(-base.b_in[0] - 1.0);
+        let mut s = DenseQp::new(n, 1, 2 * n + 1);
+        for extra in [vec![], vec![0, 2 * n], vec![2 * n, 0]] {
+            guess.extend(&extra);
+            let st = s
+                .solve_warm(
+                    &base.h, &base.f, &base.a_eq, &base.b_eq, &a_in, &b_in, &guess, 1000,
+                )
+                .unwrap();
+            assert_eq!(st, QpStatus::Infeasible, "guess {guess:?}");
+        }
+    }
+}
+
+#[test]
+fn warm_start_iteration_limit_and_errors() {
+    let mut rng = Rng(5);
+    let qp = random_qp(&mut rng, 20, 0, 40);
+    let cold = solve(&qp);
+    // half the active set: the rest costs ordinary iterations, and the limit counts those
+    let guess: Vec<usize> = cold.active().iter().step_by(2).copied().collect();
+    let warm = solve_warm(&qp, &guess);
+    assert!(warm.iterations() >= 2, "{}", warm.iterations());
+    let mut s = DenseQp::new(20, 0, 40);
+    let st = s
+        .solve_warm(
+            &qp.h,
+            &qp.f,
+            &qp.a_eq,
+            &qp.b_eq,
+            &qp.a_in,
+            &qp.b_in,
+            &guess,
+            warm.iterations() - 1,
+        )
+        .unwrap();
+    assert_eq!(st, QpStatus::MaxIterations);
+    assert_eq!(s.iterations(), warm.iterations() - 1);
+    // the exact guess needs no iteration at all
+    let st = s
+        .resolve_warm(
+            &qp.f,
+            &qp.a_eq,
+            &qp.b_eq,
+            &qp.a_in,
+            &qp.b_in,
+            cold.active(),
+            0,
+        )
+        .unwrap();
+    assert_eq!(st, QpStatus::Solved);
+    // no factor yet
+    let mut fresh = DenseQp::new(20, 0, 40);
+    assert!(matches!(
+        fresh.resolve_warm(&qp.f, &qp.a_eq, &qp.b_eq, &qp.a_in, &qp.b_in, &[0], 10),
+        Err(Error::InvalidArgument { .. })
+    ));
 }

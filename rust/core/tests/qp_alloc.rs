@@ -1,4 +1,4 @@
-//! `DenseQp::solve` and `resolve` allocate nothing once the workspace exists (a counting
+//! `DenseQp::solve`, `resolve` and their warm-start variants allocate nothing once the workspace exists (a counting
 //! global allocator; only allocations made on the test's own thread while counting count).
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -66,11 +66,33 @@ fn solve_and_resolve_allocate_nothing() {
     let (st, count) = allocations(|| qp.resolve(&f, &a_eq, &b_eq, &a_in, &b_in, 500));
     assert_eq!(st.unwrap(), QpStatus::Solved);
     assert_eq!(count, 0, "resolve allocated");
+    // warm starts: from the optimal active set, from a perturbed guess (skipped, dependent
+    // and dropped rows) and after a change of b
+    let guess: Vec<usize> = qp.active().to_vec();
+    let mut rough: Vec<usize> = guess.iter().skip(1).copied().collect();
+    rough.extend([0, 1, 2, 3, n_in, guess[1]]);
+    rough.extend(0..n_in);
+    let (st, count) =
+        allocations(|| qp.solve_warm(&h, &f, &a_eq, &b_eq, &a_in, &b_in, &guess, 500));
+    assert_eq!(st.unwrap(), QpStatus::Solved);
+    assert_eq!(qp.iterations(), 0);
+    assert_eq!(count, 0, "solve_warm allocated");
+    let (st, count) = allocations(|| qp.resolve_warm(&f, &a_eq, &b_eq, &a_in, &b_in, &rough, 500));
+    assert_eq!(st.unwrap(), QpStatus::Solved);
+    assert!(qp.warm_dropped() > 0);
+    assert_eq!(count, 0, "resolve_warm allocated");
+    let looser: Vec<f64> = b_in.iter().map(|v| v + 1e-3).collect();
+    let (st, count) =
+        allocations(|| qp.resolve_warm(&f, &a_eq, &b_eq, &a_in, &looser, &guess, 500));
+    assert_eq!(st.unwrap(), QpStatus::Solved);
+    assert_eq!(count, 0, "resolve_warm allocated");
     // infeasible and non-convex outcomes allocate nothing either
     let mut bad = b_in.clone();
     bad[0] = -1e3;
     bad[1] = -1e3;
     let (_, count) = allocations(|| qp.resolve(&f, &a_eq, &b_eq, &a_in, &bad, 500));
+    assert_eq!(count, 0);
+    let (_, count) = allocations(|| qp.resolve_warm(&f, &a_eq, &b_eq, &a_in, &bad, &guess, 500));
     assert_eq!(count, 0);
     let neg = -&h;
     let (st, count) = allocations(|| qp.solve(&neg, &f, &a_eq, &b_eq, &a_in, &b_in, 500));
