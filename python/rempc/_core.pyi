@@ -213,6 +213,7 @@ class MpcSolver:
         qp_max_iter: int = 100,
         time_limit_s: float | None = None,
         warm_start: bool = True,
+        qp_method: str = "active_set",
     ) -> MpcSolver: ...
     def set_offsets(self, stage_offsets: ArrayLike, steady_offsets: ArrayLike) -> None: ...
     def solve(

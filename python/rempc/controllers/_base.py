@@ -97,6 +97,12 @@ class HorizonController:
         Exact L1 penalty of the soft problem (w ∉ W).
     tol, max_iter, time_limit_s
         Solver settings (native SQP; the CasADi backend uses IPOPT at tol 1e-10).
+    qp_method : {"active_set", "clarabel"}
+        How the native SQP solves each QP: ``"active_set"`` (default) eliminates the
+        dynamics by a null-space basis and solves the small dense QP left by a warm-started
+        dual active-set method, handing a QP to clarabel only when that fails (and always
+        for the soft problem); ``"clarabel"`` uses clarabel's interior point on the sparse
+        problem for every QP. Both reach the same optimum; the first is several times faster.
     Q, R : array_like, optional
         Tracking weights of :class:`CtTmpc` (ignored by the economic controllers).
 
@@ -122,7 +128,8 @@ class HorizonController:
                  feedback: Any = "optimal", N_np: int | None = None, eps: float = 1e-6,
                  lipschitz: float | None = None, backend: str = "auto",
                  soft_penalty: float = 1e4, tol: float = 1e-8, max_iter: int = 50,
-                 time_limit_s: float | None = None, Q: Any = None, R: Any = None) -> None:
+                 time_limit_s: float | None = None, Q: Any = None, R: Any = None,
+                 qp_method: str = "active_set") -> None:
         from rempc.cost import CallableCost, ResidualCost
         from rempc.model import LinearModel
 
@@ -168,8 +175,12 @@ class HorizonController:
         self.gamma0 = (check_offset_weights(self.QV, self.RV, self.feedback, lipschitz,
                                             stacklevel=4) if self._offset_cost else None)
         self.soft_penalty = float(soft_penalty)
+        if qp_method not in ("active_set", "clarabel"):
+            raise InvalidArgumentError(f"qp_method: expected 'active_set' or 'clarabel', got "
+                                       f"{qp_method!r}")
         self._settings: dict[str, Any] = {"tol": tol, "max_iter": max_iter,
-                                          "time_limit_s": time_limit_s}
+                                          "time_limit_s": time_limit_s,
+                                          "qp_method": qp_method}
         self._solver = self._make_solver()
         self._solver.set_offsets(self.offsets[:self.N], self.steady_offsets)
         self._target_solver = self._make_target_solver()
@@ -195,7 +206,8 @@ class HorizonController:
             return _core.MpcSolver(np.array(m.A), np.array(m.B), np.array(m.C), np.array(m.D),
                                    self.normals, self.N, tol=self._settings["tol"],
                                    max_iter=self._settings["max_iter"], time_limit_s=tl,
-                                   warm_start=True, **kw)
+                                   warm_start=True, qp_method=self._settings["qp_method"],
+                                   **kw)
         from rempc.reference import ReferenceMpcSolver
 
         if self._stage_cost != "tracking":

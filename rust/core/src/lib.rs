@@ -25,6 +25,7 @@ pub mod lp;
 pub mod mpc;
 pub mod nilpotent;
 pub mod qp;
+mod reduced;
 pub mod sets;
 pub mod settings;
 pub mod tighten;

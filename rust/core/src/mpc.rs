@@ -45,6 +45,17 @@
 //!
 //! Tracking is a pure QP: solved once.
 //!
+//! # The QP solver
+//!
+//! With [`QpMethod::ActiveSet`] (the default) each QP is solved in reduced form: the
+//! equality rows eliminated by a null-space basis built once, the small dense QP left solved
+//! by an active-set method warm-started from the previous QP's active set
+//! (the private module `reduced`); an answer is accepted only if it satisfies every original row to
+//! [`ACTIVE_SET_FEAS_TOL`] relative to the row's own terms, otherwise (and for the soft
+//! problem, whose reduced form is too large for dense algebra) clarabel solves the QP.
+//! [`QpMethod::Clarabel`] uses clarabel for every QP. The exact answers of the active-set
+//! method count as "tight" QPs for the stopping tests below.
+//!
 //! The clarabel problem is built once per solver (sparsity of `P` = the union of every
 //! Gauss–Newton coupling, i.e. a dense block over the variables of each `ζ_j`, plus the diagonal);
 //! each step updates `b` (x̂, targets, offsets), and each SQP iteration `P`'s values and `q`.
@@ -63,6 +74,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::cost::{check_finite, check_finite_mat, ResidualCost};
 use crate::error::{Error, Result};
+use crate::reduced::ReducedQp;
 
 /// The proximal regularisation `μ` added to every Gauss–Newton Hessian (see the module docs).
 pub const GN_REGULARISATION: f64 = 1e-9;
@@ -76,6 +88,10 @@ pub const INTERMEDIATE_QP_TOL: f64 = 1e-6;
 /// `qp_tol`: the previous model predicted the gradient this well, so this QP is expected to be
 /// the last one.
 pub const TIGHTEN_MISMATCH: f64 = 1e-4;
+
+/// Per-row relative constraint violation (see `Engine::rows_hold`) above which an answer of
+/// the dense active-set method is rejected and clarabel solves the QP instead.
+pub const ACTIVE_SET_FEAS_TOL: f64 = 1e-9;
 
 /// The stage cost of the horizon problem.
 #[derive(Clone, Debug)]
@@ -155,6 +171,20 @@ pub struct SqpSettings {
     pub time_limit_s: f64,
     /// Start the SQP from the shifted previous solution.
     pub warm_start: bool,
+    /// How each QP is solved (see [`QpMethod`]).
+    pub qp_method: QpMethod,
+}
+
+/// The QP solver inside the SQP.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QpMethod {
+    /// The equality rows eliminated by a null-space basis and the small dense QP left solved
+    /// by an active-set method warm-started from the previous active set; every answer is
+    /// checked against the original constraints and clarabel takes over when the dense
+    /// solve fails or the reduced problem is too large (e.g. the soft problem).
+    ActiveSet,
+    /// clarabel's interior point on the sparse problem, always.
+    Clarabel,
 }
 
 impl Default for SqpSettings {
@@ -166,6 +196,7 @@ impl Default for SqpSettings {
             qp_max_iter: 100,
             time_limit_s: f64::INFINITY,
             warm_start: true,
+            qp_method: QpMethod::ActiveSet,
         }
     }
 }
@@ -520,6 +551,25 @@ struct Engine {
     hz: DMatrix<f64>,
     /// Tracking weight restricted to `act × act`.
     track_w_act: DMatrix<f64>,
+    /// The reduced dense form of the QP (None: clarabel only).
+    reduced: Option<ReducedQp>,
+    /// Per stage, the factor `F_s` (rank × |act|, row-major, `hrank[s]` rows) of the stage
+    /// Hessian of the last [`Engine::assemble_gn`], and whether `p_nz` is exactly
+    /// `p_const + μ I + Σ_s M_sᵀF_sᵀF_sM_s` (cleared by any other write to `p_nz`).
+    hfac: Vec<f64>,
+    hrank: Vec<usize>,
+    lowrank_valid: bool,
+    /// The last QP was solved by the dense active-set method (exactly, not to a tolerance).
+    last_qp_exact: bool,
+    /// `p_nz` holds the fixed P (+ μ I) for the current scaling (Tracking).
+    fixed_p_set: bool,
+    /// Rows of `A` without a single nonzero.
+    a_row_empty: Vec<bool>,
+    /// Scratch of one entry per constraint row (row values, row magnitudes).
+    gz_rows: Vec<f64>,
+    row_mag: Vec<f64>,
+    /// clarabel's copy of P is older than `p_nz` (the dense path solved since).
+    clarabel_p_stale: bool,
 }
 
 impl Engine {
@@ -582,6 +632,8 @@ impl Engine {
         let gmax = stages.iter().map(|s| s.globals.len()).max().unwrap_or(0);
         let m = n_eq + n_ineq;
         let a = CscMatrix::new_from_triplets(m, nv, trip.i, trip.j, trip.v);
+        let n_stages = stages.len();
+        let n_act = act.len();
         let track_w_act = match track_w.as_ref() {
             Some(w) => DMatrix::from_fn(act.len(), act.len(), |i, j| w[(act[i], act[j])]),
             None => DMatrix::zeros(0, 0),
@@ -623,6 +675,24 @@ impl Engine {
             hz: DMatrix::zeros(act.len(), act.len()),
             track_w_act,
             act,
+            reduced: None,
+            gz_rows: vec![0.0; m],
+            row_mag: vec![0.0; m],
+            a_row_empty: {
+                let mut empty = vec![true; m];
+                for (&r, &v) in a.rowval.iter().zip(&a.nzval) {
+                    if v != 0.0 {
+                        empty[r] = false;
+                    }
+                }
+                empty
+            },
+            fixed_p_set: false,
+            last_qp_exact: false,
+            hfac: vec![0.0; n_stages * n_act * n_act],
+            hrank: vec![0; n_stages],
+            lowrank_valid: false,
+            clarabel_p_stale: false,
         };
         // constant P (Tracking: 2 Mᵀ W M per stage) and the initial values used for equilibration
         if eng.track_w.is_some() {
@@ -695,7 +765,77 @@ impl Engine {
             context: "building the horizon QP".into(),
             status: e.to_string(),
         })?;
+        self.clarabel_p_stale = false;
+        self.fixed_p_set = false;
+        self.reduced = match settings.qp_method {
+            QpMethod::ActiveSet => ReducedQp::new(
+                &self.p_colptr,
+                &self.p_rowval,
+                nv,
+                self.n_eq,
+                self.n_ineq,
+                &self.a_colptr,
+                &self.a_rowval,
+                &self.a_nz,
+                &self.col_scale,
+            ),
+            QpMethod::Clarabel => None,
+        };
+        self.declare_stages();
         Ok(())
+    }
+
+    /// Hand the reduced QP the stage structure of P (see [`ReducedQp::set_stages`]): in
+    /// the scaled variables `∂ζ_k/∂ṽ_g = coef · D_g`, so `B_s[i, :] = Σ coef D_g Z[g, :]`
+    /// over the terms of the active component `act[i]`.
+    fn declare_stages(&mut self) {
+        let Some(red) = self.reduced.as_mut() else {
+            return;
+        };
+        if self.econ.is_none() || self.act.is_empty() {
+            return;
+        }
+        let z = red.basis();
+        let nz = z.ncols();
+        let stage_b: Vec<DMatrix<f64>> = self
+            .stages
+            .iter()
+            .map(|st| {
+                let mut bt = DMatrix::zeros(nz, self.act.len());
+                for (i, &k) in self.act.iter().enumerate() {
+                    for &(pos, coef) in &st.terms[k] {
+                        let g = st.globals[pos];
+                        let cd = coef * self.col_scale[g];
+                        for j in 0..nz {
+                            bt[(j, i)] += cd * z[(g, j)];
+                        }
+                    }
+                }
+                bt
+            })
+            .collect();
+        // Zᵀ D p_const D Z + μ I (Z orthonormal, μ on the scaled diagonal)
+        let mut pz = DMatrix::<f64>::zeros(self.nv, nz);
+        for c in 0..self.nv {
+            for k in self.p_colptr[c]..self.p_colptr[c + 1] {
+                let r = self.p_rowval[k];
+                let val = self.p_const[k] * self.col_scale[r] * self.col_scale[c];
+                if val == 0.0 {
+                    continue;
+                }
+                for j in 0..nz {
+                    pz[(r, j)] += val * z[(c, j)];
+                    if r != c {
+                        pz[(c, j)] += val * z[(r, j)];
+                    }
+                }
+            }
+        }
+        let mut h_base = z.transpose() * pz;
+        for i in 0..nz {
+            h_base[(i, i)] += self.mu;
+        }
+        red.set_stages(stage_b, h_base);
     }
 
     /// Use the column scaling `D = diag(scale)` (every entry finite and > 0); rebuilds the
@@ -748,6 +888,24 @@ impl Engine {
         // only tolerances and limits change: always an allowed update
         let _ = self.solver.update_settings(settings.clarabel());
         self.qp_tol_now = settings.qp_tol;
+        match settings.qp_method {
+            QpMethod::Clarabel => self.reduced = None,
+            QpMethod::ActiveSet if self.reduced.is_none() => {
+                self.reduced = ReducedQp::new(
+                    &self.p_colptr,
+                    &self.p_rowval,
+                    self.nv,
+                    self.n_eq,
+                    self.n_ineq,
+                    &self.a_colptr,
+                    &self.a_rowval,
+                    &self.a_nz,
+                    &self.col_scale,
+                );
+                self.declare_stages();
+            }
+            QpMethod::ActiveSet => {}
+        }
     }
 
     /// Hand clarabel the QP tolerance `tol` (a no-op when it already holds it).
@@ -822,6 +980,7 @@ impl Engine {
     /// curvature of `r_i Q_i`, which plain Gauss–Newton drops (and without which the iteration
     /// crawls along the curved level sets of `ω_e τ_eng`).
     fn assemble_gn(&mut self, v: &[f64], p: &[f64]) {
+        self.lowrank_valid = false;
         self.p_nz.copy_from_slice(&self.p_const);
         // μ I in the scaled variables ṽ = D⁻¹ v
         for (&d, &sc) in self.diag_idx.iter().zip(&self.col_scale) {
@@ -831,11 +990,18 @@ impl Engine {
         let Some(cost) = self.econ.as_ref() else {
             return;
         };
+        // more weighted residuals than active components: factor H_s by its eigenvectors too
         let curved = cost
             .residual_terms()
             .iter()
-            .any(|r| r.q_mat().iter().any(|x| *x != 0.0));
-        for st in &self.stages {
+            .any(|r| r.q_mat().iter().any(|x| *x != 0.0))
+            || cost
+                .residual_terms()
+                .iter()
+                .filter(|r| r.weight() != 0.0)
+                .count()
+                > self.act.len();
+        for (si, st) in self.stages.iter().enumerate() {
             let nz = st.konst.len();
             st.zeta(v, &mut self.zeta[..nz]);
             self.hz.fill(0.0);
@@ -858,6 +1024,10 @@ impl Engine {
                     }
                 }
             }
+            // the factor F_s (rows) with H_s = F_sᵀF_s, for the reduced QP's Hessian
+            let na = self.act.len();
+            let fac = &mut self.hfac[si * na * na..(si + 1) * na * na];
+            let mut rank = 0;
             if curved {
                 let eig = self.hz.clone().symmetric_eigen();
                 if eig.eigenvalues.iter().any(|&l| l < 0.0) {
@@ -867,9 +1037,37 @@ impl Engine {
                         * DMatrix::from_diagonal(&lam)
                         * eig.eigenvectors.transpose();
                 }
+                for (i, &l) in eig.eigenvalues.iter().enumerate() {
+                    if l > 0.0 {
+                        let sl = l.sqrt();
+                        for k in 0..na {
+                            fac[rank * na + k] = sl * eig.eigenvectors[(k, i)];
+                        }
+                        rank += 1;
+                    }
+                }
+            } else {
+                // affine residuals: H_s = 2 Σ w_i ∇r_i ∇r_iᵀ exactly
+                for r in cost.residual_terms() {
+                    let w = r.weight();
+                    if w == 0.0 {
+                        continue;
+                    }
+                    r.gradient_into(&self.zeta[..nz], &mut self.gz[..nz]);
+                    let sw = (2.0 * w).sqrt();
+                    for (i, &k) in self.act.iter().enumerate() {
+                        fac[rank * na + i] = sw * self.gz[k];
+                    }
+                    rank += 1;
+                    if rank == na {
+                        break;
+                    }
+                }
             }
+            self.hrank[si] = rank;
             add_local(&mut self.p_nz, st, &self.act, &self.hz, 1.0);
         }
+        self.lowrank_valid = true;
     }
 
     /// out = P v (P symmetric, stored upper).
@@ -885,6 +1083,34 @@ impl Engine {
                 }
             }
         }
+    }
+
+    /// Whether `w` satisfies every row of `A w + s = b, s ∈ cones` to rounding level:
+    /// `|r_i|` (equalities) or `r_i` (inequalities) `≤ tol · (|b_i| + Σ_j |a_ij w_j|)`, the
+    /// size of the terms the row sums (a per-row relative test: rows of very different
+    /// magnitudes, ω_t ~ 1e4 rad/s beside ṁ_f ~ 1e-2 kg/s, are each held to their own scale).
+    fn rows_hold(&mut self, tol: f64) -> bool {
+        let (ax, mag) = (&mut self.gz_rows, &mut self.row_mag);
+        ax.iter_mut().for_each(|x| *x = 0.0);
+        mag.iter_mut().for_each(|x| *x = 0.0);
+        for c in 0..self.nv {
+            let wc = self.w[c];
+            for k in self.a_colptr[c]..self.a_colptr[c + 1] {
+                let t = self.a_nz[k] * wc;
+                ax[self.a_rowval[k]] += t;
+                mag[self.a_rowval[k]] += t.abs();
+            }
+        }
+        let empty = &self.a_row_empty;
+        (0..self.b.len()).all(|i| {
+            if empty[i] {
+                // no variable in the row: data only (checked by the reduced QP's constant rows)
+                return true;
+            }
+            let r = ax[i] - self.b[i];
+            let r = if i < self.n_eq { r.abs() } else { r };
+            r <= tol * (self.b[i].abs() + mag[i])
+        })
     }
 
     /// Worst violation of `A v + s = b, s ∈ cones`.
@@ -904,11 +1130,38 @@ impl Engine {
     }
 
     /// Solve the QP with the current P values (`p_nz`) and `q`. The solution lands in `w`.
+    ///
+    /// The reduced dense active-set method first (when built, see [`QpMethod`]); its answer
+    /// is accepted only if it satisfies the original constraints to
+    /// [`ACTIVE_SET_FEAS_TOL`]`·(1 + ‖b‖∞)`, otherwise clarabel solves the same QP.
     fn solve_qp(&mut self, update_p: bool) -> (SolveStatus, usize) {
         self.scale_data();
-        if update_p && self.solver.update_P(&self.p_scaled).is_err() {
+        self.last_qp_exact = false;
+        if let Some(red) = self.reduced.as_mut() {
+            if update_p {
+                red.invalidate();
+            }
+            let lowrank = self
+                .lowrank_valid
+                .then_some((self.hfac.as_slice(), self.hrank.as_slice()));
+            let got = red.solve(&self.p_scaled, &self.q_scaled, &self.b, update_p, lowrank);
+            if let Some((ws, iters)) = got {
+                for ((w, x), d) in self.w.iter_mut().zip(ws).zip(&self.col_scale) {
+                    *w = x * d;
+                }
+                if update_p {
+                    self.clarabel_p_stale = true;
+                }
+                if self.w.iter().all(|x| x.is_finite()) && self.rows_hold(ACTIVE_SET_FEAS_TOL) {
+                    self.last_qp_exact = true;
+                    return (SolveStatus::Solved, iters);
+                }
+            }
+        }
+        if (update_p || self.clarabel_p_stale) && self.solver.update_P(&self.p_scaled).is_err() {
             return (SolveStatus::NumericalError, 0);
         }
+        self.clarabel_p_stale = false;
         if self.solver.update_q(&self.q_scaled).is_err()
             || self.solver.update_b(&self.b_scaled).is_err()
         {
@@ -948,7 +1201,18 @@ impl Engine {
                 }
             }
         }
-        let (status, qp_it) = self.solve_qp(false);
+        // P = p_const + μ I (scaled): the proximal term keeps the reduced Hessian positive
+        // definite when Q, R are only semidefinite or the offset slacks have no curvature;
+        // it is set once per variable scaling
+        let update_p = !self.fixed_p_set;
+        if update_p {
+            self.p_nz.copy_from_slice(&self.p_const);
+            for (&d, &sc) in self.diag_idx.iter().zip(&self.col_scale) {
+                self.p_nz[d] += self.mu / (sc * sc);
+            }
+            self.fixed_p_set = true;
+        }
+        let (status, qp_it) = self.solve_qp(update_p);
         if status == SolveStatus::Solved {
             self.v.copy_from_slice(&self.w);
         }
@@ -1019,6 +1283,8 @@ impl Engine {
             self.v = v;
             let (status, qp_it) = self.solve_qp(true);
             qp_total += qp_it;
+            // an answer of the dense active-set method is exact (to rounding), i.e. tight
+            let tight = tight || self.last_qp_exact;
             if status != SolveStatus::Solved {
                 // a failure after a feasible iterate keeps that iterate (status says why)
                 return SqpOutcome {
@@ -1635,6 +1901,10 @@ impl MpcSolver {
                     }
                 }
                 _ => {
+                    // a cold start carries nothing over, not even the active set
+                    if let Some(red) = eng.reduced.as_mut() {
+                        red.clear_guess();
+                    }
                     for j in 0..lay.horizon {
                         eng.v[lay.u(j)..lay.u(j) + m].copy_from_slice(u_target.as_slice());
                         eng.v[lay.x(j + 1)..lay.x(j + 1) + n].copy_from_slice(x_target.as_slice());

@@ -250,7 +250,7 @@ fn check_vec(what: &str, v: &[f64], len: usize) -> Result<()> {
 /// Dot product with four partial sums (independent chains the compiler can
 /// vectorise; a single running sum is latency-bound).
 #[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let len = a.len().min(b.len());
     let (a, b) = (&a[..len], &b[..len]);
     let mut acc = [0.0f64; 4];
@@ -279,7 +279,7 @@ fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
 
 /// `y += alpha · A x` for the column-major `rows`-row `a` with `x.len()` columns,
 /// four columns per sweep (a quarter of the loads and stores of `y`).
-fn gemv_acc(alpha: f64, a: &[f64], rows: usize, x: &[f64], y: &mut [f64]) {
+pub(crate) fn gemv_acc(alpha: f64, a: &[f64], rows: usize, x: &[f64], y: &mut [f64]) {
     if rows == 0 {
         return;
     }

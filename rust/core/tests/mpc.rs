@@ -7,8 +7,8 @@ mod mpc_common;
 use mpc_common::*;
 use nalgebra::{DMatrix, DVector};
 use rempc_core::mpc::{
-    MpcSolution, MpcSolver, MpcSpec, SolveStatus, SqpSettings, StageCost, SteadyTargetSolver,
-    Terminal,
+    MpcSolution, MpcSolver, MpcSpec, QpMethod, SolveStatus, SqpSettings, StageCost,
+    SteadyTargetSolver, Terminal,
 };
 
 fn target(p_ref: f64) -> (DVector<f64>, DVector<f64>) {
@@ -531,4 +531,51 @@ fn target_tie_break_is_unique_and_keeps_the_economic_cost() {
     }
     // the flat set is real: the untied targets do move (else this test shows nothing)
     assert!(spread_untied > 1e-2, "untied spread {spread_untied}");
+}
+
+#[test]
+fn active_set_and_clarabel_reach_the_same_optimum() {
+    // The reduced dense active-set QP (the default) and clarabel's interior point on the
+    // sparse problem solve the same QPs: over a closed loop of every controller type, the
+    // plans' costs agree to the SQP tolerance and both are feasible.
+    let (a, b) = genset_ab();
+    let (xt, ut) = target(35.0);
+    let cases = [
+        (StageCost::EconomicShifted, Terminal::SteadyState, true),
+        (StageCost::Economic, Terminal::Free, false),
+        (StageCost::Economic, Terminal::Fixed, false),
+        (tracking_cost(), Terminal::SteadyState, true),
+    ];
+    for (stage, terminal, offset) in cases {
+        let mut fast = genset_solver(10, stage.clone(), terminal, offset);
+        let mut ipm = genset_solver(10, stage.clone(), terminal, offset);
+        ipm.set_settings(SqpSettings {
+            qp_method: QpMethod::Clarabel,
+            ..SqpSettings::default()
+        })
+        .unwrap();
+        let mut x = DVector::from_vec(vec![30.0, 1500.0, 4.0]);
+        for (k, p) in [35.0, 35.0, 42.0, 42.0, 30.0, 30.0, 38.0, 38.0]
+            .iter()
+            .enumerate()
+        {
+            let p = DVector::from_vec(vec![*p]);
+            let s1 = fast.solve(&x, &p, &xt, &ut, false).unwrap();
+            let s2 = ipm.solve(&x, &p, &xt, &ut, false).unwrap();
+            assert_eq!(
+                s1.status,
+                SolveStatus::Solved,
+                "{terminal:?} step {k}: {s1:?}"
+            );
+            assert_eq!(s2.status, SolveStatus::Solved, "{terminal:?} step {k}");
+            assert!(s1.max_violation < 1e-6, "{terminal:?} step {k}");
+            assert!(
+                (s1.cost - s2.cost).abs() <= 1e-7 * (1.0 + s2.cost.abs()),
+                "{terminal:?} step {k}: active set {} vs clarabel {}",
+                s1.cost,
+                s2.cost
+            );
+            x = &a * &x + &b * s1.u.row(0).transpose();
+        }
+    }
 }

@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rempc_core::cost::{QuadraticResidual, ResidualCost};
 use rempc_core::mpc::{
-    MpcSolver, MpcSpec, OffsetCost, SqpSettings, StageCost, SteadyTargetSolver, Terminal,
+    MpcSolver, MpcSpec, OffsetCost, QpMethod, SqpSettings, StageCost, SteadyTargetSolver, Terminal,
 };
 use rempc_core::Error;
 
@@ -280,7 +280,7 @@ impl PyMpcSolver {
     #[new]
     #[pyo3(signature = (A, B, C, D, normals, N, *, stage_cost, terminal, economic=None, Q=None, R=None,
         QV=None, RV=None, soft_penalty=1e4, tol=1e-8, max_iter=50, qp_tol=1e-9, qp_max_iter=100,
-        time_limit_s=None, warm_start=true))]
+        time_limit_s=None, warm_start=true, qp_method="active_set"))]
     #[allow(non_snake_case, clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -304,7 +304,19 @@ impl PyMpcSolver {
         qp_max_iter: u32,
         time_limit_s: Option<f64>,
         warm_start: bool,
+        qp_method: &str,
     ) -> PyResult<Self> {
+        let qp_method = match qp_method {
+            "active_set" => QpMethod::ActiveSet,
+            "clarabel" => QpMethod::Clarabel,
+            other => {
+                return Err(CoreError(Error::invalid(
+                    "qp_method",
+                    format!("expected 'active_set' or 'clarabel', got {other:?}"),
+                ))
+                .into())
+            }
+        };
         let a = matrix_in("A", &A)?;
         let b = matrix_in("B", &B)?;
         let stage_cost = match stage_cost {
@@ -377,6 +389,7 @@ impl PyMpcSolver {
             qp_max_iter,
             time_limit_s: time_limit_s.unwrap_or(f64::INFINITY),
             warm_start,
+            qp_method,
         };
         let inner = py
             .detach(|| MpcSolver::new(spec, settings))

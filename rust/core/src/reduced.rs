@@ -1,0 +1,718 @@
+//! The horizon QP in reduced (null-space) form, solved by a dense active-set method.
+//!
+//! The horizon QP of [`crate::mpc`] is, in the scaled variables `ṽ = D⁻¹ v`,
+//!
+//! ```text
+//!   min ½ ṽᵀP̃ṽ + q̃ᵀṽ   s.t.   Ã_eq ṽ = b_eq,   Ã_in ṽ ≤ b_in
+//! ```
+//!
+//! with about twice as many equality rows (the dynamics, the terminal condition) as degrees
+//! of freedom. Every feasible point is `ṽ = ṽ_p + Z θ` with `Z` an orthonormal basis of
+//! `ker Ã_eq` and `ṽ_p` a particular solution, `S = Ã_eq⁺` of the row-normalised equalities
+//! applied to `b_eq` with one step of iterative refinement; `Z` and `S` come from one SVD
+//! at construction. What is left is a small dense QP in `θ` (36 variables for the genset at
+//! N = 10 instead of 99 variables and 66 equalities):
+//!
+//! ```text
+//!   min ½ θᵀ(ZᵀP̃Z)θ + (Zᵀ(P̃ṽ_p + q̃))ᵀθ   s.t.   (Ã_in Z) θ ≤ b_in − Ã_in ṽ_p
+//! ```
+//!
+//! `Ã_in Z` is constant; rows of it that vanish (outputs fixed by `x̂`, e.g. pure-state
+//! rows at stage 0) are checked once and left out. Per QP the reduced Hessian is formed from
+//! the stage factors `H_s = F_sᵀF_s` of the Gauss–Newton model (rank·nz² per stage, see
+//! [`ReducedQp::set_stages`]), then:
+//!
+//! 1. **Guess**: the previous QP's active rows `W` are taken as equalities and the
+//!    equality-constrained QP is solved by the null-space method (Householder QR of
+//!    `G_Wᵀ`, cached while `W` is unchanged; Cholesky of the small reduced Hessian). If the
+//!    answer satisfies every row and its multipliers are `≥ 0` it is the optimum (the KKT
+//!    conditions are sufficient for a convex QP). Inside an SQP the active set rarely
+//!    changes between iterations and little between steps, so most QPs end here.
+//! 2. Otherwise **Goldfarb–Idnani** ([`crate::qp::DenseQp`]), warm-started from the guess
+//!    (its rows that keep a non-negative multiplier), to the exact optimum on its active set.
+//!
+//! An interior point needs 10–20 factorisations per QP whatever the starting point; here a
+//! QP costs one small QR (often cached) and a few dense products.
+//!
+//! The caller ([`crate::mpc`]) certifies every answer row by row against the original
+//! (unreduced) constraints and falls back to clarabel when the reduced solve fails.
+
+// dense index loops over small matrices read better than iterator chains here
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::DMatrix;
+
+use crate::qp::{dot, gemv_acc, DenseQp, QpStatus, QpTolerances};
+
+/// Largest reduced dimension solved densely: beyond it (e.g. the soft problem with one slack
+/// per output facet and stage) clarabel's sparse factorisation is the better tool.
+pub(crate) const MAX_REDUCED_DIM: usize = 120;
+
+/// The dense QP's feasibility and degeneracy tolerances (see [`QpTolerances`]).
+const QP_FEAS_TOL: f64 = 1e-13;
+
+/// Relative violation of a constant row (see [`ReducedQp::new`]) still taken as satisfied.
+const CONSTANT_ROW_TOL: f64 = 1e-9;
+
+/// Dual active-set iterations allowed per QP before handing it to clarabel.
+const MAX_ACTIVE_SET_ITER: usize = 500;
+
+/// Relative tolerances of the warm-start check ([`ReducedQp::try_guess`]): multipliers
+/// `≥ −tol·(1 + ‖y‖∞)`, rows `g_iθ − r_i ≤ tol·(|r_i| + Σ_j |g_ij θ_j|)`.
+const GUESS_DUAL_TOL: f64 = 1e-9;
+const GUESS_PRIMAL_TOL: f64 = 1e-10;
+
+/// Relative thresholds of the guess check: a guessed row whose component orthogonal to the
+/// rows before it is below `GUESS_DEPENDENCE · ‖row‖`, or a reduced-Hessian pivot below
+/// `GUESS_PIVOT · max diag`, sends the QP to the dual method instead.
+const GUESS_DEPENDENCE: f64 = 1e-10;
+const GUESS_PIVOT: f64 = 1e-14;
+
+/// Buffers of [`ReducedQp::try_guess`] (column-major, sized for `nz`).
+struct GuessWork {
+    /// `G_Wᵀ`, overwritten by the Householder vectors (nz × k).
+    m: Vec<f64>,
+    beta: Vec<f64>,
+    rdiag: Vec<f64>,
+    /// `Q2`, `H Q2` (nz × (nz − k)), the reduced Hessian ((nz − k)²).
+    q2: Vec<f64>,
+    hq2: Vec<f64>,
+    red: Vec<f64>,
+    tp: Vec<f64>,
+    tg: Vec<f64>,
+    phi: Vec<f64>,
+    theta: Vec<f64>,
+    y: Vec<f64>,
+    /// The working set the factors above belong to, and whether they are complete.
+    set: Vec<usize>,
+    valid: bool,
+}
+
+impl GuessWork {
+    fn new(nz: usize) -> Self {
+        Self {
+            m: vec![0.0; nz * nz],
+            beta: vec![0.0; nz],
+            rdiag: vec![0.0; nz],
+            q2: vec![0.0; nz * nz],
+            hq2: vec![0.0; nz * nz],
+            red: vec![0.0; nz * nz],
+            tp: vec![0.0; nz],
+            tg: vec![0.0; nz],
+            phi: vec![0.0; nz],
+            theta: vec![0.0; nz],
+            y: vec![0.0; nz],
+            set: Vec::with_capacity(nz),
+            valid: false,
+        }
+    }
+}
+
+/// Where the solution `θ` came from.
+#[derive(Clone, Copy)]
+enum Theta {
+    Guess,
+    DualActiveSet,
+}
+
+/// One horizon QP in reduced form (see the module docs).
+pub(crate) struct ReducedQp {
+    nv: usize,
+    n_eq: usize,
+    /// The pattern of P (upper CSC), fixed for the engine.
+    p_colptr: Vec<usize>,
+    p_rowval: Vec<usize>,
+    /// `Z` (nv × nz), orthonormal basis of `ker Ã_eq`.
+    z: DMatrix<f64>,
+    /// `S = Ã_eq⁺` (nv × n_eq).
+    s_op: DMatrix<f64>,
+    /// `Ã_in Z` (rows `kept` only, × nz) and its transpose (rows as contiguous columns).
+    g: DMatrix<f64>,
+    gt: DMatrix<f64>,
+    /// `Ã = A D` (CSC, every row; equality rows additionally scaled by `row_eq`).
+    a_colptr: Vec<usize>,
+    a_rowval: Vec<usize>,
+    a_val: Vec<f64>,
+    /// `1 / ‖Ã_eq,i‖`: the equality rows are normalised before the SVD (the dynamics rows
+    /// of ω_t and x_vgt differ by 1e4 in scale, which would otherwise make `S` amplify
+    /// rounding in `S b_eq` far beyond the answer's accuracy).
+    row_eq: Vec<f64>,
+    /// Scratch: `Ã ṽ_p` (every row), the scaled equality right-hand side.
+    av: Vec<f64>,
+    beq: Vec<f64>,
+    /// The inequality rows that vary on the feasible affine set, in order.
+    kept: Vec<usize>,
+    /// The rows constant on it (e.g. pure-state outputs at stage 0, fixed by `x̂`):
+    /// checked against `Ã_in,i ṽ_p`, not passed on.
+    fixed: Vec<usize>,
+    /// Scratch: `P̃ Z` (nv × nz), the reduced Hessian, vectors.
+    pz: DMatrix<f64>,
+    hr: DMatrix<f64>,
+    fr: Vec<f64>,
+    vp: Vec<f64>,
+    pvp: Vec<f64>,
+    rhs: Vec<f64>,
+    sol: Vec<f64>,
+    qp: DenseQp,
+    /// The active rows of the last solution (indices into the kept rows): the guess.
+    guess: Vec<usize>,
+    /// Workspace of the guess check.
+    ws: GuessWork,
+    /// Stage structure (see [`ReducedQp::set_stages`]): `(∂ζ_s/∂θ)ᵀ` on the active
+    /// components (nz × |act| per stage) and `Zᵀ P̃_const Z + μ I`.
+    stage_b: Vec<DMatrix<f64>>,
+    h_base: DMatrix<f64>,
+    /// Scratch: `(F_s B_s)ᵀ` (nz × rank).
+    fb: DMatrix<f64>,
+    /// Whether `qp` holds the factor of the current reduced Hessian (fixed-P problems).
+    factored: bool,
+}
+
+impl ReducedQp {
+    /// Build from the constraint matrix `A` (CSC, unscaled; rows `0..n_eq` are equalities)
+    /// and the column scaling `D`. `None` when the reduced problem would be too large for
+    /// the dense method or has no degrees of freedom.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(
+        p_colptr: &[usize],
+        p_rowval: &[usize],
+        nv: usize,
+        n_eq: usize,
+        n_in: usize,
+        a_colptr: &[usize],
+        a_rowval: &[usize],
+        a_nz: &[f64],
+        col_scale: &[f64],
+    ) -> Option<Self> {
+        let mut aeq = DMatrix::<f64>::zeros(nv.max(n_eq), nv);
+        let mut ain = DMatrix::<f64>::zeros(n_in, nv);
+        let mut a_val = vec![0.0; a_nz.len()];
+        for c in 0..nv {
+            for k in a_colptr[c]..a_colptr[c + 1] {
+                let r = a_rowval[k];
+                let val = a_nz[k] * col_scale[c];
+                a_val[k] = val;
+                if r < n_eq {
+                    aeq[(r, c)] = val;
+                } else {
+                    ain[(r - n_eq, c)] = val;
+                }
+            }
+        }
+        let row_eq: Vec<f64> = (0..n_eq)
+            .map(|i| {
+                let nrm = aeq.row(i).norm();
+                if nrm > 0.0 && nrm.is_finite() {
+                    1.0 / nrm
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        for (i, &rs) in row_eq.iter().enumerate() {
+            aeq.row_mut(i).scale_mut(rs);
+        }
+        // SVD of the square, zero-padded Ã_eq: the full V gives the null space
+        let rows = aeq.nrows();
+        let svd = aeq.svd(true, true);
+        let (u, vt) = (svd.u?, svd.v_t?);
+        let sv = &svd.singular_values;
+        let smax = sv.iter().cloned().fold(0.0f64, f64::max);
+        let tol = 1e-11 * (rows as f64) * smax.max(1.0);
+        let range: Vec<usize> = (0..sv.len()).filter(|&i| sv[i] > tol).collect();
+        let null: Vec<usize> = (0..vt.nrows())
+            .filter(|&i| i >= sv.len() || sv[i] <= tol)
+            .collect();
+        let nz = null.len();
+        if nz == 0 || nz > MAX_REDUCED_DIM || !sv.iter().all(|s| s.is_finite()) {
+            return None;
+        }
+        let z = DMatrix::from_fn(nv, nz, |r, c| vt[(null[c], r)]);
+        // S = Σ_i v_i σ_i⁻¹ u_iᵀ over the range, u_i restricted to the real rows
+        let mut s_op = DMatrix::<f64>::zeros(nv, n_eq);
+        for &i in &range {
+            let inv = 1.0 / sv[i];
+            for e in 0..n_eq {
+                let ue = u[(e, i)] * inv;
+                if ue != 0.0 {
+                    for r in 0..nv {
+                        s_op[(r, e)] += vt[(i, r)] * ue;
+                    }
+                }
+            }
+        }
+        let g_all = &ain * &z;
+        // a row is constant on the affine set when its reduced row vanishes (relative to the
+        // row itself): the dual active-set method would take such a row, violated at rounding
+        // level, for a dependent constraint and report the QP infeasible
+        let (kept, fixed): (Vec<usize>, Vec<usize>) =
+            (0..n_in).partition(|&i| g_all.row(i).norm() > 1e-10 * ain.row(i).norm());
+        let g = g_all.select_rows(kept.iter());
+        let mut qp = DenseQp::new(nz, 0, kept.len());
+        // the default tolerances are relative to |b_i| + ‖a_i‖‖x‖, a loose bound on the
+        // row's terms here (‖θ‖ ~ 1e3): hold rows, and dependent ("degenerate") rows, to
+        // rounding level so that the answer passes the caller's per-row certificate
+        qp.set_tolerances(QpTolerances {
+            feasibility: QP_FEAS_TOL,
+            degenerate: QP_FEAS_TOL,
+            ..QpTolerances::default()
+        })
+        .ok()?;
+        Some(Self {
+            nv,
+            n_eq,
+            p_colptr: p_colptr.to_vec(),
+            p_rowval: p_rowval.to_vec(),
+            pz: DMatrix::zeros(nv, nz),
+            hr: DMatrix::zeros(nz, nz),
+            fr: vec![0.0; nz],
+            vp: vec![0.0; nv],
+            pvp: vec![0.0; nv],
+            rhs: vec![0.0; kept.len()],
+            sol: vec![0.0; nv],
+            qp,
+            guess: Vec::with_capacity(nz),
+            stage_b: Vec::new(),
+            h_base: DMatrix::zeros(0, 0),
+            fb: DMatrix::zeros(0, 0),
+            ws: GuessWork::new(nz),
+            factored: false,
+            z,
+            s_op,
+            gt: g.transpose(),
+            g,
+            a_colptr: a_colptr.to_vec(),
+            a_rowval: a_rowval.to_vec(),
+            a_val,
+            row_eq,
+            av: vec![0.0; n_eq + n_in],
+            beq: vec![0.0; n_eq],
+            kept,
+            fixed,
+        })
+    }
+
+    /// The warm start: the previous solution's active rows taken as equalities. One dense
+    /// KKT solve `[H G_Wᵀ; G_W 0] [θ; y] = [−f; r_W]`; when `θ` satisfies every row and
+    /// `y ≥ 0` it is the optimum (the KKT conditions are sufficient for a convex QP) and the
+    /// dual active-set run is skipped. In an SQP the active set rarely changes between
+    /// iterations, and little between steps.
+    fn try_guess(&mut self) -> bool {
+        let nz = self.z.ncols();
+        let k = self.guess.len();
+        if k > nz {
+            return false;
+        }
+        let nr = nz - k;
+        let w = &mut self.ws;
+        // the QR of G_Wᵀ and Q2 depend on the working set only (G is fixed): reuse them
+        let cached = w.valid && w.set == self.guess;
+        // Q x = H_0 (H_1 (… H_{k−1} x)), Qᵀ x = H_{k−1} (… H_0 x)
+        let apply = |m: &[f64], beta: &[f64], x: &mut [f64], transpose: bool| {
+            let mut step = |j: usize| {
+                let v = &m[j * nz + j..(j + 1) * nz];
+                let xs = &mut x[j..nz];
+                let sdot: f64 = v.iter().zip(xs.iter()).map(|(a, b)| a * b).sum();
+                let sc = beta[j] * sdot;
+                for (xi, vi) in xs.iter_mut().zip(v) {
+                    *xi -= sc * vi;
+                }
+            };
+            if transpose {
+                (0..k).for_each(&mut step);
+            } else {
+                (0..k).rev().for_each(&mut step);
+            }
+        };
+        if !cached {
+            w.valid = false;
+            // M = G_Wᵀ (nz × k), Householder QR in place: G_Wᵀ = Q R
+            for (j, &row) in self.guess.iter().enumerate() {
+                w.m[j * nz..(j + 1) * nz].copy_from_slice(self.gt.column(row).as_slice());
+            }
+            for j in 0..k {
+                let col = &w.m[j * nz..(j + 1) * nz];
+                let full: f64 = col.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let tail: f64 = col[j..].iter().map(|x| x * x).sum::<f64>().sqrt();
+                // dependent on the rows before it (or a zero row): not a usable working set
+                if tail.is_nan() || tail <= GUESS_DEPENDENCE * full {
+                    return false;
+                }
+                let alpha = if col[j] > 0.0 { -tail } else { tail };
+                w.m[j * nz + j] -= alpha;
+                let vnorm2: f64 = w.m[j * nz + j..(j + 1) * nz].iter().map(|x| x * x).sum();
+                let beta = 2.0 / vnorm2;
+                w.beta[j] = beta;
+                w.rdiag[j] = alpha;
+                for c in j + 1..k {
+                    let (left, right) = w.m.split_at_mut(c * nz);
+                    let v = &left[j * nz + j..(j + 1) * nz];
+                    let x = &mut right[j..nz];
+                    let sdot: f64 = v.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
+                    let sc = beta * sdot;
+                    for (xi, vi) in x.iter_mut().zip(v) {
+                        *xi -= sc * vi;
+                    }
+                }
+            }
+            // Q2 = Q [0; I] (nz × nr)
+            for c in 0..nr {
+                let q = &mut w.q2[c * nz..(c + 1) * nz];
+                q.iter_mut().for_each(|x| *x = 0.0);
+                q[k + c] = 1.0;
+                apply(&w.m, &w.beta, q, false);
+            }
+            w.set.clear();
+            w.set.extend_from_slice(&self.guess);
+            w.valid = true;
+        }
+        // θ_p = Q [R⁻ᵀ r_W; 0]
+        for (j, &row) in self.guess.iter().enumerate() {
+            let mut sj = self.rhs[row];
+            for i in 0..j {
+                sj -= w.m[j * nz + i] * w.tp[i];
+            }
+            w.tp[j] = sj / w.rdiag[j];
+        }
+        w.tp[k..nz].iter_mut().for_each(|x| *x = 0.0);
+        apply(&w.m, &w.beta, &mut w.tp[..nz], false);
+        // H Q2, the reduced Hessian Q2ᵀ H Q2 and its Cholesky factor
+        let h = self.hr.as_slice();
+        for c in 0..nr {
+            let q = &w.q2[c * nz..(c + 1) * nz];
+            let out = &mut w.hq2[c * nz..(c + 1) * nz];
+            out.iter_mut().for_each(|x| *x = 0.0);
+            gemv_acc(1.0, h, nz, q, out);
+        }
+        // g = H θ_p + f
+        w.tg[..nz].copy_from_slice(&self.fr);
+        gemv_acc(1.0, h, nz, &w.tp[..nz], &mut w.tg[..nz]);
+        for c in 0..nr {
+            for r in 0..=c {
+                w.red[c * nr + r] = dot(&w.q2[r * nz..(r + 1) * nz], &w.hq2[c * nz..(c + 1) * nz]);
+            }
+            w.phi[c] = -dot(&w.q2[c * nz..(c + 1) * nz], &w.tg[..nz]);
+        }
+        // Cholesky of the reduced Hessian (upper, column-major nr × nr) and φ
+        let dmax = (0..nr).fold(0.0f64, |a, i| a.max(w.red[i * nr + i].abs()));
+        for j in 0..nr {
+            let mut d = w.red[j * nr + j];
+            for i in 0..j {
+                d -= w.red[j * nr + i] * w.red[j * nr + i];
+            }
+            if d.is_nan() || d <= GUESS_PIVOT * dmax {
+                return false;
+            }
+            let d = d.sqrt();
+            w.red[j * nr + j] = d;
+            for c in j + 1..nr {
+                let mut v = w.red[c * nr + j];
+                for i in 0..j {
+                    v -= w.red[j * nr + i] * w.red[c * nr + i];
+                }
+                w.red[c * nr + j] = v / d;
+            }
+        }
+        for j in 0..nr {
+            let mut v = w.phi[j];
+            for i in 0..j {
+                v -= w.red[j * nr + i] * w.phi[i];
+            }
+            w.phi[j] = v / w.red[j * nr + j];
+        }
+        for j in (0..nr).rev() {
+            let mut v = w.phi[j];
+            for i in j + 1..nr {
+                v -= w.red[i * nr + j] * w.phi[i];
+            }
+            w.phi[j] = v / w.red[j * nr + j];
+        }
+        // θ = θ_p + Q2 φ
+        for i in 0..nz {
+            w.theta[i] = w.tp[i];
+        }
+        for c in 0..nr {
+            let pc = w.phi[c];
+            for (t, q) in w.theta.iter_mut().zip(&w.q2[c * nz..(c + 1) * nz]) {
+                *t += q * pc;
+            }
+        }
+        // y: R y = −(Qᵀ (H θ + f))[..k]
+        w.tg[..nz].copy_from_slice(&self.fr);
+        gemv_acc(1.0, self.hr.as_slice(), nz, &w.theta, &mut w.tg[..nz]);
+        apply(&w.m, &w.beta, &mut w.tg[..nz], true);
+        for j in (0..k).rev() {
+            let mut v = -w.tg[j];
+            for c in j + 1..k {
+                v -= w.m[c * nz + j] * w.y[c];
+            }
+            w.y[j] = v / w.rdiag[j];
+        }
+        let ys = &w.y[..k];
+        if ys.iter().any(|x| !x.is_finite()) || w.theta.iter().any(|x| !x.is_finite()) {
+            return false;
+        }
+        let ymax = ys.iter().fold(0.0f64, |a, y| a.max(y.abs()));
+        if ys.iter().any(|&y| y < -GUESS_DUAL_TOL * (1.0 + ymax)) {
+            return false;
+        }
+        let theta = &w.theta;
+        (0..self.g.nrows()).all(|i| {
+            let gcol = &self.gt.as_slice()[i * nz..(i + 1) * nz];
+            let gi = dot(gcol, theta);
+            let r = gi - self.rhs[i];
+            // cheap accept first; the magnitude of the row's terms only near the bound
+            r <= 0.0 || {
+                let mag: f64 = self.rhs[i].abs()
+                    + gcol
+                        .iter()
+                        .zip(theta)
+                        .map(|(a, b)| (a * b).abs())
+                        .sum::<f64>();
+                r <= GUESS_PRIMAL_TOL * mag
+            }
+        })
+    }
+
+    /// `av = Ã ṽ_p` (every row, sparse).
+    fn a_times_vp(&mut self) {
+        self.av.iter_mut().for_each(|x| *x = 0.0);
+        for c in 0..self.nv {
+            let vc = self.vp[c];
+            if vc != 0.0 {
+                for k in self.a_colptr[c]..self.a_colptr[c + 1] {
+                    self.av[self.a_rowval[k]] += self.a_val[k] * vc;
+                }
+            }
+        }
+    }
+
+    /// Forget the warm-start guess (the next QP starts the dual method cold).
+    pub(crate) fn clear_guess(&mut self) {
+        self.guess.clear();
+    }
+
+    /// The null-space basis `Z` (nv × nz, scaled variables).
+    pub(crate) fn basis(&self) -> &DMatrix<f64> {
+        &self.z
+    }
+
+    /// Declare the stage structure of `P̃ = P̃_const + μ I + Σ_s M̃_sᵀ H_s M̃_s`: per stage
+    /// `B_sᵀ = (M̃_s Z)ᵀ` (nz × |act|, so that each row of `B_s` is contiguous) and the constant part `Zᵀ P̃_const Z + μ I`. Then a
+    /// Hessian given by its stage factors `H_s = F_sᵀF_s` is reduced as
+    /// `h_base + Σ_s (F_s B_s)ᵀ(F_s B_s)`: rank(F_s)·nz² per stage instead of a sparse-dense
+    /// and a dense-dense product over all nv variables.
+    pub(crate) fn set_stages(&mut self, stage_b: Vec<DMatrix<f64>>, h_base: DMatrix<f64>) {
+        let nz = self.z.ncols();
+        let na = stage_b.first().map_or(0, |b| b.ncols());
+        self.fb = DMatrix::zeros(nz, na);
+        self.stage_b = stage_b;
+        self.h_base = h_base;
+    }
+
+    /// `hr = h_base + Σ_s (F_s B_s)ᵀ(F_s B_s)` from row-major factors (`rank[s]` rows of
+    /// |act| entries each, stride |act|² per stage).
+    fn reduce_lowrank(&mut self, fac: &[f64], rank: &[usize]) {
+        let nz = self.z.ncols();
+        self.hr.copy_from(&self.h_base);
+        for (s, b) in self.stage_b.iter().enumerate() {
+            let na = b.ncols();
+            let f = &fac[s * na * na..(s + 1) * na * na];
+            let r = rank[s];
+            // fb[:, k] = (F_s row k) B_s, as a column of length nz
+            for k in 0..r {
+                let fk = &f[k * na..(k + 1) * na];
+                let mut col = self.fb.column_mut(k);
+                let col = col.as_mut_slice();
+                col.iter_mut().for_each(|x| *x = 0.0);
+                for (i, &fi) in fk.iter().enumerate() {
+                    if fi != 0.0 {
+                        for (c, &bv) in col.iter_mut().zip(b.column(i).as_slice().iter()) {
+                            *c += fi * bv;
+                        }
+                    }
+                }
+            }
+            // upper triangle of hr += Σ_k c_k c_kᵀ
+            for k in 0..r {
+                let ck = self.fb.column(k);
+                let ck = ck.as_slice();
+                for j in 0..nz {
+                    let cj = ck[j];
+                    if cj != 0.0 {
+                        let mut hc = self.hr.column_mut(j);
+                        let hc = hc.as_mut_slice();
+                        for (h, &ci) in hc[..=j].iter_mut().zip(&ck[..=j]) {
+                            *h += cj * ci;
+                        }
+                    }
+                }
+            }
+        }
+        for c in 0..nz {
+            for r in 0..c {
+                self.hr[(c, r)] = self.hr[(r, c)];
+            }
+        }
+    }
+
+    /// Forget the factor of the reduced Hessian (P's values changed).
+    pub(crate) fn invalidate(&mut self) {
+        self.factored = false;
+    }
+
+    /// Solve for the scaled data (`P̃` upper CSC values on the engine's pattern, `q̃`) and the
+    /// unscaled right-hand side `b` (equalities first). `p_changed = false` reuses the
+    /// factor of the previous call's reduced Hessian; `lowrank` (stage factors, see
+    /// [`ReducedQp::set_stages`]) gives P̃ by its stage structure. On success the scaled solution `w̃` is
+    /// returned with the number of active-set iterations.
+    pub(crate) fn solve(
+        &mut self,
+        p_scaled: &[f64],
+        q_scaled: &[f64],
+        b: &[f64],
+        p_changed: bool,
+        lowrank: Option<(&[f64], &[usize])>,
+    ) -> Option<(&[f64], usize)> {
+        let (nv, n_eq) = (self.nv, self.n_eq);
+        let nz = self.z.ncols();
+        let (b_eq, b_in) = b.split_at(n_eq);
+        // ṽ_p = S (R b_eq), then one step of iterative refinement on the equality residual
+        for (d, (&be, &rs)) in self.beq.iter_mut().zip(b_eq.iter().zip(&self.row_eq)) {
+            *d = be * rs;
+        }
+        self.vp.iter_mut().for_each(|x| *x = 0.0);
+        for _ in 0..2 {
+            for (e, &be) in self.beq.iter().enumerate() {
+                if be != 0.0 {
+                    for (x, c) in self
+                        .vp
+                        .iter_mut()
+                        .zip(self.s_op.column(e).as_slice().iter())
+                    {
+                        *x += c * be;
+                    }
+                }
+            }
+            self.a_times_vp();
+            for (e, d) in self.beq.iter_mut().enumerate() {
+                *d = (b_eq[e] - self.av[e]) * self.row_eq[e];
+            }
+        }
+        self.a_times_vp();
+        let refresh = p_changed || !self.factored;
+        if let (true, Some((fac, rank)), false) = (refresh, lowrank, self.stage_b.is_empty()) {
+            self.reduce_lowrank(fac, rank);
+        } else if refresh {
+            // P̃ Z column by column (P̃ symmetric, stored upper)
+            self.pz.fill(0.0);
+            for j in 0..nz {
+                let zc = self.z.column(j);
+                let zc = zc.as_slice();
+                let mut out = self.pz.column_mut(j);
+                let out = out.as_mut_slice();
+                for c in 0..nv {
+                    for k in self.p_colptr[c]..self.p_colptr[c + 1] {
+                        let r = self.p_rowval[k];
+                        let val = p_scaled[k];
+                        out[r] += val * zc[c];
+                        if r != c {
+                            out[c] += val * zc[r];
+                        }
+                    }
+                }
+            }
+            self.hr.gemm_tr(1.0, &self.z, &self.pz, 0.0);
+            // exact symmetry for the factorisation
+            for c in 0..nz {
+                for r in 0..c {
+                    let s = 0.5 * (self.hr[(r, c)] + self.hr[(c, r)]);
+                    self.hr[(r, c)] = s;
+                    self.hr[(c, r)] = s;
+                }
+            }
+        }
+        // f = Zᵀ (P̃ ṽ_p + q̃)
+        self.pvp.copy_from_slice(q_scaled);
+        for c in 0..nv {
+            for k in self.p_colptr[c]..self.p_colptr[c + 1] {
+                let r = self.p_rowval[k];
+                let val = p_scaled[k];
+                self.pvp[r] += val * self.vp[c];
+                if r != c {
+                    self.pvp[c] += val * self.vp[r];
+                }
+            }
+        }
+        for j in 0..nz {
+            self.fr[j] = dot(self.z.column(j).as_slice(), &self.pvp);
+        }
+        // constant rows: b_in,i − Ã_in,i ṽ_p ≥ 0 to rounding, else let clarabel decide
+        for &i in &self.fixed {
+            let c = self.av[n_eq + i];
+            if b_in[i] - c < -CONSTANT_ROW_TOL * (1.0 + b_in[i].abs() + c.abs()) {
+                return None;
+            }
+        }
+        // rhs = b_in − Ã_in ṽ_p on the kept rows
+        for (r, &i) in self.kept.iter().enumerate() {
+            self.rhs[r] = b_in[i] - self.av[n_eq + i];
+        }
+        let guessed = self.try_guess();
+        let (theta_src, iters) = if guessed {
+            // the dual method's factor (if any) is of an older H now
+            if refresh {
+                self.factored = false;
+            }
+            (Theta::Guess, 1)
+        } else {
+            let empty = DMatrix::<f64>::zeros(0, nz);
+            // the dual method from the guess (its rows that keep a non-negative multiplier)
+            let status = if refresh || !self.factored {
+                self.qp.solve_warm(
+                    &self.hr,
+                    &self.fr,
+                    &empty,
+                    &[],
+                    &self.g,
+                    &self.rhs,
+                    &self.guess,
+                    MAX_ACTIVE_SET_ITER,
+                )
+            } else {
+                self.qp.resolve_warm(
+                    &self.fr,
+                    &empty,
+                    &[],
+                    &self.g,
+                    &self.rhs,
+                    &self.guess,
+                    MAX_ACTIVE_SET_ITER,
+                )
+            };
+            self.factored = matches!(
+                status,
+                Ok(QpStatus::Solved | QpStatus::Infeasible | QpStatus::MaxIterations)
+            );
+            if !matches!(status, Ok(QpStatus::Solved)) {
+                self.guess.clear();
+                return None;
+            }
+            self.guess.clear();
+            self.guess.extend_from_slice(self.qp.active());
+            (Theta::DualActiveSet, self.qp.iterations())
+        };
+        // w̃ = ṽ_p + Z θ
+        self.sol.copy_from_slice(&self.vp);
+        let theta = match theta_src {
+            Theta::Guess => &self.ws.theta,
+            Theta::DualActiveSet => self.qp.x(),
+        };
+        for (j, &t) in theta.iter().enumerate() {
+            for (s, zc) in self.sol.iter_mut().zip(self.z.column(j).as_slice().iter()) {
+                *s += zc * t;
+            }
+        }
+        Some((&self.sol, iters))
+    }
+}
