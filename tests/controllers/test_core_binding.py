@@ -136,6 +136,9 @@ def test_mpc_solver_bad_input() -> None:
     with pytest.raises(rempc.InvalidArgumentError):
         _core.MpcSolver(g["A"], g["B"], g["C"], g["D"], g["H"], 5,
                         stage_cost="economic", terminal="free")  # no economic cost
+    with pytest.raises(rempc.InvalidArgumentError, match="qp_method"):
+        _core.MpcSolver(g["A"], g["B"], g["C"], g["D"], g["H"], 5, stage_cost="economic",
+                        terminal="free", economic=cost, qp_method="simplex")
     solver = _core.MpcSolver(g["A"], g["B"], g["C"], g["D"], g["H"], 5,
                              stage_cost="economic", terminal="free", economic=cost)
     with pytest.raises(rempc.DimensionError):

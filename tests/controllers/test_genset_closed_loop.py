@@ -63,3 +63,47 @@ def test_genset_ct_tempc_feasible_long_run(genset_pair, native):
     # iteration limit is applied only if certified feasible, which is all Theorem 1 needs)
     assert set(outcomes) <= {("solved", "none"), ("max_iterations", "none")}, outcomes
     assert worst <= 1e-7
+
+
+@pytest.mark.parametrize("cls", [CtTempc, "CtTmpc"])
+def test_active_set_and_clarabel_qp_methods_agree(genset_pair, native, cls):
+    """The reduced dense active-set QPs (the default) and clarabel's interior point give the
+    same closed loop on the genset: every plan certified, the same objective to 2e-5 relative
+    + 1e-6. clarabel stops with ~1e-7 dynamics and ~1e-8 output residuals, which are worth up
+    to ~1e-6 of objective (its plans look slightly cheaper than the exact optimum, see also
+    test_reference against IPOPT); the active-set answers hold every row to ~1e-11, and the
+    economic plans differ along the cost's flat directions (e.g. the VGT position)."""
+    from rempc.controllers import CtTmpc
+    from rempc.experiments.reference import random_power_reference
+
+    model, cost = genset_pair
+    kw: dict = dict(N=10, QV=10.0, RV=10.0)
+    if cls == "CtTmpc":
+        cls = CtTmpc
+        kw.update(Q=np.diag(1.0 / np.maximum(np.abs(model.x_offset), 1.0) ** 2),
+                  R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2))
+    fast = cls(model, cost, qp_method="active_set", **kw)
+    ipm = cls(model, cost, qp_method="clarabel", **kw)
+    reference = random_power_reference(6.0, dt=model.dt, seed=3)
+    _, xs, _ = fast.target_model(reference[:1])
+    xa = xb = xs + model.x_offset
+    rng = np.random.default_rng(3)
+    G = np.asarray(model.W.generators, float).reshape(model.n, -1)
+    c = np.asarray(model.W.center, float)
+    for P in reference:
+        # each controller runs its own plant (its measured w is then its own), same draws
+        a, b = fast.step(xa, [P]), ipm.step(xb, [P])
+        assert (a.status, a.fallback) == ("solved", "none"), a
+        assert (b.status, b.fallback) == ("solved", "none"), b
+        assert a.max_violation <= 1e-8
+        assert abs(a.cost - b.cost) <= 2e-5 * abs(b.cost) + 1e-6, (a.cost, b.cost)
+        w = c + G @ rng.uniform(-1.0, 1.0, G.shape[1])
+        xa, xb = model.next_state(xa, a.u, w), model.next_state(xb, b.u, w)
+
+
+def test_qp_method_is_validated(genset_pair):
+    import rempc
+
+    model, cost = genset_pair
+    with pytest.raises(rempc.InvalidArgumentError, match="qp_method"):
+        CtTempc(model, cost, N=5, qp_method="simplex")
