@@ -5,6 +5,9 @@ model (the engine's reduced model when available, else the specification stand-i
 :mod:`rempc.bench.genset`) with disturbances drawn from W on a seeded random power reference,
 and re-solves the *identical* problem at every visited state with the alternatives:
 
+- rempc itself with ``qp_method="clarabel"`` (every QP by clarabel's interior point on the
+  sparse problem, the solver path before the reduced active-set method; its own warm start
+  from its own previous plan): every controller;
 - CasADi + IPOPT (exact Hessian, built once, warm started): every controller;
 - cvxpy + Clarabel (Parameters, built once) and Clarabel's Python API (``update(q, b)`` +
   ``solve()``): the CT-TMPC QP only (the economic problems are nonconvex NLPs).
@@ -12,7 +15,10 @@ and re-solves the *identical* problem at every visited state with the alternativ
 Times are wall-clock ``time.perf_counter`` around the solve call only (for rempc the native
 solver's own ``solve_time_s``, GIL released, and separately the whole ``step``). The table
 gives median, p90, p99 and max per step and the ratio of each alternative's median to rempc's;
-the optimum of each alternative is compared with rempc's (relative objective difference).
+the optimum of each alternative is compared with rempc's (relative objective difference), and
+every stack's worst plan violation is reported (the controllers' certificate: dynamics,
+tightened outputs and terminal condition, relative) — an interior point's plan that looks
+cheaper by 1e-6 is usually one that crosses an active constraint by 1e-8.
 """
 
 from __future__ import annotations
@@ -218,6 +224,31 @@ def _cpu() -> str:
     return f"{name} x{os.cpu_count()}{load}"
 
 
+class _RempcClarabel:
+    """rempc's own horizon problem with every QP solved by clarabel's interior point
+    (``qp_method="clarabel"``), the solver path before the reduced active-set method."""
+
+    def __init__(self, ctrl: Any) -> None:
+        from rempc import _core
+
+        m = ctrl.model
+        econ = None if ctrl._stage_cost == "tracking" else ctrl._cost_model.native()
+        steady = ctrl._terminal == "steady"
+        self.solver = _core.MpcSolver(
+            np.array(m.A), np.array(m.B), np.array(m.C), np.array(m.D), ctrl.normals, ctrl.N,
+            stage_cost=ctrl._stage_cost, terminal=ctrl._terminal, economic=econ, Q=ctrl.Q,
+            R=ctrl.R, QV=ctrl.QV if steady else None, RV=ctrl.RV if steady else None,
+            soft_penalty=ctrl.soft_penalty, qp_method="clarabel")
+        self.solver.set_offsets(ctrl.offsets[:ctrl.N], ctrl.steady_offsets)
+        self.tracking = ctrl._stage_cost == "tracking"
+
+    def solve(self, x0: np.ndarray, p: np.ndarray, xs: np.ndarray,
+              us: np.ndarray) -> dict[str, Any]:
+        sol = self.solver.solve(x0, np.zeros(0) if self.tracking else p, xs, us, False)
+        return {"u": np.asarray(sol["u"]), "x": np.asarray(sol["x"]),
+                "solve_time_s": float(sol["solve_time_s"])}
+
+
 def _reference(ctrl: Any) -> Any:
     from rempc.reference import ReferenceMpcSolver
 
@@ -256,6 +287,7 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
         except Exception as exc:  # noqa: BLE001 - an absent alternative is reported
             missing[alt] = f"{type(exc).__name__}: {exc}"[:80]
     statuses: dict[str, int] = {}
+    viols: dict[str, float] = {}
     for k, p in enumerate(reference):
         pk = np.atleast_1d(p)
         res = ctrl.step(x, pk)
@@ -269,7 +301,7 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
         X, U = res.x_pred - model.x_offset, res.u_pred - model.u_offset
         j_mine = ctrl.objective(X, U, xs, us, pk)
         for alt, s in solvers.items():
-            if alt == "casadi+ipopt":
+            if alt in ("casadi+ipopt", "rempc qp=clarabel"):
                 sol = s.solve(xm, np.zeros(0) if ctrl._stage_cost == "tracking" else pk, xs, us)
                 Ua, dt = sol["u"], sol["solve_time_s"]
                 Xa = sol["x"]
@@ -280,6 +312,8 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
                 times[alt].append(dt)
             j_alt = ctrl.objective(Xa, Ua, xs, us, pk)
             gaps[alt].append((j_alt - j_mine) / max(abs(j_alt), abs(j_mine), 1e-3))
+            viols[alt] = max(viols.get(alt, 0.0), max(ctrl.certify(Xa, Ua, xs).values()))
+        viols["rempc"] = max(viols.get("rempc", 0.0), max(ctrl.certify(X, U, xs).values()))
         w = np.zeros(model.n)
         if half is not None:
             w = half * np.where(rng.random(model.n) < 0.3, rng.choice([-1.0, 1.0], model.n),
@@ -287,7 +321,7 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
         x = model.next_state(x, res.u, w)
     return {"name": name, "times": {k: _stats(v) for k, v in times.items() if v},
             "gaps": {k: (float(np.min(v)), float(np.max(v))) for k, v in gaps.items() if v},
-            "missing": missing, "statuses": statuses, "backend": ctrl.backend}
+            "viols": viols, "missing": missing, "statuses": statuses, "backend": ctrl.backend}
 
 
 def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
@@ -301,8 +335,9 @@ def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
         steps = 40
     model, cost = genset()
     reference = random_power_reference(steps * model.dt, dt=model.dt, seed=seed)
-    alternatives_nlp = {"casadi+ipopt": _reference}
-    alternatives_qp = {"casadi+ipopt": _reference, "cvxpy+clarabel": _CvxpyQP,
+    alternatives_nlp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _reference}
+    alternatives_qp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _reference,
+                       "cvxpy+clarabel": _CvxpyQP,
                        "clarabel-py": _ClarabelQP}
     cases = []
     for name, cls, N, alts in (("CtTempc N=10", CtTempc, 10, alternatives_nlp),
@@ -319,8 +354,9 @@ def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
              f"model: {type(model).__name__} n={model.n} m={model.m} l={model.l} "
              f"facets={model.Y.n_facets}; {steps} closed-loop steps, seed {seed}", ""]
     lines.append("| case | solver | median ms | p90 ms | p99 ms | max ms | median ratio | "
-                 "objective gap vs rempc, (J_alt − J) / max(abs J, 1e-3), min / max |")
-    lines.append("|---|---|---|---|---|---|---|---|")
+                 "objective gap vs rempc, (J_alt − J) / max(abs J, 1e-3), min / max | "
+                 "worst plan violation (relative) |")
+    lines.append("|---|---|---|---|---|---|---|---|---|")
     for c in cases:
         base = c["times"].get("rempc", {}).get("median", float("nan"))
         for solver, s in c["times"].items():
@@ -328,11 +364,14 @@ def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
             gap = c["gaps"].get(solver)
             gap_s = "" if gap is None else f"{gap[0]:+.1e} / {gap[1]:+.1e}"
             label = solver if solver != "rempc" else f"rempc ({c['backend']})"
+            viol = c["viols"].get(solver)
+            viol_s = "" if viol is None else f"{viol:.1e}"
             lines.append(f"| {c['name']} | {label} | {s['median']:.3f} | {s['p90']:.3f} | "
-                         f"{s['p99']:.3f} | {s['max']:.3f} | {ratio:.1f}x | {gap_s} |")
+                         f"{s['p99']:.3f} | {s['max']:.3f} | {ratio:.1f}x | {gap_s} | "
+                         f"{viol_s} |")
         for solver, why in c["missing"].items():
-            lines.append(f"| {c['name']} | {solver} | missing ({why}) | | | | | |")
-        lines.append(f"| {c['name']} | statuses | {c['statuses']} | | | | | |")
+            lines.append(f"| {c['name']} | {solver} | missing ({why}) | | | | | | |")
+        lines.append(f"| {c['name']} | statuses | {c['statuses']} | | | | | | |")
     text = "\n".join(lines)
     print(text)
     if markdown:
