@@ -45,6 +45,10 @@
 //!
 //! Tracking is a pure QP: solved once.
 //!
+//! With the reduced active-set QPs a warm step allocates nothing but the returned plan
+//! (`u`, `x`, `y`): every buffer, the stage Hessians' eigen-decompositions (cyclic Jacobi in
+//! place) included, lives in the solver (tests/mpc_alloc.rs).
+//!
 //! # The QP solver
 //!
 //! With [`QpMethod::ActiveSet`] (the default) each QP is solved in reduced form: the
@@ -559,6 +563,10 @@ struct Engine {
     hfac: Vec<f64>,
     hrank: Vec<usize>,
     lowrank_valid: bool,
+    /// Scratch of the stage Hessian's eigen-decomposition (|act|² twice, |act|).
+    eig_a: DMatrix<f64>,
+    eig_v: DMatrix<f64>,
+    eig_w: Vec<f64>,
     /// The last QP was solved by the dense active-set method (exactly, not to a tolerance).
     last_qp_exact: bool,
     /// `p_nz` holds the fixed P (+ μ I) for the current scaling (Tracking).
@@ -692,6 +700,9 @@ impl Engine {
             hfac: vec![0.0; n_stages * n_act * n_act],
             hrank: vec![0; n_stages],
             lowrank_valid: false,
+            eig_a: DMatrix::zeros(n_act, n_act),
+            eig_v: DMatrix::zeros(n_act, n_act),
+            eig_w: vec![0.0; n_act],
             clarabel_p_stale: false,
         };
         // constant P (Tracking: 2 Mᵀ W M per stage) and the initial values used for equilibration
@@ -1029,19 +1040,27 @@ impl Engine {
             let fac = &mut self.hfac[si * na * na..(si + 1) * na * na];
             let mut rank = 0;
             if curved {
-                let eig = self.hz.clone().symmetric_eigen();
-                if eig.eigenvalues.iter().any(|&l| l < 0.0) {
-                    let mut lam = eig.eigenvalues.clone();
-                    lam.iter_mut().for_each(|l| *l = l.max(0.0));
-                    self.hz = &eig.eigenvectors
-                        * DMatrix::from_diagonal(&lam)
-                        * eig.eigenvectors.transpose();
+                self.eig_a.copy_from(&self.hz);
+                jacobi_eigen(&mut self.eig_a, &mut self.eig_v, &mut self.eig_w);
+                if self.eig_w.iter().any(|&l| l < 0.0) {
+                    // H_s = V diag(max(λ, 0)) Vᵀ
+                    for c in 0..na {
+                        for r in 0..na {
+                            let mut acc = 0.0;
+                            for (i, &l) in self.eig_w.iter().enumerate() {
+                                if l > 0.0 {
+                                    acc += self.eig_v[(r, i)] * l * self.eig_v[(c, i)];
+                                }
+                            }
+                            self.hz[(r, c)] = acc;
+                        }
+                    }
                 }
-                for (i, &l) in eig.eigenvalues.iter().enumerate() {
+                for (i, &l) in self.eig_w.iter().enumerate() {
                     if l > 0.0 {
                         let sl = l.sqrt();
                         for k in 0..na {
-                            fac[rank * na + k] = sl * eig.eigenvectors[(k, i)];
+                            fac[rank * na + k] = sl * self.eig_v[(k, i)];
                         }
                         rank += 1;
                     }
@@ -1396,6 +1415,88 @@ impl Engine {
             status: SolveStatus::MaxIterations,
             iterations: settings.max_iter,
             qp_iterations: qp_total,
+        }
+    }
+}
+
+/// Eigen-decomposition of the small symmetric `a` by cyclic Jacobi rotations, in place and
+/// allocation-free: on return `w` holds the eigenvalues, the columns of `v` the eigenvectors
+/// (`a` is overwritten). Sweeps until the off-diagonal mass is at rounding level relative to
+/// the whole matrix (quadratic convergence: a handful of sweeps for |act| ≤ 10).
+fn jacobi_eigen(a: &mut DMatrix<f64>, v: &mut DMatrix<f64>, w: &mut [f64]) {
+    let n = a.nrows();
+    v.fill_with_identity();
+    for _sweep in 0..64 {
+        let mut off = 0.0;
+        let mut diag = 0.0;
+        for q in 0..n {
+            diag += a[(q, q)] * a[(q, q)];
+            for p in 0..q {
+                off += a[(p, q)] * a[(p, q)];
+            }
+        }
+        if off <= 1e-32 * (diag + off) || off == 0.0 {
+            break;
+        }
+        for q in 1..n {
+            for p in 0..q {
+                let apq = a[(p, q)];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[(k, p)], a[(k, q)]);
+                    a[(k, p)] = c * akp - s * akq;
+                    a[(k, q)] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[(p, k)], a[(q, k)]);
+                    a[(p, k)] = c * apk - s * aqk;
+                    a[(q, k)] = s * apk + c * aqk;
+                }
+                for k in 0..n {
+                    let (vkp, vkq) = (v[(k, p)], v[(k, q)]);
+                    v[(k, p)] = c * vkp - s * vkq;
+                    v[(k, q)] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    for (i, wi) in w.iter_mut().enumerate() {
+        *wi = a[(i, i)];
+    }
+}
+
+#[cfg(test)]
+mod jacobi_tests {
+    use super::jacobi_eigen;
+    use nalgebra::DMatrix;
+
+    #[test]
+    fn jacobi_matches_nalgebra_and_reconstructs() {
+        for seed in 0..20u64 {
+            let n = 1 + (seed as usize % 9);
+            let b = DMatrix::from_fn(n, n, |i, j| {
+                (((i * 31 + j * 17 + seed as usize * 7) % 23) as f64 - 11.0) / 5.0
+            });
+            let a = &b + b.transpose();
+            let (mut work, mut v, mut w) = (a.clone(), DMatrix::zeros(n, n), vec![0.0; n]);
+            jacobi_eigen(&mut work, &mut v, &mut w);
+            let rec = &v
+                * DMatrix::from_diagonal(&nalgebra::DVector::from_vec(w.clone()))
+                * v.transpose();
+            assert!((rec - &a).abs().max() <= 1e-12 * (1.0 + a.abs().max()));
+            let mut mine = w.clone();
+            mine.sort_by(f64::total_cmp);
+            let mut theirs: Vec<f64> = a.symmetric_eigenvalues().iter().copied().collect();
+            theirs.sort_by(f64::total_cmp);
+            for (x, y) in mine.iter().zip(&theirs) {
+                assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()));
+            }
         }
     }
 }
@@ -1924,8 +2025,8 @@ impl MpcSolver {
             out.status,
             SolveStatus::Solved | SolveStatus::MaxIterations | SolveStatus::TimeLimit
         );
-        // extract the plan
-        let v = eng.v.clone();
+        // extract the plan (v is handed back to the engine below: no copy per step)
+        let v = std::mem::take(&mut eng.v);
         let nn = lay.horizon;
         let l = self.spec.c.nrows();
         let mut u = DMatrix::zeros(nn, m);
@@ -1966,17 +2067,35 @@ impl MpcSolver {
         };
         let mut cost = eng.stage_cost_value(&v, p_slice);
         if let Some(oc) = &self.spec.offset_cost {
-            let dx = x.row(nn).transpose() - x_target;
-            let du = u.row(nn - 1).transpose() - u_target;
-            cost += (&oc.qv * dx).abs().sum() + (&oc.rv * du).abs().sum();
+            for i in 0..oc.qv.nrows() {
+                let r: f64 = (0..n)
+                    .map(|k| oc.qv[(i, k)] * (x[(nn, k)] - x_target[k]))
+                    .sum();
+                cost += r.abs();
+            }
+            for i in 0..oc.rv.nrows() {
+                let r: f64 = (0..m)
+                    .map(|k| oc.rv[(i, k)] * (u[(nn - 1, k)] - u_target[k]))
+                    .sum();
+                cost += r.abs();
+            }
         }
         if soft {
             cost += self.spec.soft_penalty * soft_slack;
         }
-        let max_violation = self.plan_violation(&x, &u, x_target);
         if usable {
-            self.prev = Some(v[..lay.n_plan()].to_vec());
+            let plan = &v[..lay.n_plan()];
+            match self.prev.as_mut() {
+                Some(prev) if prev.len() == plan.len() => prev.copy_from_slice(plan),
+                _ => self.prev = Some(plan.to_vec()),
+            }
         }
+        if soft {
+            self.soft.v = v;
+        } else {
+            self.hard.v = v;
+        }
+        let max_violation = self.plan_violation(&x, &u, x_target);
         Ok(MpcSolution {
             status: out.status,
             u,
