@@ -190,6 +190,8 @@ pub struct DenseQp {
     q: usize,
     is_active: Vec<bool>,
     ignored: Vec<bool>,
+    /// Scratch of `most_violated`: violation over row norm of each candidate.
+    score: Vec<f64>,
     // polish scratch
     px: Vec<f64>,
     pu: Vec<f64>,
@@ -390,6 +392,7 @@ impl DenseQp {
             q: 0,
             is_active: vec![false; n_in],
             ignored: vec![false; n_in],
+            score: vec![0.0; n_in],
             px: vec![0.0; n],
             pu: vec![0.0; n],
             rg: vec![0.0; n],
@@ -772,26 +775,46 @@ impl DenseQp {
     }
 
     /// The inactive, not ignored, violated row farthest from its half-space
-    /// (violation over row norm; a zero row with `b < 0` comes first).
-    fn most_violated(&self, b_in: &[f64], xn: f64) -> Option<usize> {
+    /// (violation over row norm; a zero row with `b < 0` comes first; the
+    /// first of equal ones).
+    ///
+    /// Branch-free passes (scores, their maximum, its first index) instead of
+    /// one scan with a data-dependent branch per row: the scan is done once per
+    /// add over all `n_in` rows and its mispredictions dominated it.
+    fn most_violated(&mut self, b_in: &[f64], xn: f64) -> Option<usize> {
         let feas = self.tol.feasibility;
-        let mut p = None;
-        let mut best = 0.0;
-        for (i, ((&s, &bi), &nrm)) in self.s.iter().zip(b_in).zip(&self.row_norm).enumerate() {
-            if self.is_active[i] || self.ignored[i] {
-                continue;
-            }
+        // score = violation / ‖a_i‖ for candidates, −∞ otherwise (a NaN
+        // violation, from overflow, scores +∞ and is picked)
+        for (((((sc, &s), &bi), &nrm), &act), &ign) in self
+            .score
+            .iter_mut()
+            .zip(&self.s)
+            .zip(b_in)
+            .zip(&self.row_norm)
+            .zip(&self.is_active)
+            .zip(&self.ignored)
+        {
             let v = -s;
-            if v <= feas * (bi.abs() + nrm * xn) {
-                continue;
-            }
             let m = if nrm > 0.0 { v / nrm } else { f64::INFINITY };
-            if p.is_none() || m > best {
-                best = m;
-                p = Some(i);
+            let m = if m.is_nan() { f64::INFINITY } else { m };
+            let cand = !(act | ign) & (v > feas * (bi.abs() + nrm * xn) || v.is_nan());
+            *sc = if cand { m } else { f64::NEG_INFINITY };
+        }
+        let mut acc = [f64::NEG_INFINITY; 4];
+        let mut chunks = self.score.chunks_exact(4);
+        for c in &mut chunks {
+            for k in 0..4 {
+                acc[k] = if c[k] > acc[k] { c[k] } else { acc[k] };
             }
         }
-        p
+        let mut best = f64::NEG_INFINITY;
+        for &v in acc.iter().chain(chunks.remainder()) {
+            best = if v > best { v } else { best };
+        }
+        if best == f64::NEG_INFINITY {
+            return None;
+        }
+        self.score.iter().position(|&v| v == best)
     }
 
     /// s = b_in − A_in x.
