@@ -390,7 +390,10 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     empc_err = {str(n): runs[f"CT-EMPC N={n}"]["summary"]["steady_state_error_kw"]
                 for n in s.fig2_horizons}
     d_log = runs["CT-EMPC-D"]
-    d_infeasible = [k for k, st in enumerate(d_log["status"]) if st != "solved"]
+    # infeasibility is the solver's (or the target's) verdict, not any unsolved step: a step
+    # whose SQP stopped at its iteration limit with a certified plan is not infeasible
+    d_infeasible = [k for k, st in enumerate(d_log["status"])
+                    if st in ("infeasible", "target_infeasible")]
     results: dict[str, Any] = {
         "cost_ratio_ct_tempc_vs_ct_tmpc": cost["CT-TEMPC"] / cost["CT-TMPC"],
         "tempc_failure_time_s": runs["TEMPC"]["summary"]["failure_time_s"],

@@ -778,11 +778,18 @@ impl Engine {
         })?;
         self.clarabel_p_stale = false;
         self.fixed_p_set = false;
-        self.reduced = match settings.qp_method {
+        self.build_reduced(settings.qp_method);
+        Ok(())
+    }
+
+    /// (Re)build the reduced dense form of the QP for the current scaling (none for
+    /// [`QpMethod::Clarabel`], or when it would be too large) and declare its stages.
+    fn build_reduced(&mut self, method: QpMethod) {
+        self.reduced = match method {
             QpMethod::ActiveSet => ReducedQp::new(
                 &self.p_colptr,
                 &self.p_rowval,
-                nv,
+                self.nv,
                 self.n_eq,
                 self.n_ineq,
                 &self.a_colptr,
@@ -793,7 +800,6 @@ impl Engine {
             QpMethod::Clarabel => None,
         };
         self.declare_stages();
-        Ok(())
     }
 
     /// Hand the reduced QP the stage structure of P (see [`ReducedQp::set_stages`]): in
@@ -902,18 +908,7 @@ impl Engine {
         match settings.qp_method {
             QpMethod::Clarabel => self.reduced = None,
             QpMethod::ActiveSet if self.reduced.is_none() => {
-                self.reduced = ReducedQp::new(
-                    &self.p_colptr,
-                    &self.p_rowval,
-                    self.nv,
-                    self.n_eq,
-                    self.n_ineq,
-                    &self.a_colptr,
-                    &self.a_rowval,
-                    &self.a_nz,
-                    &self.col_scale,
-                );
-                self.declare_stages();
+                self.build_reduced(QpMethod::ActiveSet)
             }
             QpMethod::ActiveSet => {}
         }
