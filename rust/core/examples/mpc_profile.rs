@@ -5,7 +5,7 @@
 //! CPU time is the thread's own (CLOCK_THREAD_CPUTIME_ID): the machine is shared.
 
 use nalgebra::DVector;
-use rempc_core::mpc::{SolveStatus, SqpSettings, StageCost, SteadyTargetSolver, Terminal};
+use rempc_core::mpc::{SolveStatus, StageCost, Terminal};
 
 #[path = "../tests/mpc_common/mod.rs"]
 mod mpc_common;
@@ -35,17 +35,8 @@ fn main() {
         .unwrap_or(300);
     let only = std::env::args().nth(2);
     let (a, b) = genset_ab();
-    let (c, d, h, off) = genset_cd();
-    let mut ts = SteadyTargetSolver::new(
-        a.clone(),
-        b.clone(),
-        c,
-        d,
-        h,
-        genset_cost(),
-        SqpSettings::default(),
-    )
-    .unwrap();
+    let (_, _, _, off) = genset_cd();
+    let mut ts = genset_target_solver();
     let mut tg: Vec<_> = [30.0, 34.0, 38.0, 42.0, 36.0, 31.0]
         .iter()
         .map(|&p| {

@@ -98,17 +98,8 @@ fn violation(sol: &MpcSolution, x0: &DVector<f64>, terminal: Terminal, xt: &DVec
 #[test]
 fn target_is_feasible_and_locally_optimal() {
     let (a, b) = genset_ab();
-    let (c, d, h, off) = genset_cd();
-    let mut ts = SteadyTargetSolver::new(
-        a.clone(),
-        b.clone(),
-        c,
-        d,
-        h,
-        genset_cost(),
-        SqpSettings::default(),
-    )
-    .unwrap();
+    let (_, _, _, off) = genset_cd();
+    let mut ts = genset_target_solver();
     let p = DVector::from_vec(vec![40.0]);
     let t = ts.solve(&off, &p, None).unwrap();
     assert_eq!(t.status, SolveStatus::Solved);

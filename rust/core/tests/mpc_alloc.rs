@@ -3,7 +3,7 @@
 //! allocator (only allocations made on the test's own thread while counting count).
 
 use nalgebra::DVector;
-use rempc_core::mpc::{SolveStatus, SqpSettings, StageCost, SteadyTargetSolver, Terminal};
+use rempc_core::mpc::{SolveStatus, StageCost, Terminal};
 
 #[path = "mpc_common/mod.rs"]
 mod mpc_common;
@@ -15,17 +15,8 @@ use alloc_common::allocations;
 #[test]
 fn warm_steps_allocate_only_the_returned_plan() {
     let (a, b) = genset_ab();
-    let (c, d, h, off) = genset_cd();
-    let mut ts = SteadyTargetSolver::new(
-        a.clone(),
-        b.clone(),
-        c,
-        d,
-        h,
-        genset_cost(),
-        SqpSettings::default(),
-    )
-    .unwrap();
+    let (_, _, _, off) = genset_cd();
+    let mut ts = genset_target_solver();
     let t = ts
         .solve(&off, &DVector::from_vec(vec![35.0]), None)
         .unwrap();

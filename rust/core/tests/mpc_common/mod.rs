@@ -3,7 +3,9 @@
 
 use nalgebra::{DMatrix, DVector};
 use rempc_core::cost::{QuadraticResidual, ResidualCost};
-use rempc_core::mpc::{MpcSolver, MpcSpec, OffsetCost, SqpSettings, StageCost, Terminal};
+use rempc_core::mpc::{
+    MpcSolver, MpcSpec, OffsetCost, SqpSettings, StageCost, SteadyTargetSolver, Terminal,
+};
 
 /// Operating point: ω_e, ω_t, x_vgt, t_δ, τ_load, u_vgt.
 pub const OP: [f64; 6] = [170.0, 10000.0, 75.0, 0.6, 200.0, 75.0];
@@ -121,4 +123,11 @@ pub fn genset_solver(
     let stage = DMatrix::from_fn(horizon, off.len(), |_, i| off[i]);
     s.set_offsets(&stage, &off).unwrap();
     s
+}
+
+/// The economic steady-state target solver of the instance (default settings).
+pub fn genset_target_solver() -> SteadyTargetSolver {
+    let (a, b) = genset_ab();
+    let (c, d, h, _) = genset_cd();
+    SteadyTargetSolver::new(a, b, c, d, h, genset_cost(), SqpSettings::default()).unwrap()
 }
