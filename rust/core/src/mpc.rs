@@ -559,7 +559,8 @@ struct Engine {
     reduced: Option<ReducedQp>,
     /// Per stage, the factor `F_s` (rank × |act|, row-major, `hrank[s]` rows) of the stage
     /// Hessian of the last [`Engine::assemble_gn`], and whether `p_nz` is exactly
-    /// `p_const + μ I + Σ_s M_sᵀF_sᵀF_sM_s` (cleared by any other write to `p_nz`).
+    /// `p_const + μ I + Σ_s M_sᵀF_sᵀF_sM_s` (every other writer of `p_nz`,
+    /// [`Engine::reset_p_to_base`] and [`Engine::set_diagonal_qp`], clears it).
     hfac: Vec<f64>,
     hrank: Vec<usize>,
     lowrank_valid: bool,
@@ -978,6 +979,27 @@ impl Engine {
         self.objective(v, p) - lin
     }
 
+    /// `p_nz = p_const + μ I` (in the scaled variables): the part of P every stage cost
+    /// shares. Clears the stage factors (they no longer describe `p_nz`).
+    fn reset_p_to_base(&mut self) {
+        self.lowrank_valid = false;
+        self.p_nz.copy_from_slice(&self.p_const);
+        for (&d, &sc) in self.diag_idx.iter().zip(&self.col_scale) {
+            self.p_nz[d] += self.mu / (sc * sc);
+        }
+    }
+
+    /// `P = diag(d)` (the auxiliary QPs of the target: minimum-norm start, tie-break); `q`
+    /// is zeroed. Clears the stage factors (they no longer describe `p_nz`).
+    fn set_diagonal_qp(&mut self, d: impl Fn(usize) -> f64) {
+        self.lowrank_valid = false;
+        self.p_nz.iter_mut().for_each(|x| *x = 0.0);
+        for (k, &dg) in self.diag_idx.iter().enumerate() {
+            self.p_nz[dg] = d(k);
+        }
+        self.q.iter_mut().for_each(|x| *x = 0.0);
+    }
+
     /// P values = p_const + μ I + the convexified Hessian at v; grad = ∇f(v).
     ///
     /// Per stage, in ζ-space: `H = 2 Σ_i w_i (∇r_i ∇r_iᵀ + 2 r_i Q_i)` (the exact Hessian of
@@ -986,12 +1008,7 @@ impl Engine {
     /// curvature of `r_i Q_i`, which plain Gauss–Newton drops (and without which the iteration
     /// crawls along the curved level sets of `ω_e τ_eng`).
     fn assemble_gn(&mut self, v: &[f64], p: &[f64]) {
-        self.lowrank_valid = false;
-        self.p_nz.copy_from_slice(&self.p_const);
-        // μ I in the scaled variables ṽ = D⁻¹ v
-        for (&d, &sc) in self.diag_idx.iter().zip(&self.col_scale) {
-            self.p_nz[d] += self.mu / (sc * sc);
-        }
+        self.reset_p_to_base();
         self.grad.copy_from_slice(&self.lin);
         let Some(cost) = self.econ.as_ref() else {
             return;
@@ -1146,8 +1163,8 @@ impl Engine {
     /// Solve the QP with the current P values (`p_nz`) and `q`. The solution lands in `w`.
     ///
     /// The reduced dense active-set method first (when built, see [`QpMethod`]); its answer
-    /// is accepted only if it satisfies the original constraints to
-    /// [`ACTIVE_SET_FEAS_TOL`]`·(1 + ‖b‖∞)`, otherwise clarabel solves the same QP.
+    /// is accepted only if every original row holds to [`ACTIVE_SET_FEAS_TOL`] relative to
+    /// its own terms ([`Engine::rows_hold`]), otherwise clarabel solves the same QP.
     fn solve_qp(&mut self, update_p: bool) -> (SolveStatus, usize) {
         self.scale_data();
         self.last_qp_exact = false;
@@ -1220,10 +1237,7 @@ impl Engine {
         // it is set once per variable scaling
         let update_p = !self.fixed_p_set;
         if update_p {
-            self.p_nz.copy_from_slice(&self.p_const);
-            for (&d, &sc) in self.diag_idx.iter().zip(&self.col_scale) {
-                self.p_nz[d] += self.mu / (sc * sc);
-            }
+            self.reset_p_to_base();
             self.fixed_p_set = true;
         }
         let (status, qp_it) = self.solve_qp(update_p);
@@ -2435,11 +2449,7 @@ impl SteadyTargetSolver {
             tb.eng.b[n + i] = (0..n + m).map(|j| tb.l[(i, j)] * z_star[j]).sum();
         }
         tb.eng.b[n + r..].copy_from_slice(steady_offsets.as_slice());
-        tb.eng.p_nz.iter_mut().for_each(|x| *x = 0.0);
-        for (k, &dg) in tb.eng.diag_idx.iter().enumerate() {
-            tb.eng.p_nz[dg] = 2.0 / (sc[k] * sc[k]);
-        }
-        tb.eng.q.iter_mut().for_each(|x| *x = 0.0);
+        tb.eng.set_diagonal_qp(|k| 2.0 / (sc[k] * sc[k]));
         let (st, _) = tb.eng.solve_qp(true);
         (st == SolveStatus::Solved).then(|| tb.eng.w.clone())
     }
@@ -2472,11 +2482,7 @@ impl SteadyTargetSolver {
                 // feasibility QP: min ‖z‖²
                 let settings = self.settings;
                 self.eng.set_qp_tol(&settings, settings.qp_tol);
-                self.eng.p_nz.iter_mut().for_each(|x| *x = 0.0);
-                for &dg in &self.eng.diag_idx {
-                    self.eng.p_nz[dg] = 2.0;
-                }
-                self.eng.q.iter_mut().for_each(|x| *x = 0.0);
+                self.eng.set_diagonal_qp(|_| 2.0);
                 let (st, _) = self.eng.solve_qp(true);
                 qp_status = st;
                 if st == SolveStatus::Solved {
