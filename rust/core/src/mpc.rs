@@ -1169,9 +1169,6 @@ impl Engine {
         self.scale_data();
         self.last_qp_exact = false;
         if let Some(red) = self.reduced.as_mut() {
-            if update_p {
-                red.invalidate();
-            }
             let lowrank = self
                 .lowrank_valid
                 .then_some((self.hfac.as_slice(), self.hrank.as_slice()));

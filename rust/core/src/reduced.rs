@@ -164,8 +164,10 @@ pub(crate) struct ReducedQp {
     h_base: DMatrix<f64>,
     /// Scratch: `(F_s B_s)ᵀ` (nz × rank).
     fb: DMatrix<f64>,
-    /// Whether `qp` holds the factor of the current reduced Hessian (fixed-P problems).
-    factored: bool,
+    /// Whether `hr` is the reduced Hessian of the last call's P (a fixed P keeps it), and
+    /// whether `qp` holds the factor of that `hr`.
+    hr_current: bool,
+    qp_factored: bool,
 }
 
 impl ReducedQp {
@@ -276,7 +278,8 @@ impl ReducedQp {
             h_base: DMatrix::zeros(0, 0),
             fb: DMatrix::zeros(0, 0),
             ws: GuessWork::new(nz),
-            factored: false,
+            hr_current: false,
+            qp_factored: false,
             z,
             s_op,
             gt: g.transpose(),
@@ -556,14 +559,9 @@ impl ReducedQp {
         }
     }
 
-    /// Forget the factor of the reduced Hessian (P's values changed).
-    pub(crate) fn invalidate(&mut self) {
-        self.factored = false;
-    }
-
     /// Solve for the scaled data (`P̃` upper CSC values on the engine's pattern, `q̃`) and the
     /// unscaled right-hand side `b` (equalities first). `p_changed = false` reuses the
-    /// factor of the previous call's reduced Hessian; `lowrank` (stage factors, see
+    /// previous call's reduced Hessian (and its factor, once the dual method has made one); `lowrank` (stage factors, see
     /// [`ReducedQp::set_stages`]) gives P̃ by its stage structure. On success the scaled solution `w̃` is
     /// returned with the number of active-set iterations.
     pub(crate) fn solve(
@@ -577,12 +575,18 @@ impl ReducedQp {
         let (nv, n_eq) = (self.nv, self.n_eq);
         let nz = self.z.ncols();
         let (b_eq, b_in) = b.split_at(n_eq);
-        // ṽ_p = S (R b_eq), then one step of iterative refinement on the equality residual
+        // ṽ_p = S (R b_eq), then one step of iterative refinement on the equality residual;
+        // av = Ã ṽ_p of the final ṽ_p is used below
         for (d, (&be, &rs)) in self.beq.iter_mut().zip(b_eq.iter().zip(&self.row_eq)) {
             *d = be * rs;
         }
         self.vp.iter_mut().for_each(|x| *x = 0.0);
-        for _ in 0..2 {
+        for pass in 0..2 {
+            if pass > 0 {
+                for (e, d) in self.beq.iter_mut().enumerate() {
+                    *d = (b_eq[e] - self.av[e]) * self.row_eq[e];
+                }
+            }
             for (e, &be) in self.beq.iter().enumerate() {
                 if be != 0.0 {
                     for (x, c) in self
@@ -595,12 +599,13 @@ impl ReducedQp {
                 }
             }
             self.a_times_vp();
-            for (e, d) in self.beq.iter_mut().enumerate() {
-                *d = (b_eq[e] - self.av[e]) * self.row_eq[e];
-            }
         }
-        self.a_times_vp();
-        let refresh = p_changed || !self.factored;
+        let refresh = p_changed || !self.hr_current;
+        if refresh {
+            // the dual method's factor (if any) is of an older H from here on
+            self.qp_factored = false;
+            self.hr_current = true;
+        }
         if let (true, Some((fac, rank)), false) = (refresh, lowrank, self.stage_b.is_empty()) {
             self.reduce_lowrank(fac, rank);
         } else if refresh {
@@ -660,15 +665,11 @@ impl ReducedQp {
         }
         let guessed = self.try_guess();
         let (theta_src, iters) = if guessed {
-            // the dual method's factor (if any) is of an older H now
-            if refresh {
-                self.factored = false;
-            }
             (Theta::Guess, 1)
         } else {
             let empty = DMatrix::<f64>::zeros(0, nz);
             // the dual method from the guess (its rows that keep a non-negative multiplier)
-            let status = if refresh || !self.factored {
+            let status = if !self.qp_factored {
                 self.qp.solve_warm(
                     &self.hr,
                     &self.fr,
@@ -690,7 +691,7 @@ impl ReducedQp {
                     MAX_ACTIVE_SET_ITER,
                 )
             };
-            self.factored = matches!(
+            self.qp_factored = matches!(
                 status,
                 Ok(QpStatus::Solved | QpStatus::Infeasible | QpStatus::MaxIterations)
             );
