@@ -78,7 +78,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::cost::{check_finite, check_finite_mat, ResidualCost};
 use crate::error::{Error, Result};
-use crate::reduced::ReducedQp;
+use crate::reduced::{sym_upper_mul_acc, ReducedQp};
 
 /// The proximal regularisation `μ` added to every Gauss–Newton Hessian (see the module docs).
 pub const GN_REGULARISATION: f64 = 1e-9;
@@ -832,28 +832,12 @@ impl Engine {
                 bt
             })
             .collect();
-        // Zᵀ D p_const D Z + μ I (Z orthonormal, μ on the scaled diagonal)
-        let mut pz = DMatrix::<f64>::zeros(self.nv, nz);
-        for c in 0..self.nv {
-            for k in self.p_colptr[c]..self.p_colptr[c + 1] {
-                let r = self.p_rowval[k];
-                let val = self.p_const[k] * self.col_scale[r] * self.col_scale[c];
-                if val == 0.0 {
-                    continue;
-                }
-                for j in 0..nz {
-                    pz[(r, j)] += val * z[(c, j)];
-                    if r != c {
-                        pz[(c, j)] += val * z[(r, j)];
-                    }
-                }
-            }
-        }
-        let mut h_base = z.transpose() * pz;
-        for i in 0..nz {
-            h_base[(i, i)] += self.mu;
-        }
-        red.set_stages(stage_b, h_base);
+        // P̃_const = D p_const D
+        let p_const: Vec<f64> = (0..self.nv)
+            .flat_map(|c| (self.p_colptr[c]..self.p_colptr[c + 1]).map(move |k| (c, k)))
+            .map(|(c, k)| self.p_const[k] * self.col_scale[self.p_rowval[k]] * self.col_scale[c])
+            .collect();
+        red.set_stages(stage_b, &p_const, self.mu);
     }
 
     /// Use the column scaling `D = diag(scale)` (every entry finite and > 0); rebuilds the
@@ -1104,16 +1088,7 @@ impl Engine {
     /// out = P v (P symmetric, stored upper).
     fn p_times(&self, v: &[f64], out: &mut [f64]) {
         out.iter_mut().for_each(|x| *x = 0.0);
-        for c in 0..self.nv {
-            for k in self.p_colptr[c]..self.p_colptr[c + 1] {
-                let r = self.p_rowval[k];
-                let val = self.p_nz[k];
-                out[r] += val * v[c];
-                if r != c {
-                    out[c] += val * v[r];
-                }
-            }
-        }
+        sym_upper_mul_acc(&self.p_colptr, &self.p_rowval, &self.p_nz, v, out);
     }
 
     /// Whether `w` satisfies every row of `A w + s = b, s ∈ cones` to rounding level:

@@ -115,6 +115,26 @@ enum Theta {
     DualActiveSet,
 }
 
+/// `out += P x` for a symmetric `P` stored as its upper triangle in CSC (`colptr`, `rowval`,
+/// `vals`): the one product of the horizon QP's Hessian pattern.
+pub(crate) fn sym_upper_mul_acc(
+    colptr: &[usize],
+    rowval: &[usize],
+    vals: &[f64],
+    x: &[f64],
+    out: &mut [f64],
+) {
+    for c in 0..colptr.len() - 1 {
+        for k in colptr[c]..colptr[c + 1] {
+            let r = rowval[k];
+            out[r] += vals[k] * x[c];
+            if r != c {
+                out[c] += vals[k] * x[r];
+            }
+        }
+    }
+}
+
 /// One horizon QP in reduced form (see the module docs).
 pub(crate) struct ReducedQp {
     nv: usize,
@@ -501,16 +521,48 @@ impl ReducedQp {
     }
 
     /// Declare the stage structure of `P̃ = P̃_const + μ I + Σ_s M̃_sᵀ H_s M̃_s`: per stage
-    /// `B_sᵀ = (M̃_s Z)ᵀ` (nz × |act|, so that each row of `B_s` is contiguous) and the constant part `Zᵀ P̃_const Z + μ I`. Then a
+    /// `B_sᵀ = (M̃_s Z)ᵀ` (nz × |act|, so that each row of `B_s` is contiguous) and the
+    /// constant part from `P̃_const`'s values: `h_base = Zᵀ P̃_const Z + μ I`. Then a
     /// Hessian given by its stage factors `H_s = F_sᵀF_s` is reduced as
     /// `h_base + Σ_s (F_s B_s)ᵀ(F_s B_s)`: rank(F_s)·nz² per stage instead of a sparse-dense
     /// and a dense-dense product over all nv variables.
-    pub(crate) fn set_stages(&mut self, stage_b: Vec<DMatrix<f64>>, h_base: DMatrix<f64>) {
+    pub(crate) fn set_stages(&mut self, stage_b: Vec<DMatrix<f64>>, p_const: &[f64], mu: f64) {
         let nz = self.z.ncols();
         let na = stage_b.first().map_or(0, |b| b.ncols());
         self.fb = DMatrix::zeros(nz, na);
         self.stage_b = stage_b;
-        self.h_base = h_base;
+        // Zᵀ P̃_const Z + μ I (Z orthonormal, μ on the scaled diagonal); hr is scratch here
+        self.reduce_sparse(p_const);
+        self.h_base = self.hr.clone();
+        for i in 0..nz {
+            self.h_base[(i, i)] += mu;
+        }
+        self.hr_current = false;
+        self.qp_factored = false;
+    }
+
+    /// `hr = Zᵀ P Z` (exactly symmetric) for `P` on the engine's upper CSC pattern.
+    fn reduce_sparse(&mut self, p_vals: &[f64]) {
+        self.pz.fill(0.0);
+        for j in 0..self.z.ncols() {
+            let mut out = self.pz.column_mut(j);
+            sym_upper_mul_acc(
+                &self.p_colptr,
+                &self.p_rowval,
+                p_vals,
+                self.z.column(j).as_slice(),
+                out.as_mut_slice(),
+            );
+        }
+        self.hr.gemm_tr(1.0, &self.z, &self.pz, 0.0);
+        let nz = self.z.ncols();
+        for c in 0..nz {
+            for r in 0..c {
+                let s = 0.5 * (self.hr[(r, c)] + self.hr[(c, r)]);
+                self.hr[(r, c)] = s;
+                self.hr[(c, r)] = s;
+            }
+        }
     }
 
     /// `hr = h_base + Σ_s (F_s B_s)ᵀ(F_s B_s)` from row-major factors (`rank[s]` rows of
@@ -572,7 +624,7 @@ impl ReducedQp {
         p_changed: bool,
         lowrank: Option<(&[f64], &[usize])>,
     ) -> Option<(&[f64], usize)> {
-        let (nv, n_eq) = (self.nv, self.n_eq);
+        let n_eq = self.n_eq;
         let nz = self.z.ncols();
         let (b_eq, b_in) = b.split_at(n_eq);
         // ṽ_p = S (R b_eq), then one step of iterative refinement on the equality residual;
@@ -609,46 +661,17 @@ impl ReducedQp {
         if let (true, Some((fac, rank)), false) = (refresh, lowrank, self.stage_b.is_empty()) {
             self.reduce_lowrank(fac, rank);
         } else if refresh {
-            // P̃ Z column by column (P̃ symmetric, stored upper)
-            self.pz.fill(0.0);
-            for j in 0..nz {
-                let zc = self.z.column(j);
-                let zc = zc.as_slice();
-                let mut out = self.pz.column_mut(j);
-                let out = out.as_mut_slice();
-                for c in 0..nv {
-                    for k in self.p_colptr[c]..self.p_colptr[c + 1] {
-                        let r = self.p_rowval[k];
-                        let val = p_scaled[k];
-                        out[r] += val * zc[c];
-                        if r != c {
-                            out[c] += val * zc[r];
-                        }
-                    }
-                }
-            }
-            self.hr.gemm_tr(1.0, &self.z, &self.pz, 0.0);
-            // exact symmetry for the factorisation
-            for c in 0..nz {
-                for r in 0..c {
-                    let s = 0.5 * (self.hr[(r, c)] + self.hr[(c, r)]);
-                    self.hr[(r, c)] = s;
-                    self.hr[(c, r)] = s;
-                }
-            }
+            self.reduce_sparse(p_scaled);
         }
         // f = Zᵀ (P̃ ṽ_p + q̃)
         self.pvp.copy_from_slice(q_scaled);
-        for c in 0..nv {
-            for k in self.p_colptr[c]..self.p_colptr[c + 1] {
-                let r = self.p_rowval[k];
-                let val = p_scaled[k];
-                self.pvp[r] += val * self.vp[c];
-                if r != c {
-                    self.pvp[c] += val * self.vp[r];
-                }
-            }
-        }
+        sym_upper_mul_acc(
+            &self.p_colptr,
+            &self.p_rowval,
+            p_scaled,
+            &self.vp,
+            &mut self.pvp,
+        );
         for j in 0..nz {
             self.fr[j] = dot(self.z.column(j).as_slice(), &self.pvp);
         }
