@@ -27,33 +27,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::check;
 use crate::error::{Error, Result};
-
-/// Check that every entry of a slice is finite.
-pub(crate) fn check_finite(what: &str, v: &[f64]) -> Result<()> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(Error::NonFinite {
-            what: what.to_string(),
-            index,
-        }),
-        None => Ok(()),
-    }
-}
-
-/// Check that every entry of a matrix is finite (index reported row-major).
-pub(crate) fn check_finite_mat(what: &str, m: &DMatrix<f64>) -> Result<()> {
-    for i in 0..m.nrows() {
-        for j in 0..m.ncols() {
-            if !m[(i, j)].is_finite() {
-                return Err(Error::NonFinite {
-                    what: what.to_string(),
-                    index: i * m.ncols() + j,
-                });
-            }
-        }
-    }
-    Ok(())
-}
 
 fn check_weight(weight: f64) -> Result<()> {
     if !weight.is_finite() || weight < 0.0 {
@@ -99,8 +74,8 @@ impl QuadraticResidual {
                 format!("({}, {})", q_mat.nrows(), q_mat.ncols()),
             ));
         }
-        check_finite_mat("Q", &q_mat)?;
-        check_finite("q", q_vec.as_slice())?;
+        check::finite_matrix("Q", &q_mat)?;
+        check::finite("q", q_vec.as_slice())?;
         if !c.is_finite() {
             return Err(Error::invalid("c", format!("must be finite, got {c}")));
         }
@@ -132,11 +107,11 @@ impl QuadraticResidual {
             return Err(Error::dim(
                 "a2",
                 format!("length {} (as a1)", a1.len()),
-                a2.len().to_string(),
+                format!("length {}", a2.len()),
             ));
         }
-        check_finite("a1", a1.as_slice())?;
-        check_finite("a2", a2.as_slice())?;
+        check::finite("a1", a1.as_slice())?;
+        check::finite("a2", a2.as_slice())?;
         for (what, b) in [("b1", b1), ("b2", b2)] {
             if !b.is_finite() {
                 return Err(Error::invalid(what, format!("must be finite, got {b}")));
@@ -170,15 +145,9 @@ impl QuadraticResidual {
                 format!("({}, {})", s.nrows(), s.ncols()),
             ));
         }
-        if s0.len() != nz {
-            return Err(Error::dim(
-                "s0",
-                format!("length {nz}"),
-                s0.len().to_string(),
-            ));
-        }
-        check_finite_mat("S", s)?;
-        check_finite("s0", s0.as_slice())?;
+        check::length("s0", s0.len(), nz)?;
+        check::finite_matrix("S", s)?;
+        check::finite("s0", s0.as_slice())?;
         let qs0 = &self.q_mat * s0;
         let q_mat = s.transpose() * &self.q_mat * s;
         let q_vec = s.transpose() * (&qs0 * 2.0 + &self.q_vec);
@@ -232,24 +201,18 @@ impl QuadraticResidual {
     /// [`Error::DimensionMismatch`] if `z` is not of length `nz` or `p` has no
     /// entry `param`; [`Error::NonFinite`] for NaN/∞ entries.
     pub fn residual(&self, z: &DVector<f64>, p: &DVector<f64>) -> Result<f64> {
-        if z.len() != self.dim() {
-            return Err(Error::dim(
-                "z",
-                format!("length {}", self.dim()),
-                z.len().to_string(),
-            ));
-        }
+        check::length("z", z.len(), self.dim())?;
         if let Some(k) = self.param {
             if k >= p.len() {
                 return Err(Error::dim(
                     "p",
                     format!("length > {k} (param index)"),
-                    p.len().to_string(),
+                    format!("length {}", p.len()),
                 ));
             }
         }
-        check_finite("z", z.as_slice())?;
-        check_finite("p", p.as_slice())?;
+        check::finite("z", z.as_slice())?;
+        check::finite("p", p.as_slice())?;
         Ok(self.eval_slice(z.as_slice(), p.as_slice()))
     }
 
@@ -323,7 +286,7 @@ impl ResidualCost {
                 return Err(Error::dim(
                     format!("residuals[{i}]"),
                     format!("dimension {nz}"),
-                    r.dim().to_string(),
+                    format!("dimension {}", r.dim()),
                 ));
             }
             if let Some(k) = r.param {
@@ -368,22 +331,10 @@ impl ResidualCost {
     }
 
     fn check(&self, z: &DVector<f64>, p: &DVector<f64>) -> Result<()> {
-        if z.len() != self.nz {
-            return Err(Error::dim(
-                "z",
-                format!("length {}", self.nz),
-                z.len().to_string(),
-            ));
-        }
-        if p.len() != self.n_params {
-            return Err(Error::dim(
-                "p",
-                format!("length {}", self.n_params),
-                p.len().to_string(),
-            ));
-        }
-        check_finite("z", z.as_slice())?;
-        check_finite("p", p.as_slice())
+        check::length("z", z.len(), self.nz)?;
+        check::length("p", p.len(), self.n_params)?;
+        check::finite("z", z.as_slice())?;
+        check::finite("p", p.as_slice())
     }
 
     /// `l(z, p) = Σ_i w_i r_i(z, p)²`.

@@ -19,6 +19,7 @@
 //! Python exceptions.
 #![warn(missing_docs)]
 
+mod check;
 pub mod cost;
 pub mod error;
 pub mod lp;

@@ -26,6 +26,7 @@
 //! which the redundancy removal and batched support functions use. Degenerate
 //! stalls switch to Bland's rule, which rules out cycling.
 
+use crate::check;
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
@@ -494,35 +495,6 @@ pub enum LpOutcome {
     },
 }
 
-pub(crate) fn check_finite_mat(what: &str, m: &DMatrix<f64>) -> Result<()> {
-    if m.iter().all(|v| v.is_finite()) {
-        return Ok(());
-    }
-    // report the row-major index of the first non-finite entry
-    let (r, c) = m.shape();
-    for i in 0..r {
-        for j in 0..c {
-            if !m[(i, j)].is_finite() {
-                return Err(Error::NonFinite {
-                    what: what.into(),
-                    index: i * c + j,
-                });
-            }
-        }
-    }
-    Ok(())
-}
-
-pub(crate) fn check_finite_vec(what: &str, v: &DVector<f64>) -> Result<()> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(Error::NonFinite {
-            what: what.into(),
-            index,
-        }),
-        None => Ok(()),
-    }
-}
-
 /// Maximises `cᵀx` subject to `H x ≤ h` (dense, `H` is `m × n`), exactly.
 ///
 /// Rows are normalised internally (multipliers are reported for the rows as
@@ -539,23 +511,11 @@ pub fn maximize(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, c: &DVector<f64>) ->
     if n == 0 {
         return Err(Error::dim("H", "at least one column", format!("({m}, 0)")));
     }
-    if h_vec.len() != m {
-        return Err(Error::dim(
-            "h",
-            format!("length {m}"),
-            format!("length {}", h_vec.len()),
-        ));
-    }
-    if c.len() != n {
-        return Err(Error::dim(
-            "c",
-            format!("length {n}"),
-            format!("length {}", c.len()),
-        ));
-    }
-    check_finite_mat("H", h_mat)?;
-    check_finite_vec("h", h_vec)?;
-    check_finite_vec("c", c)?;
+    check::length("h", h_vec.len(), m)?;
+    check::length("c", c.len(), n)?;
+    check::finite_matrix("H", h_mat)?;
+    check::finite("h", h_vec.as_slice())?;
+    check::finite("c", c.as_slice())?;
     let tol = crate::settings::Tolerances::default();
     let maxnorm = (0..m).map(|i| h_mat.row(i).norm()).fold(0.0, f64::max);
     let mut a = vec![0.0; m * n];

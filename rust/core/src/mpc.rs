@@ -76,7 +76,8 @@ use clarabel::solver::{
 };
 use nalgebra::{DMatrix, DVector};
 
-use crate::cost::{check_finite, check_finite_mat, ResidualCost};
+use crate::check;
+use crate::cost::ResidualCost;
 use crate::error::{Error, Result};
 use crate::reduced::{sym_upper_mul_acc, ReducedQp};
 
@@ -1483,37 +1484,6 @@ mod jacobi_tests {
 }
 
 // ------------------------------------------------------------------------------------------------
-// Validation helpers
-
-fn check_shape(what: &str, m: &DMatrix<f64>, r: usize, c: usize) -> Result<()> {
-    if m.nrows() != r || m.ncols() != c {
-        return Err(Error::dim(
-            what,
-            format!("({r}, {c})"),
-            format!("({}, {})", m.nrows(), m.ncols()),
-        ));
-    }
-    check_finite_mat(what, m)
-}
-
-fn check_vec(what: &str, v: &DVector<f64>, n: usize) -> Result<()> {
-    if v.len() != n {
-        return Err(Error::dim(what, format!("length {n}"), v.len().to_string()));
-    }
-    check_finite(what, v.as_slice())
-}
-
-fn check_psd(what: &str, m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-    let sym = (m + m.transpose()) * 0.5;
-    let scale = sym.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-    let eig = sym.clone().symmetric_eigenvalues();
-    if eig.iter().any(|&e| e < -1e-12 * (1.0 + scale)) {
-        return Err(Error::invalid(what, "must be positive semidefinite"));
-    }
-    Ok(sym)
-}
-
-// ------------------------------------------------------------------------------------------------
 // MpcSolver
 
 /// Variable layout of the horizon problem.
@@ -1600,11 +1570,11 @@ impl MpcSolver {
                 "need at least one state and one input",
             ));
         }
-        check_shape("A", &spec.a, n, n)?;
-        check_shape("B", &spec.b, n, m)?;
-        check_shape("C", &spec.c, l, n)?;
-        check_shape("D", &spec.d, l, m)?;
-        check_shape("normals", &spec.normals, nf, l)?;
+        check::matrix("A", &spec.a, n, n)?;
+        check::matrix("B", &spec.b, n, m)?;
+        check::matrix("C", &spec.c, l, n)?;
+        check::matrix("D", &spec.d, l, m)?;
+        check::matrix("normals", &spec.normals, nf, l)?;
         if spec.horizon == 0 {
             return Err(Error::invalid("horizon", "N must be ≥ 1"));
         }
@@ -1616,8 +1586,8 @@ impl MpcSolver {
         }
         let (k1, k2) = match &spec.offset_cost {
             Some(oc) => {
-                check_shape("QV", &oc.qv, oc.qv.nrows(), n)?;
-                check_shape("RV", &oc.rv, oc.rv.nrows(), m)?;
+                check::matrix("QV", &oc.qv, oc.qv.nrows(), n)?;
+                check::matrix("RV", &oc.rv, oc.rv.nrows(), m)?;
                 (oc.qv.nrows(), oc.rv.nrows())
             }
             None => (0, 0),
@@ -1641,10 +1611,10 @@ impl MpcSolver {
                 Some(_) => {}
             },
             StageCost::Tracking { q, r } => {
-                check_shape("Q", q, n, n)?;
-                check_shape("R", r, m, m)?;
-                *q = check_psd("Q", q)?;
-                *r = check_psd("R", r)?;
+                check::matrix("Q", q, n, n)?;
+                check::matrix("R", r, m, m)?;
+                *q = check::psd("Q", q)?;
+                *r = check::psd("R", r)?;
             }
         }
         let horizon = spec.horizon;
@@ -1826,8 +1796,8 @@ impl MpcSolver {
     /// [`Error::DimensionMismatch`] for wrong shapes, [`Error::NonFinite`] for NaN/∞ entries.
     pub fn set_offsets(&mut self, stage: &DMatrix<f64>, steady: &DVector<f64>) -> Result<()> {
         let nf = self.spec.normals.nrows();
-        check_shape("stage_offsets", stage, self.spec.horizon, nf)?;
-        check_vec("steady_offsets", steady, nf)?;
+        check::matrix("stage_offsets", stage, self.spec.horizon, nf)?;
+        check::vector("steady_offsets", steady.as_slice(), nf)?;
         self.stage_off.copy_from(stage);
         self.steady_off.copy_from(steady);
         self.offsets_set = true;
@@ -1926,15 +1896,15 @@ impl MpcSolver {
         let clock = Instant::now();
         let (n, m) = (self.lay.n, self.lay.m);
         let n_params = self.spec.economic.as_ref().map_or(0, |c| c.n_params());
-        check_vec("x0", x0, n)?;
+        check::vector("x0", x0.as_slice(), n)?;
         if self.spec.economic.is_some() {
-            check_vec("p", p, n_params)?;
+            check::vector("p", p.as_slice(), n_params)?;
         } else {
             // Tracking without an economic cost: p is not used
-            check_finite("p", p.as_slice())?;
+            check::finite("p", p.as_slice())?;
         }
-        check_vec("x_target", x_target, n)?;
-        check_vec("u_target", u_target, m)?;
+        check::vector("x_target", x_target.as_slice(), n)?;
+        check::vector("u_target", u_target.as_slice(), m)?;
         if !self.offsets_set {
             return Err(Error::invalid("offsets", "call set_offsets before solve"));
         }
@@ -2292,11 +2262,11 @@ impl SteadyTargetSolver {
                 "need at least one state and one input",
             ));
         }
-        check_shape("A", &a, n, n)?;
-        check_shape("B", &b, n, m)?;
-        check_shape("C", &c, l, n)?;
-        check_shape("D", &d, l, m)?;
-        check_shape("normals", &normals, nf, l)?;
+        check::matrix("A", &a, n, n)?;
+        check::matrix("B", &b, n, m)?;
+        check::matrix("C", &c, l, n)?;
+        check::matrix("D", &d, l, m)?;
+        check::matrix("normals", &normals, nf, l)?;
         if cost.dim() != n + m {
             return Err(Error::dim(
                 "economic",
@@ -2439,10 +2409,10 @@ impl SteadyTargetSolver {
     ) -> Result<TargetSolution> {
         let clock = Instant::now();
         let (n, m) = (self.n, self.m);
-        check_vec("steady_offsets", steady_offsets, self.nf)?;
-        check_vec("p", p, self.n_params)?;
+        check::vector("steady_offsets", steady_offsets.as_slice(), self.nf)?;
+        check::vector("p", p.as_slice(), self.n_params)?;
         if let Some(z) = z_init {
-            check_vec("z_init", z, n + m)?;
+            check::vector("z_init", z.as_slice(), n + m)?;
         }
         self.eng.b.iter_mut().for_each(|x| *x = 0.0);
         self.eng.b[n..].copy_from_slice(steady_offsets.as_slice());

@@ -26,7 +26,7 @@
 //!   `A^N + Σ_j A^{N−1−j} B M_j = 0` is re-imposed exactly by a least-norm
 //!   correction of the `M_j`, and the `L_j` are recomputed by the recursion.
 
-use crate::lp;
+use crate::check;
 use crate::sets::{Polytope, SupportFunction, Zonotope};
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
@@ -81,7 +81,7 @@ impl NilpotentFeedback {
                     format!("{:?}", lj.shape()),
                 ));
             }
-            lp::check_finite_mat(&format!("L[{j}]"), lj)?;
+            check::finite_matrix(&format!("L[{j}]"), lj)?;
         }
         for (j, mj) in m.iter().enumerate() {
             if mj.shape() != (nu, n) {
@@ -91,7 +91,7 @@ impl NilpotentFeedback {
                     format!("{:?}", mj.shape()),
                 ));
             }
-            lp::check_finite_mat(&format!("M[{j}]"), mj)?;
+            check::finite_matrix(&format!("M[{j}]"), mj)?;
         }
         let eye = DMatrix::<f64>::identity(n, n);
         if (&l[0] - &eye).amax() > RECURSION_TOL {
@@ -164,8 +164,8 @@ fn check_pair(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(usize, usize)> {
             format!("{:?}", b.shape()),
         ));
     }
-    lp::check_finite_mat("A", a)?;
-    lp::check_finite_mat("B", b)?;
+    check::finite_matrix("A", a)?;
+    check::finite_matrix("B", b)?;
     Ok((n, b.ncols()))
 }
 
@@ -332,8 +332,8 @@ pub(crate) fn check_output_maps(
             format!("{:?}", d.shape()),
         ));
     }
-    lp::check_finite_mat("C", c)?;
-    lp::check_finite_mat("D", d)?;
+    check::finite_matrix("C", c)?;
+    check::finite_matrix("D", d)?;
     if w.dim() != n {
         return Err(Error::dim(
             "W",
@@ -348,14 +348,7 @@ fn resolve_weights(y: &Polytope, weights: Option<&DVector<f64>>) -> Result<DVect
     match weights {
         None => default_weights(y),
         Some(wt) => {
-            if wt.len() != y.n_facets() {
-                return Err(Error::dim(
-                    "weights",
-                    format!("length {}", y.n_facets()),
-                    format!("length {}", wt.len()),
-                ));
-            }
-            lp::check_finite_vec("weights", wt)?;
+            check::vector("weights", wt.as_slice(), y.n_facets())?;
             if let Some(i) = wt.iter().position(|v| *v < 0.0) {
                 return Err(Error::invalid(
                     "weights",

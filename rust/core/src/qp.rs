@@ -107,7 +107,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::cost::check_finite;
+use crate::check;
 use crate::error::{Error, Result};
 
 /// Outcome of [`DenseQp::solve`] / [`DenseQp::resolve`].
@@ -211,42 +211,15 @@ pub struct DenseQp {
     status: QpStatus,
 }
 
-/// Argument checks shared by `solve` and `resolve`.
-fn check_mat(what: &str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
-    if m.nrows() != rows || (m.ncols() != cols && rows > 0) {
-        return Err(Error::dim(
-            what,
-            format!("({rows}, {cols})"),
-            format!("({}, {})", m.nrows(), m.ncols()),
-        ));
-    }
-    if m.as_slice().iter().any(|v| !v.is_finite()) {
-        // report the first offending entry in row-major order
-        let mut index = usize::MAX;
-        for c in 0..m.ncols() {
-            for i in 0..m.nrows() {
-                if !m[(i, c)].is_finite() {
-                    index = index.min(i * m.ncols() + c);
-                }
-            }
-        }
-        return Err(Error::NonFinite {
-            what: what.to_string(),
-            index,
-        });
-    }
-    Ok(())
-}
-
-fn check_vec(what: &str, v: &[f64], len: usize) -> Result<()> {
-    if v.len() != len {
-        return Err(Error::dim(
-            what,
-            format!("length {len}"),
-            format!("length {}", v.len()),
-        ));
-    }
-    check_finite(what, v)
+/// `m` is `rows × cols` with finite entries; a matrix without rows may have any number of
+/// columns (a QP without equality or inequality rows).
+fn check_rows(what: &str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
+    let cols = if rows == 0 && m.nrows() == 0 {
+        m.ncols()
+    } else {
+        cols
+    };
+    check::matrix(what, m, rows, cols)
 }
 
 /// Dot product with four partial sums (independent chains the compiler can
@@ -508,14 +481,7 @@ impl DenseQp {
         guess: &[usize],
         max_iter: usize,
     ) -> Result<QpStatus> {
-        check_mat("H", h, self.n, self.n)?;
-        if h.ncols() != self.n {
-            return Err(Error::dim(
-                "H",
-                format!("({0}, {0})", self.n),
-                format!("({}, {})", h.nrows(), h.ncols()),
-            ));
-        }
+        check::matrix("H", h, self.n, self.n)?;
         self.check_data(f, a_eq, b_eq, a_in, b_in)?;
         if !self.factor(h) {
             self.reset_outputs();
@@ -617,11 +583,11 @@ impl DenseQp {
         a_in: &DMatrix<f64>,
         b_in: &[f64],
     ) -> Result<()> {
-        check_vec("f", f, self.n)?;
-        check_mat("A_eq", a_eq, self.n_eq, self.n)?;
-        check_vec("b_eq", b_eq, self.n_eq)?;
-        check_mat("A_in", a_in, self.n_in, self.n)?;
-        check_vec("b_in", b_in, self.n_in)
+        check::vector("f", f, self.n)?;
+        check_rows("A_eq", a_eq, self.n_eq, self.n)?;
+        check::vector("b_eq", b_eq, self.n_eq)?;
+        check_rows("A_in", a_in, self.n_in, self.n)?;
+        check::vector("b_in", b_in, self.n_in)
     }
 
     fn reset_outputs(&mut self) {

@@ -22,6 +22,7 @@
 //! Chebyshev centre, so that results do not depend on scale, translation or
 //! row order.
 
+use crate::check;
 use crate::lp::{self, ActiveSet, Phase1, Status};
 use crate::settings::Tolerances;
 use crate::{Error, Result};
@@ -74,7 +75,7 @@ fn check_directions(directions: &DMatrix<f64>, n: usize) -> Result<()> {
             format!("{:?}", directions.shape()),
         ));
     }
-    lp::check_finite_mat("directions", directions)
+    check::finite_matrix("directions", directions)
 }
 
 /// An H-polytope `{x ∈ Rⁿ : H x ≤ h}` (possibly unbounded or empty).
@@ -127,8 +128,8 @@ impl Polytope {
                 format!("length {}", h_vec.len()),
             ));
         }
-        lp::check_finite_mat("H", &h_mat)?;
-        lp::check_finite_vec("h", &h_vec)?;
+        check::finite_matrix("H", &h_mat)?;
+        check::finite("h", h_vec.as_slice())?;
         Ok(Self::build(&h_mat, &h_vec, tol))
     }
 
@@ -336,14 +337,7 @@ impl Polytope {
         direction: &DVector<f64>,
     ) -> Result<(f64, Option<DVector<f64>>)> {
         let n = self.dim();
-        if direction.len() != n {
-            return Err(Error::dim(
-                "direction",
-                format!("length {n}"),
-                format!("length {}", direction.len()),
-            ));
-        }
-        lp::check_finite_vec("direction", direction)?;
+        check::vector("direction", direction.as_slice(), n)?;
         let center = match self.phase1()? {
             Phase1::Infeasible { .. } => return Ok((f64::NEG_INFINITY, None)),
             Phase1::Feasible { center, .. } => center,
@@ -365,13 +359,7 @@ impl Polytope {
     /// # Errors
     /// [`Error::DimensionMismatch`] if the dimensions differ.
     pub fn pontryagin_difference(&self, q: &dyn SupportFunction) -> Result<Polytope> {
-        if q.dim() != self.dim() {
-            return Err(Error::dim(
-                "Q",
-                format!("dimension {}", self.dim()),
-                format!("dimension {}", q.dim()),
-            ));
-        }
+        check::dimension("Q", q.dim(), self.dim())?;
         if self.n_facets() == 0 {
             return Ok(self.clone());
         }
@@ -399,13 +387,7 @@ impl Polytope {
     /// [`Error::DimensionMismatch`] if the dimensions differ.
     pub fn intersect(&self, other: &Polytope) -> Result<Polytope> {
         let n = self.dim();
-        if other.dim() != n {
-            return Err(Error::dim(
-                "other",
-                format!("dimension {n}"),
-                format!("dimension {}", other.dim()),
-            ));
-        }
+        check::dimension("other", other.dim(), n)?;
         let (m1, m2) = (self.n_facets(), other.n_facets());
         let mut hm = DMatrix::zeros(m1 + m2, n);
         hm.rows_mut(0, m1).copy_from(&self.h_mat);
@@ -438,8 +420,8 @@ impl Polytope {
                 format!("length {}", t.len()),
             ));
         }
-        lp::check_finite_mat("M", m)?;
-        lp::check_finite_vec("t", t)?;
+        check::finite_matrix("M", m)?;
+        check::finite("t", t.as_slice())?;
         let hm = &self.h_mat * m;
         let hv = &self.h_vec - &self.h_mat * t;
         Ok(Self::build(&hm, &hv, self.tol))
@@ -453,14 +435,7 @@ impl Polytope {
     /// number below `1e-13`), since the image is then lower dimensional.
     pub fn image(&self, m: &DMatrix<f64>) -> Result<Polytope> {
         let n = self.dim();
-        if m.shape() != (n, n) {
-            return Err(Error::dim(
-                "M",
-                format!("({n}, {n})"),
-                format!("{:?}", m.shape()),
-            ));
-        }
-        lp::check_finite_mat("M", m)?;
+        check::matrix("M", m, n, n)?;
         let sv = m.clone().singular_values();
         let smax = sv.max();
         let smin = sv.min();
@@ -484,14 +459,7 @@ impl Polytope {
     /// [`Error::DimensionMismatch`], [`Error::NonFinite`].
     pub fn translate(&self, t: &DVector<f64>) -> Result<Polytope> {
         let n = self.dim();
-        if t.len() != n {
-            return Err(Error::dim(
-                "t",
-                format!("length {n}"),
-                format!("length {}", t.len()),
-            ));
-        }
-        lp::check_finite_vec("t", t)?;
+        check::vector("t", t.as_slice(), n)?;
         Ok(Self::from_normalised(
             self.h_mat.clone(),
             &self.h_vec + &self.h_mat * t,
@@ -812,7 +780,7 @@ impl Polytope {
                 format!("{:?}", points.shape()),
             ));
         }
-        lp::check_finite_mat("points", points)?;
+        check::finite_matrix("points", points)?;
         let tol = tol.unwrap_or(self.tol.containment);
         if !tol.is_finite() || tol < 0.0 {
             return Err(Error::invalid(
@@ -850,13 +818,7 @@ impl Polytope {
     /// # Errors
     /// [`Error::DimensionMismatch`]; errors of `other.support`.
     pub fn contains_set(&self, other: &dyn SupportFunction) -> Result<bool> {
-        if other.dim() != self.dim() {
-            return Err(Error::dim(
-                "other",
-                format!("dimension {}", self.dim()),
-                format!("dimension {}", other.dim()),
-            ));
-        }
+        check::dimension("other", other.dim(), self.dim())?;
         if self.n_facets() == 0 {
             return Ok(true);
         }
@@ -948,8 +910,8 @@ fn check_box(lo: &DVector<f64>, hi: &DVector<f64>) -> Result<()> {
             format!("length {}", hi.len()),
         ));
     }
-    lp::check_finite_vec("lo", lo)?;
-    lp::check_finite_vec("hi", hi)?;
+    check::finite("lo", lo.as_slice())?;
+    check::finite("hi", hi.as_slice())?;
     if let Some(j) = (0..lo.len()).find(|&j| lo[j] > hi[j]) {
         return Err(Error::invalid(
             "lo, hi",
@@ -984,8 +946,8 @@ impl Zonotope {
                 format!("{:?}", generators.shape()),
             ));
         }
-        lp::check_finite_vec("center", &center)?;
-        lp::check_finite_mat("generators", &generators)?;
+        check::finite("center", center.as_slice())?;
+        check::finite_matrix("generators", &generators)?;
         Ok(Zonotope { center, generators })
     }
 
@@ -1028,7 +990,7 @@ impl Zonotope {
                 format!("{:?}", m.shape()),
             ));
         }
-        lp::check_finite_mat("M", m)?;
+        check::finite_matrix("M", m)?;
         Ok(Zonotope {
             center: m * &self.center,
             generators: m * &self.generators,
@@ -1041,13 +1003,7 @@ impl Zonotope {
     /// [`Error::DimensionMismatch`] if the dimensions differ.
     pub fn minkowski_sum(&self, other: &Zonotope) -> Result<Zonotope> {
         let n = self.dim();
-        if other.dim() != n {
-            return Err(Error::dim(
-                "other",
-                format!("dimension {n}"),
-                format!("dimension {}", other.dim()),
-            ));
-        }
+        check::dimension("other", other.dim(), n)?;
         let (p1, p2) = (self.generators.ncols(), other.generators.ncols());
         let mut g = DMatrix::zeros(n, p1 + p2);
         g.columns_mut(0, p1).copy_from(&self.generators);
