@@ -14,9 +14,7 @@
 use nalgebra::DMatrix;
 
 use crate::error::{Error, Result};
-
-/// Tolerance of [`psd`]: eigenvalues down to `−PSD_TOL · (1 + max |m_ij|)` count as zero.
-const PSD_TOL: f64 = 1e-12;
+use crate::tolerances::PSD_TOL;
 
 /// `"(r, c)"`, the shape of a matrix as every message writes it.
 pub(crate) fn shape_of(m: &DMatrix<f64>) -> String {
@@ -119,7 +117,7 @@ pub(crate) fn matrix(what: &str, m: &DMatrix<f64>, rows: usize, cols: usize) -> 
 }
 
 /// The symmetric part `(m + mᵀ)/2` of a square `m`, which must be positive semidefinite
-/// (eigenvalues `≥ −1e-12 · (1 + max |m_ij|)`).
+/// (eigenvalues `≥ −PSD_TOL · (1 + max |m_ij|)`, [`PSD_TOL`]).
 ///
 /// # Errors
 /// [`Error::InvalidArgument`] if it is not.

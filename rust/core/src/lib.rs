@@ -4,7 +4,7 @@
 //! (Broomhead, Manzie, Shekhar, Brear and Hield, CDC 2014), in pure Rust.
 //!
 //! * [`error`]: the one error type every fallible function returns.
-//! * [`settings`]: the numerical tolerances, in one documented place.
+//! * [`tolerances`]: every numerical tolerance, in one documented place.
 //! * [`lp`]: small dense linear programs with exact (polished) answers.
 //! * [`sets`]: H-polytopes and zonotopes: support functions, Pontryagin
 //!   differences, intersections, maps, redundancy removal, Chebyshev centres.
@@ -28,7 +28,10 @@ pub mod nilpotent;
 pub mod qp;
 mod reduced;
 pub mod sets;
-pub mod settings;
 pub mod tighten;
+pub mod tolerances;
+
+/// The former name of [`tolerances`], kept as an alias for one release.
+pub use tolerances as settings;
 
 pub use error::{Error, Result};

@@ -27,6 +27,10 @@
 //! stalls switch to Bland's rule, which rules out cycling.
 
 use crate::check;
+use crate::tolerances::{
+    LP_DEPENDENCE_TOL, LP_MULTIPLIER_TOL, LP_RATIO_DIRECTION_TOL, LP_RATIO_TIE_TOL,
+    LP_STATIONARY_TOL,
+};
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
@@ -113,7 +117,7 @@ impl ActiveSet {
                 }
             }
             let rkk = dot(&self.tmp, &self.tmp).sqrt();
-            if rkk <= 1e-11 * norm0.max(f64::MIN_POSITIVE) || k >= n {
+            if rkk <= LP_DEPENDENCE_TOL * norm0.max(f64::MIN_POSITIVE) || k >= n {
                 self.w.remove(idx);
                 continue;
             }
@@ -261,11 +265,11 @@ impl ActiveSet {
             }
             self.project_objective(c);
             let pnorm = dot(&self.p, &self.p).sqrt();
-            if pnorm <= 1e-12 * cnorm || cnorm == 0.0 {
+            if pnorm <= LP_STATIONARY_TOL * cnorm || cnorm == 0.0 {
                 self.multipliers();
                 // choose a row to drop: most negative multiplier, or the lowest
                 // index among negative ones under Bland's rule
-                let ytol = 1e-13 * cnorm.max(f64::MIN_POSITIVE);
+                let ytol = LP_MULTIPLIER_TOL * cnorm.max(f64::MIN_POSITIVE);
                 let mut drop: Option<usize> = None;
                 for (l, &yl) in self.y.iter().enumerate() {
                     if yl < -ytol {
@@ -311,7 +315,7 @@ impl ActiveSet {
                 };
                 let row = &a[i * n..(i + 1) * n];
                 let ad = dot(row, &self.p);
-                if ad <= 1e-12 * dn {
+                if ad <= LP_RATIO_DIRECTION_TOL * dn {
                     continue;
                 }
                 if self.w.contains(&i) {
@@ -322,7 +326,7 @@ impl ActiveSet {
                 best = match best {
                     None => Some((i, t, ad)),
                     Some((bi, bt, bad)) => {
-                        let tie = (t - bt).abs() <= 1e-13 * (t.abs() + bt.abs())
+                        let tie = (t - bt).abs() <= LP_RATIO_TIE_TOL * (t.abs() + bt.abs())
                             || (t == 0.0 && bt == 0.0);
                         if tie {
                             if bland {
@@ -500,7 +504,7 @@ pub enum LpOutcome {
 /// Rows are normalised internally (multipliers are reported for the rows as
 /// given); zero rows with `h_i ≥ 0` are ignored, a zero row with `h_i < 0`
 /// makes the problem infeasible. Feasibility is decided with the relative
-/// tolerance `1e-9` of [`crate::settings::Tolerances::default`].
+/// tolerance `1e-9` of [`crate::tolerances::Tolerances::default`].
 ///
 /// # Errors
 /// [`Error::DimensionMismatch`] for inconsistent shapes or `n = 0`,
@@ -516,7 +520,7 @@ pub fn maximize(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, c: &DVector<f64>) ->
     check::finite_matrix("H", h_mat)?;
     check::finite("h", h_vec.as_slice())?;
     check::finite("c", c.as_slice())?;
-    let tol = crate::settings::Tolerances::default();
+    let tol = crate::tolerances::Tolerances::default();
     let maxnorm = (0..m).map(|i| h_mat.row(i).norm()).fold(0.0, f64::max);
     let mut a = vec![0.0; m * n];
     let mut b = vec![0.0; m];

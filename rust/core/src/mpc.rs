@@ -80,23 +80,10 @@ use crate::check;
 use crate::cost::ResidualCost;
 use crate::error::{Error, Result};
 use crate::reduced::{sym_upper_mul_acc, ReducedQp};
-
-/// The proximal regularisation `μ` added to every Gauss–Newton Hessian (see the module docs).
-pub const GN_REGULARISATION: f64 = 1e-9;
-
-/// clarabel's tolerance for the intermediate QPs of the SQP (those whose Hessian was taken away
-/// from the solution; their step is corrected by the next QP anyway). Never tighter than
-/// `qp_tol`.
-pub const INTERMEDIATE_QP_TOL: f64 = 1e-6;
-
-/// The relative model mismatch (see the module docs) below which the next QP runs at the tight
-/// `qp_tol`: the previous model predicted the gradient this well, so this QP is expected to be
-/// the last one.
-pub const TIGHTEN_MISMATCH: f64 = 1e-4;
-
-/// Per-row relative constraint violation (see `Engine::rows_hold`) above which an answer of
-/// the dense active-set method is rejected and clarabel solves the QP instead.
-pub const ACTIVE_SET_FEAS_TOL: f64 = 1e-9;
+pub use crate::tolerances::{
+    ACTIVE_SET_FEAS_TOL, GN_REGULARISATION, INTERMEDIATE_QP_TOL, TIGHTEN_MISMATCH,
+};
+use crate::tolerances::{FEATURE_RANK_TOL, JACOBI_OFF_DIAGONAL_TOL, VARIABLE_SCALE_RANGE};
 
 /// The stage cost of the horizon problem.
 #[derive(Clone, Debug)]
@@ -1417,7 +1404,7 @@ fn jacobi_eigen(a: &mut DMatrix<f64>, v: &mut DMatrix<f64>, w: &mut [f64]) {
                 off += a[(p, q)] * a[(p, q)];
             }
         }
-        if off <= 1e-32 * (diag + off) || off == 0.0 {
+        if off <= JACOBI_OFF_DIAGONAL_TOL * (diag + off) || off == 0.0 {
             break;
         }
         for q in 1..n {
@@ -1842,7 +1829,7 @@ impl MpcSolver {
         let clean = |v: &mut Vec<f64>| {
             v.iter_mut().for_each(|x| {
                 *x = if x.is_finite() && *x > 0.0 {
-                    x.clamp(1e-6, 1e6)
+                    x.clamp(VARIABLE_SCALE_RANGE.0, VARIABLE_SCALE_RANGE.1)
                 } else {
                     1.0
                 }
@@ -2299,7 +2286,7 @@ impl SteadyTargetSolver {
             let smax = svd.singular_values.max();
             let vt = svd.v_t.unwrap_or_else(|| DMatrix::zeros(0, nz));
             let keep: Vec<usize> = (0..svd.singular_values.len())
-                .filter(|&i| smax > 0.0 && svd.singular_values[i] > 1e-10 * smax)
+                .filter(|&i| smax > 0.0 && svd.singular_values[i] > FEATURE_RANK_TOL * smax)
                 .collect();
             let l = DMatrix::from_fn(keep.len(), nz, |i, j| vt[(keep[i], j)]);
             if l.nrows() >= nz {
@@ -2379,7 +2366,7 @@ impl SteadyTargetSolver {
         }
         sc.iter_mut().for_each(|x| {
             *x = if x.is_finite() && *x > 0.0 {
-                x.clamp(1e-6, 1e6)
+                x.clamp(VARIABLE_SCALE_RANGE.0, VARIABLE_SCALE_RANGE.1)
             } else {
                 1.0
             }

@@ -28,13 +28,13 @@
 
 use crate::check;
 use crate::sets::{Polytope, SupportFunction, Zonotope};
+use crate::tolerances::{
+    NILPOTENT_POWER_TOL, PINV_RANK_TOL, RANGE_RANK_TOL, REACH_RESIDUAL_TOL, RECURSION_TOL,
+};
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
 pub use crate::sets::SetRef;
-
-/// Relative tolerance of the recursion and nilpotency checks.
-const RECURSION_TOL: f64 = 1e-9;
 
 /// Disturbance-feedback sequences `L_0 … L_{N_np}` (`n × n`, `L_0 = I`,
 /// `L_{N_np} = 0`) and `M_0 … M_{N_np−1}` (`m × n`).
@@ -183,7 +183,7 @@ fn range_split(b: &DMatrix<f64>, abs_tol: f64) -> (DMatrix<f64>, Vec<f64>, usize
     let smax = sv.first().copied().unwrap_or(0.0);
     let r = sv
         .iter()
-        .filter(|&&s| s > abs_tol.max(1e-12 * smax))
+        .filter(|&&s| s > abs_tol.max(RANGE_RANK_TOL * smax))
         .count();
     let cols: Vec<DVector<f64>> = order
         .iter()
@@ -196,7 +196,7 @@ fn range_split(b: &DMatrix<f64>, abs_tol: f64) -> (DMatrix<f64>, Vec<f64>, usize
 fn pinv(m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     let smax = m.clone().singular_values().max();
     m.clone()
-        .pseudo_inverse(1e-13 * smax.max(f64::MIN_POSITIVE))
+        .pseudo_inverse(PINV_RANK_TOL * smax.max(f64::MIN_POSITIVE))
         .map_err(|e| Error::Solver {
             context: "pseudo-inverse".into(),
             status: e.to_string(),
@@ -222,7 +222,7 @@ fn staircase(
         let scale = a.norm().max(abs_tol);
         for k in 1..=n {
             pw = a * pw;
-            if pw.norm() <= 1e-10 * scale.powi(k as i32).max(abs_tol) {
+            if pw.norm() <= NILPOTENT_POWER_TOL * scale.powi(k as i32).max(abs_tol) {
                 return Ok((DMatrix::zeros(nu, n), k));
             }
         }
@@ -261,7 +261,7 @@ fn staircase(
 /// mode that is not at zero) or the computed gain fails the nilpotency check.
 pub fn deadbeat(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<NilpotentFeedback> {
     let (n, _) = check_pair(a, b)?;
-    let abs_tol = 1e-12 * (a.norm() + b.norm()).max(f64::MIN_POSITIVE);
+    let abs_tol = RANGE_RANK_TOL * (a.norm() + b.norm()).max(f64::MIN_POSITIVE);
     let (k, steps) = staircase(a, b, abs_tol, 0)?;
     let acl = a + b * &k;
     let mut l = vec![DMatrix::<f64>::identity(n, n)];
@@ -437,8 +437,8 @@ pub fn optimal(
     }
     let rp = pinv(&reach)?;
     let resid = &an - &reach * (&rp * &an);
-    let scale = an.norm().max(1e-300) + (a.norm() + b.norm()) * 1e-12;
-    if resid.norm() > 1e-8 * scale {
+    let scale = an.norm().max(1e-300) + (a.norm() + b.norm()) * RANGE_RANK_TOL;
+    if resid.norm() > REACH_RESIDUAL_TOL * scale {
         return Err(Error::invalid(
             "n_np",
             format!(

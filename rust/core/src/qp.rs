@@ -72,7 +72,7 @@
 //! # Tolerances
 //!
 //! All decisions are relative ([`QpTolerances`]); like the rest of the crate
-//! (see [`crate::settings`]) the scales are homogeneous, without an absolute
+//! (see [`crate::tolerances`]) the scales are homogeneous, without an absolute
 //! floor, so scaling a row or the whole problem changes no decision:
 //!
 //! * inequality `i` is *violated* when `a_iᵀx − b_i > feasibility · (|b_i| + ‖a_i‖‖x‖)`
@@ -109,6 +109,7 @@ use nalgebra::DMatrix;
 
 use crate::check;
 use crate::error::{Error, Result};
+pub use crate::tolerances::QpTolerances;
 
 /// Outcome of [`DenseQp::solve`] / [`DenseQp::resolve`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -126,32 +127,6 @@ pub enum QpStatus {
     NotConvex,
     /// A breakdown on finite data (overflow or a rank-deficient active set).
     NumericalError,
-}
-
-/// The relative tolerances of [`DenseQp`] (see the module docs for where each
-/// one enters).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct QpTolerances {
-    /// Inequality violation accepted as satisfied, relative to
-    /// `|b_i| + ‖a_i‖‖x‖` (default `1e-10`).
-    pub feasibility: f64,
-    /// Linear dependence of a new row on the active set: `‖d₂‖ ≤ dependence ·
-    /// ‖J‖_F ‖a_p‖` (default `1e-12`).
-    pub dependence: f64,
-    /// Violation of a linearly dependent row (or residual of a dependent
-    /// equality row) that is accepted as degenerate rather than infeasible,
-    /// relative as for `feasibility` (default `1e-8`).
-    pub degenerate: f64,
-}
-
-impl Default for QpTolerances {
-    fn default() -> Self {
-        QpTolerances {
-            feasibility: 1e-10,
-            dependence: 1e-12,
-            degenerate: 1e-8,
-        }
-    }
 }
 
 /// Workspace of the dense Goldfarb–Idnani solver for fixed sizes `n`, `n_eq`,
@@ -393,18 +368,7 @@ impl DenseQp {
     /// # Errors
     /// [`Error::InvalidArgument`] unless every field is finite and in `[0, 1)`.
     pub fn set_tolerances(&mut self, tol: QpTolerances) -> Result<()> {
-        for (name, v) in [
-            ("feasibility", tol.feasibility),
-            ("dependence", tol.dependence),
-            ("degenerate", tol.degenerate),
-        ] {
-            if !v.is_finite() || !(0.0..1.0).contains(&v) {
-                return Err(Error::invalid(
-                    format!("QpTolerances.{name}"),
-                    format!("must be finite and in [0, 1), got {v}"),
-                ));
-            }
-        }
+        tol.validate()?;
         self.tol = tol;
         Ok(())
     }

@@ -43,30 +43,17 @@
 use nalgebra::DMatrix;
 
 use crate::qp::{dot, gemv_acc, DenseQp, QpStatus, QpTolerances};
+use crate::tolerances::{
+    CONSTANT_ROW_TOL, GUESS_DEPENDENCE, GUESS_DUAL_TOL, GUESS_PIVOT, GUESS_PRIMAL_TOL,
+    NULL_SPACE_RANK_TOL, REDUCED_QP_FEAS_TOL, VANISHING_ROW_TOL,
+};
 
 /// Largest reduced dimension solved densely: beyond it (e.g. the soft problem with one slack
 /// per output facet and stage) clarabel's sparse factorisation is the better tool.
 pub(crate) const MAX_REDUCED_DIM: usize = 120;
 
-/// The dense QP's feasibility and degeneracy tolerances (see [`QpTolerances`]).
-const QP_FEAS_TOL: f64 = 1e-13;
-
-/// Relative violation of a constant row (see [`ReducedQp::new`]) still taken as satisfied.
-const CONSTANT_ROW_TOL: f64 = 1e-9;
-
 /// Dual active-set iterations allowed per QP before handing it to clarabel.
 const MAX_ACTIVE_SET_ITER: usize = 500;
-
-/// Relative tolerances of the warm-start check ([`ReducedQp::try_guess`]): multipliers
-/// `≥ −tol·(1 + ‖y‖∞)`, rows `g_iθ − r_i ≤ tol·(|r_i| + Σ_j |g_ij θ_j|)`.
-const GUESS_DUAL_TOL: f64 = 1e-9;
-const GUESS_PRIMAL_TOL: f64 = 1e-10;
-
-/// Relative thresholds of the guess check: a guessed row whose component orthogonal to the
-/// rows before it is below `GUESS_DEPENDENCE · ‖row‖`, or a reduced-Hessian pivot below
-/// `GUESS_PIVOT · max diag`, sends the QP to the dual method instead.
-const GUESS_DEPENDENCE: f64 = 1e-10;
-const GUESS_PIVOT: f64 = 1e-14;
 
 /// Buffers of [`ReducedQp::try_guess`] (column-major, sized for `nz`).
 struct GuessWork {
@@ -240,7 +227,7 @@ impl ReducedQp {
         let (u, vt) = (svd.u?, svd.v_t?);
         let sv = &svd.singular_values;
         let smax = sv.iter().cloned().fold(0.0f64, f64::max);
-        let tol = 1e-11 * (rows as f64) * smax.max(1.0);
+        let tol = NULL_SPACE_RANK_TOL * (rows as f64) * smax.max(1.0);
         let range: Vec<usize> = (0..sv.len()).filter(|&i| sv[i] > tol).collect();
         let null: Vec<usize> = (0..vt.nrows())
             .filter(|&i| i >= sv.len() || sv[i] <= tol)
@@ -268,15 +255,15 @@ impl ReducedQp {
         // row itself): the dual active-set method would take such a row, violated at rounding
         // level, for a dependent constraint and report the QP infeasible
         let (kept, fixed): (Vec<usize>, Vec<usize>) =
-            (0..n_in).partition(|&i| g_all.row(i).norm() > 1e-10 * ain.row(i).norm());
+            (0..n_in).partition(|&i| g_all.row(i).norm() > VANISHING_ROW_TOL * ain.row(i).norm());
         let g = g_all.select_rows(kept.iter());
         let mut qp = DenseQp::new(nz, 0, kept.len());
         // the default tolerances are relative to |b_i| + ‖a_i‖‖x‖, a loose bound on the
         // row's terms here (‖θ‖ ~ 1e3): hold rows, and dependent ("degenerate") rows, to
         // rounding level so that the answer passes the caller's per-row certificate
         qp.set_tolerances(QpTolerances {
-            feasibility: QP_FEAS_TOL,
-            degenerate: QP_FEAS_TOL,
+            feasibility: REDUCED_QP_FEAS_TOL,
+            degenerate: REDUCED_QP_FEAS_TOL,
             ..QpTolerances::default()
         })
         .ok()?;

@@ -24,7 +24,10 @@
 
 use crate::check;
 use crate::lp::{self, ActiveSet, Phase1, Status};
-use crate::settings::Tolerances;
+use crate::tolerances::{
+    Tolerances, COMPLEMENT_TOL, CROSS_PRODUCT_TOL, GENERATOR_RANK_TOL, RAY_CERTIFICATE_TOL,
+    SINGULAR_MAP_TOL, ZERO_GENERATOR_TOL,
+};
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 use std::collections::HashMap;
@@ -439,7 +442,7 @@ impl Polytope {
         let sv = m.clone().singular_values();
         let smax = sv.max();
         let smin = sv.min();
-        if smax == 0.0 || smin <= 1e-13 * smax {
+        if smax == 0.0 || smin <= SINGULAR_MAP_TOL * smax {
             return Err(Error::invalid(
                 "M",
                 format!("image needs an invertible matrix (singular values {smin:e} .. {smax:e}); use Zonotope::map for singular maps"),
@@ -686,7 +689,7 @@ impl Polytope {
                         (lp_dot(row, &st.x) - b[k]) / thresh(k).max(f64::MIN_POSITIVE)
                     };
                     let bad = if status == Status::Unbounded {
-                        viol > 1e-12 * lp_dot(&st.ray, &st.ray).sqrt()
+                        viol > RAY_CERTIFICATE_TOL * lp_dot(&st.ray, &st.ray).sqrt()
                     } else {
                         viol > 0.0
                     };
@@ -1079,7 +1082,7 @@ impl Zonotope {
         let gens: Vec<DVector<f64>> = self
             .generators
             .column_iter()
-            .filter(|g| g.norm() > 1e-14 * gmax && g.norm() > 0.0)
+            .filter(|g| g.norm() > ZERO_GENERATOR_TOL * gmax && g.norm() > 0.0)
             .map(|g| g.into_owned())
             .collect();
         let p = gens.len();
@@ -1098,7 +1101,9 @@ impl Zonotope {
             order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
             let r = order
                 .iter()
-                .filter(|&&i| svd.singular_values[i] > 1e-12 * smax * (n.max(p) as f64))
+                .filter(|&&i| {
+                    svd.singular_values[i] > GENERATOR_RANK_TOL * smax * (n.max(p) as f64)
+                })
                 .count();
             let cols: Vec<DVector<f64>> = order[..r]
                 .iter()
@@ -1127,7 +1132,7 @@ impl Zonotope {
                     }
                 }
                 let nv = v.norm();
-                if nv > 1e-8 {
+                if nv > COMPLEMENT_TOL {
                     v /= nv;
                     normals.push(v.clone());
                     normals.push(-v.clone());
@@ -1221,7 +1226,7 @@ fn generalized_cross(rows: &[&DVector<f64>], r: usize) -> Option<DVector<f64>> {
         nu[col] = if col % 2 == 0 { det } else { -det };
     }
     let nn = nu.norm();
-    if nn <= 1e-12 * scale || nn == 0.0 {
+    if nn <= CROSS_PRODUCT_TOL * scale || nn == 0.0 {
         return None;
     }
     Some(nu / nn)

@@ -1,0 +1,278 @@
+//! Numerical tolerances: every threshold a floating-point decision of rempc-core takes, in
+//! one documented place.
+//!
+//! Two kinds live here:
+//!
+//! * the adjustable ones, carried by value: [`Tolerances`] (every set decision of a
+//!   [`crate::sets::Polytope`]) and [`QpTolerances`] (a [`crate::qp::DenseQp`]); the SQP's
+//!   stopping tolerances are user settings, [`crate::mpc::SqpSettings`];
+//! * the fixed ones, the named constants below, grouped by the algorithm that uses them
+//!   (horizon SQP, reduced QP, LP active set, sets, nilpotent feedback). Each says what it
+//!   decides and relative to which scale.
+//!
+//! # Relative, never absolute
+//!
+//! Every decision the set code takes in floating point — "is this point
+//! inside?", "is this row redundant?", "is this set empty?", "is this row
+//! zero?" — compares two numbers with a tolerance. All of these tolerances
+//! are **relative to the scale of the numbers being compared**, never absolute:
+//!
+//! * rows of a polytope are normalised to unit 2-norm, so offsets `h_i` are
+//!   distances and have the units of the state;
+//! * a comparison `u ≤ v` is accepted when `u − v ≤ tol · s`, where `s` is the
+//!   magnitude of the terms that entered the comparison. For containment of a
+//!   point `x` in the half-space `H_i x ≤ h_i` this is
+//!   `s = max(|h_i|, Σ_j |H_ij x_j|)`; for an LP value `v` compared with `h_i`
+//!   it is `s = max(|h_i|, |v|, ρ)` with `ρ` the Chebyshev radius of the
+//!   polytope; for emptiness it is the magnitude `Σ_i y_i |h_i|` of the Farkas
+//!   combination.
+//!
+//! The contract's shorthand `tol · max(1, |h_i|)` is refined here: the floor
+//! `1` would be an absolute length and would make a box of half-width `1e-8`
+//! behave differently from the unit box. With homogeneous scales as above,
+//! scaling a problem by any positive factor changes no decision: a box of
+//! half-width `1e-8` or `1e8` behaves exactly like the unit box (this is
+//! tested). The price is that a row through the origin (`h_i = 0`) tested at
+//! the origin is compared exactly, which is the correct answer there.
+
+/// The tolerances of every decision a [`crate::sets::Polytope`] takes.
+///
+/// All values are dimensionless and relative (see the module docs). The
+/// defaults suit double precision problems whose data are accurate to about
+/// nine significant digits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances {
+    /// Constraint slack accepted as "satisfied", relative to scale (default `1e-9`).
+    /// Used for emptiness decisions: a set is empty when its Chebyshev radius is
+    /// below `−feasibility · s`.
+    pub feasibility: f64,
+    /// A row is redundant when the maximum of its normal over the other rows
+    /// is at most `h_i + redundancy · s` (default `1e-9`).
+    pub redundancy: f64,
+    /// A row whose 2-norm is below `zero_row` times the largest row norm of the
+    /// matrix is a zero row (default `1e-12`).
+    pub zero_row: f64,
+    /// Default tolerance of [`crate::sets::Polytope::contains`] (default `1e-9`).
+    pub containment: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances {
+            feasibility: 1e-9,
+            redundancy: 1e-9,
+            zero_row: 1e-12,
+            containment: 1e-9,
+        }
+    }
+}
+
+impl Tolerances {
+    /// Checks that every tolerance is finite and in `[0, 1)`.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidArgument`] naming the offending field.
+    pub fn validate(&self) -> crate::Result<()> {
+        unit_interval(
+            "Tolerances",
+            &[
+                ("feasibility", self.feasibility),
+                ("redundancy", self.redundancy),
+                ("zero_row", self.zero_row),
+                ("containment", self.containment),
+            ],
+        )
+    }
+}
+
+/// The relative tolerances of [`crate::qp::DenseQp`] (see [`crate::qp::dense`] for where
+/// each one enters).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QpTolerances {
+    /// Inequality violation accepted as satisfied, relative to
+    /// `|b_i| + ‖a_i‖‖x‖` (default `1e-10`).
+    pub feasibility: f64,
+    /// Linear dependence of a new row on the active set: `‖d₂‖ ≤ dependence ·
+    /// ‖J‖_F ‖a_p‖` (default `1e-12`).
+    pub dependence: f64,
+    /// Violation of a linearly dependent row (or residual of a dependent
+    /// equality row) that is accepted as degenerate rather than infeasible,
+    /// relative as for `feasibility` (default `1e-8`).
+    pub degenerate: f64,
+}
+
+impl Default for QpTolerances {
+    fn default() -> Self {
+        QpTolerances {
+            feasibility: 1e-10,
+            dependence: 1e-12,
+            degenerate: 1e-8,
+        }
+    }
+}
+
+impl QpTolerances {
+    /// Checks that every tolerance is finite and in `[0, 1)`.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidArgument`] naming the offending field.
+    pub fn validate(&self) -> crate::Result<()> {
+        unit_interval(
+            "QpTolerances",
+            &[
+                ("feasibility", self.feasibility),
+                ("dependence", self.dependence),
+                ("degenerate", self.degenerate),
+            ],
+        )
+    }
+}
+
+/// The one rule of an adjustable tolerance: finite and in `[0, 1)`.
+fn unit_interval(owner: &str, fields: &[(&str, f64)]) -> crate::Result<()> {
+    for &(name, v) in fields {
+        if !v.is_finite() || !(0.0..1.0).contains(&v) {
+            return Err(crate::Error::invalid(
+                format!("{owner}.{name}"),
+                format!("must be finite and in [0, 1), got {v}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+// ------------------------------------------------------------------------- the horizon SQP
+
+/// The proximal regularisation `μ` added to every Gauss–Newton Hessian of the horizon SQP
+/// (see [`crate::mpc`]): it makes each QP strictly convex and vanishes at a fixed point.
+pub const GN_REGULARISATION: f64 = 1e-9;
+
+/// clarabel's tolerance for the intermediate QPs of the SQP (those whose Hessian was taken
+/// away from the solution; their step is corrected by the next QP anyway). Never tighter
+/// than `qp_tol`.
+pub const INTERMEDIATE_QP_TOL: f64 = 1e-6;
+
+/// The relative model mismatch (see [`crate::mpc`]) below which the next QP runs at the
+/// tight `qp_tol`: the previous model predicted the gradient this well, so this QP is
+/// expected to be the last one.
+pub const TIGHTEN_MISMATCH: f64 = 1e-4;
+
+/// Per-row relative constraint violation (relative to the row's own terms) above which an
+/// answer of the dense active-set method is rejected and clarabel solves the QP instead.
+pub const ACTIVE_SET_FEAS_TOL: f64 = 1e-9;
+
+/// Range `(min, max)` of the typical variable magnitudes the QPs are scaled by (from the
+/// one-variable facets of the output set; 1 where no facet bounds a variable alone).
+pub const VARIABLE_SCALE_RANGE: (f64, f64) = (1e-6, 1e6);
+
+/// A Tracking weight `Q`, `R` is positive semidefinite when its eigenvalues are
+/// `≥ −PSD_TOL · (1 + max |w_ij|)`.
+pub const PSD_TOL: f64 = 1e-12;
+
+/// Singular values of the economic cost's feature matrix at most `FEATURE_RANK_TOL` times
+/// the largest are dropped: the steady target's tie-break keeps the span of the others.
+pub const FEATURE_RANK_TOL: f64 = 1e-10;
+
+/// The cyclic Jacobi eigensolver of the stage Hessians stops when the squared off-diagonal
+/// mass is at most `JACOBI_OFF_DIAGONAL_TOL` times the squared Frobenius norm.
+pub const JACOBI_OFF_DIAGONAL_TOL: f64 = 1e-32;
+
+// ------------------------------------------------------------------------- the reduced QP
+
+/// The reduced dense QP's feasibility and degeneracy tolerances ([`QpTolerances`]): rows
+/// held to rounding level, so that the answer passes the per-row certificate
+/// ([`ACTIVE_SET_FEAS_TOL`]).
+pub const REDUCED_QP_FEAS_TOL: f64 = 1e-13;
+
+/// Relative violation of an inequality row that is constant on the equality-feasible set
+/// (e.g. a pure-state output at stage 0) still taken as satisfied.
+pub const CONSTANT_ROW_TOL: f64 = 1e-9;
+
+/// An inequality row is constant on the equality-feasible set when its reduced row
+/// `a_i Z` is at most `VANISHING_ROW_TOL · ‖a_i‖`.
+pub const VANISHING_ROW_TOL: f64 = 1e-10;
+
+/// Singular values of the row-normalised equality matrix at most
+/// `NULL_SPACE_RANK_TOL · rows · max(σ_max, 1)` span the null space.
+pub const NULL_SPACE_RANK_TOL: f64 = 1e-11;
+
+/// The reduced QP's warm-start check accepts multipliers `≥ −GUESS_DUAL_TOL · (1 + ‖y‖∞)`.
+pub const GUESS_DUAL_TOL: f64 = 1e-9;
+
+/// The reduced QP's warm-start check accepts rows with
+/// `g_iθ − r_i ≤ GUESS_PRIMAL_TOL · (|r_i| + Σ_j |g_ij θ_j|)`.
+pub const GUESS_PRIMAL_TOL: f64 = 1e-10;
+
+/// A guessed row whose component orthogonal to the rows before it is at most
+/// `GUESS_DEPENDENCE · ‖row‖` sends the QP to the dual method.
+pub const GUESS_DEPENDENCE: f64 = 1e-10;
+
+/// A reduced-Hessian pivot at most `GUESS_PIVOT · max diag` sends the QP to the dual method.
+pub const GUESS_PIVOT: f64 = 1e-14;
+
+// ------------------------------------------------------------------------- the LP active set
+
+/// A row joining the LP's working set is dependent when its component orthogonal to the
+/// working rows is at most `LP_DEPENDENCE_TOL` times its norm.
+pub const LP_DEPENDENCE_TOL: f64 = 1e-11;
+
+/// The projected objective vanishes (a vertex of the working set) at or below
+/// `LP_STATIONARY_TOL · ‖c‖`.
+pub const LP_STATIONARY_TOL: f64 = 1e-12;
+
+/// LP multipliers above `−LP_MULTIPLIER_TOL · ‖c‖` count as non-negative.
+pub const LP_MULTIPLIER_TOL: f64 = 1e-13;
+
+/// The LP ratio test skips rows with `a_iᵀp ≤ LP_RATIO_DIRECTION_TOL · ‖p‖` (parallel to
+/// the step).
+pub const LP_RATIO_DIRECTION_TOL: f64 = 1e-12;
+
+/// Two step lengths of the LP ratio test tie within `LP_RATIO_TIE_TOL · (|t₁| + |t₂|)`.
+pub const LP_RATIO_TIE_TOL: f64 = 1e-13;
+
+// ------------------------------------------------------------------------- sets
+
+/// [`crate::sets::Polytope::image`] needs `σ_min > SINGULAR_MAP_TOL · σ_max`.
+pub const SINGULAR_MAP_TOL: f64 = 1e-13;
+
+/// A ray proves a row irredundant in [`crate::sets::Polytope::minimal_indices`] only if it
+/// leaves an enabled row by more than `RAY_CERTIFICATE_TOL · ‖ray‖`.
+pub const RAY_CERTIFICATE_TOL: f64 = 1e-12;
+
+/// [`crate::sets::Zonotope::to_polytope`] drops generators at most `ZERO_GENERATOR_TOL`
+/// times the longest.
+pub const ZERO_GENERATOR_TOL: f64 = 1e-14;
+
+/// The rank of a zonotope's generator matrix counts singular values above
+/// `GENERATOR_RANK_TOL · σ_max · max(n, p)`.
+pub const GENERATOR_RANK_TOL: f64 = 1e-12;
+
+/// A unit coordinate vector adds a direction to the orthogonal complement of the
+/// generators' range when its residual after projection exceeds `COMPLEMENT_TOL` (of a unit
+/// vector: an absolute length is a relative one here).
+pub const COMPLEMENT_TOL: f64 = 1e-8;
+
+/// A facet normal from the generalised cross product is degenerate at or below
+/// `CROSS_PRODUCT_TOL` times the product of its generators' norms.
+pub const CROSS_PRODUCT_TOL: f64 = 1e-12;
+
+// ------------------------------------------------------------------------- nilpotent feedback
+
+/// Relative tolerance of the recursion `L_{j+1} = A L_j + B M_j` and of `L_{N_np} = 0`
+/// (against the scale of the whole sequence).
+pub const RECURSION_TOL: f64 = 1e-9;
+
+/// Rank decisions of the deadbeat staircase and of the reachability test: singular values
+/// of `B` above `RANGE_RANK_TOL · σ_max` and above `RANGE_RANK_TOL · (‖A‖ + ‖B‖)` span its
+/// range.
+pub const RANGE_RANK_TOL: f64 = 1e-12;
+
+/// Pseudo-inverses drop singular values below `PINV_RANK_TOL · σ_max`.
+pub const PINV_RANK_TOL: f64 = 1e-13;
+
+/// An uncontrollable part is nilpotent when `‖A^k‖ ≤ NILPOTENT_POWER_TOL · ‖A‖^k`.
+pub const NILPOTENT_POWER_TOL: f64 = 1e-10;
+
+/// `(A, B)` reaches zero in `N_np` steps when the residual of `A^{N_np}` against the range
+/// of `[B, AB, …]` is at most `REACH_RESIDUAL_TOL` times the scale of `A^{N_np}`.
+pub const REACH_RESIDUAL_TOL: f64 = 1e-8;
