@@ -26,7 +26,6 @@ pub mod lp;
 pub mod mpc;
 pub mod nilpotent;
 pub mod qp;
-mod reduced;
 pub mod sets;
 pub mod tighten;
 pub mod tolerances;

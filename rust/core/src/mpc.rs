@@ -79,7 +79,8 @@ use nalgebra::{DMatrix, DVector};
 use crate::check;
 use crate::cost::ResidualCost;
 use crate::error::{Error, Result};
-use crate::reduced::{sym_upper_mul_acc, ReducedQp};
+use crate::qp::kernels::sym_upper_mul_acc;
+use crate::qp::reduced::ReducedQp;
 pub use crate::tolerances::{
     ACTIVE_SET_FEAS_TOL, GN_REGULARISATION, INTERMEDIATE_QP_TOL, TIGHTEN_MISMATCH,
 };

@@ -1,5 +1,9 @@
 //! Dense convex QPs by the Goldfarb–Idnani dual active-set method.
 //!
+//! (About 1,100 lines, a tenth of them these docs, kept in one file on purpose: the
+//! workspace's invariant — `J`, `R`, the active set and its multipliers — and every step
+//! that keeps it belong together; the shared kernels are in `qp/kernels.rs`.)
+//!
 //! [`DenseQp`] solves
 //!
 //! ```text
@@ -107,9 +111,10 @@
 
 use nalgebra::DMatrix;
 
+use super::kernels::{axpy, back_subst, dot, forward_subst_t, gemv_acc, givens, rotate_cols};
 use crate::check;
 use crate::error::{Error, Result};
-pub use crate::tolerances::QpTolerances;
+use crate::tolerances::QpTolerances;
 
 /// Outcome of [`DenseQp::solve`] / [`DenseQp::resolve`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -197,106 +202,21 @@ fn check_rows(what: &str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<
     check::matrix(what, m, rows, cols)
 }
 
-/// Dot product with four partial sums (independent chains the compiler can
-/// vectorise; a single running sum is latency-bound).
+/// The 2-norm `‖x‖` (one dot product).
 #[inline]
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let len = a.len().min(b.len());
-    let (a, b) = (&a[..len], &b[..len]);
-    let mut acc = [0.0f64; 4];
-    let mut ca = a.chunks_exact(4);
-    let mut cb = b.chunks_exact(4);
-    for (x, y) in (&mut ca).zip(&mut cb) {
-        for k in 0..4 {
-            acc[k] += x[k] * y[k];
-        }
-    }
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
+fn norm2(x: &[f64]) -> f64 {
+    dot(x, x).sqrt()
 }
 
-#[inline]
-fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
-    }
-}
-
-/// `y += alpha · A x` for the column-major `rows`-row `a` with `x.len()` columns,
-/// four columns per sweep (a quarter of the loads and stores of `y`).
-pub(crate) fn gemv_acc(alpha: f64, a: &[f64], rows: usize, x: &[f64], y: &mut [f64]) {
-    if rows == 0 {
-        return;
-    }
-    let y = &mut y[..rows];
-    let mut cols = a.chunks_exact(4 * rows);
-    let mut xs = x.chunks_exact(4);
-    for (blk, x4) in (&mut cols).zip(&mut xs) {
-        let (c0, rest) = blk.split_at(rows);
-        let (c1, rest) = rest.split_at(rows);
-        let (c2, c3) = rest.split_at(rows);
-        let (x0, x1, x2, x3) = (alpha * x4[0], alpha * x4[1], alpha * x4[2], alpha * x4[3]);
-        for ((((yi, a0), a1), a2), a3) in y.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
-            *yi += (a0 * x0 + a1 * x1) + (a2 * x2 + a3 * x3);
-        }
-    }
-    for (col, &xc) in cols.remainder().chunks_exact(rows).zip(xs.remainder()) {
-        axpy(alpha * xc, col, y);
-    }
-}
-
-/// Plane rotation with `c·a + s·b = h ≥ 0`, `−s·a + c·b = 0`.
-#[inline]
-fn givens(a: f64, b: f64) -> (f64, f64, f64) {
-    // √(a² + b²) directly (libm's hypot is slow); hypot only when the squares
-    // could over- or underflow
-    let ss = a * a + b * b;
-    let h = if ss > 1e-290 && ss < 1e290 {
-        ss.sqrt()
-    } else {
-        a.hypot(b)
-    };
-    if h == 0.0 {
-        (1.0, 0.0, 0.0)
-    } else {
-        (a / h, b / h, h)
-    }
-}
-
-/// Columns `k`, `k + 1` of the column-major `n`-row matrix `m` ← rotated:
-/// `m_k ← c m_k + s m_{k+1}`, `m_{k+1} ← −s m_k + c m_{k+1}`.
-#[inline]
-fn rotate_cols(m: &mut [f64], n: usize, k: usize, c: f64, s: f64) {
-    let (a, b) = m[k * n..(k + 2) * n].split_at_mut(n);
-    for (ai, bi) in a.iter_mut().zip(b.iter_mut()) {
-        let (x, y) = (*ai, *bi);
-        *ai = c * x + s * y;
-        *bi = c * y - s * x;
-    }
-}
-
-/// Back substitution `v ← R⁻¹v` with R the leading q × q upper triangle of the
-/// column-major n-row `r`.
-fn back_subst(r: &[f64], n: usize, q: usize, v: &mut [f64]) {
-    for k in (0..q).rev() {
-        let col = &r[k * n..k * n + k + 1];
-        v[k] /= col[k];
-        let vk = v[k];
-        axpy(-vk, &col[..k], &mut v[..k]);
-    }
-}
-
-/// Forward substitution `v ← R⁻ᵀv`.
-fn forward_subst_t(r: &[f64], n: usize, q: usize, v: &mut [f64]) {
-    for k in 0..q {
-        let col = &r[k * n..k * n + k + 1];
-        v[k] = (v[k] - dot(&col[..k], &v[..k])) / col[k];
-    }
+/// One QP's data besides `H` (whose factor the workspace keeps): the linear term, the
+/// constraint rows and their right-hand sides, validated by [`DenseQp::check_data`].
+#[derive(Clone, Copy)]
+struct QpData<'a> {
+    f: &'a [f64],
+    a_eq: &'a DMatrix<f64>,
+    b_eq: &'a [f64],
+    a_in: &'a DMatrix<f64>,
+    b_in: &'a [f64],
 }
 
 /// Copy constraint `id`'s row into `out` (`a_eq` rows first, then `a_in`).
@@ -386,6 +306,7 @@ impl DenseQp {
     /// [`Error::DimensionMismatch`] naming the argument and its expected shape;
     /// [`Error::NonFinite`] for NaN or infinite entries. Solver outcomes are the
     /// returned [`QpStatus`].
+    // the QP's six arrays in quadprog's order, the public signature tests and benches call
     #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &mut self,
@@ -433,6 +354,7 @@ impl DenseQp {
     ///
     /// # Errors
     /// As [`DenseQp::solve`].
+    // the arguments of `solve` plus the guess (public signature, see `solve`)
     #[allow(clippy::too_many_arguments)]
     pub fn solve_warm(
         &mut self,
@@ -445,14 +367,21 @@ impl DenseQp {
         guess: &[usize],
         max_iter: usize,
     ) -> Result<QpStatus> {
+        let qp = QpData {
+            f,
+            a_eq,
+            b_eq,
+            a_in,
+            b_in,
+        };
         check::matrix("H", h, self.n, self.n)?;
-        self.check_data(f, a_eq, b_eq, a_in, b_in)?;
+        self.check_data(qp)?;
         if !self.factor(h) {
             self.reset_outputs();
             self.status = QpStatus::NotConvex;
             return Ok(self.status);
         }
-        Ok(self.run(f, a_eq, b_eq, a_in, b_in, guess, max_iter))
+        Ok(self.run(qp, guess, max_iter))
     }
 
     /// As [`DenseQp::resolve`] with the warm start of [`DenseQp::solve_warm`]:
@@ -460,6 +389,7 @@ impl DenseQp {
     ///
     /// # Errors
     /// As [`DenseQp::resolve`].
+    // the arguments of `resolve` plus the guess (public signature, see `solve`)
     #[allow(clippy::too_many_arguments)]
     pub fn resolve_warm(
         &mut self,
@@ -471,14 +401,21 @@ impl DenseQp {
         guess: &[usize],
         max_iter: usize,
     ) -> Result<QpStatus> {
+        let qp = QpData {
+            f,
+            a_eq,
+            b_eq,
+            a_in,
+            b_in,
+        };
         if !self.factored {
             return Err(Error::invalid(
                 "DenseQp::resolve",
                 "no factor of H: call solve (with a positive definite H) first",
             ));
         }
-        self.check_data(f, a_eq, b_eq, a_in, b_in)?;
-        Ok(self.run(f, a_eq, b_eq, a_in, b_in, guess, max_iter))
+        self.check_data(qp)?;
+        Ok(self.run(qp, guess, max_iter))
     }
 
     /// The solution (or last iterate, see [`QpStatus`]).
@@ -539,14 +476,14 @@ impl DenseQp {
         self.viol
     }
 
-    fn check_data(
-        &self,
-        f: &[f64],
-        a_eq: &DMatrix<f64>,
-        b_eq: &[f64],
-        a_in: &DMatrix<f64>,
-        b_in: &[f64],
-    ) -> Result<()> {
+    fn check_data(&self, qp: QpData<'_>) -> Result<()> {
+        let QpData {
+            f,
+            a_eq,
+            b_eq,
+            a_in,
+            b_in,
+        } = qp;
         check::vector("f", f, self.n)?;
         check_rows("A_eq", a_eq, self.n_eq, self.n)?;
         check::vector("b_eq", b_eq, self.n_eq)?;
@@ -763,25 +700,15 @@ impl DenseQp {
         );
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn run(
-        &mut self,
-        f: &[f64],
-        a_eq: &DMatrix<f64>,
-        b_eq: &[f64],
-        a_in: &DMatrix<f64>,
-        b_in: &[f64],
-        guess: &[usize],
-        max_iter: usize,
-    ) -> QpStatus {
-        let status = self.iterate(f, a_eq, b_eq, a_in, b_in, guess, max_iter);
+    fn run(&mut self, qp: QpData<'_>, guess: &[usize], max_iter: usize) -> QpStatus {
+        let status = self.iterate(qp, guess, max_iter);
         // a warm start whose guess was already optimal left a polished iterate
         let status = if status == QpStatus::Solved && !(self.warm_polished && self.iters == 0) {
-            self.polish(f, a_eq, b_eq, a_in, b_in)
+            self.polish(qp)
         } else {
             status
         };
-        self.finish(f, a_eq, b_eq, a_in, b_in);
+        self.finish(qp);
         let status = if status == QpStatus::Solved
             && !(self.obj.is_finite() && self.x.iter().all(|v| v.is_finite()))
         {
@@ -795,20 +722,36 @@ impl DenseQp {
 
     /// The Goldfarb–Idnani iterations, after the warm start from `guess`;
     /// leaves x, u, act, q.
-    #[allow(clippy::too_many_arguments)]
-    fn iterate(
-        &mut self,
-        f: &[f64],
-        a_eq: &DMatrix<f64>,
-        b_eq: &[f64],
-        a_in: &DMatrix<f64>,
-        b_in: &[f64],
-        guess: &[usize],
-        max_iter: usize,
-    ) -> QpStatus {
+    fn iterate(&mut self, qp: QpData<'_>, guess: &[usize], max_iter: usize) -> QpStatus {
+        self.start_unconstrained(qp.f);
+        if let Err(status) = self.add_equalities(qp) {
+            return status;
+        }
+        let q_eq = self.q;
+        self.inequality_row_norms(qp.a_in);
+        if !guess.is_empty() {
+            if let Err(status) = self.warm_start(qp, guess, q_eq) {
+                return status;
+            }
+        }
+        loop {
+            self.slacks(qp.a_in, qp.b_in);
+            let xn = norm2(&self.x);
+            if !xn.is_finite() {
+                return QpStatus::NumericalError;
+            }
+            let Some(p) = self.most_violated(qp.b_in, xn) else {
+                return QpStatus::Solved;
+            };
+            if let Err(status) = self.make_active(qp, p, q_eq, max_iter) {
+                return status;
+            }
+        }
+    }
+
+    /// Nothing active, `J = J₀` and `x = −J₀J₀ᵀf`, the unconstrained minimiser.
+    fn start_unconstrained(&mut self, f: &[f64]) {
         let n = self.n;
-        let n_eq = self.n_eq;
-        let tol = self.tol;
         self.j.copy_from(&self.j0);
         self.q = 0;
         self.iters = 0;
@@ -817,43 +760,46 @@ impl DenseQp {
         self.warm_polished = false;
         self.is_active.fill(false);
         self.ignored.fill(false);
-        // unconstrained minimiser x = −J₀J₀ᵀf
-        {
-            let js = self.j0.as_slice();
-            self.x.fill(0.0);
-            for k in 0..n {
-                let c = dot(&js[k * n..(k + 1) * n], f);
-                axpy(-c, &js[k * n..(k + 1) * n], &mut self.x);
-            }
+        let js = self.j0.as_slice();
+        self.x.fill(0.0);
+        for k in 0..n {
+            let c = dot(&js[k * n..(k + 1) * n], f);
+            axpy(-c, &js[k * n..(k + 1) * n], &mut self.x);
         }
-        let xnorm = |x: &[f64]| dot(x, x).sqrt();
+    }
 
-        // equality rows: full steps, free multipliers
-        for (i, &bi) in b_eq.iter().enumerate() {
-            row_of(i, n_eq, a_eq, a_in, &mut self.np);
-            let nrm = xnorm(&self.np);
+    /// The equality rows, one after the other: full steps, free multipliers; a dependent
+    /// consistent row (redundant equality) is skipped, a dependent inconsistent one makes
+    /// the QP infeasible.
+    fn add_equalities(&mut self, qp: QpData<'_>) -> std::result::Result<(), QpStatus> {
+        let (n_eq, tol) = (self.n_eq, self.tol);
+        for (i, &bi) in qp.b_eq.iter().enumerate() {
+            row_of(i, n_eq, qp.a_eq, qp.a_in, &mut self.np);
+            let nrm = norm2(&self.np);
             for v in &mut self.np {
                 *v = -*v;
             }
             let sp = bi + dot(&self.np, &self.x);
             let d2 = self.directions();
             if d2.sqrt() <= tol.dependence * self.j_frob * nrm {
-                if sp.abs() <= tol.degenerate * (bi.abs() + nrm * xnorm(&self.x)) {
+                if sp.abs() <= tol.degenerate * (bi.abs() + nrm * norm2(&self.x)) {
                     continue; // redundant equality row
                 }
-                return QpStatus::Infeasible;
+                return Err(QpStatus::Infeasible);
             }
             let t = -sp / d2;
             axpy(t, &self.z, &mut self.x);
             let q = self.q;
             axpy(-t, &self.rv[..q], &mut self.u[..q]);
             if !self.add_constraint(i, t) {
-                return QpStatus::NumericalError;
+                return Err(QpStatus::NumericalError);
             }
         }
-        let q_eq = self.q;
+        Ok(())
+    }
 
-        // row norms of A_in
+    /// The 2-norms of the rows of `A_in`.
+    fn inequality_row_norms(&mut self, a_in: &DMatrix<f64>) {
         self.row_norm.fill(0.0);
         let m = self.n_in;
         if m > 0 {
@@ -866,95 +812,98 @@ impl DenseQp {
         for rn in &mut self.row_norm {
             *rn = rn.sqrt();
         }
+    }
 
-        if !guess.is_empty() {
-            if let Err(status) = self.warm_start(f, a_eq, b_eq, a_in, b_in, guess, q_eq) {
-                return status;
+    /// The smallest step `t₁ = u_k / r_k` over the active inequalities (beyond the first
+    /// `q_eq` columns) whose multiplier the dual step decreases, and the column `l` that
+    /// blocks there (`usize::MAX` when none does).
+    fn blocking_step(&self, q_eq: usize) -> (f64, usize) {
+        let mut t1 = f64::INFINITY;
+        let mut l = usize::MAX;
+        for k in q_eq..self.q {
+            if self.rv[k] > 0.0 {
+                let t = self.u[k] / self.rv[k];
+                if t < t1 {
+                    t1 = t;
+                    l = k;
+                }
             }
         }
+        (t1, l)
+    }
 
+    /// Step towards the violated inequality `p` until it is active (a full step) or seen
+    /// to be a degenerate vertex, dropping the active rows that block on the way (partial
+    /// steps, or pure dual steps when `p` depends on the active set).
+    fn make_active(
+        &mut self,
+        qp: QpData<'_>,
+        p: usize,
+        q_eq: usize,
+        max_iter: usize,
+    ) -> std::result::Result<(), QpStatus> {
+        let (n_eq, tol) = (self.n_eq, self.tol);
+        let b_in = qp.b_in;
+        row_of(n_eq + p, n_eq, qp.a_eq, qp.a_in, &mut self.np);
+        for v in &mut self.np {
+            *v = -*v;
+        }
+        let nrm = self.row_norm[p];
+        let mut sp = self.s[p];
+        let mut up = 0.0;
+        let mut first = true;
         loop {
-            self.slacks(a_in, b_in);
-            let xn = xnorm(&self.x);
-            if !xn.is_finite() {
-                return QpStatus::NumericalError;
+            if self.iters >= max_iter {
+                return Err(QpStatus::MaxIterations);
             }
-            let Some(p) = self.most_violated(b_in, xn) else {
-                return QpStatus::Solved;
+            self.iters += 1;
+            let d2 = self.directions();
+            let dependent = d2.sqrt() <= tol.dependence * self.j_frob * nrm;
+            if first && dependent && -sp <= tol.degenerate * (b_in[p].abs() + nrm * norm2(&self.x))
+            {
+                // degenerate vertex seen through rounding: satisfied
+                self.ignored[p] = true;
+                self.iters -= 1;
+                return Ok(());
+            }
+            first = false;
+            let q = self.q;
+            let (t1, l) = self.blocking_step(q_eq);
+            let t2 = if dependent {
+                f64::INFINITY
+            } else {
+                (-sp / d2).max(0.0)
             };
-            row_of(n_eq + p, n_eq, a_eq, a_in, &mut self.np);
-            for v in &mut self.np {
-                *v = -*v;
+            if l == usize::MAX && dependent {
+                return Err(QpStatus::Infeasible);
             }
-            let nrm = self.row_norm[p];
-            let mut sp = self.s[p];
-            let mut up = 0.0;
-            let mut first = true;
-            loop {
-                if self.iters >= max_iter {
-                    return QpStatus::MaxIterations;
-                }
-                self.iters += 1;
-                let d2 = self.directions();
-                let dependent = d2.sqrt() <= tol.dependence * self.j_frob * nrm;
-                if first
-                    && dependent
-                    && -sp <= tol.degenerate * (b_in[p].abs() + nrm * xnorm(&self.x))
-                {
-                    // degenerate vertex seen through rounding: satisfied
-                    self.ignored[p] = true;
-                    self.iters -= 1;
-                    break;
-                }
-                first = false;
-                let q = self.q;
-                let mut t1 = f64::INFINITY;
-                let mut l = usize::MAX;
-                for k in q_eq..q {
-                    if self.rv[k] > 0.0 {
-                        let t = self.u[k] / self.rv[k];
-                        if t < t1 {
-                            t1 = t;
-                            l = k;
-                        }
-                    }
-                }
-                let t2 = if dependent {
-                    f64::INFINITY
-                } else {
-                    (-sp / d2).max(0.0)
-                };
-                if l == usize::MAX && dependent {
-                    return QpStatus::Infeasible;
-                }
-                if !(t1.is_finite() || t2.is_finite()) || t1.is_nan() || t2.is_nan() {
-                    return QpStatus::NumericalError;
-                }
-                if t2 <= t1 {
-                    // full step: p becomes active
-                    axpy(t2, &self.z, &mut self.x);
-                    axpy(-t2, &self.rv[..q], &mut self.u[..q]);
-                    up += t2;
-                    if !self.add_constraint(n_eq + p, up) {
-                        return QpStatus::NumericalError;
-                    }
-                    self.is_active[p] = true;
-                    self.ignored.fill(false);
-                    break;
-                }
-                // partial (or pure dual) step, then drop the blocking row
-                if !dependent {
-                    axpy(t1, &self.z, &mut self.x);
-                    self.ignored.fill(false);
-                }
-                axpy(-t1, &self.rv[..q], &mut self.u[..q]);
-                up += t1;
-                self.u[l] = 0.0;
-                let dropped = self.act[l] - n_eq;
-                self.is_active[dropped] = false;
-                self.drop_constraint(l);
-                sp = b_in[p] + dot(&self.np, &self.x);
+            if !(t1.is_finite() || t2.is_finite()) || t1.is_nan() || t2.is_nan() {
+                return Err(QpStatus::NumericalError);
             }
+            if t2 <= t1 {
+                // full step: p becomes active
+                axpy(t2, &self.z, &mut self.x);
+                axpy(-t2, &self.rv[..q], &mut self.u[..q]);
+                up += t2;
+                if !self.add_constraint(n_eq + p, up) {
+                    return Err(QpStatus::NumericalError);
+                }
+                self.is_active[p] = true;
+                self.ignored.fill(false);
+                return Ok(());
+            }
+            // partial (or pure dual) step, then drop the blocking row
+            if !dependent {
+                axpy(t1, &self.z, &mut self.x);
+                self.ignored.fill(false);
+            }
+            axpy(-t1, &self.rv[..q], &mut self.u[..q]);
+            up += t1;
+            self.u[l] = 0.0;
+            let dropped = self.act[l] - n_eq;
+            self.is_active[dropped] = false;
+            self.drop_constraint(l);
+            sp = b_in[p] + dot(&self.np, &self.x);
         }
     }
 
@@ -964,17 +913,13 @@ impl DenseQp {
     /// until none is negative. Leaves the G-I invariant (x minimises the QP with
     /// the active rows as equalities, u ≥ 0 on the active inequalities) with x
     /// and u recomputed from the factors; `Err` carries a breakdown status.
-    #[allow(clippy::too_many_arguments)]
     fn warm_start(
         &mut self,
-        f: &[f64],
-        a_eq: &DMatrix<f64>,
-        b_eq: &[f64],
-        a_in: &DMatrix<f64>,
-        b_in: &[f64],
+        qp: QpData<'_>,
         guess: &[usize],
         q_eq: usize,
     ) -> std::result::Result<(), QpStatus> {
+        let QpData { a_eq, a_in, .. } = qp;
         let (n, n_eq) = (self.n, self.n_eq);
         let tol = self.tol;
         // Only the factors depend on the order of the adds, not on x: the full
@@ -1010,7 +955,7 @@ impl DenseQp {
         }
         loop {
             // x and the multipliers on the current working set
-            if self.polish(f, a_eq, b_eq, a_in, b_in) != QpStatus::Solved {
+            if self.polish(qp) != QpStatus::Solved {
                 return Err(QpStatus::NumericalError);
             }
             let mut l = usize::MAX;
@@ -1056,14 +1001,14 @@ impl DenseQp {
 
     /// Recompute x and the multipliers from the final active set, with one
     /// step of iterative refinement on the original data.
-    fn polish(
-        &mut self,
-        f: &[f64],
-        a_eq: &DMatrix<f64>,
-        b_eq: &[f64],
-        a_in: &DMatrix<f64>,
-        b_in: &[f64],
-    ) -> QpStatus {
+    fn polish(&mut self, qp: QpData<'_>) -> QpStatus {
+        let QpData {
+            f,
+            a_eq,
+            b_eq,
+            a_in,
+            b_in,
+        } = qp;
         let (n, n_eq, q) = (self.n, self.n_eq, self.q);
         let b_of = |id: usize| if id < n_eq { b_eq[id] } else { b_in[id - n_eq] };
         // KKT in the normals n_k = −a_k: Hx − Nu = −f, Nᵀx = −b
@@ -1117,14 +1062,14 @@ impl DenseQp {
     }
 
     /// Multipliers, active list, objective and violation from the state.
-    fn finish(
-        &mut self,
-        f: &[f64],
-        a_eq: &DMatrix<f64>,
-        b_eq: &[f64],
-        a_in: &DMatrix<f64>,
-        b_in: &[f64],
-    ) {
+    fn finish(&mut self, qp: QpData<'_>) {
+        let QpData {
+            f,
+            a_eq,
+            b_eq,
+            a_in,
+            b_in,
+        } = qp;
         let (n, n_eq) = (self.n, self.n_eq);
         self.y_eq.fill(0.0);
         self.y_in.fill(0.0);

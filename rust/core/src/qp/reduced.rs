@@ -42,7 +42,8 @@
 
 use nalgebra::DMatrix;
 
-use crate::qp::{dot, gemv_acc, DenseQp, QpStatus, QpTolerances};
+use super::kernels::{dot, gemv_acc, sym_upper_mul_acc};
+use super::{DenseQp, QpStatus, QpTolerances};
 use crate::tolerances::{
     CONSTANT_ROW_TOL, GUESS_DEPENDENCE, GUESS_DUAL_TOL, GUESS_PIVOT, GUESS_PRIMAL_TOL,
     NULL_SPACE_RANK_TOL, REDUCED_QP_FEAS_TOL, VANISHING_ROW_TOL,
@@ -95,31 +96,221 @@ impl GuessWork {
     }
 }
 
+impl GuessWork {
+    /// The size `k` of the working set the factors belong to.
+    fn k(&self) -> usize {
+        self.set.len()
+    }
+
+    /// `M = G_Wᵀ` (nz × k) for the working set `set`, factored in place by Householder QR
+    /// (`G_Wᵀ = Q R`), and `Q2 = Q [0; I]`. False when a row depends on the rows before it
+    /// (or is zero): not a usable working set.
+    fn factor(&mut self, gt: &DMatrix<f64>, set: &[usize], nz: usize) -> bool {
+        self.valid = false;
+        let k = set.len();
+        for (j, &row) in set.iter().enumerate() {
+            self.m[j * nz..(j + 1) * nz].copy_from_slice(gt.column(row).as_slice());
+        }
+        for j in 0..k {
+            let col = &self.m[j * nz..(j + 1) * nz];
+            let full: f64 = col.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let tail: f64 = col[j..].iter().map(|x| x * x).sum::<f64>().sqrt();
+            if tail.is_nan() || tail <= GUESS_DEPENDENCE * full {
+                return false;
+            }
+            let alpha = if col[j] > 0.0 { -tail } else { tail };
+            self.m[j * nz + j] -= alpha;
+            let vnorm2: f64 = self.m[j * nz + j..(j + 1) * nz].iter().map(|x| x * x).sum();
+            let beta = 2.0 / vnorm2;
+            self.beta[j] = beta;
+            self.rdiag[j] = alpha;
+            for c in j + 1..k {
+                let (left, right) = self.m.split_at_mut(c * nz);
+                let v = &left[j * nz + j..(j + 1) * nz];
+                let x = &mut right[j..nz];
+                let sdot: f64 = v.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
+                let sc = beta * sdot;
+                for (xi, vi) in x.iter_mut().zip(v) {
+                    *xi -= sc * vi;
+                }
+            }
+        }
+        for c in 0..nz - k {
+            let q = &mut self.q2[c * nz..(c + 1) * nz];
+            q.iter_mut().for_each(|x| *x = 0.0);
+            q[k + c] = 1.0;
+            householder_apply(&self.m, &self.beta, nz, k, q, false);
+        }
+        self.set.clear();
+        self.set.extend_from_slice(set);
+        self.valid = true;
+        true
+    }
+
+    /// `θ_p = Q [R⁻ᵀ r_W; 0]`, a point on every working row.
+    fn particular_point(&mut self, set: &[usize], rhs: &[f64], nz: usize) {
+        let k = self.k();
+        for (j, &row) in set.iter().enumerate() {
+            let mut sj = rhs[row];
+            for i in 0..j {
+                sj -= self.m[j * nz + i] * self.tp[i];
+            }
+            self.tp[j] = sj / self.rdiag[j];
+        }
+        self.tp[k..nz].iter_mut().for_each(|x| *x = 0.0);
+        householder_apply(&self.m, &self.beta, nz, k, &mut self.tp[..nz], false);
+    }
+
+    /// `θ = θ_p + Q2 φ` with `φ` minimising the QP on the working rows: the reduced
+    /// Hessian `Q2ᵀHQ2` (Cholesky) and `φ = −(Q2ᵀHQ2)⁻¹ Q2ᵀ(Hθ_p + f)`. False when a pivot
+    /// is below [`GUESS_PIVOT`] relative to the largest diagonal entry.
+    fn null_space_step(&mut self, h: &[f64], f: &[f64], nz: usize) -> bool {
+        let nr = nz - self.k();
+        for c in 0..nr {
+            let q = &self.q2[c * nz..(c + 1) * nz];
+            let out = &mut self.hq2[c * nz..(c + 1) * nz];
+            out.iter_mut().for_each(|x| *x = 0.0);
+            gemv_acc(1.0, h, nz, q, out);
+        }
+        // g = H θ_p + f
+        self.tg[..nz].copy_from_slice(f);
+        gemv_acc(1.0, h, nz, &self.tp[..nz], &mut self.tg[..nz]);
+        for c in 0..nr {
+            for r in 0..=c {
+                self.red[c * nr + r] = dot(
+                    &self.q2[r * nz..(r + 1) * nz],
+                    &self.hq2[c * nz..(c + 1) * nz],
+                );
+            }
+            self.phi[c] = -dot(&self.q2[c * nz..(c + 1) * nz], &self.tg[..nz]);
+        }
+        if !self.cholesky_solve(nr) {
+            return false;
+        }
+        for i in 0..nz {
+            self.theta[i] = self.tp[i];
+        }
+        for c in 0..nr {
+            let pc = self.phi[c];
+            for (t, q) in self.theta.iter_mut().zip(&self.q2[c * nz..(c + 1) * nz]) {
+                *t += q * pc;
+            }
+        }
+        true
+    }
+
+    /// Cholesky factor of the reduced Hessian in `red` (upper, column-major `nr × nr`) and
+    /// `phi ← red⁻¹ phi` by the two triangular solves.
+    fn cholesky_solve(&mut self, nr: usize) -> bool {
+        let red = &mut self.red;
+        let dmax = (0..nr).fold(0.0f64, |a, i| a.max(red[i * nr + i].abs()));
+        for j in 0..nr {
+            let mut d = red[j * nr + j];
+            for i in 0..j {
+                d -= red[j * nr + i] * red[j * nr + i];
+            }
+            if d.is_nan() || d <= GUESS_PIVOT * dmax {
+                return false;
+            }
+            let d = d.sqrt();
+            red[j * nr + j] = d;
+            for c in j + 1..nr {
+                let mut v = red[c * nr + j];
+                for i in 0..j {
+                    v -= red[j * nr + i] * red[c * nr + i];
+                }
+                red[c * nr + j] = v / d;
+            }
+        }
+        let phi = &mut self.phi;
+        for j in 0..nr {
+            let mut v = phi[j];
+            for i in 0..j {
+                v -= red[j * nr + i] * phi[i];
+            }
+            phi[j] = v / red[j * nr + j];
+        }
+        for j in (0..nr).rev() {
+            let mut v = phi[j];
+            for i in j + 1..nr {
+                v -= red[i * nr + j] * phi[i];
+            }
+            phi[j] = v / red[j * nr + j];
+        }
+        true
+    }
+
+    /// The working rows' multipliers: `R y = −(Qᵀ(Hθ + f))[..k]`.
+    fn multipliers(&mut self, h: &[f64], f: &[f64], nz: usize) {
+        let k = self.k();
+        self.tg[..nz].copy_from_slice(f);
+        gemv_acc(1.0, h, nz, &self.theta, &mut self.tg[..nz]);
+        householder_apply(&self.m, &self.beta, nz, k, &mut self.tg[..nz], true);
+        for j in (0..k).rev() {
+            let mut v = -self.tg[j];
+            for c in j + 1..k {
+                v -= self.m[c * nz + j] * self.y[c];
+            }
+            self.y[j] = v / self.rdiag[j];
+        }
+    }
+
+    /// Whether `(θ, y)` is a KKT point of the reduced QP: finite, `y ≥ 0` to
+    /// [`GUESS_DUAL_TOL`] and every row `G θ ≤ r` to [`GUESS_PRIMAL_TOL`] relative to the
+    /// row's terms.
+    fn is_kkt_point(&self, g: &DMatrix<f64>, gt: &DMatrix<f64>, rhs: &[f64], nz: usize) -> bool {
+        let ys = &self.y[..self.k()];
+        if ys.iter().any(|x| !x.is_finite()) || self.theta.iter().any(|x| !x.is_finite()) {
+            return false;
+        }
+        let ymax = ys.iter().fold(0.0f64, |a, y| a.max(y.abs()));
+        if ys.iter().any(|&y| y < -GUESS_DUAL_TOL * (1.0 + ymax)) {
+            return false;
+        }
+        let theta = &self.theta;
+        (0..g.nrows()).all(|i| {
+            let gcol = &gt.as_slice()[i * nz..(i + 1) * nz];
+            let gi = dot(gcol, theta);
+            let r = gi - rhs[i];
+            // cheap accept first; the magnitude of the row's terms only near the bound
+            r <= 0.0 || {
+                let mag: f64 = rhs[i].abs()
+                    + gcol
+                        .iter()
+                        .zip(theta)
+                        .map(|(a, b)| (a * b).abs())
+                        .sum::<f64>();
+                r <= GUESS_PRIMAL_TOL * mag
+            }
+        })
+    }
+}
+
+/// `x ← Q x` (or `Qᵀ x`) for `Q = H_0 H_1 … H_{k−1}`, the Householder reflections stored in
+/// the columns of `m` (nz rows) with their `beta`: `Q x = H_0 (H_1 (… H_{k−1} x))`,
+/// `Qᵀ x = H_{k−1} (… H_0 x)`.
+fn householder_apply(m: &[f64], beta: &[f64], nz: usize, k: usize, x: &mut [f64], transpose: bool) {
+    let mut step = |j: usize| {
+        let v = &m[j * nz + j..(j + 1) * nz];
+        let xs = &mut x[j..nz];
+        let sdot: f64 = v.iter().zip(xs.iter()).map(|(a, b)| a * b).sum();
+        let sc = beta[j] * sdot;
+        for (xi, vi) in xs.iter_mut().zip(v) {
+            *xi -= sc * vi;
+        }
+    };
+    if transpose {
+        (0..k).for_each(&mut step);
+    } else {
+        (0..k).rev().for_each(&mut step);
+    }
+}
+
 /// Where the solution `θ` came from.
 #[derive(Clone, Copy)]
 enum Theta {
     Guess,
     DualActiveSet,
-}
-
-/// `out += P x` for a symmetric `P` stored as its upper triangle in CSC (`colptr`, `rowval`,
-/// `vals`): the one product of the horizon QP's Hessian pattern.
-pub(crate) fn sym_upper_mul_acc(
-    colptr: &[usize],
-    rowval: &[usize],
-    vals: &[f64],
-    x: &[f64],
-    out: &mut [f64],
-) {
-    for c in 0..colptr.len() - 1 {
-        for k in colptr[c]..colptr[c + 1] {
-            let r = rowval[k];
-            out[r] += vals[k] * x[c];
-            if r != c {
-                out[c] += vals[k] * x[r];
-            }
-        }
-    }
 }
 
 /// One horizon QP in reduced form (see the module docs).
@@ -303,185 +494,28 @@ impl ReducedQp {
     }
 
     /// The warm start: the previous solution's active rows taken as equalities. One dense
-    /// KKT solve `[H G_Wᵀ; G_W 0] [θ; y] = [−f; r_W]`; when `θ` satisfies every row and
-    /// `y ≥ 0` it is the optimum (the KKT conditions are sufficient for a convex QP) and the
-    /// dual active-set run is skipped. In an SQP the active set rarely changes between
-    /// iterations, and little between steps.
+    /// KKT solve `[H G_Wᵀ; G_W 0] [θ; y] = [−f; r_W]` by the null-space method; when `θ`
+    /// satisfies every row and `y ≥ 0` it is the optimum (the KKT conditions are sufficient
+    /// for a convex QP) and the dual active-set run is skipped. In an SQP the active set
+    /// rarely changes between iterations, and little between steps.
     fn try_guess(&mut self) -> bool {
         let nz = self.z.ncols();
-        let k = self.guess.len();
-        if k > nz {
+        if self.guess.len() > nz {
             return false;
         }
-        let nr = nz - k;
         let w = &mut self.ws;
         // the QR of G_Wᵀ and Q2 depend on the working set only (G is fixed): reuse them
         let cached = w.valid && w.set == self.guess;
-        // Q x = H_0 (H_1 (… H_{k−1} x)), Qᵀ x = H_{k−1} (… H_0 x)
-        let apply = |m: &[f64], beta: &[f64], x: &mut [f64], transpose: bool| {
-            let mut step = |j: usize| {
-                let v = &m[j * nz + j..(j + 1) * nz];
-                let xs = &mut x[j..nz];
-                let sdot: f64 = v.iter().zip(xs.iter()).map(|(a, b)| a * b).sum();
-                let sc = beta[j] * sdot;
-                for (xi, vi) in xs.iter_mut().zip(v) {
-                    *xi -= sc * vi;
-                }
-            };
-            if transpose {
-                (0..k).for_each(&mut step);
-            } else {
-                (0..k).rev().for_each(&mut step);
-            }
-        };
-        if !cached {
-            w.valid = false;
-            // M = G_Wᵀ (nz × k), Householder QR in place: G_Wᵀ = Q R
-            for (j, &row) in self.guess.iter().enumerate() {
-                w.m[j * nz..(j + 1) * nz].copy_from_slice(self.gt.column(row).as_slice());
-            }
-            for j in 0..k {
-                let col = &w.m[j * nz..(j + 1) * nz];
-                let full: f64 = col.iter().map(|x| x * x).sum::<f64>().sqrt();
-                let tail: f64 = col[j..].iter().map(|x| x * x).sum::<f64>().sqrt();
-                // dependent on the rows before it (or a zero row): not a usable working set
-                if tail.is_nan() || tail <= GUESS_DEPENDENCE * full {
-                    return false;
-                }
-                let alpha = if col[j] > 0.0 { -tail } else { tail };
-                w.m[j * nz + j] -= alpha;
-                let vnorm2: f64 = w.m[j * nz + j..(j + 1) * nz].iter().map(|x| x * x).sum();
-                let beta = 2.0 / vnorm2;
-                w.beta[j] = beta;
-                w.rdiag[j] = alpha;
-                for c in j + 1..k {
-                    let (left, right) = w.m.split_at_mut(c * nz);
-                    let v = &left[j * nz + j..(j + 1) * nz];
-                    let x = &mut right[j..nz];
-                    let sdot: f64 = v.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
-                    let sc = beta * sdot;
-                    for (xi, vi) in x.iter_mut().zip(v) {
-                        *xi -= sc * vi;
-                    }
-                }
-            }
-            // Q2 = Q [0; I] (nz × nr)
-            for c in 0..nr {
-                let q = &mut w.q2[c * nz..(c + 1) * nz];
-                q.iter_mut().for_each(|x| *x = 0.0);
-                q[k + c] = 1.0;
-                apply(&w.m, &w.beta, q, false);
-            }
-            w.set.clear();
-            w.set.extend_from_slice(&self.guess);
-            w.valid = true;
+        if !(cached || w.factor(&self.gt, &self.guess, nz)) {
+            return false;
         }
-        // θ_p = Q [R⁻ᵀ r_W; 0]
-        for (j, &row) in self.guess.iter().enumerate() {
-            let mut sj = self.rhs[row];
-            for i in 0..j {
-                sj -= w.m[j * nz + i] * w.tp[i];
-            }
-            w.tp[j] = sj / w.rdiag[j];
-        }
-        w.tp[k..nz].iter_mut().for_each(|x| *x = 0.0);
-        apply(&w.m, &w.beta, &mut w.tp[..nz], false);
-        // H Q2, the reduced Hessian Q2ᵀ H Q2 and its Cholesky factor
+        w.particular_point(&self.guess, &self.rhs, nz);
         let h = self.hr.as_slice();
-        for c in 0..nr {
-            let q = &w.q2[c * nz..(c + 1) * nz];
-            let out = &mut w.hq2[c * nz..(c + 1) * nz];
-            out.iter_mut().for_each(|x| *x = 0.0);
-            gemv_acc(1.0, h, nz, q, out);
-        }
-        // g = H θ_p + f
-        w.tg[..nz].copy_from_slice(&self.fr);
-        gemv_acc(1.0, h, nz, &w.tp[..nz], &mut w.tg[..nz]);
-        for c in 0..nr {
-            for r in 0..=c {
-                w.red[c * nr + r] = dot(&w.q2[r * nz..(r + 1) * nz], &w.hq2[c * nz..(c + 1) * nz]);
-            }
-            w.phi[c] = -dot(&w.q2[c * nz..(c + 1) * nz], &w.tg[..nz]);
-        }
-        // Cholesky of the reduced Hessian (upper, column-major nr × nr) and φ
-        let dmax = (0..nr).fold(0.0f64, |a, i| a.max(w.red[i * nr + i].abs()));
-        for j in 0..nr {
-            let mut d = w.red[j * nr + j];
-            for i in 0..j {
-                d -= w.red[j * nr + i] * w.red[j * nr + i];
-            }
-            if d.is_nan() || d <= GUESS_PIVOT * dmax {
-                return false;
-            }
-            let d = d.sqrt();
-            w.red[j * nr + j] = d;
-            for c in j + 1..nr {
-                let mut v = w.red[c * nr + j];
-                for i in 0..j {
-                    v -= w.red[j * nr + i] * w.red[c * nr + i];
-                }
-                w.red[c * nr + j] = v / d;
-            }
-        }
-        for j in 0..nr {
-            let mut v = w.phi[j];
-            for i in 0..j {
-                v -= w.red[j * nr + i] * w.phi[i];
-            }
-            w.phi[j] = v / w.red[j * nr + j];
-        }
-        for j in (0..nr).rev() {
-            let mut v = w.phi[j];
-            for i in j + 1..nr {
-                v -= w.red[i * nr + j] * w.phi[i];
-            }
-            w.phi[j] = v / w.red[j * nr + j];
-        }
-        // θ = θ_p + Q2 φ
-        for i in 0..nz {
-            w.theta[i] = w.tp[i];
-        }
-        for c in 0..nr {
-            let pc = w.phi[c];
-            for (t, q) in w.theta.iter_mut().zip(&w.q2[c * nz..(c + 1) * nz]) {
-                *t += q * pc;
-            }
-        }
-        // y: R y = −(Qᵀ (H θ + f))[..k]
-        w.tg[..nz].copy_from_slice(&self.fr);
-        gemv_acc(1.0, self.hr.as_slice(), nz, &w.theta, &mut w.tg[..nz]);
-        apply(&w.m, &w.beta, &mut w.tg[..nz], true);
-        for j in (0..k).rev() {
-            let mut v = -w.tg[j];
-            for c in j + 1..k {
-                v -= w.m[c * nz + j] * w.y[c];
-            }
-            w.y[j] = v / w.rdiag[j];
-        }
-        let ys = &w.y[..k];
-        if ys.iter().any(|x| !x.is_finite()) || w.theta.iter().any(|x| !x.is_finite()) {
+        if !w.null_space_step(h, &self.fr, nz) {
             return false;
         }
-        let ymax = ys.iter().fold(0.0f64, |a, y| a.max(y.abs()));
-        if ys.iter().any(|&y| y < -GUESS_DUAL_TOL * (1.0 + ymax)) {
-            return false;
-        }
-        let theta = &w.theta;
-        (0..self.g.nrows()).all(|i| {
-            let gcol = &self.gt.as_slice()[i * nz..(i + 1) * nz];
-            let gi = dot(gcol, theta);
-            let r = gi - self.rhs[i];
-            // cheap accept first; the magnitude of the row's terms only near the bound
-            r <= 0.0 || {
-                let mag: f64 = self.rhs[i].abs()
-                    + gcol
-                        .iter()
-                        .zip(theta)
-                        .map(|(a, b)| (a * b).abs())
-                        .sum::<f64>();
-                r <= GUESS_PRIMAL_TOL * mag
-            }
-        })
+        w.multipliers(h, &self.fr, nz);
+        w.is_kkt_point(&self.g, &self.gt, &self.rhs, nz)
     }
 
     /// `av = Ã ṽ_p` (every row, sparse).
