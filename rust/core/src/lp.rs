@@ -64,8 +64,9 @@ pub(crate) struct ActiveSet {
     tmp: Vec<f64>,
 }
 
+/// `aᵀb`, one running sum (the LPs' decisions and the set code share this rounding).
 #[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 

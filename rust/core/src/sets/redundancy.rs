@@ -1,0 +1,351 @@
+//! Redundancy removal: [`Polytope::minimal`] and [`Polytope::minimal_indices`].
+//!
+//! In coordinates centred at the Chebyshev centre (so that results do not depend on
+//! translation), four passes, cheapest first, each deciding some rows for good:
+//!
+//! 1. **duplicates**: rows with the same (normalised) normal, found by hashing; the one
+//!    with the smallest offset stays;
+//! 2. **bounding box**: a row that does not cut the bounding box of `P` is redundant;
+//! 3. **ray shooting** from the centre: a row first hit by a ray, with a margin to the
+//!    second hit, is a facet (irredundant);
+//! 4. **one LP per remaining row**, warm-started, over a pool of rows grown by constraint
+//!    generation.
+//!
+//! Every comparison uses the relative redundancy tolerance of
+//! [`crate::tolerances::Tolerances`] against `max(|h_i'|, ρ)` (`h_i'` the offset from the
+//! centre, `ρ` the Chebyshev radius), so that results do not depend on scale or row order.
+
+use std::collections::HashMap;
+
+use super::Polytope;
+use crate::lp::{self, ActiveSet, Phase1, Status};
+use crate::tolerances::RAY_CERTIFICATE_TOL;
+use crate::Result;
+use nalgebra::{DMatrix, DVector};
+
+impl Polytope {
+    /// The polytope restricted to the rows `idx` (in that order).
+    pub(crate) fn select_rows(&self, idx: &[usize]) -> Polytope {
+        let n = self.dim();
+        let mut hm = DMatrix::zeros(idx.len(), n);
+        let mut hv = DVector::zeros(idx.len());
+        for (r, &i) in idx.iter().enumerate() {
+            hm.row_mut(r).copy_from(&self.h_mat.row(i));
+            hv[r] = self.h_vec[i];
+        }
+        Self::from_normalised(hm, hv, self.tol)
+    }
+
+    /// Irredundant representation: the rows of [`Polytope::minimal_indices`],
+    /// in their original order.
+    ///
+    /// # Errors
+    /// As [`Polytope::minimal_indices`].
+    pub fn minimal(&self) -> Result<Polytope> {
+        let idx = self.minimal_indices()?;
+        Ok(self.select_rows(&idx))
+    }
+
+    /// Indices (ascending) of the rows an irredundant representation keeps.
+    ///
+    /// Row `i` is redundant when `max{H_i x : x satisfies the other kept rows}
+    /// ≤ h_i + redundancy · s_i`, with `s_i = max(|h_i'|, ρ)` measured in
+    /// coordinates centred at the Chebyshev centre (`h_i'` the offset there,
+    /// `ρ` the Chebyshev radius). Of identical rows (same normal) the one with
+    /// the smallest offset is kept (the first of those equal within the
+    /// redundancy tolerance). For an empty
+    /// polytope the rows of the Farkas certificate (an infeasible subsystem)
+    /// are returned.
+    ///
+    /// # Errors
+    /// [`Error::Solver`](crate::Error::Solver) if an LP hits its iteration limit.
+    pub fn minimal_indices(&self) -> Result<Vec<usize>> {
+        let m = self.n_facets();
+        if m == 0 {
+            return Ok(vec![]);
+        }
+        let (center, radius) = match self.phase1()? {
+            Phase1::Infeasible { certificate } => {
+                return Ok((0..m).filter(|&i| certificate[i] > 0.0).collect());
+            }
+            Phase1::Feasible { center, radius } => (center.clone(), *radius),
+        };
+        let mut pass = Redundancy::new(self, &center, radius);
+        pass.drop_duplicates();
+        pass.drop_outside_box()?;
+        if radius > 0.0 {
+            pass.certify_by_rays();
+        }
+        pass.decide_by_lps()?;
+        Ok((0..m).filter(|&i| pass.enabled[i]).collect())
+    }
+}
+
+/// The state of one redundancy removal: rows relative to the Chebyshev centre, which rows
+/// are still in (`enabled`) and which are decided for good.
+struct Redundancy<'a> {
+    /// Normalised rows, row-major (`m × n`).
+    a: &'a [f64],
+    /// Offsets relative to the Chebyshev centre.
+    b: Vec<f64>,
+    m: usize,
+    n: usize,
+    /// The Chebyshev radius (the largest offset for a flat or unbounded-radius `P`).
+    rho: f64,
+    /// The redundancy tolerance.
+    tol: f64,
+    enabled: Vec<bool>,
+    decided: Vec<bool>,
+}
+
+impl<'a> Redundancy<'a> {
+    fn new(p: &'a Polytope, center: &[f64], radius: f64) -> Self {
+        let (m, n) = (p.n_facets(), p.dim());
+        let a = p.rows.as_slice();
+        let b: Vec<f64> = (0..m)
+            .map(|i| p.h_vec[i] - lp::dot(&a[i * n..(i + 1) * n], center))
+            .collect();
+        let bmax = b.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        let rho = if radius.is_finite() && radius > 0.0 {
+            radius
+        } else {
+            bmax
+        };
+        Self {
+            a,
+            b,
+            m,
+            n,
+            rho,
+            tol: p.tol.redundancy,
+            enabled: vec![true; m],
+            decided: vec![false; m],
+        }
+    }
+
+    fn row(&self, i: usize) -> &'a [f64] {
+        &self.a[i * self.n..(i + 1) * self.n]
+    }
+
+    /// The slack a comparison on row `i` accepts: `tol · max(|h_i'|, ρ)`.
+    fn thresh(&self, i: usize) -> f64 {
+        self.tol * self.b[i].abs().max(self.rho)
+    }
+
+    fn drop(&mut self, i: usize) {
+        self.enabled[i] = false;
+        self.decided[i] = true;
+    }
+
+    /// Pass 1: of rows with the same normal (hashed on a 2⁻⁴⁰ grid) keep the smallest
+    /// offset, the first of those equal within the tolerance.
+    fn drop_duplicates(&mut self) {
+        let mut seen: HashMap<Vec<i64>, usize> = HashMap::with_capacity(self.m);
+        for i in 0..self.m {
+            let key: Vec<i64> = self
+                .row(i)
+                .iter()
+                .map(|v| (v * 1_099_511_627_776.0).round() as i64)
+                .collect();
+            match seen.get(&key).copied() {
+                None => {
+                    seen.insert(key, i);
+                }
+                Some(j) => {
+                    if self.b[i] < self.b[j] - self.thresh(j) {
+                        self.drop(j);
+                        seen.insert(key, i);
+                    } else {
+                        self.drop(i);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Pass 2: a row strictly inside the bounding box of the enabled rows is never active
+    /// on `P` (the box was computed with row `i` present, so touching proves nothing).
+    fn drop_outside_box(&mut self) -> Result<()> {
+        let n = self.n;
+        let mut lo = vec![f64::NEG_INFINITY; n];
+        let mut hi = vec![f64::INFINITY; n];
+        let mut st = ActiveSet::new(vec![0.0; n]);
+        let mut c = vec![0.0; n];
+        for j in 0..n {
+            for (sign, target) in [(1.0, &mut hi), (-1.0, &mut lo)] {
+                c.fill(0.0);
+                c[j] = sign;
+                let v = match st.maximize(self.a, &self.b, Some(&self.enabled), &c, None)? {
+                    Status::Unbounded => {
+                        st.w.clear();
+                        f64::INFINITY
+                    }
+                    _ => st.value(&self.b),
+                };
+                target[j] = sign * v;
+            }
+        }
+        for i in 0..self.m {
+            if self.decided[i] {
+                continue;
+            }
+            let row = self.row(i);
+            let mut bm = 0.0;
+            for j in 0..n {
+                let v = if row[j] > 0.0 {
+                    row[j] * hi[j]
+                } else if row[j] < 0.0 {
+                    row[j] * lo[j]
+                } else {
+                    0.0
+                };
+                bm += v;
+            }
+            if bm.is_finite() && bm < self.b[i] - self.thresh(i) {
+                self.drop(i);
+            }
+        }
+        Ok(())
+    }
+
+    /// Pass 3: rays from the centre along every undecided normal, then as many seeded
+    /// random ones; the row a ray hits first, with a margin to the second hit, is a facet.
+    fn certify_by_rays(&mut self) {
+        let (m, n) = (self.m, self.n);
+        let mut rng = SplitMix(0x5eed_5e75_u64 ^ (m as u64) << 7 ^ n as u64);
+        let mut d = vec![0.0; n];
+        for ray in 0..2 * m {
+            if ray < m {
+                if self.decided[ray] {
+                    continue;
+                }
+                d.copy_from_slice(self.row(ray));
+            } else {
+                for v in d.iter_mut() {
+                    *v = rng.normal();
+                }
+            }
+            let (mut t1, mut k1, mut t2) = (f64::INFINITY, usize::MAX, f64::INFINITY);
+            for i in 0..m {
+                if !self.enabled[i] {
+                    continue;
+                }
+                let ad = lp::dot(self.row(i), &d);
+                if ad <= 0.0 {
+                    continue;
+                }
+                let t = self.b[i] / ad;
+                if t < t1 {
+                    t2 = t1;
+                    t1 = t;
+                    k1 = i;
+                } else if t < t2 {
+                    t2 = t;
+                }
+            }
+            if k1 != usize::MAX && !self.decided[k1] {
+                let ad = lp::dot(self.row(k1), &d);
+                if (t2 - t1) * ad > 4.0 * self.thresh(k1) {
+                    self.decided[k1] = true;
+                }
+            }
+        }
+    }
+
+    /// Pass 4: one LP per remaining row, rows considered in index order. The LP runs over a
+    /// pool of rows (the certified facets plus rows added by constraint generation), which
+    /// is sound both ways: a maximum over the pool ≤ limit proves redundancy (the pool
+    /// relaxes the other rows), and a pool point beyond the limit that satisfies every
+    /// enabled row proves irredundancy. Violated rows join the pool.
+    fn decide_by_lps(&mut self) -> Result<()> {
+        let (m, n) = (self.m, self.n);
+        let mut pool: Vec<bool> = (0..m).map(|i| self.decided[i] && self.enabled[i]).collect();
+        let mut mask = vec![false; m];
+        let mut list: Vec<usize> = Vec::with_capacity(m);
+        let mut st = ActiveSet::new(vec![0.0; n]);
+        let zero = vec![0.0; n];
+        for i in 0..m {
+            if self.decided[i] {
+                continue;
+            }
+            self.enabled[i] = false;
+            let c = self.row(i);
+            let limit = self.b[i] + self.thresh(i);
+            let redundant = loop {
+                list.clear();
+                for k in 0..m {
+                    mask[k] = pool[k] && self.enabled[k];
+                    if mask[k] {
+                        list.push(k);
+                    }
+                }
+                st.reset(&zero);
+                let status = st.maximize_rows(self.a, &self.b, &list, c, Some(limit))?;
+                if status == Status::Optimal && st.value(&self.b) <= limit {
+                    break true;
+                }
+                match self.most_violated_outside(&st, status, &mask) {
+                    None => break false,
+                    Some(k) => pool[k] = true,
+                }
+            };
+            self.enabled[i] = !redundant;
+            if !redundant {
+                pool[i] = true;
+            }
+        }
+        Ok(())
+    }
+
+    /// The enabled row outside the pool (`mask`) that the LP's point (or ray, when
+    /// unbounded) violates most, relative to its threshold; `None` when the candidate
+    /// satisfies every enabled row (it certifies irredundancy).
+    fn most_violated_outside(
+        &self,
+        st: &ActiveSet,
+        status: Status,
+        mask: &[bool],
+    ) -> Option<usize> {
+        let mut worst: Option<(usize, f64)> = None;
+        for (k, &pooled) in mask.iter().enumerate() {
+            if !self.enabled[k] || pooled {
+                continue;
+            }
+            let row = self.row(k);
+            let viol = if status == Status::Unbounded {
+                lp::dot(row, &st.ray)
+            } else {
+                (lp::dot(row, &st.x) - self.b[k]) / self.thresh(k).max(f64::MIN_POSITIVE)
+            };
+            let bad = if status == Status::Unbounded {
+                viol > RAY_CERTIFICATE_TOL * lp::dot(&st.ray, &st.ray).sqrt()
+            } else {
+                viol > 0.0
+            };
+            if bad && worst.is_none_or(|(_, v)| viol > v) {
+                worst = Some((k, viol));
+            }
+        }
+        worst.map(|(k, _)| k)
+    }
+}
+
+/// Deterministic generator for the ray-shooting directions.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self) -> f64 {
+        ((self.next() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
