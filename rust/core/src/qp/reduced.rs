@@ -40,6 +40,7 @@
 // dense index loops over small matrices read better than iterator chains here
 #![allow(clippy::needless_range_loop)]
 
+use clarabel::algebra::CscMatrix;
 use nalgebra::DMatrix;
 
 use super::kernels::{dot, gemv_acc, sym_upper_mul_acc};
@@ -369,21 +370,19 @@ pub(crate) struct ReducedQp {
 }
 
 impl ReducedQp {
-    /// Build from the constraint matrix `A` (CSC, unscaled; rows `0..n_eq` are equalities)
-    /// and the column scaling `D`. `None` when the reduced problem would be too large for
-    /// the dense method or has no degrees of freedom.
-    #[allow(clippy::too_many_arguments)]
+    /// Build from the pattern of `P` (upper CSC; its values are not read), the constraint
+    /// matrix `A` (CSC, unscaled; rows `0..n_eq` are equalities) and the column scaling `D`.
+    /// `None` when the reduced problem would be too large for the dense method or has no
+    /// degrees of freedom.
     pub(crate) fn new(
-        p_colptr: &[usize],
-        p_rowval: &[usize],
-        nv: usize,
+        p: &CscMatrix<f64>,
+        a: &CscMatrix<f64>,
         n_eq: usize,
-        n_in: usize,
-        a_colptr: &[usize],
-        a_rowval: &[usize],
-        a_nz: &[f64],
         col_scale: &[f64],
     ) -> Option<Self> {
+        let (nv, n_in) = (a.n, a.m - n_eq);
+        let (p_colptr, p_rowval) = (&p.colptr, &p.rowval);
+        let (a_colptr, a_rowval, a_nz) = (&a.colptr, &a.rowval, &a.nzval);
         let mut aeq = DMatrix::<f64>::zeros(nv.max(n_eq), nv);
         let mut ain = DMatrix::<f64>::zeros(n_in, nv);
         let mut a_val = vec![0.0; a_nz.len()];

@@ -1,0 +1,103 @@
+//! The MPC horizon problem: built once, updated and solved each step (Gauss–Newton SQP over
+//! exact reduced active-set QPs, clarabel as the fallback).
+//!
+//! Where things are:
+//!
+//! | file | what |
+//! |---|---|
+//! | `spec.rs` | [`MpcSpec`], [`StageCost`], [`Terminal`], [`OffsetCost`] and their validation |
+//! | `settings.rs` | [`SqpSettings`], [`QpMethod`] |
+//! | `solution.rs` | [`SolveStatus`] (and the one table from clarabel's), [`MpcSolution`], [`TargetSolution`] |
+//! | `layout.rs` | where each variable and row of the horizon problem sits; its constraint rows, stage maps and right-hand side |
+//! | `assembly.rs` | sparse-assembly helpers: stage maps, the Hessian pattern, triplets, variable scales |
+//! | `sqp/` | the SQP workspace (`mod.rs`: build, scale, one QP), its Gauss–Newton model (`model.rs`) and iteration (`iterate.rs`) |
+//! | `jacobi.rs` | the allocation-free eigensolver of the stage Hessians |
+//! | `horizon.rs` | [`MpcSolver`] |
+//! | `target.rs` | [`SteadyTargetSolver`] |
+//!
+//! # The horizon problem (docs/method.md §4)
+//!
+//! Decision variables, stage-interleaved for a banded KKT system:
+//! `v = [u_0, x_1, u_1, x_2, …, u_{N−1}, x_N, t_x, t_u, s]` where `x_0 = x̂` is fixed,
+//! `t_x ∈ R^{k1}`, `t_u ∈ R^{k2}` are the slacks of the 1-norm offset cost and `s ≥ 0` the
+//! output-constraint slacks of the soft problem. Constraints:
+//!
+//! ```text
+//!   x_{j+1} = A x_j + B u_j                      j = 0 … N−1
+//!   H (C x_j + D u_j) ≤ h_j (+ s_j when soft)    j = 0 … N−1
+//!   SteadyState:  (A − I) x_N + B u_{N−1} = 0,  H (C x_N + D u_{N−1}) ≤ h_s (+ s_N when soft)
+//!   Fixed:        x_N = x*_s
+//!   offset:       −t_x ≤ Q_V (x_N − x*_s) ≤ t_x,   −t_u ≤ R_V (u_{N−1} − u*_s) ≤ t_u
+//! ```
+//!
+//! The objective is `Σ_j ℓ_j(ζ_j) + 1ᵀt_x + 1ᵀt_u + ρ 1ᵀs`, with `ζ_j` an affine function of
+//! `v`: `ζ_j = z_j` (Economic), `ζ_j = z_j − z_a + z*_s` (EconomicShifted, `z_a = (x_N, u_{N−1})`),
+//! `ζ_j = z_j − z_a` with `ℓ = ‖·‖²_{diag(Q,R)}` (Tracking).
+//!
+//! # Gauss–Newton SQP
+//!
+//! With `ℓ(ζ) = Σ_i w_i r_i(ζ)²` and `J_i = ∇r_i`, the model at the iterate `v_k` is
+//! `f(v_k) + ∇f(v_k)ᵀd + ½ dᵀ(G + μI)d`, `∇f = 2Σ w_i r_i J_i + c_lin`, `G = 2Σ w_i J_iJ_iᵀ ⪰ 0`,
+//! and `μ = 1e-9` a proximal regularisation (it makes each QP strictly convex and vanishes at a
+//! fixed point `d = 0`, so it does not move the solution). The QP is posed in the absolute
+//! variable `w = v_k + d`: `min ½wᵀPw + (∇f − Pv_k)ᵀw` subject to the (linear) constraints, so
+//! that only `P`'s values and `q` change between iterations, never the constraint data.
+//! The first QP (from the shifted previous plan, which may be infeasible for the new `x̂`) is
+//! accepted whole; from then on every iterate is feasible and the step is globalised by Armijo
+//! backtracking on the true objective (convex combinations of feasible points stay feasible).
+//! Stop when the relative decrease is `≤ tol` and either `‖d‖∞ ≤ tol (1 + ‖v‖∞)` or the
+//! predicted decrease `−∇fᵀd ≤ tol (1 + |f|)` (first-order stationarity: a cost blind to some
+//! variable leaves a flat direction along which the QP step is only noise).
+//!
+//! Inexact SQP with a model certificate: after a full step to the QP solution `w`, compare the
+//! true gradient `∇f(w)` with the QP model's `∇f(v_k) + (G + μI)(w − v_k)`. The QP's
+//! multipliers make `w` a KKT point of the model with the real (linear) constraints, so the
+//! gap is exactly the real problem's stationarity residual: when `‖D(∇f(w) − g_model)‖∞ ≤
+//! max(tol, qp_tol)·(1 + ‖D∇f(w)‖∞)` (`D` the variable scaling) after a QP solved at `qp_tol`,
+//! the SQP stops without a confirming QP. QPs whose model is still inaccurate (relative gap
+//! above [`TIGHTEN_MISMATCH`], e.g. the first one from the shifted plan) run at the looser
+//! [`INTERMEDIATE_QP_TOL`]; the step-based stop above only ends the SQP after a tight QP.
+//!
+//! Tracking is a pure QP: solved once.
+//!
+//! With the reduced active-set QPs a warm step allocates nothing but the returned plan
+//! (`u`, `x`, `y`): every buffer, the stage Hessians' eigen-decompositions (cyclic Jacobi in
+//! place) included, lives in the solver (tests/mpc_alloc.rs).
+//!
+//! # The QP solver
+//!
+//! With [`QpMethod::ActiveSet`] (the default) each QP is solved in reduced form: the
+//! equality rows eliminated by a null-space basis built once, the small dense QP left solved
+//! by an active-set method warm-started from the previous QP's active set
+//! (the crate-private `qp::reduced`); an answer is accepted only if it satisfies every original row to
+//! [`ACTIVE_SET_FEAS_TOL`] relative to the row's own terms, otherwise (and for the soft
+//! problem, whose reduced form is too large for dense algebra) clarabel solves the QP.
+//! [`QpMethod::Clarabel`] uses clarabel for every QP. The exact answers of the active-set
+//! method count as "tight" QPs for the stopping tests below.
+//!
+//! The clarabel problem is built once per solver (sparsity of `P` = the union of every
+//! Gauss–Newton coupling, i.e. a dense block over the variables of each `ζ_j`, plus the diagonal);
+//! each step updates `b` (x̂, targets, offsets), and each SQP iteration `P`'s values and `q`.
+//! Presolve and zero-dropping are off so that data updates are always accepted.
+
+// dense index loops over small matrices read better than iterator chains here
+
+mod assembly;
+mod horizon;
+mod jacobi;
+mod layout;
+mod settings;
+mod solution;
+mod spec;
+mod sqp;
+mod target;
+
+pub use horizon::MpcSolver;
+pub use settings::{QpMethod, SqpSettings};
+pub use solution::{map_clarabel_status, MpcSolution, SolveStatus, TargetSolution};
+pub use spec::{MpcSpec, OffsetCost, StageCost, Terminal};
+pub use target::SteadyTargetSolver;
+
+pub use crate::tolerances::{
+    ACTIVE_SET_FEAS_TOL, GN_REGULARISATION, INTERMEDIATE_QP_TOL, TIGHTEN_MISMATCH,
+};

@@ -1,0 +1,94 @@
+//! The SQP's and the QPs' tolerances and limits, and the choice of QP solver.
+
+use clarabel::solver::DefaultSettings;
+
+use crate::error::{Error, Result};
+
+/// Tolerances and limits of the SQP and of each QP.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SqpSettings {
+    /// Stop when `‖Δz‖∞ ≤ tol (1 + ‖z‖∞)` and the relative cost decrease is `≤ tol`.
+    pub tol: f64,
+    /// Maximum number of SQP iterations.
+    pub max_iter: usize,
+    /// clarabel's `tol_gap_abs`, `tol_gap_rel` and `tol_feas`.
+    pub qp_tol: f64,
+    /// clarabel's iteration limit per QP.
+    pub qp_max_iter: u32,
+    /// Wall-clock limit of one solve in seconds (`f64::INFINITY` = none).
+    pub time_limit_s: f64,
+    /// Start the SQP from the shifted previous solution.
+    pub warm_start: bool,
+    /// How each QP is solved (see [`QpMethod`]).
+    pub qp_method: QpMethod,
+}
+
+/// The QP solver inside the SQP.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QpMethod {
+    /// The equality rows eliminated by a null-space basis and the small dense QP left solved
+    /// by an active-set method warm-started from the previous active set; every answer is
+    /// checked against the original constraints and clarabel takes over when the dense
+    /// solve fails or the reduced problem is too large (e.g. the soft problem).
+    ActiveSet,
+    /// clarabel's interior point on the sparse problem, always.
+    Clarabel,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        Self {
+            tol: 1e-8,
+            max_iter: 50,
+            qp_tol: 1e-9,
+            qp_max_iter: 100,
+            time_limit_s: f64::INFINITY,
+            warm_start: true,
+            qp_method: QpMethod::ActiveSet,
+        }
+    }
+}
+
+impl SqpSettings {
+    pub(super) fn validate(&self) -> Result<()> {
+        if !(self.tol.is_finite() && self.tol > 0.0) {
+            return Err(Error::invalid(
+                "tol",
+                format!("must be finite and > 0, got {}", self.tol),
+            ));
+        }
+        if !(self.qp_tol.is_finite() && self.qp_tol > 0.0) {
+            return Err(Error::invalid(
+                "qp_tol",
+                format!("must be finite and > 0, got {}", self.qp_tol),
+            ));
+        }
+        if self.max_iter == 0 {
+            return Err(Error::invalid("max_iter", "must be ≥ 1"));
+        }
+        if self.qp_max_iter == 0 {
+            return Err(Error::invalid("qp_max_iter", "must be ≥ 1"));
+        }
+        if self.time_limit_s.is_nan() || self.time_limit_s <= 0.0 {
+            return Err(Error::invalid(
+                "time_limit_s",
+                format!("must be > 0, got {}", self.time_limit_s),
+            ));
+        }
+        Ok(())
+    }
+
+    pub(super) fn clarabel(&self) -> DefaultSettings<f64> {
+        DefaultSettings::<f64> {
+            verbose: false,
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            max_iter: self.qp_max_iter,
+            time_limit: self.time_limit_s,
+            tol_gap_abs: self.qp_tol,
+            tol_gap_rel: self.qp_tol,
+            tol_feas: self.qp_tol,
+            ..Default::default()
+        }
+    }
+}

@@ -1,0 +1,178 @@
+//! What defines a horizon problem besides the per-step data: the model, the output-set
+//! normals, the horizon, the stage cost, the terminal condition and the offset cost — and
+//! the one validation of all of it.
+
+use nalgebra::DMatrix;
+
+use crate::check;
+use crate::cost::ResidualCost;
+use crate::error::{Error, Result};
+
+/// The stage cost of the horizon problem.
+#[derive(Clone, Debug)]
+pub enum StageCost {
+    /// `Σ_j l(z_j, p)`: CT-EMPC / CT-EMPC-D.
+    Economic,
+    /// `Σ_j l(z_j − z_a + z*_s, p)`: the shifted cost `l_t` of CT-TEMPC / TEMPC (`z_a = (x_N, u_{N−1})`).
+    EconomicShifted,
+    /// `Σ_j ‖x_j − x_a‖²_Q + ‖u_j − u_a‖²_R`: CT-TMPC (a pure QP, no SQP iterations).
+    Tracking {
+        /// State weight `Q` (n × n, symmetric positive semidefinite).
+        q: DMatrix<f64>,
+        /// Input weight `R` (m × m, symmetric positive semidefinite).
+        r: DMatrix<f64>,
+    },
+}
+
+/// The terminal condition of the horizon problem.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Terminal {
+    /// No terminal constraint (CT-EMPC).
+    Free,
+    /// `x_N = A x_N + B u_{N−1}` and `C x_N + D u_{N−1} ∈ Y^s` (TEMPC-type).
+    SteadyState,
+    /// `x_N = x*_s` (CT-EMPC-D).
+    Fixed,
+}
+
+/// The 1-norm offset cost `V_O = ‖Q_V (x_a − x*_s)‖₁ + ‖R_V (u_a − u*_s)‖₁` (by slack variables).
+#[derive(Clone, Debug)]
+pub struct OffsetCost {
+    /// `Q_V` (k1 × n).
+    pub qv: DMatrix<f64>,
+    /// `R_V` (k2 × m).
+    pub rv: DMatrix<f64>,
+}
+
+/// Everything that defines a horizon problem except the per-step data.
+#[derive(Clone, Debug)]
+pub struct MpcSpec {
+    /// `A` (n × n).
+    pub a: DMatrix<f64>,
+    /// `B` (n × m).
+    pub b: DMatrix<f64>,
+    /// `C` (l × n).
+    pub c: DMatrix<f64>,
+    /// `D` (l × m).
+    pub d: DMatrix<f64>,
+    /// Facet normals `H` of the output sets (nf × l); offsets are set by [`super::MpcSolver::set_offsets`].
+    pub normals: DMatrix<f64>,
+    /// Horizon `N ≥ 1`.
+    pub horizon: usize,
+    /// The stage cost.
+    pub stage_cost: StageCost,
+    /// The terminal condition.
+    pub terminal: Terminal,
+    /// The offset cost, if any (`z_a = (x_N, u_{N−1})` whatever the terminal condition).
+    pub offset_cost: Option<OffsetCost>,
+    /// The economic cost, required for the economic stage costs (dimension n + m).
+    pub economic: Option<ResidualCost>,
+    /// Exact L1 penalty `ρ > 0` on the output slacks of the soft problem, e.g. 1e4.
+    pub soft_penalty: f64,
+}
+
+/// The dimensions of a validated system: states, inputs, outputs, output-set facets.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Dims {
+    pub n: usize,
+    pub m: usize,
+    pub l: usize,
+    pub nf: usize,
+}
+
+/// The model `(A, B, C, D)` and the output-set normals `H`: shapes, finiteness, at least
+/// one state and one input. The rule of both the horizon problem and the steady target.
+///
+/// # Errors
+/// [`Error::InvalidArgument`] for `n = 0` or `m = 0`; [`Error::DimensionMismatch`] /
+/// [`Error::NonFinite`] for malformed matrices.
+pub(super) fn check_system(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    d: &DMatrix<f64>,
+    normals: &DMatrix<f64>,
+) -> Result<Dims> {
+    let dims = Dims {
+        n: a.nrows(),
+        m: b.ncols(),
+        l: c.nrows(),
+        nf: normals.nrows(),
+    };
+    let Dims { n, m, l, nf } = dims;
+    if n == 0 || m == 0 {
+        return Err(Error::invalid(
+            "A, B",
+            "need at least one state and one input",
+        ));
+    }
+    check::matrix("A", a, n, n)?;
+    check::matrix("B", b, n, m)?;
+    check::matrix("C", c, l, n)?;
+    check::matrix("D", d, l, m)?;
+    check::matrix("normals", normals, nf, l)?;
+    Ok(dims)
+}
+
+/// The economic cost is defined on `z = (x, u)`.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] when its dimension is not `n + m`.
+pub(super) fn check_economic(cost: &ResidualCost, dims: Dims) -> Result<()> {
+    let nz = dims.n + dims.m;
+    if cost.dim() != nz {
+        return Err(Error::dim(
+            "economic",
+            format!("dimension n + m = {nz}"),
+            format!("dimension {}", cost.dim()),
+        ));
+    }
+    Ok(())
+}
+
+impl MpcSpec {
+    /// Every rule of a spec; returns the spec with `Q`, `R` symmetrised, its dimensions
+    /// and the offset cost's row counts `(k1, k2)`.
+    ///
+    /// # Errors
+    /// As [`super::MpcSolver::new`].
+    pub(super) fn validated(mut self) -> Result<(Self, Dims, (usize, usize))> {
+        let dims = check_system(&self.a, &self.b, &self.c, &self.d, &self.normals)?;
+        let Dims { n, m, .. } = dims;
+        if self.horizon == 0 {
+            return Err(Error::invalid("horizon", "N must be ≥ 1"));
+        }
+        if !(self.soft_penalty.is_finite() && self.soft_penalty > 0.0) {
+            return Err(Error::invalid(
+                "soft_penalty",
+                format!("must be finite and > 0, got {}", self.soft_penalty),
+            ));
+        }
+        let ks = match &self.offset_cost {
+            Some(oc) => {
+                check::matrix("QV", &oc.qv, oc.qv.nrows(), n)?;
+                check::matrix("RV", &oc.rv, oc.rv.nrows(), m)?;
+                (oc.qv.nrows(), oc.rv.nrows())
+            }
+            None => (0, 0),
+        };
+        match &mut self.stage_cost {
+            StageCost::Economic | StageCost::EconomicShifted => match &self.economic {
+                None => {
+                    return Err(Error::invalid(
+                        "economic",
+                        "an economic stage cost needs a ResidualCost",
+                    ))
+                }
+                Some(c) => check_economic(c, dims)?,
+            },
+            StageCost::Tracking { q, r } => {
+                check::matrix("Q", q, n, n)?;
+                check::matrix("R", r, m, m)?;
+                *q = check::psd("Q", q)?;
+                *r = check::psd("R", r)?;
+            }
+        }
+        Ok((self, dims, ks))
+    }
+}
