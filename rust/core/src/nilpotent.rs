@@ -412,6 +412,7 @@ fn reach_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>, steps: usize) -> DMatrix<f64
 /// in `n_np` steps (`A^{N_np} ∉ range[B, AB, …]`), for bad weights or an
 /// unbounded `W`; [`Error::EmptySet`] for an empty `Y` or `W`;
 /// [`Error::Solver`] if clarabel fails.
+// the problem's data in the paper's order; public signature (tests, bindings)
 #[allow(clippy::too_many_arguments)]
 pub fn optimal(
     a: &DMatrix<f64>,
@@ -429,261 +430,381 @@ pub fn optimal(
         return Err(Error::invalid("n_np", "must be ≥ 1"));
     }
     let om = resolve_weights(y, weights)?;
-    // reachability of zero in n_np steps
-    let reach = reach_matrix(a, b, n_np);
-    let mut an = DMatrix::<f64>::identity(n, n);
-    for _ in 0..n_np {
-        an = a * an;
+    let reach = Reachability::of(a, b, n_np)?;
+    let wd = DisturbanceSet::of(w)?;
+    let mut lp = FeedbackLp::new(n, nu, n_np, y, c, d, wd);
+    lp.recursion_rows(a, b);
+    if let DisturbanceSet::Poly(p) = wd {
+        lp.polytope_dual_rows(p, &om);
     }
-    let rp = pinv(&reach)?;
-    let resid = &an - &reach * (&rp * &an);
-    let scale = an.norm().max(1e-300) + (a.norm() + b.norm()) * RANGE_RANK_TOL;
-    if resid.norm() > REACH_RESIDUAL_TOL * scale {
-        return Err(Error::invalid(
-            "n_np",
-            format!(
-                "(A, B) cannot be steered to zero in {n_np} steps (A^{n_np} is not in the range of [B, AB, …]; residual {:e}); use more steps",
-                resid.norm()
-            ),
-        ));
+    let n_eq = lp.row;
+    match wd {
+        DisturbanceSet::Zono(z) => lp.zonotope_rows(z, &om),
+        DisturbanceSet::Poly(_) => lp.dual_sign_rows(),
     }
-    let mw = y.n_facets();
-    let hy = y.normals();
-    // g_i = Cᵀ H_iᵀ, f_i = Dᵀ H_iᵀ
-    let g = (hy * c).transpose(); // n × mw
-    let f = (hy * d).transpose(); // nu × mw
+    let x = lp.solve(n_eq)?;
+    reach.polish(a, b, &lp, &x)
+}
 
-    // variable layout: M_j (j < N) then L_j (1 ≤ j < N), both column-major blocks
-    let nm = nu * n;
-    let nl = n * n;
-    let off_l = n_np * nm;
-    let idx_m = |j: usize, s: usize, k: usize| j * nm + k * nu + s;
-    let idx_l = |j: usize, r: usize, k: usize| off_l + (j - 1) * nl + k * n + r;
-    let n_core = off_l + (n_np - 1) * nl;
+/// Zero is reachable in `N_np` steps: `A^{N_np} ∈ range R`, `R = [A^{N−1}B, …, AB, B]`.
+struct Reachability {
+    /// `R` and its pseudo-inverse.
+    reach: DMatrix<f64>,
+    rp: DMatrix<f64>,
+    /// `A^{N_np}`.
+    an: DMatrix<f64>,
+}
 
-    // W data
-    enum WData<'a> {
-        Zono(&'a Zonotope),
-        Poly(&'a Polytope),
-    }
-    let wd = match w {
-        SetRef::Zonotope(z) => WData::Zono(z),
-        SetRef::Polytope(p) => {
-            if p.is_empty()? {
-                return Err(Error::EmptySet {
-                    context: "disturbance set W is empty".into(),
-                    stage: None,
-                    facet: None,
-                    certificate: p
-                        .emptiness_certificate()?
-                        .map(|c| c.iter().copied().collect()),
-                });
-            }
-            if !p.is_bounded()? {
-                return Err(Error::invalid("W", "the disturbance set must be bounded"));
-            }
-            WData::Poly(p)
+impl Reachability {
+    /// # Errors
+    /// [`Error::InvalidArgument`] (`n_np`) when `A^{N_np}` is not in the range of `R`.
+    fn of(a: &DMatrix<f64>, b: &DMatrix<f64>, n_np: usize) -> Result<Self> {
+        let n = a.nrows();
+        let reach = reach_matrix(a, b, n_np);
+        let mut an = DMatrix::<f64>::identity(n, n);
+        for _ in 0..n_np {
+            an = a * an;
         }
-    };
-    let per = match wd {
-        WData::Zono(z) => z.generators().ncols(),
-        WData::Poly(p) => p.n_facets(),
-    };
-    let n_aux = mw * n_np * per;
-    let nv = n_core + n_aux;
-    let aux = |i: usize, j: usize, q: usize| n_core + (i * n_np + j) * per + q;
+        let rp = pinv(&reach)?;
+        let resid = &an - &reach * (&rp * &an);
+        let scale = an.norm().max(1e-300) + (a.norm() + b.norm()) * RANGE_RANK_TOL;
+        if resid.norm() > REACH_RESIDUAL_TOL * scale {
+            return Err(Error::invalid(
+                "n_np",
+                format!(
+                    "(A, B) cannot be steered to zero in {n_np} steps (A^{n_np} is not in the range of [B, AB, …]; residual {:e}); use more steps",
+                    resid.norm()
+                ),
+            ));
+        }
+        Ok(Self { reach, rp, an })
+    }
 
-    let mut q = vec![0.0; nv];
-    let (mut ri, mut ci, mut vv) = (Vec::new(), Vec::new(), Vec::new());
-    let mut rhs: Vec<f64> = Vec::new();
-    let mut row = 0usize;
-    // a_ij component k as (terms, constant)
-    let a_expr = |i: usize, j: usize, k: usize| -> (Vec<(usize, f64)>, f64) {
+    /// The LP's `M_j`, corrected by least norm so that `L_N = A^N + R M = 0` exactly, and
+    /// the `L_j` recomputed by the recursion.
+    fn polish(
+        &self,
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        lp: &FeedbackLp,
+        x: &[f64],
+    ) -> Result<NilpotentFeedback> {
+        let (n, nu, n_np) = (lp.n, lp.nu, lp.n_np);
+        let mut mstack = DMatrix::zeros(n_np * nu, n);
+        for j in 0..n_np {
+            for s in 0..nu {
+                for k in 0..n {
+                    mstack[(j * nu + s, k)] = x[lp.idx_m(j, s, k)];
+                }
+            }
+        }
+        let res = &self.an + &self.reach * &mstack;
+        mstack -= &self.rp * res;
+        let mut l = vec![DMatrix::<f64>::identity(n, n)];
+        let mut m = Vec::with_capacity(n_np);
+        for j in 0..n_np {
+            let mj = mstack.rows(j * nu, nu).into_owned();
+            let next = a * &l[j] + b * &mj;
+            m.push(mj);
+            l.push(next);
+        }
+        NilpotentFeedback::new(a, b, l, m)
+    }
+}
+
+/// `W` as the LP models its support function.
+#[derive(Clone, Copy)]
+enum DisturbanceSet<'a> {
+    /// `h_W(a) = c_Wᵀa + Σ s`, slacks `s ≥ ±Gᵀa`.
+    Zono(&'a Zonotope),
+    /// `h_W(a) = min{h_Wᵀλ : λ ≥ 0, H_Wᵀλ = a}` (bounded, non-empty `W`).
+    Poly(&'a Polytope),
+}
+
+impl<'a> DisturbanceSet<'a> {
+    /// # Errors
+    /// [`Error::EmptySet`] for an empty polytope `W`, [`Error::InvalidArgument`] for an
+    /// unbounded one.
+    fn of(w: SetRef<'a>) -> Result<Self> {
+        match w {
+            SetRef::Zonotope(z) => Ok(DisturbanceSet::Zono(z)),
+            SetRef::Polytope(p) => {
+                if p.is_empty()? {
+                    return Err(Error::EmptySet {
+                        context: "disturbance set W is empty".into(),
+                        stage: None,
+                        facet: None,
+                        certificate: p
+                            .emptiness_certificate()?
+                            .map(|c| c.iter().copied().collect()),
+                    });
+                }
+                if !p.is_bounded()? {
+                    return Err(Error::invalid("W", "the disturbance set must be bounded"));
+                }
+                Ok(DisturbanceSet::Poly(p))
+            }
+        }
+    }
+
+    /// Auxiliary variables per support function: generators or facets of `W`.
+    fn per(&self) -> usize {
+        match self {
+            DisturbanceSet::Zono(z) => z.generators().ncols(),
+            DisturbanceSet::Poly(p) => p.n_facets(),
+        }
+    }
+}
+
+/// The LP of [`optimal`] in triplets. Variables: `M_j` (`j < N`), then `L_j`
+/// (`1 ≤ j < N`), both column-major blocks, then the support-function auxiliaries of
+/// each facet `i` of `Y` and step `j`.
+struct FeedbackLp {
+    n: usize,
+    nu: usize,
+    n_np: usize,
+    /// Facets of `Y`.
+    mw: usize,
+    /// Auxiliaries per `(i, j)`.
+    per: usize,
+    n_core: usize,
+    nv: usize,
+    /// `g_i = Cᵀ H_iᵀ` (n × mw) and `f_i = Dᵀ H_iᵀ` (nu × mw).
+    g: DMatrix<f64>,
+    f: DMatrix<f64>,
+    q: Vec<f64>,
+    ri: Vec<usize>,
+    ci: Vec<usize>,
+    vv: Vec<f64>,
+    rhs: Vec<f64>,
+    /// The next row.
+    row: usize,
+}
+
+impl FeedbackLp {
+    fn new(
+        n: usize,
+        nu: usize,
+        n_np: usize,
+        y: &Polytope,
+        c: &DMatrix<f64>,
+        d: &DMatrix<f64>,
+        w: DisturbanceSet<'_>,
+    ) -> Self {
+        let mw = y.n_facets();
+        let hy = y.normals();
+        let n_core = n_np * nu * n + (n_np - 1) * n * n;
+        let per = w.per();
+        let nv = n_core + mw * n_np * per;
+        Self {
+            n,
+            nu,
+            n_np,
+            mw,
+            per,
+            n_core,
+            nv,
+            g: (hy * c).transpose(),
+            f: (hy * d).transpose(),
+            q: vec![0.0; nv],
+            ri: Vec::new(),
+            ci: Vec::new(),
+            vv: Vec::new(),
+            rhs: Vec::new(),
+            row: 0,
+        }
+    }
+
+    fn idx_m(&self, j: usize, s: usize, k: usize) -> usize {
+        j * self.nu * self.n + k * self.nu + s
+    }
+
+    fn idx_l(&self, j: usize, r: usize, k: usize) -> usize {
+        self.n_np * self.nu * self.n + (j - 1) * self.n * self.n + k * self.n + r
+    }
+
+    fn aux(&self, i: usize, j: usize, q: usize) -> usize {
+        self.n_core + (i * self.n_np + j) * self.per + q
+    }
+
+    /// `a_ij = (C L_j + D M_j)ᵀ H_iᵀ`, component `k`, as (terms, constant): `L_0 = I` is
+    /// the constant.
+    fn a_expr(&self, i: usize, j: usize, k: usize) -> (Vec<(usize, f64)>, f64) {
+        let (n, nu) = (self.n, self.nu);
         let mut terms = Vec::with_capacity(n + nu);
         let mut cst = 0.0;
         if j == 0 {
-            cst += g[(k, i)];
+            cst += self.g[(k, i)];
         } else {
             for r in 0..n {
-                if g[(r, i)] != 0.0 {
-                    terms.push((idx_l(j, r, k), g[(r, i)]));
+                if self.g[(r, i)] != 0.0 {
+                    terms.push((self.idx_l(j, r, k), self.g[(r, i)]));
                 }
             }
         }
         for s in 0..nu {
-            if f[(s, i)] != 0.0 {
-                terms.push((idx_m(j, s, k), f[(s, i)]));
+            if self.f[(s, i)] != 0.0 {
+                terms.push((self.idx_m(j, s, k), self.f[(s, i)]));
             }
         }
         (terms, cst)
-    };
+    }
 
-    // equalities: L_{j+1} − A L_j − B M_j = 0, L_0 = I, L_N = 0
-    for j in 0..n_np {
-        for k in 0..n {
-            for r in 0..n {
-                let mut cst = 0.0; // constant part moved to the right-hand side
-                if j + 1 < n_np {
-                    ri.push(row);
-                    ci.push(idx_l(j + 1, r, k));
-                    vv.push(1.0);
-                }
-                if j == 0 {
-                    cst -= a[(r, k)];
-                } else {
-                    for t in 0..n {
-                        if a[(r, t)] != 0.0 {
-                            ri.push(row);
-                            ci.push(idx_l(j, t, k));
-                            vv.push(-a[(r, t)]);
+    /// One coefficient of the current row.
+    fn push(&mut self, col: usize, val: f64) {
+        self.ri.push(self.row);
+        self.ci.push(col);
+        self.vv.push(val);
+    }
+
+    /// Close the current row with right-hand side `rhs`.
+    fn end_row(&mut self, rhs: f64) {
+        self.rhs.push(rhs);
+        self.row += 1;
+    }
+
+    /// Equalities `L_{j+1} − A L_j − B M_j = 0` with `L_0 = I`, `L_N = 0`.
+    fn recursion_rows(&mut self, a: &DMatrix<f64>, b: &DMatrix<f64>) {
+        let (n, nu, n_np) = (self.n, self.nu, self.n_np);
+        for j in 0..n_np {
+            for k in 0..n {
+                for r in 0..n {
+                    let mut cst = 0.0; // constant part moved to the right-hand side
+                    if j + 1 < n_np {
+                        self.push(self.idx_l(j + 1, r, k), 1.0);
+                    }
+                    if j == 0 {
+                        cst -= a[(r, k)];
+                    } else {
+                        for t in 0..n {
+                            if a[(r, t)] != 0.0 {
+                                self.push(self.idx_l(j, t, k), -a[(r, t)]);
+                            }
                         }
                     }
-                }
-                for s in 0..nu {
-                    if b[(r, s)] != 0.0 {
-                        ri.push(row);
-                        ci.push(idx_m(j, s, k));
-                        vv.push(-b[(r, s)]);
+                    for s in 0..nu {
+                        if b[(r, s)] != 0.0 {
+                            self.push(self.idx_m(j, s, k), -b[(r, s)]);
+                        }
                     }
+                    self.end_row(-cst);
                 }
-                rhs.push(-cst);
-                row += 1;
             }
         }
     }
-    // polytope W: H_Wᵀ λ_ij − a_ij = 0
-    if let WData::Poly(p) = wd {
+
+    /// Polytope `W`: equalities `H_Wᵀ λ_ij − a_ij = 0`, objective `ω_i h_Wᵀ λ_ij`.
+    fn polytope_dual_rows(&mut self, p: &Polytope, om: &DVector<f64>) {
         let hw = p.normals();
-        for i in 0..mw {
-            for j in 0..n_np {
-                for k in 0..n {
-                    let (terms, cst) = a_expr(i, j, k);
-                    for qq in 0..per {
+        for i in 0..self.mw {
+            for j in 0..self.n_np {
+                for k in 0..self.n {
+                    let (terms, cst) = self.a_expr(i, j, k);
+                    for qq in 0..self.per {
                         if hw[(qq, k)] != 0.0 {
-                            ri.push(row);
-                            ci.push(aux(i, j, qq));
-                            vv.push(hw[(qq, k)]);
+                            self.push(self.aux(i, j, qq), hw[(qq, k)]);
                         }
                     }
                     for (v, cf) in terms {
-                        ri.push(row);
-                        ci.push(v);
-                        vv.push(-cf);
+                        self.push(v, -cf);
                     }
-                    rhs.push(cst);
-                    row += 1;
+                    self.end_row(cst);
                 }
-                for qq in 0..per {
-                    q[aux(i, j, qq)] = om[i] * p.offsets()[qq];
+                for qq in 0..self.per {
+                    let ax = self.aux(i, j, qq);
+                    self.q[ax] = om[i] * p.offsets()[qq];
                 }
             }
         }
     }
-    let n_eq = row;
-    // inequalities
-    match wd {
-        WData::Zono(z) => {
-            let gw = z.generators();
-            let cw = z.center();
-            for i in 0..mw {
-                for j in 0..n_np {
-                    // objective part ω_i c_Wᵀ a_ij
-                    for k in 0..n {
-                        let (terms, _) = a_expr(i, j, k);
-                        for (v, cf) in terms {
-                            q[v] += om[i] * cw[k] * cf;
-                        }
+
+    /// Zonotope `W`: `± G_qᵀ a_ij − s_ijq ≤ ∓ const`, objective `ω_i (c_Wᵀ a_ij + Σ_q s_ijq)`.
+    fn zonotope_rows(&mut self, z: &Zonotope, om: &DVector<f64>) {
+        let gw = z.generators();
+        let cw = z.center();
+        for i in 0..self.mw {
+            for j in 0..self.n_np {
+                for k in 0..self.n {
+                    let (terms, _) = self.a_expr(i, j, k);
+                    for (v, cf) in terms {
+                        self.q[v] += om[i] * cw[k] * cf;
                     }
-                    for qq in 0..per {
-                        q[aux(i, j, qq)] = om[i];
-                        // ± G_qᵀ a_ij − s ≤ ∓ const
-                        for sign in [1.0, -1.0] {
-                            let mut cst = 0.0;
-                            for k in 0..n {
-                                let (terms, c0) = a_expr(i, j, k);
-                                let gk = gw[(k, qq)];
-                                if gk == 0.0 {
-                                    continue;
-                                }
-                                cst += sign * gk * c0;
-                                for (v, cf) in terms {
-                                    ri.push(row);
-                                    ci.push(v);
-                                    vv.push(sign * gk * cf);
-                                }
+                }
+                for qq in 0..self.per {
+                    let ax = self.aux(i, j, qq);
+                    self.q[ax] = om[i];
+                    for sign in [1.0, -1.0] {
+                        let mut cst = 0.0;
+                        for k in 0..self.n {
+                            let (terms, c0) = self.a_expr(i, j, k);
+                            let gk = gw[(k, qq)];
+                            if gk == 0.0 {
+                                continue;
                             }
-                            ri.push(row);
-                            ci.push(aux(i, j, qq));
-                            vv.push(-1.0);
-                            rhs.push(-cst);
-                            row += 1;
+                            cst += sign * gk * c0;
+                            for (v, cf) in terms {
+                                self.push(v, sign * gk * cf);
+                            }
                         }
+                        self.push(ax, -1.0);
+                        self.end_row(-cst);
                     }
                 }
             }
         }
-        WData::Poly(_) => {
-            for v in 0..n_aux {
-                ri.push(row);
-                ci.push(n_core + v);
-                vv.push(-1.0);
-                rhs.push(0.0);
-                row += 1;
-            }
+    }
+
+    /// Polytope `W`: `λ ≥ 0`.
+    fn dual_sign_rows(&mut self) {
+        for v in 0..self.nv - self.n_core {
+            self.push(self.n_core + v, -1.0);
+            self.end_row(0.0);
         }
     }
-    let n_in = row - n_eq;
-    use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{
-        DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-    };
-    let amat = CscMatrix::new_from_triplets(row, nv, ri, ci, vv);
-    let pmat = CscMatrix::zeros((nv, nv));
-    let cones = [
-        SupportedConeT::ZeroConeT(n_eq),
-        SupportedConeT::NonnegativeConeT(n_in),
-    ];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .max_iter(500)
-        .build()
-        .map_err(|e| Error::Solver {
-            context: "clarabel settings".into(),
-            status: format!("{e:?}"),
-        })?;
-    let mut solver = DefaultSolver::new(&pmat, &q, &amat, &rhs, &cones, settings).map_err(|e| {
-        Error::Solver {
-            context: "optimal nilpotent feedback LP".into(),
-            status: format!("{e:?}"),
+
+    /// Solve the LP (rows `0..n_eq` equalities) by clarabel; its primal solution.
+    ///
+    /// # Errors
+    /// [`Error::Solver`] unless clarabel solves it (almost solved included).
+    fn solve(&self, n_eq: usize) -> Result<Vec<f64>> {
+        use clarabel::algebra::CscMatrix;
+        use clarabel::solver::{
+            DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+        };
+        let n_in = self.row - n_eq;
+        let amat = CscMatrix::new_from_triplets(
+            self.row,
+            self.nv,
+            self.ri.clone(),
+            self.ci.clone(),
+            self.vv.clone(),
+        );
+        let pmat = CscMatrix::zeros((self.nv, self.nv));
+        let cones = [
+            SupportedConeT::ZeroConeT(n_eq),
+            SupportedConeT::NonnegativeConeT(n_in),
+        ];
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(500)
+            .build()
+            .map_err(|e| Error::Solver {
+                context: "clarabel settings".into(),
+                status: format!("{e:?}"),
+            })?;
+        let mut solver = DefaultSolver::new(&pmat, &self.q, &amat, &self.rhs, &cones, settings)
+            .map_err(|e| Error::Solver {
+                context: "optimal nilpotent feedback LP".into(),
+                status: format!("{e:?}"),
+            })?;
+        solver.solve();
+        let st = solver.solution.status;
+        if !matches!(st, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+            return Err(Error::Solver {
+                context: "optimal nilpotent feedback LP (clarabel)".into(),
+                status: format!("{st:?}"),
+            });
         }
-    })?;
-    solver.solve();
-    let st = solver.solution.status;
-    if !matches!(st, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-        return Err(Error::Solver {
-            context: "optimal nilpotent feedback LP (clarabel)".into(),
-            status: format!("{st:?}"),
-        });
+        Ok(solver.solution.x.clone())
     }
-    let x = &solver.solution.x;
-    // polish: least-norm correction of the M_j so that L_N = 0 exactly
-    let mut mstack = DMatrix::zeros(n_np * nu, n);
-    for j in 0..n_np {
-        for s in 0..nu {
-            for k in 0..n {
-                mstack[(j * nu + s, k)] = x[idx_m(j, s, k)];
-            }
-        }
-    }
-    let res = &an + &reach * &mstack;
-    mstack -= &rp * res;
-    let mut l = vec![DMatrix::<f64>::identity(n, n)];
-    let mut m = Vec::with_capacity(n_np);
-    for j in 0..n_np {
-        let mj = mstack.rows(j * nu, nu).into_owned();
-        let next = a * &l[j] + b * &mj;
-        m.push(mj);
-        l.push(next);
-    }
-    NilpotentFeedback::new(a, b, l, m)
 }
