@@ -24,7 +24,7 @@
 
 use crate::lp::Phase1;
 use crate::nilpotent::{check_output_maps, NilpotentFeedback};
-use crate::sets::{Polytope, SetRef, SupportFunction};
+use crate::sets::{Polytope, SetRef, SupportFunction, Zonotope};
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
@@ -103,10 +103,7 @@ pub fn tighten(
     n: usize,
     eps: f64,
 ) -> Result<Tightening> {
-    let ly = y.dim();
-    let nx = feedback.n_states();
-    let nu = feedback.n_inputs();
-    check_output_maps(nx, nu, c, d, y, &w)?;
+    check_output_maps(feedback.n_states(), feedback.n_inputs(), c, d, y, &w)?;
     if !eps.is_finite() || eps < 0.0 {
         return Err(Error::invalid(
             "eps",
@@ -119,39 +116,132 @@ pub fn tighten(
         offsets[(0, i)] = h;
     }
     let active = feedback.steps().min(n);
-    // Stage j: E_j = C L_j + D M_j (ly × nx, column-major), then for a
-    // zonotope W the shrink of facet i is Σ_q |H_i E_j G_q| + H_i E_j c,
-    // computed as T_j = E_j [G c] followed by the (sparse) rows of H. Zeros
-    // of L_j, M_j, G and H are skipped (box sets and selector maps are sparse).
-    let hr = y.row_major();
-    let (cs, ds) = (c.as_slice(), d.as_slice());
-    let mut nz: Vec<(u32, f64)> = Vec::with_capacity(m * 2);
-    let mut nz_at: Vec<usize> = Vec::with_capacity(m + 1);
-    for i in 0..m {
-        nz_at.push(nz.len());
-        for (r, &h) in hr[i * ly..(i + 1) * ly].iter().enumerate() {
-            if h != 0.0 {
-                nz.push((r as u32, h));
+    let rows = SparseRows::of(y);
+    let mut st = Stages::new(y, w, feedback);
+    for j in 0..active {
+        st.stage_map(feedback, j, c, d);
+        match w {
+            SetRef::Zonotope(z) => st.zonotope_shrink(z, &rows),
+            SetRef::Polytope(_) => st.polytope_shrink(w, &rows)?,
+        }
+        for i in 0..m {
+            let v = offsets[(j, i)] - st.shrink[i];
+            if v == f64::NEG_INFINITY || v.is_nan() {
+                return Err(Error::EmptySet {
+                    context: format!("tightened stage {}, facet {i}: W is unbounded along this facet's direction", j + 1),
+                    stage: Some(j + 1),
+                    facet: Some(i),
+                    certificate: None,
+                });
             }
+            offsets[(j + 1, i)] = v;
         }
     }
-    nz_at.push(nz.len());
-    let pc = match w {
-        SetRef::Zonotope(z) => z.generators().ncols() + 1,
-        SetRef::Polytope(_) => 0,
-    };
-    let mut e = vec![0.0; ly * nx];
-    let mut t = vec![0.0; ly * pc];
-    let mut shrink = vec![0.0; m];
-    let mut dirs = match w {
-        SetRef::Polytope(_) => DMatrix::zeros(m, nx),
-        SetRef::Zonotope(_) => DMatrix::zeros(0, nx),
-    };
-    for j in 0..active {
+    if active < n {
+        // stages after N_np are copies; column-major storage: one contiguous run per facet
+        let len = n + 1;
+        let data = offsets.as_mut_slice();
+        for i in 0..m {
+            let col = &mut data[i * len..(i + 1) * len];
+            let v = col[active];
+            col[active + 1..].fill(v);
+        }
+    }
+    let steady = DVector::from_fn(m, |i, _| {
+        offsets[(n, i)] - eps * rows.row(i).iter().map(|(_, h)| h.abs()).sum::<f64>()
+    });
+    let result = Tightening { offsets, steady };
+    // fast path: the (cached) Chebyshev centre of Y lies in Y^s, hence in every stage
+    if centre_in_steady_set(y, &rows, &result.steady)? {
+        return Ok(result);
+    }
+    check_nonempty(y, &result)?;
+    Ok(result)
+}
+
+/// The nonzeros of each row of `H` (box sets and selector maps are sparse).
+struct SparseRows {
+    nz: Vec<(u32, f64)>,
+    /// Row `i` is `nz[at[i]..at[i + 1]]`.
+    at: Vec<usize>,
+}
+
+impl SparseRows {
+    fn of(y: &Polytope) -> Self {
+        let (m, ly) = (y.n_facets(), y.dim());
+        let hr = y.row_major();
+        let mut nz: Vec<(u32, f64)> = Vec::with_capacity(m * 2);
+        let mut at: Vec<usize> = Vec::with_capacity(m + 1);
+        for i in 0..m {
+            at.push(nz.len());
+            for (r, &h) in hr[i * ly..(i + 1) * ly].iter().enumerate() {
+                if h != 0.0 {
+                    nz.push((r as u32, h));
+                }
+            }
+        }
+        at.push(nz.len());
+        Self { nz, at }
+    }
+
+    fn row(&self, i: usize) -> &[(u32, f64)] {
+        &self.nz[self.at[i]..self.at[i + 1]]
+    }
+}
+
+/// The buffers of the stage loop: `E_j = C L_j + D M_j` (ly × nx, column-major), for a
+/// zonotope `T_j = E_j [G c]`, the support directions for a polytope, and the shrink of
+/// each facet. Zeros of `L_j`, `M_j`, `G` and `H` are skipped.
+struct Stages {
+    ly: usize,
+    nx: usize,
+    nu: usize,
+    /// Columns of `[G c]` (0 for a polytope `W`).
+    pc: usize,
+    e: Vec<f64>,
+    t: Vec<f64>,
+    dirs: DMatrix<f64>,
+    shrink: Vec<f64>,
+}
+
+impl Stages {
+    fn new(y: &Polytope, w: SetRef<'_>, feedback: &NilpotentFeedback) -> Self {
+        let (m, ly) = (y.n_facets(), y.dim());
+        let (nx, nu) = (feedback.n_states(), feedback.n_inputs());
+        let pc = match w {
+            SetRef::Zonotope(z) => z.generators().ncols() + 1,
+            SetRef::Polytope(_) => 0,
+        };
+        let dirs = match w {
+            SetRef::Polytope(_) => DMatrix::zeros(m, nx),
+            SetRef::Zonotope(_) => DMatrix::zeros(0, nx),
+        };
+        Self {
+            ly,
+            nx,
+            nu,
+            pc,
+            e: vec![0.0; ly * nx],
+            t: vec![0.0; ly * pc],
+            dirs,
+            shrink: vec![0.0; m],
+        }
+    }
+
+    /// `E_j = C L_j + D M_j`.
+    fn stage_map(
+        &mut self,
+        feedback: &NilpotentFeedback,
+        j: usize,
+        c: &DMatrix<f64>,
+        d: &DMatrix<f64>,
+    ) {
+        let (ly, nx, nu) = (self.ly, self.nx, self.nu);
+        let (cs, ds) = (c.as_slice(), d.as_slice());
         let (lj, mj) = (feedback.l[j].as_slice(), feedback.m[j].as_slice());
-        e.fill(0.0);
+        self.e.fill(0.0);
         for k in 0..nx {
-            let ek = &mut e[k * ly..(k + 1) * ly];
+            let ek = &mut self.e[k * ly..(k + 1) * ly];
             for r in 0..nx {
                 let v = lj[k * nx + r];
                 if v != 0.0 {
@@ -169,98 +259,75 @@ pub fn tighten(
                 }
             }
         }
-        match w {
-            SetRef::Zonotope(z) => {
-                let (g, cz) = (z.generators(), z.center());
-                t.fill(0.0);
-                for q in 0..pc {
-                    let tq = &mut t[q * ly..(q + 1) * ly];
-                    for k in 0..nx {
-                        let v = if q + 1 < pc { g[(k, q)] } else { cz[k] };
-                        if v != 0.0 {
-                            for (x, ev) in tq.iter_mut().zip(&e[k * ly..(k + 1) * ly]) {
-                                *x += v * ev;
-                            }
-                        }
+    }
+
+    /// Zonotope `W`: the shrink of facet `i` is `Σ_q |H_i E_j G_q| + H_i E_j c`.
+    fn zonotope_shrink(&mut self, z: &Zonotope, rows: &SparseRows) {
+        let (ly, nx, pc) = (self.ly, self.nx, self.pc);
+        let (g, cz) = (z.generators(), z.center());
+        self.t.fill(0.0);
+        for q in 0..pc {
+            let tq = &mut self.t[q * ly..(q + 1) * ly];
+            for k in 0..nx {
+                let v = if q + 1 < pc { g[(k, q)] } else { cz[k] };
+                if v != 0.0 {
+                    for (x, ev) in tq.iter_mut().zip(&self.e[k * ly..(k + 1) * ly]) {
+                        *x += v * ev;
                     }
                 }
-                for (i, sh) in shrink.iter_mut().enumerate() {
-                    let row = &nz[nz_at[i]..nz_at[i + 1]];
-                    let mut v = 0.0;
-                    for q in 0..pc {
-                        let tq = &t[q * ly..(q + 1) * ly];
-                        let u: f64 = row.iter().map(|&(r, h)| h * tq[r as usize]).sum();
-                        v += if q + 1 < pc { u.abs() } else { u };
-                    }
-                    *sh = v;
-                }
-            }
-            SetRef::Polytope(_) => {
-                for i in 0..m {
-                    let row = &nz[nz_at[i]..nz_at[i + 1]];
-                    for k in 0..nx {
-                        let ek = &e[k * ly..(k + 1) * ly];
-                        dirs[(i, k)] = row.iter().map(|&(r, h)| h * ek[r as usize]).sum();
-                    }
-                }
-                let sv = w.support(&dirs)?;
-                if sv.iter().any(|v| *v == f64::NEG_INFINITY) {
-                    return Err(Error::invalid("W", "the disturbance set is empty"));
-                }
-                shrink.copy_from_slice(sv.as_slice());
             }
         }
-        for i in 0..m {
-            let v = offsets[(j, i)] - shrink[i];
-            if v == f64::NEG_INFINITY || v.is_nan() {
-                return Err(Error::EmptySet {
-                    context: format!("tightened stage {}, facet {i}: W is unbounded along this facet's direction", j + 1),
-                    stage: Some(j + 1),
-                    facet: Some(i),
-                    certificate: None,
-                });
+        for (i, sh) in self.shrink.iter_mut().enumerate() {
+            let row = rows.row(i);
+            let mut v = 0.0;
+            for q in 0..pc {
+                let tq = &self.t[q * ly..(q + 1) * ly];
+                let u: f64 = row.iter().map(|&(r, h)| h * tq[r as usize]).sum();
+                v += if q + 1 < pc { u.abs() } else { u };
             }
-            offsets[(j + 1, i)] = v;
+            *sh = v;
         }
     }
-    if active < n {
-        // stages after N_np are copies; column-major storage: one contiguous run per facet
-        let rows = n + 1;
-        let data = offsets.as_mut_slice();
-        for i in 0..m {
-            let col = &mut data[i * rows..(i + 1) * rows];
-            let v = col[active];
-            col[active + 1..].fill(v);
-        }
-    }
-    let steady = DVector::from_fn(m, |i, _| {
-        offsets[(n, i)]
-            - eps
-                * nz[nz_at[i]..nz_at[i + 1]]
-                    .iter()
-                    .map(|(_, h)| h.abs())
-                    .sum::<f64>()
-    });
-    let result = Tightening { offsets, steady };
-    // fast path: the (cached) Chebyshev centre of Y lies in Y^s, hence in every stage
-    if let Phase1::Feasible { center, .. } = y.phase1()? {
-        let tol = y.tolerances().feasibility;
-        let inside = (0..m).all(|i| {
-            let (mut s, mut mag) = (0.0, 0.0);
-            for &(r, h) in &nz[nz_at[i]..nz_at[i + 1]] {
-                let v = h * center[r as usize];
-                s += v;
-                mag += v.abs();
+
+    /// Polytope `W`: the shrink of facet `i` is `h_W((H_i E_j)ᵀ)`, one batch of support LPs.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] when `W` is empty; the support function's errors.
+    fn polytope_shrink(&mut self, w: SetRef<'_>, rows: &SparseRows) -> Result<()> {
+        let (ly, nx) = (self.ly, self.nx);
+        for i in 0..self.shrink.len() {
+            let row = rows.row(i);
+            for k in 0..nx {
+                let ek = &self.e[k * ly..(k + 1) * ly];
+                self.dirs[(i, k)] = row.iter().map(|&(r, h)| h * ek[r as usize]).sum();
             }
-            let h = result.steady[i];
-            s - h <= tol * h.abs().max(mag)
-        });
-        if inside {
-            return Ok(result);
         }
+        let sv = w.support(&self.dirs)?;
+        if sv.iter().any(|v| *v == f64::NEG_INFINITY) {
+            return Err(Error::invalid("W", "the disturbance set is empty"));
+        }
+        self.shrink.copy_from_slice(sv.as_slice());
+        Ok(())
     }
-    check_nonempty(y, &result)?;
-    Ok(result)
+}
+
+/// Whether `Y`'s (cached) Chebyshev centre satisfies every row of `Y^s` (then every stage
+/// is non-empty), to `Y`'s feasibility tolerance relative to the row's terms.
+fn centre_in_steady_set(y: &Polytope, rows: &SparseRows, steady: &DVector<f64>) -> Result<bool> {
+    let Phase1::Feasible { center, .. } = y.phase1()? else {
+        return Ok(false);
+    };
+    let tol = y.tolerances().feasibility;
+    Ok((0..y.n_facets()).all(|i| {
+        let (mut s, mut mag) = (0.0, 0.0);
+        for &(r, h) in rows.row(i) {
+            let v = h * center[r as usize];
+            s += v;
+            mag += v.abs();
+        }
+        let h = steady[i];
+        s - h <= tol * h.abs().max(mag)
+    }))
 }
 
 /// Non-emptiness of every stage; see the module docs.
