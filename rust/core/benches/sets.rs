@@ -1,6 +1,6 @@
 //! Set-operation benchmarks, grouped by dimension (3, 6) and facet count
 //! (20, 50, 100, 200), on seeded random polytopes: the box [-1, 1]^n plus
-//! random unit normals with offsets in [0.5, 1.5] (the family of anchors.md).
+//! random unit normals with offsets in [0.5, 1.5] (the family of docs/benchmarks.md).
 
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
 use nalgebra::{DMatrix, DVector};

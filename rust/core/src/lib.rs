@@ -1,7 +1,8 @@
 //! # rempc-core
 //!
 //! The numerical core of rempc, robust economic model predictive control
-//! (Broomhead, Manzie, Shekhar, Brear and Hield, CDC 2014), in pure Rust.
+//! (Broomhead, Manzie, Shekhar, Brear and Hield, CDC 2014), in pure Rust. The maths each
+//! module implements is in its docs and in the repository's docs/method.md.
 //!
 //! * [`error`]: the one error type every fallible function returns.
 //! * [`tolerances`]: every numerical tolerance, in one documented place.
@@ -11,8 +12,15 @@
 //! * [`tighten`]: whole-horizon constraint tightening (paper eq. 4–5).
 //! * [`nilpotent`]: nilpotent disturbance-feedback gains (deadbeat, LP-optimal).
 //! * [`cost`]: economic costs as weighted sums of squared quadratic residuals.
-//! * [`mpc`]: the horizon QP/SQP, built once and solved each step (clarabel).
-//! * [`qp`]: small dense QPs by the Goldfarb–Idnani dual active-set method, allocation-free.
+//! * [`mpc`]: the horizon problem and the steady target, built once and solved each step
+//!   by a Gauss–Newton SQP whose QPs are reduced by a null-space basis and solved exactly
+//!   by a warm-started dense active-set method; clarabel's interior point where that
+//!   fails, for the soft problem, and throughout with `QpMethod::Clarabel`.
+//! * [`qp`]: dense QPs by the Goldfarb–Idnani dual active-set method, allocation-free,
+//!   and the horizon QP's reduced form.
+//!
+//! Argument validation is written once, in a crate-private `check` module, and every
+//! public entry point uses it.
 //!
 //! Nothing here knows about Python: `cargo test` and `cargo bench` need no
 //! interpreter. The `rempc-py` crate converts arrays and maps [`Error`] to

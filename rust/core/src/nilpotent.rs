@@ -1,4 +1,4 @@
-//! Nilpotent disturbance feedback (paper Assumption 2; controllers.md §2).
+//! Nilpotent disturbance feedback (paper Assumption 2; docs/method.md §2).
 //!
 //! A disturbance entering at time `k` is corrected by the gains
 //! `K_0 … K_{N_np−1}`: its effect on the state after `j` steps is `L_j w` with
@@ -397,7 +397,7 @@ fn reach_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>, steps: usize) -> DMatrix<f64
     out
 }
 
-/// The LP-optimal nilpotent feedback for `N_np = n_np` steps (controllers.md
+/// The LP-optimal nilpotent feedback for `N_np = n_np` steps (docs/method.md
 /// §2): minimise `Σ_i ω_i Σ_{j<N_np} h_W((C L_j + D M_j)ᵀ H_iᵀ)` over
 /// `L_0 = I`, `L_{j+1} = A L_j + B M_j`, `L_{N_np} = 0`.
 ///

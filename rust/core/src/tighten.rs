@@ -1,4 +1,4 @@
-//! Whole-horizon constraint tightening (paper eq. 4–5; controllers.md §2).
+//! Whole-horizon constraint tightening (paper eq. 4–5; docs/method.md §2).
 //!
 //! With the nilpotent feedback `(L_j, M_j)` and the output map `y = Cx + Du`,
 //! the disturbance entering `j` steps earlier moves the output by
