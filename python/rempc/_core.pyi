@@ -66,6 +66,8 @@ class Polytope:
     def contains(self, points: ArrayLike, tol: float | None = None) -> Any: ...
     def contains_set(self, other: Polytope | Zonotope) -> bool: ...
     def bounding_box(self) -> tuple[_F, _F]: ...
+    # vertices, from_vertices and plot are Python (qhull, pycddlib, matplotlib): rempc.sets
+    # adds them to this class when rempc is imported
     def vertices(self, backend: _Backend = "auto") -> _F: ...
     def plot(self, ax: Any = None, dims: tuple[int, int] = ..., **kwargs: Any) -> Any: ...
     def __reduce__(self) -> tuple[Any, tuple[_F, _F]]: ...
@@ -93,6 +95,7 @@ class Zonotope:
     def support(self, directions: ArrayLike) -> Any: ...
     def to_polytope(self) -> Polytope: ...
     def bounding_box(self) -> tuple[_F, _F]: ...
+    # added by rempc.sets (matplotlib), as Polytope.plot
     def plot(self, ax: Any = None, dims: tuple[int, int] = ..., **kwargs: Any) -> Any: ...
     def __reduce__(self) -> tuple[Any, tuple[_F, _F]]: ...
 
@@ -184,11 +187,81 @@ class ResidualCost:
     def n_params(self) -> int: ...
     def __len__(self) -> int: ...
 
-__all__ += ["MpcSolver", "SteadyTargetSolver"]
+__all__ += ["MpcSolver", "SteadyTargetSolver", "MpcSolution", "TargetSolution"]
+
+_Status: TypeAlias = Literal[
+    "solved", "max_iterations", "infeasible", "time_limit", "numerical_error"
+]
+
+@final
+class MpcSolution:
+    """The result of one ``MpcSolver.solve`` (immutable; arrays are copies).
+
+    Also built by the CasADi reference solver, from keyword arguments.
+    """
+
+    def __new__(
+        cls,
+        *,
+        status: str,
+        u: ArrayLike,
+        x: ArrayLike,
+        y: ArrayLike,
+        cost: float,
+        iterations: int,
+        max_violation: float,
+        qp_iterations: int = 0,
+        solve_time_s: float = 0.0,
+        soft_slack: float = 0.0,
+    ) -> MpcSolution: ...
+    @property
+    def status(self) -> _Status: ...
+    @property
+    def u(self) -> _F:
+        """Planned inputs, shape (N, m)."""
+    @property
+    def x(self) -> _F:
+        """Planned states, shape (N + 1, n); ``x[0]`` is the initial state."""
+    @property
+    def y(self) -> _F:
+        """Planned outputs ``C x_j + D u_j``, shape (N, l)."""
+    @property
+    def cost(self) -> float:
+        """The controller's own objective of the plan."""
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def qp_iterations(self) -> int: ...
+    @property
+    def solve_time_s(self) -> float: ...
+    @property
+    def max_violation(self) -> float:
+        """Worst violation of the hard constraints by the plan."""
+    @property
+    def soft_slack(self) -> float:
+        """Sum of the soft problem's output slacks (0 for the hard problem)."""
+
+@final
+class TargetSolution:
+    """The result of one ``SteadyTargetSolver.solve``: ``(x*_s, u*_s)``."""
+
+    def __new__(
+        cls, *, status: str, x: ArrayLike, u: ArrayLike, cost: float, iterations: int
+    ) -> TargetSolution: ...
+    @property
+    def status(self) -> _Status: ...
+    @property
+    def x(self) -> _F: ...
+    @property
+    def u(self) -> _F: ...
+    @property
+    def cost(self) -> float: ...
+    @property
+    def iterations(self) -> int: ...
 
 @final
 class MpcSolver:
-    """The horizon problem, built once; ``solve`` returns a dict (``status`` a string)."""
+    """The horizon problem, built once; ``solve`` returns an :class:`MpcSolution`."""
 
     def __new__(
         cls,
@@ -223,7 +296,7 @@ class MpcSolver:
         x_target: ArrayLike,
         u_target: ArrayLike,
         soft: bool = False,
-    ) -> dict[str, Any]: ...
+    ) -> MpcSolution: ...
     def reset_warm_start(self) -> None: ...
     @property
     def N(self) -> int: ...
@@ -246,4 +319,4 @@ class SteadyTargetSolver:
     ) -> SteadyTargetSolver: ...
     def solve(
         self, steady_offsets: ArrayLike, p: ArrayLike, z_init: ArrayLike | None = None
-    ) -> dict[str, Any]: ...
+    ) -> TargetSolution: ...

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from rempc import _core
 from rempc.errors import DimensionError, InvalidArgumentError
 
 __all__ = ["IPOPT_STATUS", "ReferenceMpcSolver", "ReferenceTargetSolver"]
@@ -110,7 +111,7 @@ class ReferenceMpcSolver:
     ...                        QV=[[10.0]], RV=[[10.0]])
     >>> s.set_offsets(np.ones((3, 4)), np.ones(4))
     >>> sol = s.solve([0.5], [], [0.0], [0.0])
-    >>> sol["status"], bool(abs(sol["x"][-1, 0]) < 1e-6), sol["max_violation"] < 1e-8
+    >>> sol.status, bool(abs(sol.x[-1, 0]) < 1e-6), sol.max_violation < 1e-8
     ('solved', True, True)
     """
 
@@ -273,8 +274,8 @@ class ReferenceMpcSolver:
         return w0
 
     def solve(self, x0: Any, p: Any, x_target: Any, u_target: Any,
-              soft: bool = False) -> dict:
-        """Solve for the current state; returns the native solver's result keys."""
+              soft: bool = False) -> _core.MpcSolution:
+        """Solve for the current state; the result type of the native solver."""
         if self._offsets is None:
             raise InvalidArgumentError("solve: call set_offsets first")
         x0_ = np.asarray(x0, float).reshape(-1)
@@ -308,9 +309,9 @@ class ReferenceMpcSolver:
 
         viol = plan_violation(self.A, self.B, self.C, self.D, self.H, st, ss, X, U,
                               self.terminal, xt)
-        return {"status": status, "u": U, "x": X, "y": Y, "cost": float(sol["f"]),
-                "iterations": int(stats.get("iter_count", 0)), "qp_iterations": 0,
-                "solve_time_s": elapsed, "max_violation": viol, "soft_slack": slack}
+        return _core.MpcSolution(status=status, u=U, x=X, y=Y, cost=float(sol["f"]),
+                                 iterations=int(stats.get("iter_count", 0)), qp_iterations=0,
+                                 solve_time_s=elapsed, max_violation=viol, soft_slack=slack)
 
 
 class ReferenceTargetSolver:
@@ -343,13 +344,14 @@ class ReferenceTargetSolver:
         self._lbg = np.concatenate([np.zeros(n), np.full(nf, -np.inf)])
         self._ubg = np.zeros(n + nf)
 
-    def solve(self, steady_offsets: Any, p: Any, z_init: Any = None) -> dict:
-        """Returns ``status, x, u, cost, iterations``."""
+    def solve(self, steady_offsets: Any, p: Any, z_init: Any = None) -> _core.TargetSolution:
+        """The target as the native solver returns it (``status, x, u, cost, iterations``)."""
         z0 = np.zeros(self.n + self.m) if z_init is None else np.asarray(z_init, float)
         par = np.concatenate([np.asarray(p, float).reshape(-1),
                               np.asarray(steady_offsets, float).reshape(-1)])
         sol = self._solver(x0=z0, p=par, lbg=self._lbg, ubg=self._ubg)
         stats = self._solver.stats()
         z = np.asarray(sol["x"]).reshape(-1)
-        return {"status": _status(stats), "x": z[:self.n], "u": z[self.n:],
-                "cost": float(sol["f"]), "iterations": int(stats.get("iter_count", 0))}
+        return _core.TargetSolution(status=_status(stats), x=z[:self.n], u=z[self.n:],
+                                    cost=float(sol["f"]),
+                                    iterations=int(stats.get("iter_count", 0)))

@@ -3,8 +3,9 @@
 :class:`Polytope` (``{x : H x <= h}``) and :class:`Zonotope` (``{c + G xi : |xi|_inf <= 1}``)
 are immutable native values implemented in the Rust core (``rempc._core``). Vertex and facet
 enumeration and plotting, which lean on scipy's qhull, pycddlib and matplotlib, are
-implemented here and reached through ``Polytope.vertices``, ``Polytope.from_vertices`` and
-``Polytope.plot``.
+implemented here and added to the native classes when this module is imported (``rempc``
+imports it): ``Polytope.vertices``, ``Polytope.from_vertices``, ``Polytope.plot`` and
+``Zonotope.plot``. The native module never calls back into Python.
 
 Vertex enumeration (``backend``):
 
@@ -192,10 +193,41 @@ def _vertices_of(P: Polytope, backend: str) -> np.ndarray:
     return center + Z @ basis.T
 
 
-def _vertices(P: Polytope, backend: str = "auto") -> np.ndarray:
-    """Implementation of :meth:`Polytope.vertices` (see its docstring)."""
+def _vertices(self: Polytope, backend: str = "auto") -> np.ndarray:
+    """The vertices of a bounded, non-empty P (vertex enumeration).
+
+    pycddlib when importable (``"auto"``/``"cdd"``), else scipy's qhull
+    (``HalfspaceIntersection`` from the Chebyshev centre, after shifting and scaling so
+    that the ball has unit radius). Flat polytopes are enumerated inside their affine
+    hull; 1-D is closed form.
+
+    Parameters
+    ----------
+    backend : {"auto", "qhull", "cdd"}
+
+    Returns
+    -------
+    ndarray, shape (k, n)
+        Rows in lexicographic order.
+
+    Raises
+    ------
+    EmptySetError
+        P is empty.
+    UnboundedError
+        P is unbounded.
+
+    Examples
+    --------
+    >>> import rempc
+    >>> rempc.Polytope.box([0.0, 0.0], [1.0, 2.0]).vertices(backend="qhull")
+    array([[0., 0.],
+           [0., 2.],
+           [1., 0.],
+           [1., 2.]])
+    """
     b = _resolve_backend(backend)
-    V = _vertices_of(P, b)
+    V = _vertices_of(self, b)
     if len(V) <= 1:
         return V
     # Merge on a grid relative to the polytope's size (not to 1: scale invariance), but no
@@ -229,7 +261,38 @@ def _hull_facets(V: np.ndarray, backend: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _from_vertices(V: Any, backend: str = "auto") -> Polytope:
-    """Implementation of :meth:`Polytope.from_vertices` (see its docstring)."""
+    """The convex hull of the rows of ``V`` as an H-polytope (facet enumeration).
+
+    Uses pycddlib when importable (``backend="auto"`` or ``"cdd"``), else scipy's qhull
+    (``"qhull"``). Point sets that span a lower-dimensional affine hull give the hull's
+    facets plus pairs of opposite rows for its equalities; 1-D is closed form.
+
+    Parameters
+    ----------
+    V : array_like, shape (k, n)
+        Points, ``k >= 1``.
+    backend : {"auto", "qhull", "cdd"}
+
+    Returns
+    -------
+    Polytope
+
+    Raises
+    ------
+    DimensionError
+        ``V`` is not a finite (k, n) array with k >= 1.
+    InvalidArgumentError
+        Unknown backend, or ``"cdd"`` requested but not installed.
+
+    Examples
+    --------
+    >>> import rempc
+    >>> T = rempc.Polytope.from_vertices([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    >>> T.n_facets
+    3
+    >>> T.contains([[0.2, 0.2], [1.0, 1.0]]).tolist()
+    [True, False]
+    """
     b = _resolve_backend(backend)
     X = _as_points(V, "V")
     _k, n = X.shape
@@ -264,11 +327,32 @@ def _from_vertices(V: Any, backend: str = "auto") -> Polytope:
 # ------------------------------------------------------------------------------- plotting
 
 
-def _plot(S: Polytope | Zonotope, ax: Any = None, dims: tuple[int, int] = (0, 1),
+def _plot(self: Polytope | Zonotope, ax: Any = None, dims: tuple[int, int] = (0, 1),
           **kwargs: Any) -> Any:
-    """Implementation of :meth:`Polytope.plot` and :meth:`Zonotope.plot`."""
+    """Draw the projection of the set onto two coordinates as a filled polygon (matplotlib,
+    imported only here; a zonotope's projection is exact).
+
+    Parameters
+    ----------
+    ax : matplotlib Axes, optional
+        Current axes by default.
+    dims : (int, int)
+        Coordinates to project onto.
+    **kwargs
+        Passed to ``matplotlib.patches.Polygon`` (e.g. ``facecolor``, ``alpha``).
+
+    Returns
+    -------
+    matplotlib.patches.Polygon
+
+    Raises
+    ------
+    InvalidArgumentError
+        ``dims`` are not two distinct coordinates of the set.
+    """
     import matplotlib.patches as mpatches
 
+    S = self
     if ax is None:
         import matplotlib.pyplot as plt
 
@@ -297,3 +381,20 @@ def _plot(S: Polytope | Zonotope, ax: Any = None, dims: tuple[int, int] = (0, 1)
     ax.update_datalim(V2)
     ax.autoscale_view()
     return patch
+
+
+# ------------------------------------------------------------- the native classes' methods
+
+def _install() -> None:
+    """Add the methods implemented here to the native classes (their public names)."""
+    methods: tuple[tuple[type, str, Any], ...] = (
+        (Polytope, "vertices", _vertices),
+        (Polytope, "from_vertices", staticmethod(_from_vertices)),
+        (Polytope, "plot", _plot),
+        (Zonotope, "plot", _plot),
+    )
+    for cls, name, attr in methods:
+        setattr(cls, name, attr)
+
+
+_install()

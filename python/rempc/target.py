@@ -116,12 +116,12 @@ def steady_target(model: Any, cost: Any, p: Any, *, feedback: Any = "optimal",
         solver = ReferenceTargetSolver(model.A, model.B, model.C, model.D, H, cm)
     p_ = np.atleast_1d(np.asarray(p, float))
     res = solver.solve(hs, p_, None if z_init is None else np.asarray(z_init, float))
-    status = str(res["status"])
+    status = str(res.status)
     if status == "infeasible":
         raise InfeasibleError("steady_target: Z_s is empty (no admissible steady state in Y^s)")
     if status != "solved":
         raise SolverError(f"steady_target: the target solve failed with status {status!r}")
-    x, u = np.asarray(res["x"], float), np.asarray(res["u"], float)
+    x, u = np.asarray(res.x, float), np.asarray(res.u, float)
     y = model.C @ x + model.D @ u + model.y_offset
-    return SteadyTarget(x + model.x_offset, u + model.u_offset, y, float(res["cost"]), status,
-                        int(res["iterations"]))
+    return SteadyTarget(x + model.x_offset, u + model.u_offset, y, float(res.cost), status,
+                        int(res.iterations))

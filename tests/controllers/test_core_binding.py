@@ -86,9 +86,9 @@ def test_mpc_solver_round_trip() -> None:
     cost = _genset_cost()
     target = _core.SteadyTargetSolver(g["A"], g["B"], g["C"], g["D"], g["H"], cost)
     t = target.solve(g["h"], np.array([35.0]))
-    assert t["status"] == "solved"
-    assert t["x"].shape == (3,) and t["u"].shape == (3,)
-    np.testing.assert_allclose(g["A"] @ t["x"] + g["B"] @ t["u"], t["x"], atol=1e-7)
+    assert t.status == "solved"
+    assert t.x.shape == (3,) and t.u.shape == (3,)
+    np.testing.assert_allclose(g["A"] @ t.x + g["B"] @ t.u, t.x, atol=1e-7)
     N = 10
     solver = _core.MpcSolver(
         g["A"], g["B"], g["C"], g["D"], g["H"], N,
@@ -98,29 +98,30 @@ def test_mpc_solver_round_trip() -> None:
     assert solver.N == N
     solver.set_offsets(np.tile(g["h"], (N, 1)), g["h"])
     x0 = np.array([5.0, 300.0, 1.0])
-    res = solver.solve(x0, np.array([38.0]), t["x"], t["u"])
-    assert res["status"] == "solved"
-    assert res["u"].shape == (N, 3) and res["x"].shape == (N + 1, 3) and res["y"].shape == (N, 5)
-    np.testing.assert_allclose(res["x"][0], x0)
+    res = solver.solve(x0, np.array([38.0]), t.x, t.u)
+    assert isinstance(res, _core.MpcSolution) and isinstance(t, _core.TargetSolution)
+    assert res.status == "solved"
+    assert res.u.shape == (N, 3) and res.x.shape == (N + 1, 3) and res.y.shape == (N, 5)
+    np.testing.assert_allclose(res.x[0], x0)
     for j in range(N):
         np.testing.assert_allclose(
-            res["x"][j + 1], g["A"] @ res["x"][j] + g["B"] @ res["u"][j], atol=1e-6
+            res.x[j + 1], g["A"] @ res.x[j] + g["B"] @ res.u[j], atol=1e-6
         )
-        assert np.all(g["H"] @ res["y"][j] <= g["h"] + 1e-6)
-    assert res["max_violation"] < 1e-6 and res["soft_slack"] == 0.0
-    assert res["iterations"] >= 1 and res["qp_iterations"] >= 1 and res["solve_time_s"] > 0
+        assert np.all(g["H"] @ res.y[j] <= g["h"] + 1e-6)
+    assert res.max_violation < 1e-6 and res.soft_slack == 0.0
+    assert res.iterations >= 1 and res.qp_iterations >= 1 and res.solve_time_s > 0
     tracking = _core.MpcSolver(
         g["A"], g["B"], g["C"], g["D"], g["H"], N, stage_cost="tracking", terminal="steady",
         Q=np.diag([1e-2, 1e-6, 1e-2]), R=np.diag([10.0, 1e-4, 1e-2]),
     )
     tracking.set_offsets(np.tile(g["h"], (N, 1)), g["h"])
-    tr = tracking.solve(x0, np.zeros(0), t["x"], t["u"])
-    assert tr["status"] == "solved" and tr["iterations"] == 1
+    tr = tracking.solve(x0, np.zeros(0), t.x, t.u)
+    assert tr.status == "solved" and tr.iterations == 1
     # a state far outside Y: infeasible as a status, soft mode recovers
     bad = np.array([-20.0, 0.0, 0.0])
-    assert solver.solve(bad, np.array([30.0]), t["x"], t["u"])["status"] == "infeasible"
-    soft = solver.solve(bad, np.array([30.0]), t["x"], t["u"], soft=True)
-    assert soft["status"] == "solved" and soft["soft_slack"] > 0
+    assert solver.solve(bad, np.array([30.0]), t.x, t.u).status == "infeasible"
+    soft = solver.solve(bad, np.array([30.0]), t.x, t.u, soft=True)
+    assert soft.status == "solved" and soft.soft_slack > 0
     solver.reset_warm_start()
 
 
@@ -151,3 +152,25 @@ def test_mpc_solver_bad_input() -> None:
     target = _core.SteadyTargetSolver(g["A"], g["B"], g["C"], g["D"], g["H"], cost)
     with pytest.raises(rempc.DimensionError):
         target.solve(g["h"][:3], np.array([30.0]))
+
+
+def test_solution_types_are_built_and_validated() -> None:
+    """The result classes the CasADi reference builds: typed, frozen, validated."""
+    u, x, y = np.zeros((3, 2)), np.ones((4, 1)), np.zeros((3, 5))
+    sol = _core.MpcSolution(status="solved", u=u, x=x, y=y, cost=1.5, iterations=7,
+                            max_violation=0.0)
+    assert (sol.status, sol.cost, sol.iterations, sol.qp_iterations) == ("solved", 1.5, 7, 0)
+    assert sol.u.shape == (3, 2) and sol.x.shape == (4, 1) and sol.y.shape == (3, 5)
+    assert sol.solve_time_s == 0.0 and sol.soft_slack == 0.0 and "solved" in repr(sol)
+    with pytest.raises(AttributeError):
+        sol.cost = 2.0
+    with pytest.raises(rempc.InvalidArgumentError, match="status"):
+        _core.MpcSolution(status="optimal", u=u, x=x, y=y, cost=0.0, iterations=0,
+                          max_violation=0.0)
+    with pytest.raises(rempc.DimensionError, match="x"):
+        _core.MpcSolution(status="solved", u=u, x=x[:3], y=y, cost=0.0, iterations=0,
+                          max_violation=0.0)
+    t = _core.TargetSolution(status="infeasible", x=[1.0, 2.0], u=[3.0], cost=0.5,
+                             iterations=2)
+    assert (t.status, t.x.tolist(), t.u.tolist(), t.cost, t.iterations) == (
+        "infeasible", [1.0, 2.0], [3.0], 0.5, 2)

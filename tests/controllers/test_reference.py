@@ -31,14 +31,14 @@ def compare(ctrl, x_abs, p):
     ref = reference_for(ctrl).solve(m.to_model_state(x_abs), [] if ctrl._stage_cost ==
                                     "tracking" else p, xs, us)
     if res.status == "infeasible":      # both must agree that no admissible plan exists
-        assert ref["status"] != "solved" or ref["max_violation"] > 1e-6, ref["status"]
+        assert ref.status != "solved" or ref.max_violation > 1e-6, ref.status
         return res
     assert res.status == "solved" and res.fallback == "none", res
-    assert ref["status"] == "solved"
+    assert ref.status == "solved"
     X, U = res.x_pred - m.x_offset, res.u_pred - m.u_offset
     j_native = ctrl.objective(X, U, xs, us, np.asarray(p, float))
-    j_ref = ctrl.objective(ref["x"], ref["u"], xs, us, np.asarray(p, float))
-    assert max(ctrl.certify(ref["x"], ref["u"], xs).values()) <= 1e-6
+    j_ref = ctrl.objective(ref.x, ref.u, xs, us, np.asarray(p, float))
+    assert max(ctrl.certify(ref.x, ref.u, xs).values()) <= 1e-6
     assert abs(j_native - j_ref) <= RTOL * max(abs(j_ref), 1e-8), (j_native, j_ref)
     return res
 

@@ -243,10 +243,8 @@ class _RempcClarabel:
         self.tracking = ctrl._stage_cost == "tracking"
 
     def solve(self, x0: np.ndarray, p: np.ndarray, xs: np.ndarray,
-              us: np.ndarray) -> dict[str, Any]:
-        sol = self.solver.solve(x0, np.zeros(0) if self.tracking else p, xs, us, False)
-        return {"u": np.asarray(sol["u"]), "x": np.asarray(sol["x"]),
-                "solve_time_s": float(sol["solve_time_s"])}
+              us: np.ndarray) -> Any:
+        return self.solver.solve(x0, np.zeros(0) if self.tracking else p, xs, us, False)
 
 
 def _reference(ctrl: Any) -> Any:
@@ -303,8 +301,8 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
         for alt, s in solvers.items():
             if alt in ("casadi+ipopt", "rempc qp=clarabel"):
                 sol = s.solve(xm, np.zeros(0) if ctrl._stage_cost == "tracking" else pk, xs, us)
-                Ua, dt = sol["u"], sol["solve_time_s"]
-                Xa = sol["x"]
+                Ua, dt = sol.u, sol.solve_time_s
+                Xa = sol.x
             else:
                 Ua, dt = s.solve(xm, xs, us)
                 Xa, _ = ctrl.simulate_plan(xm, Ua)

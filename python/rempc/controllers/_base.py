@@ -23,7 +23,7 @@ Nothing in ``step`` raises for a solver outcome; bad input (shape, non-finite) r
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,6 +35,9 @@ from rempc.controllers._design import (
 )
 from rempc.controllers._result import StepResult, status_usable
 from rempc.errors import DimensionError, InvalidArgumentError
+
+if TYPE_CHECKING:
+    from rempc._core import MpcSolution
 
 __all__ = ["HorizonController"]
 
@@ -258,8 +261,8 @@ class HorizonController:
             return self._target_cache[key]
         try:
             res = self._target_solver.solve(self.steady_offsets, p_, self._target_prev)
-            status = str(res["status"])
-            xs, us = np.asarray(res["x"], float), np.asarray(res["u"], float)
+            status = str(res.status)
+            xs, us = np.asarray(res.x, float), np.asarray(res.u, float)
         except Exception as exc:  # noqa: BLE001 - a solver failure is an outcome here
             status, xs, us = f"error: {exc}", np.full(self.model.n, np.nan), \
                 np.full(self.model.m, np.nan)
@@ -361,7 +364,7 @@ class HorizonController:
         return U
 
     def _solve(self, x: np.ndarray, p: np.ndarray, xs: np.ndarray, us: np.ndarray,
-               soft: bool) -> tuple[str, dict | None, float]:
+               soft: bool) -> tuple[str, MpcSolution | None, float]:
         if self.fail_next > 0:
             self.fail_next -= 1
             return self.fail_status, None, 0.0
@@ -369,15 +372,15 @@ class HorizonController:
             p = np.zeros(0)   # the tracking QP has no economic parameters
         try:
             sol = self._solver.solve(x, p, xs, us, soft)
-        except Exception as exc:  # noqa: BLE001 - an unhandled solver error is an outcome
-            return "solver_error", {"message": str(exc)}, 0.0
-        return str(sol["status"]), sol, float(sol.get("solve_time_s", 0.0))
+        except Exception:  # noqa: BLE001 - an unhandled solver error is an outcome
+            return "solver_error", None, 0.0
+        return str(sol.status), sol, float(sol.solve_time_s)
 
-    def _accept(self, sol: dict | None, status: str, xs: np.ndarray, soft: bool) -> bool:
+    def _accept(self, sol: MpcSolution | None, status: str, xs: np.ndarray, soft: bool) -> bool:
         self._last_report = None
-        if sol is None or not status_usable(status) or "u" not in sol:
+        if sol is None or not status_usable(status):
             return False
-        U, X = np.asarray(sol["u"], float), np.asarray(sol["x"], float)
+        U, X = np.asarray(sol.u, float), np.asarray(sol.x, float)
         if not (np.all(np.isfinite(U)) and np.all(np.isfinite(X))):
             return False
         rep = self.certify(X, U, xs)
@@ -418,16 +421,16 @@ class HorizonController:
         fallback = "none"
         U = X = None
         status = tstatus
-        sol: dict | None = None
+        sol: MpcSolution | None = None
         self._last_report = None
         if tstatus == "solved":
             soft = w_ok is False
             status, sol, dt = self._solve(x, p_, xs, us, soft)
             solve_time += dt
             if sol is not None and self._accept(sol, status, xs, soft):
-                U, X = np.asarray(sol["u"], dtype=float), np.asarray(sol["x"], dtype=float)
+                U, X = np.asarray(sol.u, dtype=float), np.asarray(sol.x, dtype=float)
                 fallback = "soft" if soft else "none"
-                iterations = int(sol.get("iterations", 0))
+                iterations = int(sol.iterations)
         elif tstatus != "infeasible":
             status = "numerical_error"
         else:
@@ -458,8 +461,8 @@ class HorizonController:
             report = self.certify(X, U, xs_c)
         else:
             report = {"outputs": float("nan")}
-        if fallback in ("none", "soft") and sol is not None and "cost" in sol:
-            cost = float(sol["cost"])        # the solver's own objective of its plan
+        if fallback in ("none", "soft") and sol is not None:
+            cost = float(sol.cost)           # the solver's own objective of its plan
         else:
             cost = self.objective(X, U, xs, us, p_) if tstatus == "solved" else float("nan")
         self._plan = U
@@ -473,8 +476,8 @@ class HorizonController:
             solve_time_s=solve_time, w=w, w_in_W=w_ok,
             max_violation=max(report.values()), message=_message(status, fallback, w_ok),
             step_time_s=time.perf_counter() - t_step,
-            extra={} if sol is None else {k: sol[k] for k in ("qp_iterations", "soft_slack",
-                                                              "max_violation") if k in sol})
+            extra={} if sol is None else {k: getattr(sol, k) for k in (
+                "qp_iterations", "soft_slack", "max_violation")})
         return res
 
     def __repr__(self) -> str:

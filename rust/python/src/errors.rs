@@ -4,7 +4,7 @@
 //! hierarchy is visible and documented in one place; they are imported here.
 
 use pyo3::import_exception;
-use pyo3::PyErr;
+use pyo3::{PyErr, PyResult};
 use rempc_core::Error;
 
 import_exception!(rempc.errors, DimensionError);
@@ -12,6 +12,11 @@ import_exception!(rempc.errors, InvalidArgumentError);
 import_exception!(rempc.errors, EmptySetError);
 import_exception!(rempc.errors, UnboundedError);
 import_exception!(rempc.errors, SolverError);
+
+/// A core result as a Python one: the one conversion of every binding.
+pub(crate) fn core<T>(r: rempc_core::Result<T>) -> PyResult<T> {
+    r.map_err(|e| PyErr::from(CoreError(e)))
+}
 
 /// Newtype so that `?` converts core errors into Python exceptions.
 pub struct CoreError(pub Error);

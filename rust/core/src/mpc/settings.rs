@@ -35,6 +35,22 @@ pub enum QpMethod {
     Clarabel,
 }
 
+impl std::str::FromStr for QpMethod {
+    type Err = Error;
+
+    /// `"active_set"` or `"clarabel"`.
+    fn from_str(name: &str) -> Result<Self> {
+        match name {
+            "active_set" => Ok(QpMethod::ActiveSet),
+            "clarabel" => Ok(QpMethod::Clarabel),
+            other => Err(Error::invalid(
+                "qp_method",
+                format!("expected 'active_set' or 'clarabel', got {other:?}"),
+            )),
+        }
+    }
+}
+
 impl Default for SqpSettings {
     fn default() -> Self {
         Self {

@@ -101,6 +101,22 @@ pub struct MpcSolution {
     pub soft_slack: f64,
 }
 
+impl MpcSolution {
+    /// A plan built elsewhere (another solver of the same problem) has consistent shapes:
+    /// `u` has `N ≥ 1` rows, `x` has `N + 1` and `y` has `N`.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] naming the inconsistent plan.
+    pub fn check_shapes(&self) -> Result<()> {
+        let nn = self.u.nrows();
+        if nn == 0 {
+            return Err(Error::dim("u", "(N, m) with N ≥ 1", "(0, m)"));
+        }
+        crate::check::shape("x", &self.x, nn + 1, self.x.ncols())?;
+        crate::check::shape("y", &self.y, nn, self.y.ncols())
+    }
+}
+
 /// The economic steady-state target.
 #[derive(Clone, Debug)]
 pub struct TargetSolution {

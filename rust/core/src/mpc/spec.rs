@@ -71,6 +71,48 @@ pub struct MpcSpec {
     pub soft_penalty: f64,
 }
 
+impl StageCost {
+    /// The stage cost named `"economic"`, `"economic_shifted"` or `"tracking"`; Tracking
+    /// takes its weights `(Q, R)` from `weights`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for another name, or Tracking without weights.
+    pub fn from_name(name: &str, weights: Option<(DMatrix<f64>, DMatrix<f64>)>) -> Result<Self> {
+        match name {
+            "economic" => Ok(StageCost::Economic),
+            "economic_shifted" => Ok(StageCost::EconomicShifted),
+            "tracking" => match weights {
+                Some((q, r)) => Ok(StageCost::Tracking { q, r }),
+                None => Err(Error::invalid(
+                    "Q, R",
+                    "stage_cost='tracking' needs Q and R",
+                )),
+            },
+            other => Err(Error::invalid(
+                "stage_cost",
+                format!("expected 'economic', 'economic_shifted' or 'tracking', got {other:?}"),
+            )),
+        }
+    }
+}
+
+impl std::str::FromStr for Terminal {
+    type Err = Error;
+
+    /// `"free"`, `"steady"` or `"fixed"`.
+    fn from_str(name: &str) -> Result<Self> {
+        match name {
+            "free" => Ok(Terminal::Free),
+            "steady" => Ok(Terminal::SteadyState),
+            "fixed" => Ok(Terminal::Fixed),
+            other => Err(Error::invalid(
+                "terminal",
+                format!("expected 'free', 'steady' or 'fixed', got {other:?}"),
+            )),
+        }
+    }
+}
+
 /// The dimensions of a validated system: states, inputs, outputs, output-set facets.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Dims {

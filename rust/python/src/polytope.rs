@@ -1,0 +1,573 @@
+//! `rempc._core.Polytope`: the H-polytope binding. Vertex and facet enumeration and plotting
+//! (qhull, pycddlib, matplotlib) are Python's: `rempc.sets` adds `vertices`,
+//! `from_vertices` and `plot` to this class.
+
+use nalgebra::{DMatrix, DVector};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::prelude::*;
+
+use rempc_core::sets::Polytope;
+
+use crate::convert::{
+    batch_arg, matrix_arg, matrix_out, polytope_arg, set_arg, vector_arg, vector_out, Arr1, Arr2,
+    BoxOut,
+};
+use crate::errors::core;
+use crate::zonotope::PyZonotope;
+
+/// The H-polytope ``{x : H x <= h}``, an immutable value.
+///
+/// Rows are stored normalised to unit 2-norm (``h`` scaled alike). A zero row is dropped
+/// when ``0 <= h_i`` and otherwise makes the polytope empty (``is_empty()`` is then true).
+/// Every tolerance is relative to the magnitude of the terms compared, never absolute, so a
+/// box of half-width 1e-8 behaves like the unit box; see ``rempc-core``'s
+/// ``Tolerances``.
+///
+/// Parameters
+/// ----------
+/// H : array_like, shape (m, n)
+///     Facet normals.
+/// h : array_like, shape (m,)
+///     Facet offsets.
+///
+/// Raises
+/// ------
+/// DimensionError
+///     Wrong shapes, non-real dtype or non-finite entries.
+///
+/// Examples
+/// --------
+/// >>> import numpy as np, rempc
+/// >>> P = rempc.Polytope([[2.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]], [4.0, 1.0, 0.0, 0.0])
+/// >>> P.dim, P.n_facets
+/// (2, 4)
+/// >>> P.h
+/// array([2., 1., 0., 0.])
+/// >>> float(P.support(np.array([1.0, 1.0])))
+/// 3.0
+#[pyclass(frozen, module = "rempc._core", name = "Polytope")]
+pub struct PyPolytope {
+    pub(crate) inner: Polytope,
+}
+
+impl PyPolytope {
+    pub(crate) fn wrap(inner: Polytope) -> Self {
+        PyPolytope { inner }
+    }
+}
+
+#[pymethods]
+impl PyPolytope {
+    /// Numpy defers ``ndarray @ Polytope`` to ``Polytope.__rmatmul__``.
+    #[classattr]
+    fn __array_ufunc__(py: Python<'_>) -> Py<PyAny> {
+        py.None()
+    }
+
+    #[new]
+    #[allow(non_snake_case)]
+    #[pyo3(signature = (H, h))]
+    fn new_py(H: &Bound<'_, PyAny>, h: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let hm = matrix_arg(H, "H", "(m, n)")?;
+        let hv = vector_arg(h, "h", "(m,)")?;
+        Ok(Self::wrap(core(Polytope::new(hm, hv))?))
+    }
+
+    /// The axis-aligned box ``{x : lo <= x <= hi}``.
+    ///
+    /// Parameters
+    /// ----------
+    /// lo, hi : array_like, shape (n,)
+    ///     Bounds, ``lo <= hi``.
+    ///
+    /// Returns
+    /// -------
+    /// Polytope
+    ///     ``2 n`` facets: ``+e_i`` rows then ``-e_i`` rows.
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     Shapes differ or entries are not finite.
+    /// InvalidArgumentError
+    ///     ``lo > hi`` somewhere.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> B = rempc.Polytope.box([0.0, -1.0], [2.0, 1.0])
+    /// >>> B.bounding_box()
+    /// (array([ 0., -1.]), array([2., 1.]))
+    #[staticmethod]
+    #[pyo3(name = "box")]
+    fn box_py(lo: &Bound<'_, PyAny>, hi: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let lo = vector_arg(lo, "lo", "(n,)")?;
+        let hi = vector_arg(hi, "hi", "(n,)")?;
+        Ok(Self::wrap(core(Polytope::from_box(&lo, &hi))?))
+    }
+
+    /// Facet normals, shape (m, n), rows of unit 2-norm (a copy).
+    #[getter(H)]
+    fn normals<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        matrix_out(py, self.inner.normals())
+    }
+
+    /// Facet offsets, shape (m,) (a copy).
+    #[getter(h)]
+    fn offsets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector_out(py, self.inner.offsets())
+    }
+
+    /// Dimension n of the ambient space.
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+
+    /// Number m of rows (facets, not necessarily irredundant: see ``minimal()``).
+    #[getter]
+    fn n_facets(&self) -> usize {
+        self.inner.n_facets()
+    }
+
+    /// Support function ``h_P(a) = max {a @ x : x in P}``, batched.
+    ///
+    /// Solved as an LP and polished to the exact value at the optimal vertex.
+    ///
+    /// Parameters
+    /// ----------
+    /// directions : array_like, shape (k, n) or (n,)
+    /// return_maximizer : bool
+    ///     Also return the maximisers.
+    ///
+    /// Returns
+    /// -------
+    /// values : ndarray, shape (k,), or float for a single direction
+    ///     ``+inf`` where P is unbounded, ``-inf`` everywhere if P is empty.
+    /// maximizers : ndarray, shape (k, n), or shape (n,) or None for a single direction
+    ///     Only with ``return_maximizer``; rows of NaN (or None) where no maximiser exists.
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     Directions of the wrong width or non-finite.
+    /// SolverError
+    ///     The LP solver failed.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import numpy as np, rempc
+    /// >>> B = rempc.Polytope.box([-1.0, -2.0], [1.0, 2.0])
+    /// >>> B.support(np.array([[1.0, 0.0], [1.0, 1.0]]))
+    /// array([1., 3.])
+    /// >>> value, x = B.support(np.array([1.0, 1.0]), return_maximizer=True)
+    /// >>> value, x
+    /// (3.0, array([1., 2.]))
+    #[pyo3(signature = (directions, return_maximizer = false))]
+    fn support(
+        &self,
+        py: Python<'_>,
+        directions: &Bound<'_, PyAny>,
+        return_maximizer: bool,
+    ) -> PyResult<Py<PyAny>> {
+        let (dirs, single) = batch_arg(directions, "directions", self.inner.dim())?;
+        let p = &self.inner;
+        if !return_maximizer {
+            let vals = core(py.detach(|| p.support(&dirs)))?;
+            return Ok(if single {
+                vals[0].into_pyobject(py)?.into_any().unbind()
+            } else {
+                vector_out(py, &vals).into_any().unbind()
+            });
+        }
+        let n = p.dim();
+        let rows: Vec<DVector<f64>> = (0..dirs.nrows()).map(|i| dirs.row(i).transpose()).collect();
+        let res: Vec<(f64, Option<DVector<f64>>)> =
+            core(py.detach(|| rows.iter().map(|a| p.support_with_maximizer(a)).collect()))?;
+        if single {
+            let (v, x) = &res[0];
+            let x = x.as_ref().map(|x| vector_out(py, x));
+            return Ok((*v, x).into_pyobject(py)?.into_any().unbind());
+        }
+        let vals = DVector::from_iterator(res.len(), res.iter().map(|r| r.0));
+        let xs = DMatrix::from_fn(res.len(), n, |i, j| {
+            res[i].1.as_ref().map_or(f64::NAN, |x| x[j])
+        });
+        Ok((vector_out(py, &vals), matrix_out(py, &xs))
+            .into_pyobject(py)?
+            .into_any()
+            .unbind())
+    }
+
+    /// ``(h_P(a), x*)`` for one direction ``a`` of shape (n,); ``x*`` is None when P is
+    /// empty or unbounded in that direction.
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     ``direction`` has the wrong shape or non-finite entries.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> rempc.Polytope.box([0.0], [2.0]).support_with_maximizer([-1.0])
+    /// (-0.0, array([0.]))
+    fn support_with_maximizer<'py>(
+        &self,
+        py: Python<'py>,
+        direction: &Bound<'py, PyAny>,
+    ) -> PyResult<(f64, Option<Bound<'py, PyArray1<f64>>>)> {
+        let a = vector_arg(direction, "direction", &format!("({},)", self.inner.dim()))?;
+        let p = &self.inner;
+        let (v, x) = core(py.detach(|| p.support_with_maximizer(&a)))?;
+        Ok((v, x.map(|x| vector_out(py, &x))))
+    }
+
+    /// ``P ⊖ Q = {z : z + q in P for all q in Q}``, exact: ``h_i - h_Q(H_i)`` per facet,
+    /// also when ``0`` is not in ``Q``. ``P - Q`` is an alias.
+    ///
+    /// Parameters
+    /// ----------
+    /// Q : Polytope or Zonotope
+    ///
+    /// Returns
+    /// -------
+    /// Polytope
+    ///     Same normals as P; possibly empty (check ``is_empty()``).
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     Dimensions differ.
+    /// UnboundedError
+    ///     Q is unbounded along a normal of P.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> P = rempc.Polytope.box([0.0], [2.0])
+    /// >>> Q = rempc.Polytope.box([1.0], [1.0])
+    /// >>> (P - Q).bounding_box()
+    /// (array([-1.]), array([1.]))
+    #[allow(non_snake_case)]
+    fn pontryagin_difference(&self, py: Python<'_>, Q: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let q = set_arg(Q, "Q")?;
+        let p = &self.inner;
+        Ok(Self::wrap(core(py.detach(|| p.pontryagin_difference(&q)))?))
+    }
+
+    fn __sub__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        if other.cast::<PyPolytope>().is_err() && other.cast::<PyZonotope>().is_err() {
+            return Ok(py.NotImplemented());
+        }
+        Ok(self
+            .pontryagin_difference(py, other)?
+            .into_pyobject(py)?
+            .into_any()
+            .unbind())
+    }
+
+    /// ``P ∩ Q`` (rows stacked, not reduced: see ``minimal()``). ``P & Q`` is an alias.
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     Dimensions differ.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> I = rempc.Polytope.box([0.0], [2.0]).intersect(rempc.Polytope.box([1.0], [3.0]))
+    /// >>> I.n_facets, I.bounding_box()
+    /// (4, (array([1.]), array([2.])))
+    fn intersect(&self, other: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let q = polytope_arg(other, "other")?;
+        Ok(Self::wrap(core(self.inner.intersect(q))?))
+    }
+
+    fn __and__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        if other.cast::<PyPolytope>().is_err() {
+            return Ok(py.NotImplemented());
+        }
+        Ok(self
+            .intersect(other)?
+            .into_pyobject(py)?
+            .into_any()
+            .unbind())
+    }
+
+    /// ``{x : M x + t in P}``, i.e. rows ``H M`` and offsets ``h - H t``.
+    ///
+    /// Parameters
+    /// ----------
+    /// M : array_like, shape (n, k)
+    /// t : array_like, shape (n,), optional
+    ///     Zero by default.
+    ///
+    /// Returns
+    /// -------
+    /// Polytope
+    ///     In R^k.
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     Shapes do not match P.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import numpy as np, rempc
+    /// >>> P = rempc.Polytope.box([-1.0], [1.0])
+    /// >>> P.preimage(np.array([[2.0]]), np.array([1.0])).bounding_box()
+    /// (array([-1.]), array([0.]))
+    #[allow(non_snake_case)]
+    #[pyo3(signature = (M, t = None))]
+    fn preimage(&self, M: &Bound<'_, PyAny>, t: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let n = self.inner.dim();
+        let m = matrix_arg(M, "M", &format!("({n}, k)"))?;
+        let t = match t {
+            Some(t) if !t.is_none() => vector_arg(t, "t", &format!("({n},)"))?,
+            _ => DVector::zeros(n),
+        };
+        Ok(Self::wrap(core(self.inner.preimage(&m, &t))?))
+    }
+
+    /// ``{M x : x in P}`` for a square invertible ``M`` (``M @ P`` is an alias).
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     ``M`` is not (n, n).
+    /// InvalidArgumentError
+    ///     ``M`` is singular.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import numpy as np, rempc
+    /// >>> (np.diag([2.0, 3.0]) @ rempc.Polytope.box([1.0, 1.0], [2.0, 2.0])).bounding_box()
+    /// (array([2., 3.]), array([4., 6.]))
+    #[allow(non_snake_case)]
+    fn image(&self, M: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let n = self.inner.dim();
+        let m = matrix_arg(M, "M", &format!("({n}, {n})"))?;
+        Ok(Self::wrap(core(self.inner.image(&m))?))
+    }
+
+    fn __rmatmul__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        if other.cast::<PyPolytope>().is_ok() || other.cast::<PyZonotope>().is_ok() {
+            return Ok(py.NotImplemented());
+        }
+        Ok(self.image(other)?.into_pyobject(py)?.into_any().unbind())
+    }
+
+    /// ``P + t = {x + t : x in P}``.
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     ``t`` is not (n,) or not finite.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> rempc.Polytope.box([0.0], [1.0]).translate([2.0]).bounding_box()
+    /// (array([2.]), array([3.]))
+    fn translate(&self, t: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let t = vector_arg(t, "t", &format!("({},)", self.inner.dim()))?;
+        Ok(Self::wrap(core(self.inner.translate(&t))?))
+    }
+
+    /// The irredundant H-representation (rows in their original order).
+    ///
+    /// A row is redundant when the LP maximum of ``H_i x`` over the other rows is at most
+    /// ``h_i + tol * s`` (``Tolerances.redundancy``, 1e-9; ``s`` the magnitude of the terms
+    /// compared, with the Chebyshev radius as a floor). Duplicates keep
+    /// their first occurrence.
+    ///
+    /// Raises
+    /// ------
+    /// EmptySetError
+    ///     P is empty (with a Farkas certificate): an empty set has no irredundant form.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> P = rempc.Polytope([[1.0], [1.0], [-1.0]], [1.0, 2.0, 0.0])
+    /// >>> P.minimal().h, P.minimal_indices()
+    /// (array([1., 0.]), [0, 2])
+    fn minimal(&self, py: Python<'_>) -> PyResult<Self> {
+        let p = &self.inner;
+        Ok(Self::wrap(core(py.detach(|| p.minimal()))?))
+    }
+
+    /// Indices of the rows that ``minimal()`` keeps, ascending.
+    ///
+    /// Raises
+    /// ------
+    /// EmptySetError
+    ///     P is empty.
+    fn minimal_indices(&self, py: Python<'_>) -> PyResult<Vec<usize>> {
+        let p = &self.inner;
+        core(py.detach(|| p.minimal_indices()))
+    }
+
+    /// Centre and radius of the largest 2-norm ball inside P.
+    ///
+    /// Returns
+    /// -------
+    /// center : ndarray, shape (n,)
+    /// radius : float
+    ///     ``inf`` when P contains arbitrarily large balls; 0 for a flat P.
+    ///
+    /// Raises
+    /// ------
+    /// EmptySetError
+    ///     P is empty (``.certificate`` holds the Farkas multipliers).
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> rempc.Polytope.box([0.0, 0.0], [4.0, 2.0]).chebyshev_center()[1]
+    /// 1.0
+    fn chebyshev_center<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
+        let p = &self.inner;
+        let (c, r) = core(py.detach(|| p.chebyshev_center()))?;
+        Ok((vector_out(py, &c), r))
+    }
+
+    /// Whether P has no point (an LP; see ``emptiness_certificate()``).
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> rempc.Polytope([[1.0], [-1.0]], [0.0, -1.0]).is_empty()
+    /// True
+    fn is_empty(&self, py: Python<'_>) -> PyResult<bool> {
+        let p = &self.inner;
+        core(py.detach(|| p.is_empty()))
+    }
+
+    /// Farkas multipliers ``y >= 0`` with ``y @ H = 0`` and ``y @ h < 0`` when P is empty,
+    /// else None.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> P = rempc.Polytope([[1.0], [-1.0]], [0.0, -1.0])
+    /// >>> y = P.emptiness_certificate()
+    /// >>> bool(abs(y @ P.H).max() < 1e-12 and y @ P.h < 0)
+    /// True
+    fn emptiness_certificate<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        let p = &self.inner;
+        Ok(core(py.detach(|| p.emptiness_certificate()))?.map(|y| vector_out(py, &y)))
+    }
+
+    /// Whether P is bounded (an empty P is bounded).
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> rempc.Polytope([[1.0, 0.0]], [1.0]).is_bounded()
+    /// False
+    fn is_bounded(&self, py: Python<'_>) -> PyResult<bool> {
+        let p = &self.inner;
+        core(py.detach(|| p.is_bounded()))
+    }
+
+    /// Membership ``H_i x <= h_i + tol * max(|h_i|, sum_j |H_ij x_j|)`` for every row, batched
+    /// (relative to the terms compared: a row through the origin is tested exactly there).
+    ///
+    /// Parameters
+    /// ----------
+    /// points : array_like, shape (k, n) or (n,)
+    /// tol : float, optional
+    ///     Relative slack; ``Tolerances.containment`` (1e-9) by default.
+    ///
+    /// Returns
+    /// -------
+    /// ndarray of bool, shape (k,), or bool for a single point
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     Points of the wrong width or non-finite.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> B = rempc.Polytope.box([0.0, 0.0], [1.0, 1.0])
+    /// >>> B.contains([[0.5, 0.5], [1.5, 0.5]]).tolist(), B.contains([1.0, 1.0])
+    /// ([True, False], True)
+    #[pyo3(signature = (points, tol = None))]
+    fn contains(
+        &self,
+        py: Python<'_>,
+        points: &Bound<'_, PyAny>,
+        tol: Option<f64>,
+    ) -> PyResult<Py<PyAny>> {
+        let (pts, single) = batch_arg(points, "points", self.inner.dim())?;
+        let inside = core(self.inner.contains(&pts, tol))?;
+        Ok(if single {
+            inside[0].into_pyobject(py)?.to_owned().into_any().unbind()
+        } else {
+            inside.into_pyarray(py).into_any().unbind()
+        })
+    }
+
+    /// Whether ``other`` (Polytope or Zonotope) is a subset of P, by support functions.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> rempc.Polytope.box([0.0], [2.0]).contains_set(rempc.Zonotope.box([0.5], [1.0]))
+    /// True
+    fn contains_set(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<bool> {
+        let q = set_arg(other, "other")?;
+        let p = &self.inner;
+        core(py.detach(|| p.contains_set(&q)))
+    }
+
+    /// The tightest box ``(lo, hi)`` containing P (2 n support-function LPs).
+    ///
+    /// Raises
+    /// ------
+    /// EmptySetError
+    ///     P is empty.
+    /// UnboundedError
+    ///     P is unbounded.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> rempc.Polytope([[1.0, 1.0], [-1.0, 0.0], [0.0, -1.0]], [4.0, -1.0, -1.0]).bounding_box()
+    /// (array([1., 1.]), array([3., 3.]))
+    fn bounding_box<'py>(&self, py: Python<'py>) -> PyResult<BoxOut<'py>> {
+        let p = &self.inner;
+        let (lo, hi) = core(py.detach(|| p.bounding_box()))?;
+        Ok((vector_out(py, &lo), vector_out(py, &hi)))
+    }
+
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Arr2<'py>, Arr1<'py>))> {
+        let py = slf.py();
+        let me = slf.get();
+        Ok((slf.get_type().into_any(), (me.normals(py), me.offsets(py))))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Polytope(dim={}, n_facets={})",
+            self.inner.dim(),
+            self.inner.n_facets()
+        )
+    }
+}
+
+/// Add the class to `rempc._core`.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyPolytope>()
+}
