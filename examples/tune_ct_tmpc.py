@@ -1,4 +1,4 @@
-"""Offline tuning of CT-TMPC's Q and R for the genset (controllers.md §4, paper §V.C).
+"""Offline tuning of CT-TMPC's Q and R for the genset (docs/method.md §4, paper §V.C).
 
 Q = L_Q L_Qᵀ, R = L_R L_Rᵀ are tuned by Nelder–Mead to minimise the cumulative economic cost of
 a 150 s closed loop on a random power reference, with the controller's own linear model as the

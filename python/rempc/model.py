@@ -5,7 +5,7 @@
     x_{k+1} = A x_k + B u_k + w_k, \\qquad w_k \\in W, \\qquad
     y_k = C x_k + D u_k \\in Y
 
-(controllers.md §1). ``x``, ``u`` and ``y`` are *model coordinates*: deviations from an
+(docs/method.md §1). ``x``, ``u`` and ``y`` are *model coordinates*: deviations from an
 operating point. The affine offsets map them to absolute units,
 
 .. math::
@@ -18,7 +18,7 @@ outputs — is in absolute units. ``W`` acts on deviations (offsets cancel in it
 point ``(x_off, u_off)`` is taken to be an equilibrium of the deviation model (no affine drift),
 as it is for a linearisation at a steady state.
 
-Slew-rate constraints (controllers.md §6) augment the state with the previous input:
+Slew-rate constraints (docs/method.md §6) augment the state with the previous input:
 :meth:`LinearModel.augment_slew`.
 """
 
@@ -366,7 +366,7 @@ class LinearModel:
                    Y, W, float(dt), **kwargs)
 
     def augment_slew(self, rows: Sequence[int | str], limits: Any) -> LinearModel:
-        """Add slew-rate constraints ``|u_i,k - u_i,k-1| <= limit_i`` (controllers.md §6).
+        """Add slew-rate constraints ``|u_i,k - u_i,k-1| <= limit_i`` (docs/method.md §6).
 
         The state is augmented with the previous input, ``x~ = [x; u_prev]``,
         ``x~+ = [A x + B u; u]``, and the rows ``Δu_i = u_i - u_prev,i`` are appended to

@@ -1,6 +1,6 @@
 """An independent CasADi + IPOPT solve of the controllers' horizon problem.
 
-The problem is the one of controllers.md §4, built from the same matrices and tightened offsets
+The problem is the one of docs/method.md §4, built from the same matrices and tightened offsets
 as the native solver but formulated from scratch here (symbolic CasADi, an interior-point NLP
 solver with the exact Hessian), so that optima can be cross-checked:
 
@@ -315,7 +315,7 @@ class ReferenceMpcSolver:
 
 
 class ReferenceTargetSolver:
-    """The steady-state target problem (controllers.md §3) in CasADi + IPOPT.
+    """The steady-state target problem (docs/method.md §3) in CasADi + IPOPT.
 
     ``min l(x, u, p)  s.t.  x = A x + B u,  H (C x + D u) <= h^s``; same interface as the
     native ``SteadyTargetSolver``.

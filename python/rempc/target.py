@@ -1,4 +1,4 @@
-"""The economic steady-state target (controllers.md §3, eq. 6–8).
+"""The economic steady-state target (docs/method.md §3, eq. 6–8).
 
 .. math::
 

@@ -7,7 +7,7 @@ from scipy.integrate import solve_ivp
 from rempc.engine import KRPM, RPM, Genset, GensetParams
 from rempc.errors import DimensionError, DomainError, InfeasibleError, InvalidArgumentError
 
-# sanity ranges of engine.md §3 (fixed speed and VGT), loose
+# sanity ranges of docs/genset.md §3 (fixed speed and VGT), loose
 SANITY = [
     # P, N, vgt, t_delta, tau, p_im bar, p_em bar, n_t krpm, lambda, mdot_f g/s
     (20, 1500, 65, 0.46, 127, 1.09, 1.18, 55, 2.3, 1.3),
@@ -29,7 +29,7 @@ def test_optimal_steady_state_inside_every_bound(genset, optimal, power):
         assert lim.u_lower[j] - 1e-9 <= ss.u[j] <= lim.u_upper[j] + 1e-9
     assert ss.lam >= lim.lambda_min - 1e-6
     assert ss.u[2] == ss.x[4]
-    # engine.md §3 magnitudes
+    # docs/genset.md §3 magnitudes
     assert 1.0e5 < ss.x[1] < 2.1e5 and 1.1e5 < ss.x[2] < 2.3e5
     assert 0.8e-3 < ss.mdot_f < 4.2e-3
     assert 190.0 < ss.bsfc < 260.0

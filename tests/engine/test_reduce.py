@@ -56,7 +56,7 @@ def test_discrete_matrices_have_the_expected_structure(reduced):
     assert A[2, 2] == pytest.approx(np.exp(-1.0), rel=1e-9)
     assert B[2, 2] == pytest.approx(1 - np.exp(-1.0), rel=1e-9)
     assert np.allclose(A[2, :2], 0.0) and np.allclose(B[2, :2], 0.0, atol=1e-12)
-    # magnitudes of engine.md §5.3
+    # magnitudes of docs/genset.md §5 (step 3)
     assert 0.9 < A[0, 0] < 1.0 and 0.6 < A[1, 1] < 0.95
     assert 30 < B[0, 0] < 200 and -0.5 < B[0, 1] < -0.05
     assert np.all(np.abs(np.linalg.eigvals(A)) < 1.0)

@@ -1,9 +1,9 @@
 """The genset controller model used by the controller tests and ``python -m rempc.bench mpc``.
 
-When the engine package provides the reduced, linearised genset model (engine.md §5) it is
+When the engine package provides the reduced, linearised genset model (docs/genset.md §5) it is
 used; until then :func:`spec_genset_model` builds the stand-in of the specification: the
-discrete pair A_d, B_d quoted in engine.md §5 (ω in rad/s, t_δ in ms, x_vgt in %), linearised
-at 40 kW / 2000 rpm, with τ_eng and ṁ_f rows derived from the same equations (engine.md §2)
+discrete pair A_d, B_d quoted in docs/genset.md §5 (ω in rad/s, t_δ in ms, x_vgt in %), linearised
+at 40 kW / 2000 rpm, with τ_eng and ṁ_f rows derived from the same equations (docs/genset.md §2)
 and a box W of the size of the paper's Fig. 1.
 """
 
@@ -18,9 +18,9 @@ __all__ = ["engine_genset_model", "genset", "genset_cost", "genset_model", "spec
 
 RPM = 2.0 * math.pi / 60.0
 DT = 0.1
-J_E = 0.6  # engine inertia, kg m^2 (engine.md §3)
+J_E = 0.6  # engine inertia, kg m^2 (docs/genset.md §3)
 
-#: Operating point of the stand-in: 40 kW at 2000 rpm (engine.md §3 table).
+#: Operating point of the stand-in: 40 kW at 2000 rpm (docs/genset.md §3 table).
 X_OP = np.array([2000.0 * RPM, 98e3 * RPM, 70.0])     # ω_e, ω_t (rad/s), x_vgt (%)
 U_OP = np.array([0.58, 191.0, 70.0])                   # t_δ (ms), τ_load (Nm), u_vgt (%)
 
@@ -41,7 +41,7 @@ def spec_genset_model(*, disturbance: bool = True, slew: bool = True, scale_w: f
     tau_x = g * (A_D[0] - np.array([1.0, 0.0, 0.0]))
     tau_u = g * B_D[0] + np.array([0.0, 1.0, 0.0])
     tau_0 = U_OP[1]                                  # steady state: τ_eng = τ_load
-    # ṁ_f = 1e-4 (t_δ − t_0) ω_e / π  kg/s (engine.md §2 with c_inj = 100 mg/ms, n_cyl = 4)
+    # ṁ_f = 1e-4 (t_δ − t_0) ω_e / π  kg/s (docs/genset.md §2 with c_inj = 100 mg/ms, n_cyl = 4)
     mf0 = 1e-4 * (U_OP[0] - 0.2) * X_OP[0] / math.pi
     mf_x = np.array([1e-4 * (U_OP[0] - 0.2) / math.pi, 0.0, 0.0])
     mf_u = np.array([1e-4 * X_OP[0] / math.pi, 0.0, 0.0])

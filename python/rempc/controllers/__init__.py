@@ -1,4 +1,4 @@
-"""The six controllers of the paper, one interface (controllers.md §4).
+"""The six controllers of the paper, one interface (docs/method.md §4).
 
 | class | stage cost | constraints |
 |---|---|---|

@@ -1,6 +1,6 @@
 """Offline design shared by the controllers: nilpotent feedback, tightened offsets, γ_0.
 
-Tightening (controllers.md §2): ``Y_0 = Y``, ``Y_{j+1} = Y_j ⊖ (C L_j + D M_j) W``, ``Y^s =
+Tightening (docs/method.md §2): ``Y_0 = Y``, ``Y_{j+1} = Y_j ⊖ (C L_j + D M_j) W``, ``Y^s =
 Y_N ⊖ B_ε``, all with the normals of ``Y`` (in model coordinates), computed by
 :func:`rempc.tighten`. The nominal case (``W`` None, or a controller that ignores ``W``) keeps
 every ``Y_j = Y`` and ``Y^s = Y ⊖ B_ε``.
@@ -86,7 +86,7 @@ def _as_feedback(obj: Any) -> Feedback:
 
 
 def gamma0(feedback: Any, lipschitz: float) -> float:
-    """``γ_0 = M_l Σ_{j=0}^{N_np} (‖L_j‖₁ + ‖M_j‖₁)`` (controllers.md §4; ``M_{N_np} = 0``).
+    """``γ_0 = M_l Σ_{j=0}^{N_np} (‖L_j‖₁ + ‖M_j‖₁)`` (docs/method.md §4; ``M_{N_np} = 0``).
 
     Parameters
     ----------
