@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Install rempc with its test extras and run every test: the Rust workspace (cargo) and pytest.
-# This is the README's test command and the whole of CI (.ci/run).
+# Install rempc with its test extras, lint both languages, and run every test: the Rust
+# workspace (cargo) and pytest. This is the README's test command and the whole of CI (.ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,6 +16,18 @@ fi
 python3 -m pip install -q --disable-pip-version-check -e ".[test]"
 python3 -m pip install -q --disable-pip-version-check "pycddlib>=3" "pypoman>=1.1" \
   || echo "test.sh: pycddlib/pypoman did not install; cdd cross-checks will be skipped"
+
+# Lint: the Rust workspace (the pyo3 crate included: clippy builds it against this python3),
+# the Python package and tests, and the native module's stubs against the built module.
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --quiet -- -D warnings
+python3 -m ruff check .
+# TODO(issue 10, phase 2): the tree is not ruff-formatted yet (55 files would change) and
+# other branches are editing them; the formatter runs once over the whole tree after they
+# merge, then this line is enabled.
+# python3 -m ruff format --check .
+python3 -m mypy python/rempc
+python3 -m mypy.stubtest rempc._core
 
 cargo test --quiet
 python3 -m pytest -q "$@"
