@@ -62,14 +62,7 @@ pub(crate) fn finite_matrix(what: &str, m: &DMatrix<f64>) -> Result<()> {
 /// # Errors
 /// [`Error::DimensionMismatch`].
 pub(crate) fn length(what: &str, got: usize, len: usize) -> Result<()> {
-    if got != len {
-        return Err(Error::dim(
-            what,
-            format!("length {len}"),
-            format!("length {got}"),
-        ));
-    }
-    Ok(())
+    count(what, "length", got, len)
 }
 
 /// A set argument has dimension `dim`.
@@ -77,11 +70,16 @@ pub(crate) fn length(what: &str, got: usize, len: usize) -> Result<()> {
 /// # Errors
 /// [`Error::DimensionMismatch`].
 pub(crate) fn dimension(what: &str, got: usize, dim: usize) -> Result<()> {
-    if got != dim {
+    count(what, "dimension", got, dim)
+}
+
+/// `"{what}: expected {unit} {expected}, got {unit} {got}"` unless they agree.
+fn count(what: &str, unit: &str, got: usize, expected: usize) -> Result<()> {
+    if got != expected {
         return Err(Error::dim(
             what,
-            format!("dimension {dim}"),
-            format!("dimension {got}"),
+            format!("{unit} {expected}"),
+            format!("{unit} {got}"),
         ));
     }
     Ok(())

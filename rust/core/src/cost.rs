@@ -103,13 +103,7 @@ impl QuadraticResidual {
         param: Option<usize>,
         weight: f64,
     ) -> Result<Self> {
-        if a1.len() != a2.len() {
-            return Err(Error::dim(
-                "a2",
-                format!("length {} (as a1)", a1.len()),
-                format!("length {}", a2.len()),
-            ));
-        }
+        check::length("a2", a2.len(), a1.len())?;
         check::finite("a1", a1.as_slice())?;
         check::finite("a2", a2.as_slice())?;
         for (what, b) in [("b1", b1), ("b2", b2)] {

@@ -74,24 +74,10 @@ impl NilpotentFeedback {
             ));
         }
         for (j, lj) in l.iter().enumerate() {
-            if lj.shape() != (n, n) {
-                return Err(Error::dim(
-                    format!("L[{j}]"),
-                    format!("({n}, {n})"),
-                    format!("{:?}", lj.shape()),
-                ));
-            }
-            check::finite_matrix(&format!("L[{j}]"), lj)?;
+            check::matrix(&format!("L[{j}]"), lj, n, n)?;
         }
         for (j, mj) in m.iter().enumerate() {
-            if mj.shape() != (nu, n) {
-                return Err(Error::dim(
-                    format!("M[{j}]"),
-                    format!("({nu}, {n})"),
-                    format!("{:?}", mj.shape()),
-                ));
-            }
-            check::finite_matrix(&format!("M[{j}]"), mj)?;
+            check::matrix(&format!("M[{j}]"), mj, nu, n)?;
         }
         let eye = DMatrix::<f64>::identity(n, n);
         if (&l[0] - &eye).amax() > RECURSION_TOL {
@@ -318,30 +304,9 @@ pub(crate) fn check_output_maps(
     w: &SetRef<'_>,
 ) -> Result<()> {
     let ly = y.dim();
-    if c.shape() != (ly, n) {
-        return Err(Error::dim(
-            "C",
-            format!("({ly}, {n})"),
-            format!("{:?}", c.shape()),
-        ));
-    }
-    if d.shape() != (ly, nu) {
-        return Err(Error::dim(
-            "D",
-            format!("({ly}, {nu})"),
-            format!("{:?}", d.shape()),
-        ));
-    }
-    check::finite_matrix("C", c)?;
-    check::finite_matrix("D", d)?;
-    if w.dim() != n {
-        return Err(Error::dim(
-            "W",
-            format!("dimension {n} (states)"),
-            format!("dimension {}", w.dim()),
-        ));
-    }
-    Ok(())
+    check::matrix("C", c, ly, n)?;
+    check::matrix("D", d, ly, nu)?;
+    check::dimension("W", w.dim(), n)
 }
 
 fn resolve_weights(y: &Polytope, weights: Option<&DVector<f64>>) -> Result<DVector<f64>> {

@@ -8,9 +8,10 @@
 //! ranges) is the core's. Results go out as C-ordered numpy arrays.
 
 use nalgebra::{DMatrix, DVector, Dyn, U1};
-use numpy::ndarray::{Array2, Array3};
+use numpy::ndarray::{Array2, Array3, Dimension, Ix1, Ix2, Ix3};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods,
+    IntoPyArray, PyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods,
+    PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -106,23 +107,32 @@ fn vector_from(a: &Bound<'_, PyArray1<f64>>, what: &str) -> PyResult<DVector<f64
     Ok(DVector::from_iterator(v.len(), v.iter().copied()))
 }
 
+/// `obj` as a float64 ndarray of `D`'s number of dimensions: float64 arrays as they are,
+/// anything else through [`f64_array`]; another number of dimensions is a
+/// `DimensionError`.
+fn typed_array<'py, D: Dimension>(
+    obj: &Bound<'py, PyAny>,
+    what: &str,
+    expected: &str,
+) -> PyResult<Bound<'py, PyArray<f64, D>>> {
+    if let Ok(a) = obj.cast::<PyArray<f64, D>>() {
+        return Ok(a.clone()); // fast path: a float64 ndarray already
+    }
+    let a = f64_array(obj, what, expected)?;
+    if D::NDIM != Some(a.ndim()) {
+        return Err(dim_err(what, expected, describe(&a)));
+    }
+    a.cast_into::<PyArray<f64, D>>()
+        .map_err(|_| dim_err(what, expected, describe(obj)))
+}
+
 /// A 2-D array argument as an owned nalgebra matrix (shape `(rows, cols)` as in numpy).
 pub(crate) fn matrix_arg(
     obj: &Bound<'_, PyAny>,
     what: &str,
     expected: &str,
 ) -> PyResult<DMatrix<f64>> {
-    if let Ok(a) = obj.cast::<PyArray2<f64>>() {
-        return matrix_from(a, what); // fast path: a float64 ndarray already
-    }
-    let a = f64_array(obj, what, expected)?;
-    if a.ndim() != 2 {
-        return Err(dim_err(what, expected, describe(&a)));
-    }
-    let a = a
-        .cast_into::<PyArray2<f64>>()
-        .map_err(|_| dim_err(what, expected, describe(obj)))?;
-    matrix_from(&a, what)
+    matrix_from(&typed_array::<Ix2>(obj, what, expected)?, what)
 }
 
 /// A 1-D array argument as an owned nalgebra vector.
@@ -131,17 +141,7 @@ pub(crate) fn vector_arg(
     what: &str,
     expected: &str,
 ) -> PyResult<DVector<f64>> {
-    if let Ok(a) = obj.cast::<PyArray1<f64>>() {
-        return vector_from(a, what);
-    }
-    let a = f64_array(obj, what, expected)?;
-    if a.ndim() != 1 {
-        return Err(dim_err(what, expected, describe(&a)));
-    }
-    let a = a
-        .cast_into::<PyArray1<f64>>()
-        .map_err(|_| dim_err(what, expected, describe(obj)))?;
-    vector_from(&a, what)
+    vector_from(&typed_array::<Ix1>(obj, what, expected)?, what)
 }
 
 /// A 3-D array argument `(k, r, c)` as `k` owned matrices.
@@ -150,13 +150,7 @@ pub(crate) fn matrices_arg(
     what: &str,
     expected: &str,
 ) -> PyResult<Vec<DMatrix<f64>>> {
-    let a = f64_array(obj, what, expected)?;
-    if a.ndim() != 3 {
-        return Err(dim_err(what, expected, describe(&a)));
-    }
-    let a = a
-        .cast_into::<PyArray3<f64>>()
-        .map_err(|_| dim_err(what, expected, describe(obj)))?;
+    let a = typed_array::<Ix3>(obj, what, expected)?;
     let ro = a.try_readonly().map_err(|_| readonly_err(what))?;
     let v = ro.as_array();
     let (k, r, c) = v.dim();

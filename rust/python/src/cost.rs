@@ -1,5 +1,6 @@
 //! `rempc._core.QuadraticResidual` and `ResidualCost`: the economic stage cost.
 
+use nalgebra::{DMatrix, DVector};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
@@ -7,6 +8,26 @@ use rempc_core::cost::{QuadraticResidual, ResidualCost};
 
 use crate::convert::{matrix_arg, matrix_out, vector_arg, vector_out};
 use crate::errors::core;
+
+/// The point `(z, p)` a residual or a cost is evaluated at.
+fn point(z: &Bound<'_, PyAny>, p: &Bound<'_, PyAny>) -> PyResult<(DVector<f64>, DVector<f64>)> {
+    Ok((
+        vector_arg(z, "z", "(nz,)")?,
+        vector_arg(p, "p", "(n_params,)")?,
+    ))
+}
+
+/// The map `ζ ↦ S ζ + s0` of `compose_affine`.
+#[allow(non_snake_case)]
+fn affine_map(
+    S: &Bound<'_, PyAny>,
+    s0: &Bound<'_, PyAny>,
+) -> PyResult<(DMatrix<f64>, DVector<f64>)> {
+    Ok((
+        matrix_arg(S, "S", "(nz, k)")?,
+        vector_arg(s0, "s0", "(nz,)")?,
+    ))
+}
 
 /// One quadratic residual r(z, p) = zᵀQz + qᵀz + c − p[param] with a weight.
 #[pyclass(frozen, name = "QuadraticResidual", module = "rempc._core")]
@@ -66,20 +87,14 @@ impl PyQuadraticResidual {
     /// The residual r'(ζ) = r(S ζ + s0).
     #[allow(non_snake_case)]
     fn compose_affine(&self, S: &Bound<'_, PyAny>, s0: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let (s, s0) = (
-            matrix_arg(S, "S", "(nz, k)")?,
-            vector_arg(s0, "s0", "(nz,)")?,
-        );
+        let (s, s0) = affine_map(S, s0)?;
         let inner = core(self.inner.compose_affine(&s, &s0))?;
         Ok(Self { inner })
     }
 
     /// The residual value r(z, p) (unweighted, not squared).
     fn value(&self, z: &Bound<'_, PyAny>, p: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let (z, p) = (
-            vector_arg(z, "z", "(nz,)")?,
-            vector_arg(p, "p", "(n_params,)")?,
-        );
+        let (z, p) = point(z, p)?;
         core(self.inner.residual(&z, &p))
     }
 
@@ -150,10 +165,7 @@ impl PyResidualCost {
 
     /// l(z, p) = Σ w r².
     fn value(&self, z: &Bound<'_, PyAny>, p: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let (z, p) = (
-            vector_arg(z, "z", "(nz,)")?,
-            vector_arg(p, "p", "(n_params,)")?,
-        );
+        let (z, p) = point(z, p)?;
         core(self.inner.value(&z, &p))
     }
 
@@ -164,10 +176,7 @@ impl PyResidualCost {
         z: &Bound<'py, PyAny>,
         p: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (z, p) = (
-            vector_arg(z, "z", "(nz,)")?,
-            vector_arg(p, "p", "(n_params,)")?,
-        );
+        let (z, p) = point(z, p)?;
         let r = core(self.inner.residuals(&z, &p))?;
         Ok(vector_out(py, &r))
     }
@@ -179,10 +188,7 @@ impl PyResidualCost {
         z: &Bound<'py, PyAny>,
         p: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (z, p) = (
-            vector_arg(z, "z", "(nz,)")?,
-            vector_arg(p, "p", "(n_params,)")?,
-        );
+        let (z, p) = point(z, p)?;
         let j = core(self.inner.jacobian(&z, &p))?;
         Ok(matrix_out(py, &j))
     }
@@ -190,10 +196,7 @@ impl PyResidualCost {
     /// The cost l'(ζ, p) = l(S ζ + s0, p).
     #[allow(non_snake_case)]
     fn compose_affine(&self, S: &Bound<'_, PyAny>, s0: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let (s, s0) = (
-            matrix_arg(S, "S", "(nz, k)")?,
-            vector_arg(s0, "s0", "(nz,)")?,
-        );
+        let (s, s0) = affine_map(S, s0)?;
         let inner = core(self.inner.compose_affine(&s, &s0))?;
         Ok(Self { inner })
     }

@@ -161,15 +161,7 @@ pub(super) fn check_system(
 /// # Errors
 /// [`Error::DimensionMismatch`] when its dimension is not `n + m`.
 pub(super) fn check_economic(cost: &ResidualCost, dims: Dims) -> Result<()> {
-    let nz = dims.n + dims.m;
-    if cost.dim() != nz {
-        return Err(Error::dim(
-            "economic",
-            format!("dimension n + m = {nz}"),
-            format!("dimension {}", cost.dim()),
-        ));
-    }
-    Ok(())
+    check::dimension("economic", cost.dim(), dims.n + dims.m)
 }
 
 impl MpcSpec {

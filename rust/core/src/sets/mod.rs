@@ -80,13 +80,7 @@ pub(super) fn check_box(lo: &DVector<f64>, hi: &DVector<f64>) -> Result<()> {
     if lo.is_empty() {
         return Err(Error::dim("lo", "length n ≥ 1", "length 0"));
     }
-    if lo.len() != hi.len() {
-        return Err(Error::dim(
-            "hi",
-            format!("length {}", lo.len()),
-            format!("length {}", hi.len()),
-        ));
-    }
+    check::length("hi", hi.len(), lo.len())?;
     check::finite("lo", lo.as_slice())?;
     check::finite("hi", hi.as_slice())?;
     if let Some(j) = (0..lo.len()).find(|&j| lo[j] > hi[j]) {

@@ -350,13 +350,7 @@ impl Polytope {
                 format!("{:?}", m.shape()),
             ));
         }
-        if t.len() != n {
-            return Err(Error::dim(
-                "t",
-                format!("length {n}"),
-                format!("length {}", t.len()),
-            ));
-        }
+        check::length("t", t.len(), n)?;
         check::finite_matrix("M", m)?;
         check::finite("t", t.as_slice())?;
         let hm = &self.h_mat * m;
