@@ -40,7 +40,7 @@ pub struct SteadyTargetSolver {
     m: usize,
     nf: usize,
     settings: SqpSettings,
-    eng: SqpWorkspace,
+    ws: SqpWorkspace,
     n_params: usize,
     /// The tie-break QP (None when `L` has full rank: the optimum is then isolated).
     tie: Option<TieBreak>,
@@ -49,7 +49,7 @@ pub struct SteadyTargetSolver {
 
 /// The tie-break QP of [`SteadyTargetSolver`] and what it needs per solve.
 struct TieBreak {
-    eng: SqpWorkspace,
+    ws: SqpWorkspace,
     /// Orthonormal feature rows `L` (r × (n+m)).
     l: DMatrix<f64>,
     /// `H C` and `H D` (variable scales from the one-variable facets).
@@ -99,13 +99,13 @@ impl SteadyTargetSolver {
             n_eq: n,
             n_ineq: nf,
         };
-        let eng = SqpWorkspace::new(problem, &settings)?;
+        let ws = SqpWorkspace::new(problem, &settings)?;
         Ok(Self {
             n,
             m,
             nf,
             settings,
-            eng,
+            ws,
             n_params,
             tie,
             tie_on: true,
@@ -128,16 +128,16 @@ impl SteadyTargetSolver {
         // scales: the largest bound a one-variable facet puts on each variable, else 1
         let (xs, us) = facet_scales(&tb.hc, &tb.hd, |f| std::iter::once(steady_offsets[f]));
         let sc: Vec<f64> = xs.into_iter().chain(us).collect();
-        tb.eng.set_scaling(&sc, &settings).ok()?;
-        tb.eng.set_qp_tol(&settings, settings.qp_tol);
-        tb.eng.b.iter_mut().for_each(|x| *x = 0.0);
+        tb.ws.set_scaling(&sc, &settings).ok()?;
+        tb.ws.set_qp_tol(&settings, settings.qp_tol);
+        tb.ws.b.iter_mut().for_each(|x| *x = 0.0);
         for i in 0..r {
-            tb.eng.b[n + i] = (0..n + m).map(|j| tb.l[(i, j)] * z_star[j]).sum();
+            tb.ws.b[n + i] = (0..n + m).map(|j| tb.l[(i, j)] * z_star[j]).sum();
         }
-        tb.eng.b[n + r..].copy_from_slice(steady_offsets.as_slice());
-        tb.eng.set_diagonal_qp(|k| 2.0 / (sc[k] * sc[k]));
-        let (st, _) = tb.eng.solve_qp(true);
-        (st == SolveStatus::Solved).then(|| tb.eng.w.clone())
+        tb.ws.b[n + r..].copy_from_slice(steady_offsets.as_slice());
+        tb.ws.set_diagonal_qp(|k| 2.0 / (sc[k] * sc[k]));
+        let (st, _) = tb.ws.solve_qp(true);
+        (st == SolveStatus::Solved).then(|| tb.ws.w.clone())
     }
 
     /// Solve for `(x*_s, u*_s)`. Without `z_init` the SQP starts from the minimum-norm
@@ -158,24 +158,24 @@ impl SteadyTargetSolver {
         if let Some(z) = z_init {
             check::vector("z_init", z.as_slice(), n + m)?;
         }
-        self.eng.b.iter_mut().for_each(|x| *x = 0.0);
-        self.eng.b[n..].copy_from_slice(steady_offsets.as_slice());
+        self.ws.b.iter_mut().for_each(|x| *x = 0.0);
+        self.ws.b[n..].copy_from_slice(steady_offsets.as_slice());
         let (qp_status, start_feasible) = self.start(z_init);
         let (status, iterations) = if qp_status != SolveStatus::Solved {
             (qp_status, 0)
         } else {
             let out = self
-                .eng
+                .ws
                 .sqp(p.as_slice(), &self.settings, start_feasible, &clock);
             (out.status, out.iterations)
         };
-        let mut v = self.eng.v.clone();
+        let mut v = self.ws.v.clone();
         if self.tie_on && status == SolveStatus::Solved {
             if let Some(z) = self.tie_break(steady_offsets, &v) {
                 v = z;
             }
         }
-        let cost = self.eng.stage_cost_value(&v, p.as_slice());
+        let cost = self.ws.stage_cost_value(&v, p.as_slice());
         Ok(TargetSolution {
             status,
             x: DVector::from_column_slice(&v[..n]),
@@ -191,17 +191,17 @@ impl SteadyTargetSolver {
     fn start(&mut self, z_init: Option<&DVector<f64>>) -> (SolveStatus, bool) {
         let Some(z) = z_init else {
             let settings = self.settings;
-            self.eng.set_qp_tol(&settings, settings.qp_tol);
-            self.eng.set_diagonal_qp(|_| 2.0);
-            let (st, _) = self.eng.solve_qp(true);
+            self.ws.set_qp_tol(&settings, settings.qp_tol);
+            self.ws.set_diagonal_qp(|_| 2.0);
+            let (st, _) = self.ws.solve_qp(true);
             if st == SolveStatus::Solved {
-                let w = self.eng.w.clone();
-                self.eng.v.copy_from_slice(&w);
+                let w = self.ws.w.clone();
+                self.ws.v.copy_from_slice(&w);
                 return (st, true);
             }
             return (st, false);
         };
-        self.eng.v.copy_from_slice(z.as_slice());
+        self.ws.v.copy_from_slice(z.as_slice());
         (SolveStatus::Solved, false)
     }
 
@@ -213,7 +213,7 @@ impl SteadyTargetSolver {
     pub fn set_settings(&mut self, settings: SqpSettings) -> Result<()> {
         settings.validate()?;
         self.settings = settings;
-        self.eng.update_settings(&settings);
+        self.ws.update_settings(&settings);
         Ok(())
     }
 
@@ -224,8 +224,8 @@ impl SteadyTargetSolver {
         }
         let mut v = x.as_slice().to_vec();
         v.extend_from_slice(u.as_slice());
-        let mut av = vec![0.0; self.eng.b.len()];
-        self.eng.violation(&v, &mut av)
+        let mut av = vec![0.0; self.ws.b.len()];
+        self.ws.violation(&v, &mut av)
     }
 }
 
@@ -286,7 +286,7 @@ impl TieBreak {
             n_eq: n + r,
             n_ineq: nf,
         };
-        let eng = SqpWorkspace::new(problem, settings)?;
-        Ok(TieBreak { eng, l, hc, hd })
+        let ws = SqpWorkspace::new(problem, settings)?;
+        Ok(TieBreak { ws, l, hc, hd })
     }
 }

@@ -318,7 +318,7 @@ enum Theta {
 pub(crate) struct ReducedQp {
     nv: usize,
     n_eq: usize,
-    /// The pattern of P (upper CSC), fixed for the engine.
+    /// The pattern of P (upper CSC), fixed for the SQP workspace.
     p_colptr: Vec<usize>,
     p_rowval: Vec<usize>,
     /// `Z` (nv × nz), orthonormal basis of `ker Ã_eq`.
@@ -561,7 +561,7 @@ impl ReducedQp {
         self.qp_factored = false;
     }
 
-    /// `hr = Zᵀ P Z` (exactly symmetric) for `P` on the engine's upper CSC pattern.
+    /// `hr = Zᵀ P Z` (exactly symmetric) for `P` on the SQP workspace's upper CSC pattern.
     fn reduce_sparse(&mut self, p_vals: &[f64]) {
         self.pz.fill(0.0);
         for j in 0..self.z.ncols() {
@@ -631,7 +631,7 @@ impl ReducedQp {
         }
     }
 
-    /// Solve for the scaled data (`P̃` upper CSC values on the engine's pattern, `q̃`) and the
+    /// Solve for the scaled data (`P̃` upper CSC values on the workspace's pattern, `q̃`) and the
     /// unscaled right-hand side `b` (equalities first). `p_changed = false` reuses the
     /// previous call's reduced Hessian (and its factor, once the dual method has made one); `lowrank` (stage factors, see
     /// [`ReducedQp::set_stages`]) gives P̃ by its stage structure. On success the scaled solution `w̃` is

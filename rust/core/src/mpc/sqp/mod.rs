@@ -158,7 +158,7 @@ impl SqpWorkspace {
             Some(w) => DMatrix::from_fn(act.len(), act.len(), |i, j| w[(act[i], act[j])]),
             None => DMatrix::zeros(0, 0),
         };
-        let mut eng = Self {
+        let mut ws = Self {
             nv,
             stages,
             econ,
@@ -206,24 +206,24 @@ impl SqpWorkspace {
             clarabel_p_stale: false,
         };
         // constant P (Tracking: 2 Mᵀ W M per stage) and the initial values used for equilibration
-        if eng.track_w.is_some() {
-            for s in 0..eng.stages.len() {
+        if ws.track_w.is_some() {
+            for s in 0..ws.stages.len() {
                 add_local(
-                    &mut eng.p.nzval,
-                    &eng.stages[s],
-                    &eng.act,
-                    &eng.track_w_act,
+                    &mut ws.p.nzval,
+                    &ws.stages[s],
+                    &ws.act,
+                    &ws.track_w_act,
                     2.0,
                 );
             }
-            eng.p_const.copy_from_slice(&eng.p.nzval);
+            ws.p_const.copy_from_slice(&ws.p.nzval);
         } else {
             let v0 = vec![0.0; nv];
-            let p0 = vec![0.0; eng.econ.as_ref().map_or(0, |c| c.n_params())];
-            eng.assemble_gn(&v0, &p0);
+            let p0 = vec![0.0; ws.econ.as_ref().map_or(0, |c| c.n_params())];
+            ws.assemble_gn(&v0, &p0);
         }
-        eng.build_solver(settings)?;
-        Ok(eng)
+        ws.build_solver(settings)?;
+        Ok(ws)
     }
 
     /// (Re)build the clarabel solver for the current column scaling (P's initial values are
