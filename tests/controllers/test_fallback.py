@@ -70,28 +70,59 @@ def test_solver_exception_is_an_outcome(ctrl_model):
     ctrl._solver = good
 
 
-def test_w_outside_W_is_reported_and_handled_softly(ctrl_model):
-    ctrl, model = ctrl_model
+def _settled(ctrl, model, steps=15):
     x = np.zeros(2)
-    for _ in range(15):
+    for _ in range(steps):
         x = model.next_state(x, ctrl.step(x, [2.0]).u)
+    return x
+
+
+def test_w_outside_W_keeps_the_hard_problem_while_it_is_feasible(ctrl_model):
+    """w ∉ W alone is no reason to leave the hard problem (docs/method.md §5)."""
+    ctrl, model = ctrl_model
+    x = _settled(ctrl, model)
     u = ctrl.step(x, [2.0]).u
-    x = model.next_state(x, u, np.array([0.0, -0.3]))   # 15x the bound of W
+    x = model.next_state(x, u, np.array([0.0, -0.3]))   # 15x the bound of W, still feasible
     res = ctrl.step(x, [2.0])
-    assert res.w_in_W is False and res.fallback == "soft" and res.status == "solved"
-    assert "outside W" in res.message
-    # soft solve also failing: the candidate is applied, still no exception
-    u = res.u
-    x = model.next_state(x, u, np.array([0.0, -0.3]))
-    ctrl.fail_next = 1
+    assert res.w_in_W is False and "outside W" in res.message
+    assert not res.hard_infeasible and res.hard_status == "solved"
+    assert res.fallback == "none" and res.status == "solved" and res.success
+    assert res.max_violation <= 1e-7                    # the hard plan is certified
+
+
+def test_soft_problem_only_when_the_hard_problem_is_infeasible(ctrl_model):
+    ctrl, model = ctrl_model
+    H, h = np.asarray(model.Y.H), np.asarray(model.Y.h)
+    x = _settled(ctrl, model)
+    u = ctrl.step(x, [2.0]).u
+    x = model.next_state(x, u, np.array([0.4, 0.0]))    # x1 beyond its bound: no hard plan
+    assert np.max(H @ model.output(x, u) - h) > 0.0
     res = ctrl.step(x, [2.0])
-    assert res.w_in_W is False and res.fallback == "candidate"
+    assert res.w_in_W is False and res.hard_infeasible and res.hard_status == "infeasible"
+    assert res.fallback == "soft" and res.status == "solved" and res.success
+    assert "hard problem is infeasible" in res.message
+    # the hard problem infeasible and the soft solve failing too: the candidate, no exception
+    x = model.next_state(x, res.u, np.array([0.4, 0.0]))
+    ctrl.fail_status, ctrl.fail_next = "infeasible", 2
+    res = ctrl.step(x, [2.0])
+    assert res.hard_infeasible and res.fallback == "candidate"
     assert np.all(np.isfinite(res.u))
     # back inside W: hard solves resume
-    for _ in range(3):
+    for _ in range(4):
         x = model.next_state(x, res.u)
         res = ctrl.step(x, [2.0])
-    assert res.w_in_W and res.fallback == "none"
+    assert res.w_in_W and not res.hard_infeasible and res.fallback == "none"
+
+
+def test_a_failed_hard_solve_runs_on_the_candidate_not_the_soft_problem(ctrl_model):
+    ctrl, model = ctrl_model
+    x = _settled(ctrl, model)
+    u = ctrl.step(x, [2.0]).u
+    x = model.next_state(x, u, np.array([0.0, -0.3]))
+    ctrl.fail_next = 1                                  # a numerical failure, not infeasibility
+    res = ctrl.step(x, [2.0])
+    assert res.w_in_W is False and not res.hard_infeasible
+    assert (res.status, res.fallback) == ("injected_failure", "candidate")
 
 
 def test_target_infeasible_is_a_status(helpers):

@@ -4,14 +4,19 @@ Per step ``k`` (``step(x_hat, p)``):
 
 1. recover ``w_{k−1} = x̂_k − A x̂_{k−1} − B u_{k−1}`` and test ``w ∈ W``;
 2. the economic target ``(x*_s, u*_s)`` for ``p`` (cached per ``p``);
-3. ``w ∈ W`` (or first step): solve the hard problem; ``w ∉ W``: solve the soft-constrained
-   problem (exact L1 penalty ``soft_penalty`` on every output-constraint violation);
-4. a solver plan is applied only if it passes the certificate (dynamics, tightened outputs,
-   terminal condition, see :func:`rempc.controllers.plan_report`);
-5. otherwise the candidate of Theorem 1, ``û_j = u⁰_{j+1} + M_j w`` (last input repeated), is
-   applied (``fallback="candidate"``); with no previous plan (first step after ``reset``) the
+3. solve the hard problem, whether or not ``w ∈ W`` (``w ∉ W`` alone is no reason to leave
+   it: docs/method.md §5); its plan is applied only if it passes the certificate (dynamics,
+   tightened outputs, terminal condition, see :func:`rempc.controllers.plan_report`);
+4. only if the hard problem is *infeasible* is the soft-constrained problem solved (exact L1
+   penalty ``soft_penalty`` on every output-constraint violation; ``fallback="soft"``);
+5. otherwise (a hard solve that failed numerically, or a soft solve that failed) the candidate
+   of Theorem 1, ``û_j = u⁰_{j+1} + M_j w`` (last input repeated), is applied
+   (``fallback="candidate"``); with no previous plan (first step after ``reset``) the
    previous input is held (``fallback="hold"``): the ``u_prev`` block of a slew-augmented
    state, else the operating-point input.
+
+Every result says both things apart: ``w_in_W`` (the measured disturbance was inside W) and
+``hard_infeasible`` (the hard problem had no solution at this step).
 
 The soft problem relaxes every output row, inputs included, so its plan may exceed a bound
 when no admissible plan exists; ``max_violation`` of the result says by how much.
@@ -94,7 +99,7 @@ class HorizonController:
         (:mod:`rempc.reference`; required for a ``CallableCost``); ``auto``: native when
         available and the cost allows it.
     soft_penalty : float
-        Exact L1 penalty of the soft problem (w ∉ W).
+        Exact L1 penalty of the soft problem (used only when the hard problem is infeasible).
     tol, max_iter, time_limit_s
         Solver settings (native SQP; the CasADi backend uses IPOPT at tol 1e-10).
     qp_method : {"active_set", "clarabel"}
@@ -420,14 +425,23 @@ class HorizonController:
         status = tstatus
         sol: dict | None = None
         self._last_report = None
+        hard_status = ""
         if tstatus == "solved":
-            soft = w_ok is False
-            status, sol, dt = self._solve(x, p_, xs, us, soft)
+            status, sol, dt = self._solve(x, p_, xs, us, False)
+            hard_status = status
             solve_time += dt
-            if sol is not None and self._accept(sol, status, xs, soft):
+            if sol is not None and self._accept(sol, status, xs, False):
                 U, X = np.asarray(sol["u"], dtype=float), np.asarray(sol["x"], dtype=float)
-                fallback = "soft" if soft else "none"
                 iterations = int(sol.get("iterations", 0))
+            elif status == "infeasible":
+                # the hard problem has no solution: the soft problem (an exact penalty, so it
+                # would return the hard optimum if there were one) keeps the plant running
+                status, sol, dt = self._solve(x, p_, xs, us, True)
+                solve_time += dt
+                if sol is not None and self._accept(sol, status, xs, True):
+                    U, X = np.asarray(sol["u"], dtype=float), np.asarray(sol["x"], dtype=float)
+                    fallback = "soft"
+                    iterations = int(sol.get("iterations", 0))
         elif tstatus != "infeasible":
             status = "numerical_error"
         else:
@@ -470,8 +484,9 @@ class HorizonController:
             success=fallback in ("none", "soft"), x_pred=X + model.x_offset,
             u_pred=U + model.u_offset, y_pred=Y + model.y_offset, cost=cost,
             target=(xs + model.x_offset, us + model.u_offset), iterations=iterations,
-            solve_time_s=solve_time, w=w, w_in_W=w_ok,
-            max_violation=max(report.values()), message=_message(status, fallback, w_ok),
+            solve_time_s=solve_time, w=w, w_in_W=w_ok, hard_status=hard_status,
+            hard_infeasible=hard_status == "infeasible",
+            max_violation=max(report.values()), message=_message(status, fallback, w_ok, hard_status == "infeasible"),
             step_time_s=time.perf_counter() - t_step,
             extra={} if sol is None else {k: sol[k] for k in ("qp_iterations", "soft_slack",
                                                               "max_violation") if k in sol})
@@ -483,10 +498,12 @@ class HorizonController:
                 f"eps={self.eps})")
 
 
-def _message(status: str, fallback: str, w_ok: bool | None) -> str:
+def _message(status: str, fallback: str, w_ok: bool | None, hard_infeasible: bool) -> str:
     from rempc.controllers._result import STATUS
 
     msg = STATUS.get(status, (status, False))[0]
+    if hard_infeasible and fallback == "soft":
+        msg = "the hard problem is infeasible; " + msg + " (soft problem)"
     if fallback != "none":
         msg += f"; applied: {fallback}"
     if w_ok is False:

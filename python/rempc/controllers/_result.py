@@ -28,7 +28,8 @@ STATUS: dict[str, tuple[str, bool]] = {
 }
 
 #: What was applied: ``none`` the solver's plan; ``candidate`` the shifted previous plan
-#: ``u⁰_{j+1} + M_j w`` (Theorem 1); ``soft`` the soft-constrained problem's plan (w ∉ W);
+#: ``u⁰_{j+1} + M_j w`` (Theorem 1); ``soft`` the soft-constrained problem's plan (the hard
+#: problem was infeasible);
 #: ``hold`` no plan and no candidate existed (first step): the previous input (or the
 #: operating-point input) is held.
 FALLBACKS = ("none", "candidate", "soft", "hold")
@@ -70,6 +71,14 @@ class StepResult:
         Recovered disturbance ``x̂_k − A x̂_{k−1} − B u_{k−1}`` (None at the first step).
     w_in_W : bool or None
         Whether ``w`` lies in ``W`` (None at the first step).
+    hard_status : str
+        Status of the hard problem's solve at this step ("" if it was not attempted because
+        the target failed). ``status`` is the soft solve's when ``fallback == "soft"``.
+    hard_infeasible : bool
+        Whether the hard problem was infeasible at this step (the only case in which the soft
+        problem is solved). Independent of ``w_in_W``: a ``w ∉ W`` step usually still has a
+        feasible hard problem; for the controllers with a terminal steady state, Theorem 1
+        makes the hard problem feasible whenever the previous one was and ``w ∈ W``.
     max_violation : float
         Certificate of the applied plan (relative worst violation; see ``plan_report``).
     message : str
@@ -91,6 +100,8 @@ class StepResult:
     solve_time_s: float = 0.0
     w: np.ndarray | None = None
     w_in_W: bool | None = None
+    hard_status: str = ""
+    hard_infeasible: bool = False
     max_violation: float = 0.0
     message: str = ""
     step_time_s: float = 0.0
