@@ -53,7 +53,10 @@ def test_fuel_optimal_speed_rises_with_power(optimal):
     n20, n40, n57 = (optimal[p].speed_rpm for p in (20.0, 40.0, 57.0))
     assert n20 == pytest.approx(1500.0, abs=30.0)
     assert n20 <= n40 <= n57
-    assert 1750.0 <= n57 <= 2050.0
+    # the mild efficiency dependence moves the optimum off the bound above ~52 kW
+    # (docs/genset.md §2, §6): about 1620 rpm at 57 kW
+    assert n40 == pytest.approx(1500.0, abs=1.0)
+    assert 1600.0 <= n57 <= 2050.0
 
 
 @pytest.mark.parametrize("power", [20.0, 40.0, 57.0])
@@ -79,7 +82,10 @@ def test_time_constants_are_ordered_as_engine_md_says(genset, optimal, power):
     assert 15e-3 <= taus[1] <= 27e-3
     assert taus[2] == pytest.approx(0.1, rel=1e-6)
     assert 0.35 <= taus[3] <= 0.75
-    assert 2.0 <= taus[4] <= 7.5
+    # engine speed: 2-7.5 s for a bare engine (J_e 0.6 kg m²), scaled by J_e / 0.6 for the
+    # genset's crank, flywheel and rotor (J_e 2.0, docs/genset.md §3)
+    j = genset.params.J_e / 0.6
+    assert 2.0 * j <= taus[4] <= 7.5 * j
 
 
 def test_step_matches_radau_at_tight_tolerance(genset, optimal):

@@ -56,12 +56,14 @@ def test_discrete_matrices_have_the_expected_structure(reduced):
     assert A[2, 2] == pytest.approx(np.exp(-1.0), rel=1e-9)
     assert B[2, 2] == pytest.approx(1 - np.exp(-1.0), rel=1e-9)
     assert np.allclose(A[2, :2], 0.0) and np.allclose(B[2, :2], 0.0, atol=1e-12)
-    # magnitudes of engine.md §5.3
+    # magnitudes of docs/genset.md §5 (the engine-speed row scales with 1 / J_e: the
+    # quoted pair was for a bare engine of 0.6 kg m²)
+    j = reduced.genset.params.J_e / 0.6
     assert 0.9 < A[0, 0] < 1.0 and 0.6 < A[1, 1] < 0.95
-    assert 30 < B[0, 0] < 200 and -0.5 < B[0, 1] < -0.05
+    assert 30 / j < B[0, 0] < 200 / j and -0.5 / j < B[0, 1] < -0.05 / j
     assert np.all(np.abs(np.linalg.eigvals(A)) < 1.0)
     tc = reduced.time_constants()
-    assert tc[0] == pytest.approx(0.1, rel=1e-6) and 0.3 < tc[1] < 0.8 and 2.0 < tc[2] < 8.0
+    assert tc[0] == pytest.approx(0.1, rel=1e-6) and 0.3 < tc[1] < 0.8 and 2.0 * j < tc[2] < 8.0 * j
 
 
 def test_one_step_prediction_error_is_small_but_nonzero(genset, reduced):

@@ -58,8 +58,14 @@ class GensetParams:
     r_c : float
         Compression ratio. [P]
     J_e : float
-        Inertia of crank shaft plus generator rotor, kg m^2. [E] gives an engine-speed time
-        constant of 2-7 s with frozen inputs, slow against the 0.1 s control step.
+        Inertia of crank shaft, flywheel and generator rotor, kg m^2. [E] 2.0: a 3 L
+        industrial diesel with its flywheel is about 1.2-1.5 kg m^2 and the rotor of a
+        permanent-magnet generator of this rating about 0.3-0.6 kg m^2, so the set has an
+        inertia constant ``H = J omega^2 / (2 S)`` of about 0.4 s at 1500 rpm and 60 kVA, a
+        typical small genset's. (0.6 kg m^2, the first estimate, is a bare engine with
+        H = 0.1 s; it made the fixed linear model's one-step speed error three times as large,
+        since that error is the torque map's departure from its tangent plane times
+        ``dt / J_e``: docs/genset.md §6.)
     V_im, V_em : float
         Intake and exhaust manifold volumes, m^3. [E] scaled to the displacement; they give
         the 16-26 ms and 5-12 ms manifold time constants of engine.md §3.
@@ -74,12 +80,19 @@ class GensetParams:
         with ``m = m_inj / m_ig_ref - 1`` (fuel per cylinder and cycle) and
         ``n = N / N_ig_ref - 1`` (speed): a quadratic in fuel per cycle and speed in the style
         of Sivertsson & Eriksson's diesel-electric powertrain model (SIMS 2014). [E]
-        Calibrated so that ``eta_ig`` stays within 0.415-0.44 (0.4337 at the reference point)
-        over the envelope: flat at low fuel per cycle and falling at high fuel per cycle (long
-        injections burn late in the expansion stroke). At a fixed power a faster engine
-        injects less per cycle, so with friction this moves the fuel-optimal steady speed
-        from 1500 rpm at 20-40 kW to about 1830 rpm at 57 kW, as in the paper's plots; with
-        W&E's constant efficiency the lowest admissible speed would always be fuel-optimal.
+        Flat at low fuel per cycle and falling gently at high fuel per cycle (long
+        injections burn late in the expansion stroke): ``eta_ig`` stays within 0.420-0.436
+        over the steady operating envelope (20-57 kW) and falls to 0.403 at the longest
+        injection (1.0 ms, 80 mg). At a fixed power a faster engine injects less per cycle, so against
+        friction this moves the fuel-optimal steady speed off the 1500 rpm bound above about
+        52 kW, to about 1620 rpm at 57 kW; with W&E's constant efficiency the lowest
+        admissible speed would always be fuel-optimal. The dependence is as mild as that
+        allows: its curvature in fuel per cycle is the largest part of the fixed linear
+        model's engine-speed error (docs/genset.md §6), and it was chosen as the mildest
+        of a measured family (the fuel terms scaled by 1.0, 0.7, 0.6, 0.5, 0.4, 0.3) whose
+        fuel-optimal speed at 57 kW still lies 100 rpm or more above the bound: 0.4 gives
+        1565 rpm, 0.3 1505 rpm, 0.5 (these values) 1622 rpm, the first estimate (twice
+        these) 1832 rpm.
         The speed terms are zero: a positive speed gain at fixed fuel per cycle larger than
         the friction slope (about 0.13 Nm s/rad) makes the engine-speed mode unstable with
         frozen inputs (tried and rejected: it gives a -16 s "time constant" at 57 kW).
@@ -164,14 +177,14 @@ class GensetParams:
     V_d: float = 3.0e-3
     n_cyl: int = 4
     r_c: float = 17.0
-    J_e: float = 0.6
+    J_e: float = 2.0
     V_im: float = 5.0e-3
     V_em: float = 1.5e-3
     # cylinder [P]
     c_vol: tuple[float, float, float] = (-2.0817e-4, -3.4465e-3, 1.1497)
     eta_igch: float = 0.6894
     # mild efficiency dependence [E]
-    c_ig: tuple[float, float, float, float, float] = (0.0, 0.0, -0.06, -0.08, 0.0)
+    c_ig: tuple[float, float, float, float, float] = (0.0, 0.0, -0.03, -0.04, 0.0)
     ig_clip: tuple[float, float, float, float] = (-0.75, 1.25, -0.5, 0.5)
     m_ig_ref: float = 40.0e-6
     N_ig_ref: float = 2000.0
