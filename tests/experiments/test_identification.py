@@ -98,3 +98,45 @@ def test_bad_arguments():
         percentile_box(np.array([1.0, 2.0]))
     with pytest.raises(ValueError, match="lower, upper"):
         percentile_box(np.zeros((5, 2)), 50.0, 10.0)
+
+
+def tagged_errors(w_lo, w_hi, seed):
+    """A campaign that tags its samples: the first quarter of each run is transient."""
+    w = synthetic_errors(w_lo, w_hi, seed)
+    tr = np.zeros(len(w), bool)
+    tr[: len(w) // 4] = True
+    return {"w": w, "transient": tr}
+
+
+def test_tagged_samples_are_kept_and_every_run_ticks():
+    ticks = []
+    res = identify_disturbance_set(tagged_errors, -3 * TRUE_HALF, 3 * TRUE_HALF,
+                                   runs_per_round=3, max_rounds=2, seed=4,
+                                   on_run_done=lambda: ticks.append(1))
+    assert res.transient is not None and res.transient.shape == (len(res.samples),)
+    assert res.transient.mean() == pytest.approx(0.25)
+    assert len(ticks) == 3 * len(res.rounds)
+    plain = identify_disturbance_set(synthetic_errors, -3 * TRUE_HALF, 3 * TRUE_HALF,
+                                     runs_per_round=2, max_rounds=1)
+    assert plain.transient is None
+
+
+def test_a_mistagged_campaign_is_an_error():
+    def bad(w_lo, w_hi, seed):
+        return {"w": synthetic_errors(w_lo, w_hi, seed), "transient": np.zeros(3, bool)}
+
+    with pytest.raises(rempc.InvalidArgumentError):
+        identify_disturbance_set(bad, -TRUE_HALF, TRUE_HALF, runs_per_round=1, max_rounds=1)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_run_campaign_ticks_once_per_task_and_keeps_order(workers):
+    ticks = []
+    out = run_campaign(pow, [(2, k) for k in range(6)], workers=workers,
+                       on_done=lambda: ticks.append(1))
+    assert out == [2 ** k for k in range(6)] and len(ticks) == 6
+    with ThreadPoolExecutor(2) as ex:
+        ticks.clear()
+        assert run_campaign(pow, [(3, k) for k in range(4)], executor=ex,
+                            on_done=lambda: ticks.append(1)) == [1, 3, 9, 27]
+    assert len(ticks) == 4

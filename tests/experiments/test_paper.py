@@ -10,15 +10,17 @@ import pytest
 from rempc.experiments.paper import CONTROLLER_KINDS, PaperSettings, reproduce
 
 # Shortened further than --quick so that the suite stays fast: one identification round of two
-# 6 s runs, 15 s comparison runs, the Fig. 2 step at 10 s seen for 2 s.
+# 6 s runs, 15 s comparison runs on two references, the Fig. 2 step at 10 s seen for 2 s.
 SMOKE = PaperSettings(quick=True, seed=3, ident_rounds=1, ident_runs=2, ident_duration_s=6.0,
-                      run_duration_s=15.0, fig2_duration_s=12.0)
+                      run_duration_s=15.0, fig2_duration_s=12.0, n_seeds=2,
+                      fig2_horizons=(5, 10))
 
 KEYS = {"cost_ratio_ct_tempc_vs_ct_tmpc", "tempc_failure_time_s", "ct_empc_steady_error_kw",
         "ct_empc_d_infeasible_n10", "w_bounds", "w_coverage", "violations", "solve_time_ms",
-        "seed", "quick"}
+        "seed", "quick", "cost_ratio_by_seed", "cost_ratio_vs_plant_tuned_tmpc",
+        "hard_infeasible_steps", "w_outside_steps", "tempc_first_violation_time_s",
+        "tempc_by_seed", "ct_empc_d_by_seed", "by_controller", "w_samples"}
 TIMING = {"solve_time_ms", "elapsed_s"}
-
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
@@ -30,23 +32,51 @@ def runs(tmp_path_factory):
 
 
 def test_writes_figures_results_and_report(runs):
-    out, _, _, _ = runs
-    for name in ("fig1.png", "fig2.png", "fig3.png", "fig4.png"):
+    out, res, _, _ = runs
+    for name in ("fig1.png", "fig2.png", "fig3.png", "fig4.png", "fig5.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     results = json.loads((out / "results.json").read_text())
     assert KEYS <= set(results)
-    assert set(results["ct_empc_steady_error_kw"]) == {"10", "13", "16"}
+    seeds = results["comparison_seeds"]
+    assert len(seeds) == 2 and 3 not in seeds
+    assert set(results["cost_ratio_by_seed"]) == {str(s) for s in seeds}
+    assert set(results["cost_ratio_vs_plant_tuned_tmpc"]["by_seed"]) == {str(s) for s in seeds}
+    assert set(results["ct_empc_steady_error_kw"]) == {"5", "10"}
     assert len(results["w_bounds"]["lo"]) == len(results["w_bounds"]["hi"]) == 3
     assert 0.0 <= results["w_coverage"]["miss_fraction"] <= 1.0
     assert results["seed"] == 3 and results["quick"] is True
-    names = [k for k in CONTROLLER_KINDS if k != "CT-EMPC"]
-    names += [f"CT-EMPC N={n}" for n in (10, 13, 16)]
+    names = [k for k in CONTROLLER_KINDS if k != "CT-EMPC"] + ["CT-TMPC-plant"]
+    names += [f"CT-EMPC N={n}" for n in (5, 10)]
+    names += [f"{k} seed={seeds[1]}" for k in ("CT-TEMPC", "CT-TMPC", "TEMPC", "CT-EMPC-D")]
     for name in names:
-        assert name in results["violations"] and name in results["solve_time_ms"]
+        for key in ("violations", "solve_time_ms", "hard_infeasible_steps", "w_outside_steps"):
+            assert name in results[key], (key, name)
+    # the per-controller totals are the sums of the runs' logged steps
+    for kind, tot in results["by_controller"].items():
+        logs = [lg for lg in res.runs.values() if lg["kind"] == kind]
+        assert tot["runs"] == len(logs)
+        assert tot["hard_infeasible_steps"] == sum(int(np.sum(lg["hard_infeasible"]))
+                                                   for lg in logs)
+        assert tot["w_outside_steps"] == sum(int(np.sum(~np.asarray(lg["w_in_W"])))
+                                             for lg in logs)
     report = (out / "REPORT.md").read_text()
-    assert "28 %" in report and "CT-EMPC-D" in report
     assert "| claim | paper | ours | verdict |" in report
+    from rempc.experiments.report import claims
+
+    for c in claims(results):                   # the table is the verdict logic's output
+        assert f"| {c['claim']} | {c['paper']} | {c['ours']} | {c['verdict']} |" in report
+
+
+def test_every_run_starts_where_a_running_plant_would_be(runs):
+    from rempc.experiments.paper import genset_setup
+
+    _, res, _, _ = runs
+    g = genset_setup().genset
+    for log in res.runs.values():
+        ss = g.steady_state(float(log["p_ref"][0]))
+        np.testing.assert_allclose(log["omega_e_rpm"][0], ss.speed_rpm, rtol=1e-9)
+        np.testing.assert_allclose(log["u_prev0"], ss.u, rtol=1e-9)
 
 
 def test_qualitative_claims_hold(runs):
@@ -54,10 +84,17 @@ def test_qualitative_claims_hold(runs):
     r = res.results
     assert r["violations"]["CT-TEMPC"]["count"] == 0, "CT-TEMPC keeps the plant inside Y"
     assert r["violations"]["TEMPC"]["count"] > 0, "TEMPC, without tightening, leaves Y"
-    assert r["cost_ratio_ct_tempc_vs_ct_tmpc"] < 1.0, "CT-TEMPC is cheaper than CT-TMPC"
-    # the economic cost is accumulated on the plant: recompute it from the logs
-    log = res.runs["CT-TEMPC"]
-    np.testing.assert_allclose(np.sum(log["stage_cost"]), r["cumulative_cost"]["CT-TEMPC"])
+    assert all(v < 1.0 for v in r["cost_ratio_by_seed"].values()), \
+        "CT-TEMPC is cheaper than CT-TMPC on every reference"
+    # the soft problem only where the hard one was infeasible, for every controller
+    for log in res.runs.values():
+        soft = np.asarray(log["fallback"]) == "soft"
+        assert not np.any(soft & ~np.asarray(log["hard_infeasible"], bool)), log["summary"]
+    # TEMPC's loss of feasibility is its first hard-infeasible step after the start
+    tl = res.runs["TEMPC"]
+    k = np.flatnonzero(np.asarray(tl["hard_infeasible"])[1:])
+    expected = None if k.size == 0 else float(tl["t"][k[0] + 1])
+    assert r["tempc_failure_time_s"] == expected
     lo, hi = np.asarray(r["w_bounds"]["lo"]), np.asarray(r["w_bounds"]["hi"])
     assert np.all(lo <= 0.0) and np.all(hi >= 0.0) and np.all(hi - lo > 0.0)
 

@@ -486,7 +486,8 @@ class HorizonController:
             target=(xs + model.x_offset, us + model.u_offset), iterations=iterations,
             solve_time_s=solve_time, w=w, w_in_W=w_ok, hard_status=hard_status,
             hard_infeasible=hard_status == "infeasible",
-            max_violation=max(report.values()), message=_message(status, fallback, w_ok, hard_status == "infeasible"),
+            max_violation=max(report.values()), message=_message(status, fallback, w_ok,
+                             hard_status == "infeasible"),
             step_time_s=time.perf_counter() - t_step,
             extra={} if sol is None else {k: sol[k] for k in ("qp_iterations", "soft_slack",
                                                               "max_violation") if k in sol})

@@ -63,6 +63,12 @@ class ClosedLoopResult:
         The economic stage cost ``l_k`` on the plant.
     status, fallback : list of str
         The controller's status and fallback at each step.
+    w_in_W : ndarray of bool, shape (K,)
+        Whether the controller found its recovered disturbance inside W (True at the first
+        step, which has none).
+    hard_infeasible : ndarray of bool, shape (K,)
+        Whether the controller's hard problem was infeasible at the step (then, and only then,
+        it solved the soft problem).
     solve_time_s : ndarray, shape (K,)
         The controller's solve time per step.
     w : ndarray, shape (K − 1, 3)
@@ -91,6 +97,8 @@ class ClosedLoopResult:
     solve_time_s: np.ndarray
     w: np.ndarray
     margins: np.ndarray
+    w_in_W: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    hard_infeasible: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     failed_at: int | None = None
     info: dict[str, Any] = field(default_factory=dict)
 
@@ -126,15 +134,22 @@ class ClosedLoopResult:
 
     @property
     def failure_time_s(self) -> float | None:
-        """When the controller first lost feasibility: the first step whose optimisation was
-        not solved (a controller without the candidate fallback stops there), or the step at
-        which the plant left its domain; None if neither happened."""
-        for k, (s, f) in enumerate(zip(self.status, self.fallback, strict=True)):
-            if s != "solved" and f not in ("none", "soft"):
-                return float(self.t[k])
-        if self.failed_at is not None:
-            return float(self.t[self.failed_at])
-        return None
+        """When the controller first lost feasibility: the first step after the start whose
+        hard problem was infeasible (from there on a controller without the soft problem would
+        have stopped), or the step at which the plant left its domain; None if neither
+        happened. The first step is left out: it starts from a measured state, and a plant
+        state on a bound is measured outside it half of the time (:attr:`infeasible_at_start`).
+        """
+        steps = np.flatnonzero(self.hard_infeasible[1:]) + 1
+        k = int(steps[0]) if steps.size else None
+        if self.failed_at is not None and (k is None or self.failed_at < k):
+            k = self.failed_at
+        return None if k is None else float(self.t[k])
+
+    @property
+    def infeasible_at_start(self) -> bool:
+        """Whether the hard problem of the first step was infeasible."""
+        return bool(self.hard_infeasible.size and self.hard_infeasible[0])
 
     def steady_state_error_kw(self, settle_s: float = 4.0) -> float:
         """Mean absolute power error over the last ``5 − settle_s`` s before each request change
@@ -163,7 +178,12 @@ class ClosedLoopResult:
                            "first_time_s": self.first_violation_time_s},
             "steady_state_error_kw": self.steady_state_error_kw(),
             "failure_time_s": self.failure_time_s,
+            "infeasible_at_start": self.infeasible_at_start,
             "fallback_steps": int(sum(f != "none" for f in self.fallback)),
+            "soft_steps": int(sum(f == "soft" for f in self.fallback)),
+            "candidate_steps": int(sum(f == "candidate" for f in self.fallback)),
+            "w_outside_steps": int(np.sum(~self.w_in_W)),
+            "hard_infeasible_steps": int(np.sum(self.hard_infeasible)),
             "solve_time_ms": {"median": float(np.median(st)) if st.size else float("nan"),
                               "p99": float(np.percentile(st, 99)) if st.size else float("nan")},
         }
@@ -235,9 +255,8 @@ def simulate_closed_loop(
     psi : float
         Fuel weight Ψ of the economic cost (the same as the controller's).
     x0 : array_like, shape (5,), optional
-        Initial plant state; default the plant's steady state for ``p_ref[0]`` at the engine
-        speed of the controller's robust steady target (the fuel-optimal one if the
-        controller has no target).
+        Initial plant state; default the plant's fuel-optimal steady state for ``p_ref[0]``
+        (where a running plant would be; the same for every controller).
     u_prev0 : array_like, shape (3,), optional
         Input applied before the first step (the slew constraint's ``u_prev``); default the
         steady-state input when ``x0`` is defaulted, else the reduced model's operating input.
@@ -275,17 +294,9 @@ def simulate_closed_loop(
     model = controller.model
     augmented = model.n == model.n_physical + model.m
     if x0 is None:
-        # Start in the plant's steady state at the controller's own robust target speed for
-        # the first request: the fuel-optimal plant point can sit exactly on a bound that the
-        # tightened sets keep the controller away from.
-        speed_rpm = None
-        try:
-            tstatus, xs, _ = controller.target_model([float(p_ref[0])])
-            if tstatus == "solved":
-                speed_rpm = float(xs[0] + model.x_offset[0]) / RPM
-        except (AttributeError, TypeError):
-            speed_rpm = None
-        ss = genset.steady_state(float(p_ref[0]), speed_rpm=speed_rpm)
+        # a running plant: the fuel-optimal steady state of the first request, whatever the
+        # controller (the same start for every comparison)
+        ss = genset.steady_state(float(p_ref[0]))
         x = np.asarray(ss.x, float).copy()
         u_prev = np.asarray(ss.u, float).copy()
     else:
@@ -304,6 +315,8 @@ def simulate_closed_loop(
     status: list[str] = []
     fallback: list[str] = []
     solve = np.empty(K)
+    w_ok = np.ones(K, bool)
+    hard_inf = np.zeros(K, bool)
     failed_at = None
     iterator: Any = range(K)
     if progress:
@@ -322,6 +335,8 @@ def simulate_closed_loop(
         status.append(str(res.status))
         fallback.append(str(res.fallback))
         solve[k] = float(res.solve_time_s)
+        w_ok[k] = res.w_in_W is not False
+        hard_inf[k] = bool(getattr(res, "hard_infeasible", False))
         out = genset.outputs(x, u)
         power[k] = out.power / 1e3
         lam[k] = out.lam
@@ -345,4 +360,5 @@ def simulate_closed_loop(
         name=name or type(controller).__name__, dt=dt, t=np.arange(K) * dt, p_ref=p_ref[:K],
         x=xs[:K + 1] if failed_at is None else xs[:K], y_meas=Y[:K], u=U[:K], power_kw=power[:K],
         lam=lam[:K], mdot_f=mf[:K], stage_cost=cost, status=status, fallback=fallback,
-        solve_time_s=solve[:K], w=w, margins=margins[:K], failed_at=failed_at)
+        solve_time_s=solve[:K], w=w, margins=margins[:K], w_in_W=w_ok[:K],
+        hard_infeasible=hard_inf[:K], failed_at=failed_at)

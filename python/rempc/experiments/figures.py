@@ -1,4 +1,10 @@
-"""The paper's Figures 1–4, drawn with matplotlib (Agg) from the run logs of :mod:`.paper`."""
+"""The paper's Figures 1–4 and our Fig. 5, drawn with matplotlib (Agg) from the run logs of
+:mod:`.paper`.
+
+Every axis carries its unit, every constraint line its name, every trace stays visible
+(CT-TEMPC-H is drawn wider and dashed under CT-TEMPC), a controller's trace is greyed after it
+has failed, and error axes span at least ±2 kW so that measurement noise is not magnified.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +16,18 @@ import numpy as np
 
 from rempc.engine import RPM
 
-__all__ = ["fig1", "fig2", "fig3", "fig4"]
+__all__ = ["fig1", "fig2", "fig3", "fig4", "fig5"]
+
+#: Line styles per controller, so that no trace hides another.
+_STYLE: dict[str, dict[str, Any]] = {
+    "CT-TEMPC": {"color": "C0", "lw": 1.3, "zorder": 4},
+    "CT-TEMPC-H": {"color": "C1", "lw": 2.6, "ls": "--", "zorder": 3},
+    "TEMPC": {"color": "C3", "lw": 1.2, "zorder": 2},
+    "CT-TMPC": {"color": "C2", "lw": 1.3, "zorder": 3},
+    "CT-TMPC-plant": {"color": "C4", "lw": 1.6, "ls": "-.", "zorder": 2},
+}
+#: Smallest half-range of a power-error axis, kW.
+_MIN_ERR_KW = 2.0
 
 
 def _plt() -> Any:
@@ -22,90 +39,201 @@ def _plt() -> Any:
     return plt
 
 
-def fig1(path: str | Path, ident: Any) -> None:
+def _save(fig: Any, path: str | Path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    _plt().close(fig)
+
+
+def fig1(path: str | Path, ident: Any, noise_std: Any = None) -> None:
     """Prediction-error histograms of each reduced state with the identified bounds.
+
+    Samples taken within 2 s of a request change (transient) are stacked on the steady ones;
+    the band that measurement noise alone would fill (its 0.1/99.9 percentiles, ±3.29σ of
+    ``w = n_{k+1} − A n_k``) is shaded.
 
     Parameters
     ----------
     path : str or Path
         PNG file.
     ident : rempc.experiments.identification.IdentificationResult
+    noise_std : array_like, shape (3,), optional
+        Standard deviation of the noise-only part of ``w`` (rad/s, rad/s, %).
     """
     plt = _plt()
     w = np.asarray(ident.samples)
+    tr = ident.transient if ident.transient is not None else np.zeros(len(w), bool)
     scale = np.array([1.0 / RPM, 1e-3 / RPM, 1.0])
-    titles = ("Engine speed (rpm)", "Turbine speed (rpm × 10³)", "VGT position (%)")
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
+    titles = ("Engine speed", "Turbo speed", "VGT position")
+    units = ("rpm per step", "10³ rpm per step", "% per step")
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
     for j, ax in enumerate(axes):
-        ax.hist(w[:, j] * scale[j], bins=60, color="0.55")
-        for b in (ident.w_lo[j], ident.w_hi[j]):
-            ax.axvline(b * scale[j], color="C3", lw=1.5)
+        v = w[:, j] * scale[j]
+        bins = np.linspace(min(v.min(), ident.w_lo[j] * scale[j]),
+                           max(v.max(), ident.w_hi[j] * scale[j]), 61)
+        ax.hist([v[~tr], v[tr]], bins=bins, stacked=True, color=["0.45", "C1"],
+                label=["steady", "transient (≤ 2 s after a change)"])
+        if noise_std is not None:
+            nb = 3.29 * float(np.asarray(noise_std)[j]) * scale[j]
+            ax.axvspan(-nb, nb, color="C0", alpha=0.12, label="noise alone (0.1–99.9 %)")
+        for b, lab in ((ident.w_lo[j], "W bounds"), (ident.w_hi[j], None)):
+            ax.axvline(b * scale[j], color="C3", lw=1.5, label=lab)
         ax.set_title(titles[j])
-        ax.set_xlabel("one-step prediction error")
-    axes[0].set_ylabel("count")
-    fig.suptitle(f"Fig. 1 — prediction errors, 0.1/99.9 percentile bounds "
-                 f"({len(w)} samples, {100 * ident.coverage_miss:.2f} % outside W)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+        ax.set_xlabel(f"one-step prediction error ({units[j]})")
+    axes[0].set_ylabel("samples")
+    axes[0].legend(fontsize=7, loc="upper left")
+    fig.suptitle(f"Fig. 1 — prediction errors of the reduced linear model, 0.1/99.9 percentile "
+                 f"box W ({len(w)} samples, {100 * ident.coverage_miss:.2f} % outside W)")
+    _save(fig, path)
 
 
 def fig2(path: str | Path, logs: Sequence[dict[str, Any]], horizons: Sequence[int],
-         errors: dict[str, float]) -> None:
-    """CT-EMPC after a 20 → 57 kW step for each horizon, and the final tracking error."""
+         errors: dict[str, float], fallback_fraction: dict[str, float] | None = None) -> None:
+    """CT-EMPC after a 20 → 57 kW step for each horizon, and the final tracking error.
+
+    Horizons whose run spent more than 20 % of its steps on a fallback (soft problem or
+    candidate) are drawn hollow in the right panel and named in its legend: their error is not
+    the hard problem's.
+    """
     plt = _plt()
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 3.6), gridspec_kw={"width_ratios": [2, 1]})
-    for log, n in zip(logs, horizons, strict=True):
-        ax.plot(log["t"], log["power_kw"], label=f"N={n}")
-    ax.plot(logs[0]["t"], logs[0]["p_ref"], "k--", label="Ref")
-    ax.set_xlabel("Time (s)")
-    ax.set_ylabel("Power output (kW)")
-    ax.legend()
-    ax2.plot(list(horizons), [errors[str(n)] for n in horizons], "o-")
-    ax2.set_xlabel("N")
-    ax2.set_ylabel("Final tracking error (kW)")
-    fig.suptitle("Fig. 2 — CT-EMPC after a step in power request")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 3.8), gridspec_kw={"width_ratios": [2, 1]})
+    cmap = plt.get_cmap("viridis")
+    for i, (log, n) in enumerate(zip(logs, horizons, strict=True)):
+        ax.plot(log["t"], log["power_kw"], color=cmap(i / max(1, len(horizons) - 1)),
+                label=f"N = {n}")
+    ax.plot(logs[0]["t"], logs[0]["p_ref"], "k--", label="request")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("brake power (kW)")
+    ax.legend(fontsize=7, ncol=2)
+    fb = fallback_fraction or {}
+    hs = list(horizons)
+    e = [errors[str(n)] for n in hs]
+    hard = [fb.get(str(n), 0.0) <= 0.2 for n in hs]
+    ax2.plot(hs, e, "-", color="C0")
+    ax2.plot([h for h, ok in zip(hs, hard, strict=True) if ok],
+             [v for v, ok in zip(e, hard, strict=True) if ok], "o", color="C0",
+             label="hard problem")
+    if not all(hard):
+        ax2.plot([h for h, ok in zip(hs, hard, strict=True) if not ok],
+                 [v for v, ok in zip(e, hard, strict=True) if not ok], "o", mfc="none",
+                 color="C3", label="> 20 % fallback steps")
+    ax2.set_ylim(0.0, max(_MIN_ERR_KW, 1.15 * max(e)))
+    ax2.set_xlabel("horizon N (steps of 0.1 s)")
+    ax2.set_ylabel("final tracking error (kW)")
+    ax2.legend(fontsize=7)
+    fig.suptitle("Fig. 2 — CT-EMPC after a 20 → 57 kW step in the power request")
+    _save(fig, path)
+
+
+def _failed_from(log: dict[str, Any], t_fail: float | None) -> int:
+    if t_fail is None:
+        return len(log["t"])
+    return int(min(len(log["t"]), np.searchsorted(log["t"], t_fail)))
 
 
 def _comparison(path: str | Path, logs: Sequence[dict[str, Any]], title: str,
-                failure_time: float | None = None, failed: str | None = None) -> None:
+                failure_time: float | None = None, failed: str | None = None,
+                violation_time: float | None = None) -> None:
     plt = _plt()
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
-    axes[0].plot(logs[0]["t"], logs[0]["p_ref"], "k--", label="Ref")
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    axes[0].plot(logs[0]["t"], logs[0]["p_ref"], "k:", lw=1.0, label="request", zorder=5)
+    err_max = _MIN_ERR_KW
     for log in logs:
         name = log["summary"]["name"]
-        axes[0].plot(log["t"], log["power_kw"], label=name)
-        axes[1].plot(log["t"], log["power_kw"] - log["p_ref"], label=name)
-        axes[2].plot(log["t"], log["omega_e_rpm"] / 1e3, label=name)
-    for lim in (1.5, 2.5):
-        axes[2].axhline(lim, color="0.6", lw=0.8, ls=":")
-    if failure_time is not None and failed is not None:
+        st = dict(_STYLE.get(name, {}))
+        t = np.asarray(log["t"])
+        signals = (log["power_kw"], np.asarray(log["power_kw"]) - np.asarray(log["p_ref"]),
+                   log["omega_e_rpm"])
+        k = _failed_from(log, failure_time) if name == failed else len(t)
+        for ax, sig in zip(axes, signals, strict=True):
+            sig = np.asarray(sig)
+            ax.plot(t[:k + 1], sig[:k + 1], label=name if ax is axes[0] else None, **st)
+            if k < len(t):
+                ax.plot(t[k:], sig[k:], color="0.75", lw=0.8, zorder=1,
+                        label=f"{name} after it failed (soft problem)" if ax is axes[0]
+                        else None)
+        err_max = max(err_max, float(np.max(np.abs(signals[1][:k + 1]))))
+    lim = 1500.0, 2500.0
+    axes[2].axhline(lim[0], color="k", lw=0.8, ls="--")
+    axes[2].text(0.0, lim[0], " ω_e ≥ 1500 rpm", va="bottom", fontsize=7)
+    lo = min(float(np.min(lg["omega_e_rpm"])) for lg in logs)
+    hi = max(float(np.max(lg["omega_e_rpm"])) for lg in logs)
+    axes[2].set_ylim(min(lo, lim[0]) - 20.0, max(hi, lim[0] + 100.0) + 20.0)
+    axes[1].set_ylim(-1.1 * err_max, 1.1 * err_max)
+    axes[1].axhline(0.0, color="k", lw=0.6)
+    if failed is not None:
         log = next(lg for lg in logs if lg["summary"]["name"] == failed)
-        k = int(np.searchsorted(log["t"], failure_time))
-        k = min(k, len(log["t"]) - 1)
-        axes[2].plot([log["t"][k]], [log["omega_e_rpm"][k] / 1e3], "rx", ms=12, mew=2,
-                     label=f"{failed} fails")
-    axes[0].set_ylabel("Power output (kW)")
-    axes[1].set_ylabel("Power error (kW)")
-    axes[2].set_ylabel("Engine speed (rpm × 10³)")
-    axes[2].set_xlabel("Time (s)")
-    axes[0].legend(ncol=4, fontsize=8)
-    axes[2].legend(fontsize=8)
+        for t_ev, mark, lab in ((violation_time, "v", "first violation"),
+                                (failure_time, "X", "loses feasibility")):
+            if t_ev is None:
+                continue
+            k = min(_failed_from(log, t_ev), len(log["t"]) - 1)
+            axes[2].plot([log["t"][k]], [log["omega_e_rpm"][k]], mark, color="C3", ms=10,
+                         label=f"{failed} {lab} ({t_ev:.1f} s)", zorder=6)
+        axes[2].legend(fontsize=7, loc="upper right")
+    axes[0].set_ylabel("brake power (kW)")
+    axes[1].set_ylabel("power error (kW)")
+    axes[2].set_ylabel("engine speed (rpm)")
+    axes[2].set_xlabel("time (s)")
+    axes[0].legend(ncol=3, fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
-def fig3(path: str | Path, logs: Sequence[dict[str, Any]], failure_time: float | None) -> None:
-    """CT-TEMPC-H, CT-TEMPC and TEMPC on the random reference; TEMPC's failure marked."""
-    _comparison(path, logs, "Fig. 3 — comparison of economic MPC formulations",
-                failure_time=failure_time, failed="TEMPC")
+def fig3(path: str | Path, logs: Sequence[dict[str, Any]], failure_time: float | None,
+         violation_time: float | None = None) -> None:
+    """CT-TEMPC-H, CT-TEMPC and TEMPC on the random reference; TEMPC's first violation and
+    loss of feasibility marked, its trace greyed after it fails."""
+    _comparison(path, logs, "Fig. 3 — economic MPC formulations on a random power request",
+                failure_time=failure_time, failed="TEMPC", violation_time=violation_time)
 
 
 def fig4(path: str | Path, logs: Sequence[dict[str, Any]]) -> None:
-    """CT-TMPC against CT-TEMPC on the random reference."""
+    """The tracking baselines (CT-TMPC tuned on the model and on the plant) against CT-TEMPC."""
     _comparison(path, logs, "Fig. 4 — tracking (CT-TMPC) and economic (CT-TEMPC) MPC")
+
+
+def fig5(path: str | Path, picture: dict[str, Any]) -> None:
+    """Why CT-EMPC-D is infeasible after a request change: the slice (engine speed, turbo
+    speed) of the states from which its terminal target is reachable in N steps, and the
+    states the run visited around the change.
+
+    Parameters
+    ----------
+    path : str or Path
+    picture : dict
+        What :func:`rempc.experiments.paper._d_picture` computed.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 5))
+    if "slice_rpm_krpm" not in picture:
+        ax.text(0.5, 0.5, "no request change with an admissible target in this run",
+                ha="center", transform=ax.transAxes)
+        _save(fig, path)
+        return
+    P = np.asarray(picture["slice_rpm_krpm"])
+    if len(P) >= 3:
+        ax.fill(P[:, 0], P[:, 1], color="C0", alpha=0.2,
+                label="x_N = x*_s reachable in N steps (slice)")
+        ax.plot(np.r_[P[:, 0], P[:1, 0]], np.r_[P[:, 1], P[:1, 1]], color="C0", lw=1)
+    else:
+        ax.text(0.02, 0.95, "the slice through the state at the change is empty",
+                transform=ax.transAxes, fontsize=8)
+    V = np.asarray(picture["visited_rpm_krpm"])
+    bad = np.asarray(picture["visited_infeasible"], bool)
+    ax.plot(V[:, 0], V[:, 1], "-", color="0.5", lw=0.8)
+    ax.plot(V[~bad, 0], V[~bad, 1], "o", color="0.3", ms=3, label="visited, feasible")
+    if bad.any():
+        ax.plot(V[bad, 0], V[bad, 1], "x", color="C3", ms=6, label="visited, infeasible")
+    c = picture["change_step"] - picture["visited_start"]
+    ax.plot([V[c, 0]], [V[c, 1]], "s", mfc="none", color="k", ms=9, label="at the change")
+    T = np.asarray(picture["target_rpm_krpm"])
+    ax.plot([T[0]], [T[1]], "*", color="C2", ms=14, label="new target x*_s")
+    ax.set_xlabel("engine speed (rpm)")
+    ax.set_ylabel("turbo speed (10³ rpm)")
+    ax.legend(fontsize=7)
+    ax.set_title(f"Fig. 5 — CT-EMPC-D, N = 10: request {picture['from_kw']:.1f} → "
+                 f"{picture['to_kw']:.1f} kW at {picture['change_time_s']:.1f} s "
+                 f"({picture['infeasible_after']} infeasible steps in the 2 s after)",
+                 fontsize=9)
+    _save(fig, path)

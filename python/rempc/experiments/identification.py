@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -109,6 +109,9 @@ class IdentificationResult:
         Whether the last change of every bound was within ``rtol``.
     samples : ndarray, shape (K, n)
         The prediction errors of the last round (for the histograms of Fig. 1).
+    transient : ndarray of bool, shape (K,) or None
+        Which of ``samples`` were taken in a transient (as tagged by ``run_errors``; None if
+        it returned plain arrays).
     """
 
     w_lo: np.ndarray
@@ -116,6 +119,7 @@ class IdentificationResult:
     rounds: list[IdentificationRound]
     converged: bool
     samples: np.ndarray
+    transient: np.ndarray | None = None
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -126,7 +130,8 @@ class IdentificationResult:
 
 def run_campaign(task: Callable[..., Any], args: Sequence[tuple[Any, ...]], *,
                  executor: Executor | None = None, workers: int | None = None,
-                 scheduler: str | None = None) -> list[Any]:
+                 scheduler: str | None = None,
+                 on_done: Callable[[], None] | None = None) -> list[Any]:
     """Map ``task(*a)`` over ``args`` on an executor, a Dask cluster, or serially.
 
     Parameters
@@ -143,27 +148,48 @@ def run_campaign(task: Callable[..., Any], args: Sequence[tuple[Any, ...]], *,
     scheduler : str, optional
         Address of a ``dask.distributed`` scheduler (e.g. ``"tcp://10.0.0.5:8786"``); needs the
         ``cluster`` extra.
+    on_done : callable, optional
+        Called once as each task finishes (in completion order), e.g. to advance a progress
+        bar.
 
     Returns
     -------
     list
         The results, in the order of ``args``.
     """
+    tick = on_done if on_done is not None else (lambda: None)
     if scheduler is not None:
         try:
             from dask.distributed import Client
         except ImportError as exc:  # pragma: no cover - depends on the extra
             raise InvalidArgumentError("scheduler: dask.distributed is not installed "
                                        "(pip install 'rempc[cluster]')") from exc
+        from dask.distributed import as_completed as dask_completed
+
         with Client(scheduler) as client:
             futures = [client.submit(task, *a, pure=False) for a in args]
+            for _ in dask_completed(futures):
+                tick()
             return list(client.gather(futures))
     if executor is not None:
-        return list(executor.map(task, *zip(*args, strict=True))) if args else []
+        return _gather(executor, task, args, tick)
     if workers is None or workers <= 1 or len(args) <= 1:
-        return [task(*a) for a in args]
+        out = []
+        for a in args:
+            out.append(task(*a))
+            tick()
+        return out
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(task, *zip(*args, strict=True)))
+        return _gather(pool, task, args, tick)
+
+
+def _gather(executor: Executor, task: Callable[..., Any], args: Sequence[tuple[Any, ...]],
+            tick: Callable[[], None]) -> list[Any]:
+    """Submit every task, tick as each completes, return the results in submission order."""
+    futures = [executor.submit(task, *a) for a in args]
+    for _ in as_completed(futures):
+        tick()
+    return [f.result() for f in futures]
 
 
 def identify_disturbance_set(
@@ -180,15 +206,18 @@ def identify_disturbance_set(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: bool = False,
+    on_run_done: Callable[[], None] | None = None,
 ) -> IdentificationResult:
     """Iterate closed-loop Monte Carlo campaigns until the percentile box of ``w`` settles.
 
     Parameters
     ----------
-    run_errors : callable ``(w_lo, w_hi, seed) -> ndarray (K, n)``
+    run_errors : callable ``(w_lo, w_hi, seed) -> ndarray (K, n)`` or mapping
         One closed-loop run with the controller built for the box ``[w_lo, w_hi]`` on the
-        random reference of ``seed``; returns its one-step prediction errors. Must be a
-        picklable top-level function to run on processes or a cluster.
+        random reference of ``seed``; returns its one-step prediction errors, or a mapping
+        with those as ``"w"`` and a boolean ``"transient"`` (K,) tagging the samples taken in
+        a transient (kept for Fig. 1's split). Must be a picklable top-level function to run
+        on processes or a cluster.
     w0_lo, w0_hi : array_like, shape (n,)
         The conservative initial box ``W⁰``.
     runs_per_round : int
@@ -205,6 +234,8 @@ def identify_disturbance_set(
         Where the runs of a round execute (see :func:`run_campaign`).
     progress : bool
         Show a tqdm progress bar over rounds.
+    on_run_done : callable, optional
+        Called as each closed-loop run finishes (see :func:`run_campaign`).
 
     Returns
     -------
@@ -227,6 +258,7 @@ def identify_disturbance_set(
         raise InvalidArgumentError(f"rtol: expected a positive tolerance, got {rtol}")
     rounds: list[IdentificationRound] = []
     samples = np.empty((0, lo.size))
+    transient: np.ndarray | None = None
     converged = False
     it: Any = range(max_rounds)
     if progress:
@@ -236,8 +268,15 @@ def identify_disturbance_set(
     for i in it:
         args = [(lo, hi, seed + 1000 * i + r) for r in range(runs_per_round)]
         parts = run_campaign(run_errors, args, executor=executor, workers=workers,
-                             scheduler=scheduler)
-        samples = np.vstack([np.asarray(p, float).reshape(-1, lo.size) for p in parts])
+                             scheduler=scheduler, on_done=on_run_done)
+        ws = [np.asarray(p["w"] if isinstance(p, dict) else p, float).reshape(-1, lo.size)
+              for p in parts]
+        samples = np.vstack(ws)
+        tagged = all(isinstance(p, dict) and "transient" in p for p in parts)
+        transient = (np.concatenate([np.asarray(p["transient"], bool).reshape(-1)
+                                     for p in parts]) if tagged else None)
+        if transient is not None and transient.shape != (len(samples),):
+            raise InvalidArgumentError("run_errors: 'transient' must tag every sample of 'w'")
         nlo, nhi = percentile_box(samples, *percentiles)
         scale = np.maximum(np.maximum(np.abs(lo), np.abs(hi)), 1e-12)
         change = float(max(np.max(np.abs(nlo - lo) / scale), np.max(np.abs(nhi - hi) / scale)))
@@ -250,4 +289,4 @@ def identify_disturbance_set(
             converged = True
             break
     return IdentificationResult(w_lo=lo, w_hi=hi, rounds=rounds, converged=converged,
-                                samples=samples)
+                                samples=samples, transient=transient)
