@@ -155,14 +155,22 @@ class ClosedLoopResult:
         """Mean absolute power error over the last ``5 − settle_s`` s before each request change
         (and before the end), i.e. after the transient of each 5 s level has settled: the
         paper's "final tracking error" (Fig. 2)."""
-        k_settle = round(settle_s / self.dt)
-        changes = [*(np.flatnonzero(np.diff(self.p_ref) != 0.0) + 1), len(self.p_ref)]
+        return self.steady_state_error_of(self.t, self.p_ref, self.power_kw, self.dt,
+                                          settle_s)
+
+    @staticmethod
+    def steady_state_error_of(t: np.ndarray, p_ref: np.ndarray, power_kw: np.ndarray,
+                              dt: float, settle_s: float = 4.0) -> float:
+        """:meth:`steady_state_error_kw` of any power trace (kW) against its request."""
+        k_settle = round(settle_s / dt)
+        p_ref, power_kw = np.asarray(p_ref), np.asarray(power_kw)
+        changes = [*(np.flatnonzero(np.diff(p_ref) != 0.0) + 1), len(p_ref)]
         errs = []
         start = 0
         for end in changes:
             if end - start > k_settle:
                 seg = slice(start + k_settle, end)
-                errs.append(np.abs(self.power_kw[seg] - self.p_ref[seg]))
+                errs.append(np.abs(power_kw[seg] - p_ref[seg]))
             start = end
         return float(np.mean(np.concatenate(errs))) if errs else float("nan")
 

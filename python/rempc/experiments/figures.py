@@ -88,12 +88,14 @@ def fig1(path: str | Path, ident: Any, noise_std: Any = None) -> None:
 
 
 def fig2(path: str | Path, logs: Sequence[dict[str, Any]], horizons: Sequence[int],
-         errors: dict[str, float], fallback_fraction: dict[str, float] | None = None) -> None:
+         errors: dict[str, float], fallback_fraction: dict[str, float] | None = None,
+         nominal_errors: dict[str, float] | None = None) -> None:
     """CT-EMPC after a 20 → 57 kW step for each horizon, and the final tracking error.
 
     Horizons whose run spent more than 20 % of its steps on a fallback (soft problem or
     candidate) are drawn hollow in the right panel and named in its legend: their error is not
-    the hard problem's.
+    the hard problem's. ``nominal_errors`` (the same step with the linear model as the plant)
+    are drawn beside the plant's, to separate the horizon's effect from the model's bias.
     """
     plt = _plt()
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 3.8), gridspec_kw={"width_ratios": [2, 1]})
@@ -117,6 +119,9 @@ def fig2(path: str | Path, logs: Sequence[dict[str, Any]], horizons: Sequence[in
         ax2.plot([h for h, ok in zip(hs, hard, strict=True) if not ok],
                  [v for v, ok in zip(e, hard, strict=True) if not ok], "o", mfc="none",
                  color="C3", label="> 20 % fallback steps")
+    if nominal_errors:
+        ax2.plot(hs, [nominal_errors[str(n)] for n in hs], "s--", color="0.5", ms=4,
+                 label="linear model as the plant")
     ax2.set_ylim(0.0, max(_MIN_ERR_KW, 1.15 * max(e)))
     ax2.set_xlabel("horizon N (steps of 0.1 s)")
     ax2.set_ylabel("final tracking error (kW)")

@@ -99,7 +99,7 @@ class PaperSettings:
     rv: float = 1.0
     qv_h: float = 1000.0
     w0_hi: tuple[float, float, float] = (5.0 * RPM * 6.0, 3000.0 * RPM, 0.05)
-    ident_rounds: int = 0          # 0: 2 (quick) / 5 (full)
+    ident_rounds: int = 0          # 0: 2 (quick) / 8 (full), fewer when converged
     ident_runs: int = 0            # 0: 2 (quick) / 8 (full)
     ident_duration_s: float = 0.0  # 0: 20 s (quick) / 60 s (full)
     run_duration_s: float = 0.0    # 0: 20 s (quick) / 60 s (full)
@@ -112,7 +112,7 @@ class PaperSettings:
         q = self.quick
         return replace(
             self,
-            ident_rounds=self.ident_rounds or (2 if q else 5),
+            ident_rounds=self.ident_rounds or (2 if q else 8),
             ident_runs=self.ident_runs or (2 if q else 8),
             ident_duration_s=self.ident_duration_s or (20.0 if q else 60.0),
             run_duration_s=self.run_duration_s or (20.0 if q else 60.0),
@@ -350,6 +350,46 @@ def run_one(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, refe
             "u_prev0": u0}
 
 
+def run_nominal(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, N: int,
+                name: str) -> dict[str, Any]:
+    """The Fig. 2 step with the controller's own linear model as the plant (no model error,
+    no noise): separates what the horizon does from what the model's bias does.
+
+    Returns
+    -------
+    dict
+        ``summary`` (name, steps, steady-state error, fallback steps), ``kind``, ``t``,
+        ``p_ref``, ``power_kw`` (the model's affine power prediction).
+    """
+    from rempc.engine.cost import affine_row
+    from rempc.experiments.closed_loop import ClosedLoopResult
+    from rempc.experiments.reference import step_reference
+
+    s = _settings_from_dict(settings_dict)
+    setup = genset_setup(s.op_kw, s.psi)
+    ctrl = make_controller(kind, setup, w_lo, w_hi, settings=s, N=N)
+    m = ctrl.model
+    p = step_reference(s.fig2_duration_s, before_kw=20.0, after_kw=57.0, at_s=10.0)
+    a_t, c_t = affine_row(setup.reduced, "tau_eng")
+    status, xs, _ = ctrl.target_model([float(p[0])])
+    x = (xs if status == "solved" else np.zeros(m.n)) + m.x_offset
+    ctrl.reset()
+    power = np.empty(len(p))
+    fb = []
+    for k in range(len(p)):
+        res = ctrl.step(x, [float(p[k])])
+        fb.append(res.fallback)
+        z = np.concatenate([x[:m.n_physical], res.u])
+        power[k] = z[0] * float(a_t @ z + c_t) / 1000.0
+        x = m.next_state(x, res.u)
+    dt = float(setup.reduced.dt)
+    t = np.arange(len(p)) * dt
+    err = ClosedLoopResult.steady_state_error_of(t, p, power, dt)
+    return {"summary": {"name": name, "steps": len(p), "steady_state_error_kw": err,
+                        "fallback_steps": int(sum(f != "none" for f in fb))},
+            "kind": f"{kind} (nominal)", "t": t, "p_ref": p, "power_kw": power}
+
+
 def _settings_from_dict(settings_dict: dict[str, Any]) -> PaperSettings:
     fields_: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
                                for k, v in settings_dict.items()}
@@ -536,7 +576,7 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     t0 = time.perf_counter()
     bar: Any = None
     n_ident = s.ident_rounds * s.ident_runs
-    n_runs = len(kinds) * len(seeds) + 1 + len(s.fig2_horizons)
+    n_runs = len(kinds) * len(seeds) + 1 + 2 * len(s.fig2_horizons)
     if progress:
         from tqdm.auto import tqdm
 
@@ -570,8 +610,16 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     logs = run_campaign(run_one, tasks, executor=executor, workers=workers,
                         scheduler=scheduler, on_done=tick)
     runs: dict[str, dict[str, Any]] = {log["summary"]["name"]: log for log in logs}
+    nominal = run_campaign(run_nominal, [("CT-EMPC", sd, w_lo, w_hi, n,
+                                          f"CT-EMPC N={n} nominal")
+                                         for n in s.fig2_horizons],
+                           executor=executor, workers=workers, scheduler=scheduler,
+                           on_done=tick)
     setup = genset_setup(s.op_kw, s.psi)
     results = _results(s, seeds, runs, ident, setup)
+    results["ct_empc_nominal_steady_error_kw"] = {
+        str(n): lg["summary"]["steady_state_error_kw"]
+        for n, lg in zip(s.fig2_horizons, nominal, strict=True)}
     d_pic = _d_picture(setup, w_lo, w_hi, s, runs["CT-EMPC-D"])
     results["ct_empc_d_reachability"] = {k: v for k, v in d_pic.items()
                                          if not isinstance(v, np.ndarray)}
@@ -580,7 +628,8 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     figures.fig1(out / "fig1.png", ident, noise_std=_noise_floor(setup))
     figures.fig2(out / "fig2.png", [runs[f"CT-EMPC N={n}"] for n in s.fig2_horizons],
                  s.fig2_horizons, results["ct_empc_steady_error_kw"],
-                 results["ct_empc_fallback_fraction"])
+                 results["ct_empc_fallback_fraction"],
+                 nominal_errors=results["ct_empc_nominal_steady_error_kw"])
     figures.fig3(out / "fig3.png", [runs[k] for k in ("CT-TEMPC-H", "CT-TEMPC", "TEMPC")],
                  failure_time=results["tempc_failure_time_s"],
                  violation_time=results["tempc_first_violation_time_s"])

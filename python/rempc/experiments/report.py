@@ -118,8 +118,13 @@ def _empc_claim(r: dict[str, Any]) -> dict[str, str]:
                        f"same effect, another horizon: small from N = {n_small} (paper: 16)")
         elif max(e) <= 1.5 * min(e):
             code = "disagree"
-            verdict = (f"disagree: no horizon effect, ≈ {_fmt(float(np.mean(e)))} kW at every N "
-                       "(the linear model's steady power bias sets it, not the horizon)")
+            verdict = f"disagree: no horizon effect, ≈ {_fmt(float(np.mean(e)))} kW at every N"
+            nom = r.get("ct_empc_nominal_steady_error_kw") or {}
+            en = [float(v) for v in nom.values() if v is not None]
+            if en and max(en) < 0.25 * min(e):
+                verdict += (f"; with the linear model as the plant every N tracks (≤ "
+                            f"{_fmt(max(en))} kW), so the plant's error is the model's steady "
+                            "bias, not the horizon")
         else:
             code, verdict = "partly", "partly: the error changes with N but does not vanish"
     return {"id": "empc_horizon", "claim": "CT-EMPC has a steady-state error unless N ≥ 16",
