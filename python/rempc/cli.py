@@ -49,7 +49,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         res = reproduce(args.out, quick=args.quick, seed=args.seed, workers=args.workers,
                         scheduler=args.scheduler, progress=args.progress)
-        print(f"wrote {args.out}/fig1.png … fig4.png, results.json, REPORT.md")
+        print(f"wrote {args.out}/fig1.png … fig5.png, results.json, REPORT.md")
         for c in claims(res.results):
             print(f"- {c['claim']}: paper {c['paper']}; ours {c['ours']} -> {c['verdict']}")
         return 0

@@ -1,7 +1,8 @@
 """The paper's Figures 1–4 and our Fig. 5, drawn with matplotlib (Agg) from the run logs of
 :mod:`.paper`.
 
-Every axis carries its unit, every constraint line its name, every trace stays visible
+Each ``figN(path, …)`` saves a PNG; ``figN(None, …)`` returns the open matplotlib figure
+instead (the tests inspect its axes, labels and lines). Every axis carries its unit, every constraint line its name, every trace stays visible
 (CT-TEMPC-H is drawn wider and dashed under CT-TEMPC), a controller's trace is greyed after it
 has failed, and error axes span at least ±2 kW so that measurement noise is not magnified.
 """
@@ -39,13 +40,17 @@ def _plt() -> Any:
     return plt
 
 
-def _save(fig: Any, path: str | Path) -> None:
-    fig.tight_layout()
+def _save(fig: Any, path: str | Path | None, rect: Any = None) -> Any:
+    """Save and close the figure; with ``path=None`` return it open (for inspection)."""
+    fig.tight_layout(**({} if rect is None else {"rect": rect}))
+    if path is None:
+        return fig
     fig.savefig(path, dpi=120)
     _plt().close(fig)
+    return None
 
 
-def fig1(path: str | Path, ident: Any, noise_std: Any = None) -> None:
+def fig1(path: str | Path | None, ident: Any, noise_std: Any = None) -> Any:
     """Prediction-error histograms of each reduced state with the identified bounds.
 
     Samples taken within 2 s of a request change (transient) are stacked on the steady ones;
@@ -61,6 +66,8 @@ def fig1(path: str | Path, ident: Any, noise_std: Any = None) -> None:
         Standard deviation of the noise-only part of ``w`` (rad/s, rad/s, %).
     """
     plt = _plt()
+    from matplotlib.ticker import MaxNLocator
+
     w = np.asarray(ident.samples)
     tr = ident.transient if ident.transient is not None else np.zeros(len(w), bool)
     scale = np.array([1.0 / RPM, 1e-3 / RPM, 1.0])
@@ -80,16 +87,18 @@ def fig1(path: str | Path, ident: Any, noise_std: Any = None) -> None:
             ax.axvline(b * scale[j], color="C3", lw=1.5, label=lab)
         ax.set_title(titles[j])
         ax.set_xlabel(f"one-step prediction error ({units[j]})")
+        ax.xaxis.set_major_locator(MaxNLocator(5))
     axes[0].set_ylabel("samples")
-    axes[0].legend(fontsize=7, loc="upper left")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
     fig.suptitle(f"Fig. 1 — prediction errors of the reduced linear model, 0.1/99.9 percentile "
                  f"box W ({len(w)} samples, {100 * ident.coverage_miss:.2f} % outside W)")
-    _save(fig, path)
+    return _save(fig, path, rect=(0.0, 0.07, 1.0, 1.0))
 
 
-def fig2(path: str | Path, logs: Sequence[dict[str, Any]], horizons: Sequence[int],
+def fig2(path: str | Path | None, logs: Sequence[dict[str, Any]], horizons: Sequence[int],
          errors: dict[str, float], fallback_fraction: dict[str, float] | None = None,
-         nominal_errors: dict[str, float] | None = None) -> None:
+         nominal_errors: dict[str, float] | None = None) -> Any:
     """CT-EMPC after a 20 → 57 kW step for each horizon, and the final tracking error.
 
     Horizons whose run spent more than 20 % of its steps on a fallback (soft problem or
@@ -127,7 +136,7 @@ def fig2(path: str | Path, logs: Sequence[dict[str, Any]], horizons: Sequence[in
     ax2.set_ylabel("final tracking error (kW)")
     ax2.legend(fontsize=7)
     fig.suptitle("Fig. 2 — CT-EMPC after a 20 → 57 kW step in the power request")
-    _save(fig, path)
+    return _save(fig, path)
 
 
 def _failed_from(log: dict[str, Any], t_fail: float | None) -> int:
@@ -136,9 +145,9 @@ def _failed_from(log: dict[str, Any], t_fail: float | None) -> int:
     return int(min(len(log["t"]), np.searchsorted(log["t"], t_fail)))
 
 
-def _comparison(path: str | Path, logs: Sequence[dict[str, Any]], title: str,
+def _comparison(path: str | Path | None, logs: Sequence[dict[str, Any]], title: str,
                 failure_time: float | None = None, failed: str | None = None,
-                violation_time: float | None = None) -> None:
+                violation_time: float | None = None) -> Any:
     plt = _plt()
     fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
     axes[0].plot(logs[0]["t"], logs[0]["p_ref"], "k:", lw=1.0, label="request", zorder=5)
@@ -160,7 +169,8 @@ def _comparison(path: str | Path, logs: Sequence[dict[str, Any]], title: str,
         err_max = max(err_max, float(np.max(np.abs(signals[1][:k + 1]))))
     lim = 1500.0, 2500.0
     axes[2].axhline(lim[0], color="k", lw=0.8, ls="--")
-    axes[2].text(0.0, lim[0], " ω_e ≥ 1500 rpm", va="bottom", fontsize=7)
+    t_end = max(float(np.asarray(lg["t"])[-1]) for lg in logs)
+    axes[2].text(t_end, lim[0], "ω_e ≥ 1500 rpm ", va="bottom", ha="right", fontsize=7)
     lo = min(float(np.min(lg["omega_e_rpm"])) for lg in logs)
     hi = max(float(np.max(lg["omega_e_rpm"])) for lg in logs)
     axes[2].set_ylim(min(lo, lim[0]) - 20.0, max(hi, lim[0] + 100.0) + 20.0)
@@ -182,23 +192,23 @@ def _comparison(path: str | Path, logs: Sequence[dict[str, Any]], title: str,
     axes[2].set_xlabel("time (s)")
     axes[0].legend(ncol=3, fontsize=7)
     fig.suptitle(title)
-    _save(fig, path)
+    return _save(fig, path)
 
 
-def fig3(path: str | Path, logs: Sequence[dict[str, Any]], failure_time: float | None,
-         violation_time: float | None = None) -> None:
+def fig3(path: str | Path | None, logs: Sequence[dict[str, Any]], failure_time: float | None,
+         violation_time: float | None = None) -> Any:
     """CT-TEMPC-H, CT-TEMPC and TEMPC on the random reference; TEMPC's first violation and
     loss of feasibility marked, its trace greyed after it fails."""
-    _comparison(path, logs, "Fig. 3 — economic MPC formulations on a random power request",
+    return _comparison(path, logs, "Fig. 3 — economic MPC formulations on a random power request",
                 failure_time=failure_time, failed="TEMPC", violation_time=violation_time)
 
 
-def fig4(path: str | Path, logs: Sequence[dict[str, Any]]) -> None:
+def fig4(path: str | Path | None, logs: Sequence[dict[str, Any]]) -> Any:
     """The tracking baselines (CT-TMPC tuned on the model and on the plant) against CT-TEMPC."""
-    _comparison(path, logs, "Fig. 4 — tracking (CT-TMPC) and economic (CT-TEMPC) MPC")
+    return _comparison(path, logs, "Fig. 4 — tracking (CT-TMPC) and economic (CT-TEMPC) MPC")
 
 
-def fig5(path: str | Path, picture: dict[str, Any]) -> None:
+def fig5(path: str | Path | None, picture: dict[str, Any]) -> Any:
     """Why CT-EMPC-D is infeasible after a request change: the slice (engine speed, turbo
     speed) of the states from which its terminal target is reachable in N steps, and the
     states the run visited around the change.
@@ -214,7 +224,7 @@ def fig5(path: str | Path, picture: dict[str, Any]) -> None:
     if "slice_rpm_krpm" not in picture:
         ax.text(0.5, 0.5, "no request change with an admissible target in this run",
                 ha="center", transform=ax.transAxes)
-        _save(fig, path)
+        return _save(fig, path)
         return
     P = np.asarray(picture["slice_rpm_krpm"])
     if len(P) >= 3:
@@ -241,4 +251,4 @@ def fig5(path: str | Path, picture: dict[str, Any]) -> None:
                  f"{picture['to_kw']:.1f} kW at {picture['change_time_s']:.1f} s "
                  f"({picture['infeasible_after']} infeasible steps in the 2 s after)",
                  fontsize=9)
-    _save(fig, path)
+    return _save(fig, path)
