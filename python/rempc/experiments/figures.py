@@ -2,9 +2,10 @@
 :mod:`.paper`.
 
 Each ``figN(path, …)`` saves a PNG; ``figN(None, …)`` returns the open matplotlib figure
-instead (the tests inspect its axes, labels and lines). Every axis carries its unit, every constraint line its name, every trace stays visible
-(CT-TEMPC-H is drawn wider and dashed under CT-TEMPC), a controller's trace is greyed after it
-has failed, and error axes span at least ±2 kW so that measurement noise is not magnified.
+instead (the tests inspect its axes, labels and lines). Every axis carries its unit, every
+constraint line its name, every trace stays visible (CT-TEMPC-H is drawn wider and dashed under
+CT-TEMPC), a controller's trace is greyed after it has failed, and error axes span at least
+±2 kW so that measurement noise is not magnified.
 """
 
 from __future__ import annotations
