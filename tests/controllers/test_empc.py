@@ -27,16 +27,20 @@ def test_ct_empc_d_reports_infeasibility(backend):
     ctrl = CtEmpcD(model, cost, N=5, feedback="deadbeat", backend=backend)
     # first step, terminal x_N = x*_s(0.9) ~ 0.9 unreachable from -0.9 in 5 steps
     res = ctrl.step([-0.9], [0.9])
-    assert res.status == "infeasible" and res.fallback == "hold" and not res.success
+    # the hard problem's verdict is reported; the soft problem (solved only because the hard
+    # one is infeasible) gives a plan that violates its constraints, and says by how much
+    assert res.hard_infeasible and res.hard_status == "infeasible"
+    assert res.fallback == "soft" and res.status == "solved" and res.max_violation > 1.0
     assert np.all(np.isfinite(res.u))
-    # feasible near its target, then a change of request makes it infeasible: candidate applied
+    # feasible near its target, then a change of request makes it infeasible: the candidate
+    # ends at the old target, so the soft problem (or, if it fails, the candidate) is applied
     ctrl.reset()
     x = np.array([-0.5])
     res = ctrl.step(x, [-0.5])
-    assert res.status == "solved" and res.fallback == "none"
+    assert res.status == "solved" and res.fallback == "none" and not res.hard_infeasible
     x = model.next_state(x, res.u)
     res = ctrl.step(x, [0.9])
-    assert res.status == "infeasible" and res.fallback == "candidate"
+    assert res.hard_infeasible and res.fallback in ("soft", "candidate")
     # the same request is feasible for CT-EMPC (no terminal equality)
     assert CtEmpc(model, cost, N=5, feedback="deadbeat", backend=backend).step(
         x, [0.9]).status == "solved"

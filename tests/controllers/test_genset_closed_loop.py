@@ -29,6 +29,7 @@ def closed_loop(ctrl, model, reference, seed):
     for P in reference:
         res = ctrl.step(x, [P])
         outcomes[(res.status, res.fallback)] += 1
+        outcomes["hard_infeasible"] += res.hard_infeasible
         worst = max(worst, float(np.max((H @ model.output(x, res.u) - h)
                                         / np.maximum(1.0, np.abs(h)))))
         w = half * np.where(rng.random(model.n) < 0.5, rng.choice([-1.0, 1.0], model.n),
@@ -51,9 +52,11 @@ def test_genset_ct_tempc_feasible_tempc_not(genset_pair, native):
     (worst, outcomes), (worst_t, outcomes_t) = _run(genset_pair, 150, seed=3)
     # never infeasible: every step applies the solver's own certified plan (a plan at the SQP
     # iteration limit is applied only if certified feasible, which is all Theorem 1 needs)
-    assert set(outcomes) <= {("solved", "none"), ("max_iterations", "none")}, outcomes
+    assert set(outcomes) <= {("solved", "none"), ("max_iterations", "none"),
+                             "hard_infeasible"}, outcomes
+    assert outcomes["hard_infeasible"] == 0
     assert worst <= 1e-7
-    assert worst_t > 1e-3 and outcomes_t[("infeasible", "candidate")] > 0
+    assert worst_t > 1e-3 and outcomes_t["hard_infeasible"] > 0
 
 
 @pytest.mark.slow
@@ -61,7 +64,9 @@ def test_genset_ct_tempc_feasible_long_run(genset_pair, native):
     (worst, outcomes), _ = _run(genset_pair, 1500, seed=4)
     # never infeasible: every step applies the solver's own certified plan (a plan at the SQP
     # iteration limit is applied only if certified feasible, which is all Theorem 1 needs)
-    assert set(outcomes) <= {("solved", "none"), ("max_iterations", "none")}, outcomes
+    assert set(outcomes) <= {("solved", "none"), ("max_iterations", "none"),
+                             "hard_infeasible"}, outcomes
+    assert outcomes["hard_infeasible"] == 0
     assert worst <= 1e-7
 
 

@@ -63,9 +63,11 @@ def test_every_plan_is_certified(helpers, cls, seed):
     for k in range(8):
         p = [1.0 if k < 4 else -0.5]
         res = ctrl.step(x, p)
-        assert res.status in ("solved", "infeasible")
-        if res.fallback in ("none", "soft") and res.w_in_W is not False:
-            assert res.fallback == "none"
+        assert res.hard_status in ("solved", "infeasible")
+        # the soft problem only where the hard one is infeasible (CT-EMPC-D after the change
+        # of request); every hard plan is certified
+        assert (res.fallback == "soft") <= res.hard_infeasible
+        if res.fallback == "none":
             check_plan(ctrl, res, x)
         w = helpers.draw_w(rng, 0.01 * np.ones(model.n))
         x = model.next_state(x, res.u, w)

@@ -30,7 +30,9 @@ def compare(ctrl, x_abs, p):
     _, xs, us = ctrl.target_model(p)
     ref = reference_for(ctrl).solve(m.to_model_state(x_abs), [] if ctrl._stage_cost ==
                                     "tracking" else p, xs, us)
-    if res.status == "infeasible":      # both must agree that no admissible plan exists
+    if res.hard_infeasible or res.fallback != "none":
+        # no certified hard plan natively (infeasible, or an SQP that could not certify one
+        # on a problem infeasible by ~1e-6): the reference must not have one either
         assert ref["status"] != "solved" or ref["max_violation"] > 1e-6, ref["status"]
         return res
     assert res.status == "solved" and res.fallback == "none", res
