@@ -126,8 +126,10 @@ def test_bad_input_is_a_typed_error():
         kf.update([0.0], [1.0, 2.0])
     with pytest.raises(rempc.DimensionError, match="u"):
         kf.update([1j], [1.0])
-    with pytest.raises(rempc.InvalidArgumentError, match="y_m"):
+    with pytest.raises(rempc.DimensionError, match="y_m"):
         kf.update([0.0], [np.nan])
+    with pytest.raises(rempc.DimensionError, match="y_m"):
+        kf.update([0.0], ["a"])
     with pytest.raises(rempc.InvalidArgumentError, match="R_v"):
         KalmanFilter([[0.5]], [[1.0]], [[1.0]], [[1.0]], [[0.0]])
     with pytest.raises(rempc.DimensionError, match="C_m"):

@@ -34,37 +34,18 @@ from typing import Any
 
 import numpy as np
 
+from rempc import _validate
 from rempc.errors import DimensionError, InvalidArgumentError
 
 __all__ = ["KalmanFilter", "OffsetFreeObserver", "Estimate", "disturbance_model"]
 
 
 def _mat(name: str, M: Any, shape: tuple[int | None, int | None]) -> np.ndarray:
-    try:
-        A = np.array(M, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise DimensionError(f"{name}: expected a real matrix, got {type(M).__name__}") from exc
-    if A.ndim != 2 or any(s is not None and a != s for a, s in zip(A.shape, shape,
-                                                                 strict=True)):
-        want = "x".join("?" if s is None else str(s) for s in shape)
-        raise DimensionError(f"{name}: expected shape ({want}), got {A.shape}")
-    if not np.all(np.isfinite(A)):
-        raise InvalidArgumentError(f"{name}: expected finite entries")
-    return A
+    return _validate.matrix(name, M, shape)
 
 
 def _vec(name: str, v: Any, n: int) -> np.ndarray:
-    if np.iscomplexobj(v):
-        raise DimensionError(f"{name}: expected a real vector of length {n}, got complex")
-    try:
-        x = np.array(v, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise DimensionError(f"{name}: expected a real vector of length {n}") from exc
-    if x.shape != (n,):
-        raise DimensionError(f"{name}: expected length {n}, got shape {np.shape(v)}")
-    if not np.all(np.isfinite(x)):
-        raise InvalidArgumentError(f"{name}: expected finite entries")
-    return x
+    return _validate.vector(name, v, n)
 
 
 def _psd(name: str, M: np.ndarray, definite: bool) -> np.ndarray:
@@ -143,9 +124,9 @@ class KalmanFilter:
     Raises
     ------
     DimensionError
-        On a matrix of the wrong shape.
+        On a matrix of the wrong shape or with non-finite entries.
     InvalidArgumentError
-        On non-finite entries, a covariance that is not symmetric positive (semi)definite, an
+        On a covariance that is not symmetric positive (semi)definite, an
         undetectable ``(A, C_m)`` (the eigenvalues ``C_m`` cannot see are named), or a
         Riccati equation without a stabilising solution.
 
@@ -258,9 +239,7 @@ class KalmanFilter:
         Raises
         ------
         DimensionError
-            On a vector of the wrong size (or complex).
-        InvalidArgumentError
-            On a non-finite entry.
+            On a vector of the wrong size, or one that is complex, not numeric or not finite.
         """
         u_ = _vec("u", u, self.m)
         y = _vec("y_m", y_m, self.p)

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from rempc import _validate
 from rempc.errors import DimensionError, InvalidArgumentError
 
 __all__ = ["LinearModel"]
@@ -36,33 +37,12 @@ __all__ = ["LinearModel"]
 
 def _matrix(name: str, value: Any, shape: tuple[int | None, int | None]) -> np.ndarray:
     """A finite float matrix of the expected shape, else :class:`DimensionError`."""
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 1 and shape[1] == 1:
-        arr = arr.reshape(-1, 1)
-    if arr.ndim == 0 and shape == (1, 1):
-        arr = arr.reshape(1, 1)
-    exp = "(" + ", ".join("?" if s is None else str(s) for s in shape) + ")"
-    if arr.ndim != 2 or any(
-        s is not None and s != g for s, g in zip(shape, arr.shape, strict=True)
-    ):
-        raise DimensionError(f"{name}: expected shape {exp}, got {np.shape(value)}")
-    if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"{name}: expected finite entries, got NaN or inf")
-    return arr
+    return _validate.matrix(name, value, shape)
 
 
 def _vector(name: str, value: Any, n: int) -> np.ndarray:
     """A finite float vector of length ``n`` (None → zeros), else :class:`DimensionError`."""
-    if value is None:
-        return np.zeros(n)
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 0 and n == 1:
-        arr = arr.reshape(1)
-    if arr.shape != (n,):
-        raise DimensionError(f"{name}: expected shape ({n},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"{name}: expected finite entries, got NaN or inf")
-    return arr
+    return np.zeros(n) if value is None else _validate.vector(name, value, n)
 
 
 def _names(name: str, value: Sequence[str] | None, n: int, prefix: str) -> tuple[str, ...]:
