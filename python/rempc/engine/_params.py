@@ -83,8 +83,8 @@ class GensetParams:
         Flat at low fuel per cycle and falling gently at high fuel per cycle (long
         injections burn late in the expansion stroke): ``eta_ig`` stays within 0.420-0.436
         over the steady operating envelope (20-57 kW) and falls to 0.403 at the longest
-        injection (1.0 ms, 80 mg). At a fixed power a faster engine injects less per cycle, so against
-        friction this moves the fuel-optimal steady speed off the 1500 rpm bound above about
+        injection (1.0 ms, 80 mg). At a fixed power a faster engine injects less per cycle, so
+        against friction this moves the fuel-optimal steady speed off the 1500 rpm bound above about
         52 kW, to about 1620 rpm at 57 kW; with W&E's constant efficiency the lowest
         admissible speed would always be fuel-optimal. The dependence is as mild as that
         allows: its curvature in fuel per cycle is the largest part of the fixed linear

@@ -143,7 +143,7 @@ def fig2(path: str | Path | None, logs: Sequence[dict[str, Any]], horizons: Sequ
 def _failed_from(log: dict[str, Any], t_fail: float | None) -> int:
     if t_fail is None:
         return len(log["t"])
-    return int(min(len(log["t"]), np.searchsorted(log["t"], t_fail)))
+    return min(len(log["t"]), int(np.searchsorted(log["t"], t_fail)))
 
 
 def _comparison(path: str | Path | None, logs: Sequence[dict[str, Any]], title: str,

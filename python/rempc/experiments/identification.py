@@ -193,7 +193,7 @@ def _gather(executor: Executor, task: Callable[..., Any], args: Sequence[tuple[A
 
 
 def identify_disturbance_set(
-    run_errors: Callable[[np.ndarray, np.ndarray, int], np.ndarray],
+    run_errors: Callable[[np.ndarray, np.ndarray, int], np.ndarray | dict[str, np.ndarray]],
     w0_lo: Any,
     w0_hi: Any,
     *,

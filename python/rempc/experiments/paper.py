@@ -491,13 +491,13 @@ def _d_picture(setup: GensetSetup, w_lo: np.ndarray, w_hi: np.ndarray, s: PaperS
     ctrl = make_controller("CT-EMPC-D", setup, w_lo, w_hi, settings=s)
     model = ctrl.model
     p = np.asarray(log["p_ref"])
-    changes = list(np.flatnonzero(np.diff(p) != 0.0) + 1)
+    changes = [int(c) for c in np.flatnonzero(np.diff(p) != 0.0) + 1]
     if not changes:
         return {}
     inf = np.asarray(log["hard_infeasible"], bool)
     win = 20
     counts = [int(inf[c:c + win].sum()) for c in changes]
-    c = int(changes[int(np.argmax(counts))]) if max(counts) > 0 else int(changes[0])
+    c = changes[int(np.argmax(counts))] if max(counts) > 0 else changes[0]
     y, u = np.asarray(log["y_meas"]), np.asarray(log["u"])
     u_prev = np.vstack([np.asarray(log["u_prev0"])[None], u[:-1]])
     X = np.array([model.to_model_state(model.augment_state(y[k], u_prev[k]))
