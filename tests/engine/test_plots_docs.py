@@ -22,7 +22,6 @@ def test_docstring_examples(name):
 
 
 def test_step_response_png(tmp_path, genset, reduced):
-    pytest.importorskip("matplotlib")
     from rempc.engine import plots
 
     path = tmp_path / "step.png"
@@ -35,7 +34,6 @@ def test_step_response_png(tmp_path, genset, reduced):
 
 
 def test_steady_state_maps_png(tmp_path, genset):
-    pytest.importorskip("matplotlib")
     from rempc.engine import plots
 
     path = tmp_path / "maps.png"

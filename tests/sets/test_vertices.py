@@ -99,8 +99,9 @@ def test_vertices_errors():
 
 
 def test_plot_draws_projection():
-    mpl = pytest.importorskip("matplotlib")
-    mpl.use("Agg")
+    import matplotlib
+
+    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots()

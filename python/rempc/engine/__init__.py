@@ -3,7 +3,7 @@
 The full-order plant :class:`Genset` (5 states), its reduction to the controller's model
 (:func:`reduce` -> :class:`ReducedModel`, 3 states), the convex inner approximation of the
 smoke limit (:func:`afr_polytope`) and the output constraint set of Table I
-(:func:`constraints`). Plots live in :mod:`rempc.engine.plots` (matplotlib imported lazily).
+(:func:`constraints`). Plots live in :mod:`rempc.engine.plots` (matplotlib imported on first use).
 """
 
 from ._afr import AfrPolytope, afr_polytope, intake_pressure, smoke_limit_t_delta

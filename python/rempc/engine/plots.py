@@ -1,7 +1,7 @@
 """Plots of the genset: steady-state maps and a full-vs-reduced step response (PNG files).
 
-matplotlib is imported inside the functions (Agg backend), so :mod:`rempc.engine` works
-without it.
+matplotlib (a dependency of rempc) is imported inside the functions (Agg backend), so that
+importing :mod:`rempc.engine` does not pay for it.
 """
 
 from __future__ import annotations
