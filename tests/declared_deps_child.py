@@ -1,13 +1,14 @@
 """Child process of tests/test_dependencies.py (not a test module).
 
-Usage: ``python declared_deps_child.py ALLOWED_JSON OUT_DIR MODE``.
+Usage: ``python declared_deps_child.py ALLOWED_JSON MODE [ARGS...]``.
 
 Installs an import hook that lets only the standard library and the top-level modules listed in
 ``ALLOWED_JSON`` be imported, then, with ``MODE``:
 
-* ``reproduce``: runs the ``rempc`` console script's entry point, ``rempc.cli.main``, on
+* ``reproduce OUT_DIR``: runs the ``rempc`` console script's entry point, ``rempc.cli.main``, on
   ``reproduce --out OUT_DIR`` with every run shortened (the only change to the real path), then
   imports every module of :mod:`rempc.engine` and :mod:`rempc.experiments`;
+* ``script PATH ARGS...``: runs the script at ``PATH`` as ``__main__`` with ``ARGS``;
 * ``figures``: only draws with the figures' matplotlib (the cheap way to show that the hook
   catches a dependency missing from the declared ones).
 
@@ -52,7 +53,7 @@ class DeclaredOnly(importlib.abc.MetaPathFinder):
 
 
 def main() -> int:
-    allowed_json, out, mode = sys.argv[1:4]
+    allowed_json, mode, *args = sys.argv[1:]
     with open(allowed_json, encoding="utf-8") as fh:
         sys.meta_path.insert(0, DeclaredOnly(set(json.load(fh))))
     if mode == "figures":
@@ -60,6 +61,13 @@ def main() -> int:
 
         figures._plt().figure()
         return 0
+    if mode == "script":
+        import runpy
+
+        sys.argv = list(args)
+        runpy.run_path(args[0], run_name="__main__")
+        return 0
+    (out,) = args
     import functools
 
     import rempc.experiments.paper as paper
