@@ -17,5 +17,9 @@ python3 -m pip install -q --disable-pip-version-check -e ".[test]"
 python3 -m pip install -q --disable-pip-version-check "pycddlib>=3" "pypoman>=1.1" \
   || echo "test.sh: pycddlib/pypoman did not install; cdd cross-checks will be skipped"
 
+# The portable wheel: built with the README's command (reusing the editable install's release
+# build from target/, so seconds), manylinux-tagged and agreed by `auditwheel show`.
+python3 scripts/check_wheel.py
+
 cargo test --quiet
 python3 -m pytest -q "$@"
