@@ -152,7 +152,7 @@ class HorizonController:
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if "__init__" not in cls.__dict__:
-            setattr(cls, "__init__", _constructor_for(cls))
+            cls.__init__ = _constructor_for(cls)  # type: ignore[method-assign]
         cls.__doc__ = _class_doc(cls)
 
     # ------------------------------------------------------------------ construction helpers
