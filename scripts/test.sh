@@ -29,5 +29,9 @@ python3 -m ruff check .
 python3 -m mypy python/rempc
 python3 -m mypy.stubtest rempc._core
 
+# The portable wheel: built with the README's command (reusing the editable install's release
+# build from target/, so seconds), manylinux-tagged and agreed by `auditwheel show`.
+python3 scripts/check_wheel.py
+
 cargo test --quiet
 python3 -m pytest -q "$@"
