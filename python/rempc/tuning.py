@@ -1,4 +1,4 @@
-"""Offline tuning of CT-TMPC's tracking weights (controllers.md §4).
+"""Offline tuning of CT-TMPC's tracking weights (docs/method.md §4).
 
 ``Q = L_Q L_Qᵀ``, ``R = L_R L_Rᵀ`` with the lower-triangular Cholesky factors as the free
 parameters (so Q, R stay positive semidefinite; a ``1e-9 I`` floor keeps them definite),
@@ -154,7 +154,7 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
                           method: str = "Nelder-Mead", maxiter: int = 200,
                           path: str | Path | None = None, backend: str = "auto",
                           **ctrl_kwargs: Any) -> TuningResult:
-    """Tune CT-TMPC's Q, R on a closed-loop simulation (controllers.md §4).
+    """Tune CT-TMPC's Q, R on a closed-loop simulation (docs/method.md §4).
 
     Parameters
     ----------

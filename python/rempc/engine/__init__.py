@@ -1,4 +1,4 @@
-"""The series-hybrid diesel genset of the paper's case study (engine.md).
+"""The series-hybrid diesel genset of the paper's case study (docs/genset.md).
 
 The full-order plant :class:`Genset` (5 states), its reduction to the controller's model
 (:func:`reduce` -> :class:`ReducedModel`, 3 states), the convex inner approximation of the

@@ -1,4 +1,4 @@
-"""Convex inner approximation of the smoke limit lambda >= lambda_min (engine.md §5.4).
+"""Convex inner approximation of the smoke limit lambda >= lambda_min (docs/genset.md §5, step 4).
 
 On the quasi-steady intake manifold the intake pressure depends only on the two speeds
 (``W_c(p_im, omega_t) = W_ei(p_im, omega_e)``), so the smoke limit of the reduced model is

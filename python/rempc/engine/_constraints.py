@@ -2,7 +2,7 @@
 
 Outputs ``y = C dx + D du + C_prev du_prev`` (deviation coordinates of the reduced model,
 ``du_prev = u_prev - u_op``) and ``Y = {y : H y <= h}``. Only the VGT slew output uses
-``u_prev``: it needs the augmented state ``x~ = [x; u_prev]`` of controllers.md §6, for which
+``u_prev``: it needs the augmented state ``x~ = [x; u_prev]`` of docs/method.md §6, for which
 :meth:`OutputConstraints.augmented` returns ``C~ = [C, C_prev]`` and ``D~ = D``.
 """
 

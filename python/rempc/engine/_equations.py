@@ -1,4 +1,4 @@
-"""The mean value engine model equations (engine.md §2), written once for two back ends.
+"""The mean value engine model equations (docs/genset.md §2), written once for two back ends.
 
 :func:`model_equations` takes the state and input components and an ``ops`` namespace that
 provides ``fmax``, ``fmin``, ``sqrt`` and ``exp``; with :mod:`numpy` it evaluates (vectorised

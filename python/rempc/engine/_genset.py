@@ -26,7 +26,7 @@ from ._validate import (
 
 __all__ = ["Genset", "GensetOutputs", "SteadyState"]
 
-#: Largest RK4 sub-step of :meth:`Genset.step`, s (engine.md §4: at most 1 ms).
+#: Largest RK4 sub-step of :meth:`Genset.step`, s (docs/genset.md §4: at most 1 ms).
 MAX_SUBSTEP = 1.0e-3
 
 
@@ -140,7 +140,7 @@ class SteadyState:
 
 
 class Genset:
-    """Mean value model of the series-hybrid diesel genset (engine.md).
+    """Mean value model of the series-hybrid diesel genset (docs/genset.md).
 
     State ``x = [omega_e, p_im, p_em, omega_t, x_vgt]`` in rad/s, Pa, Pa, rad/s, %;
     input ``u = [t_delta, tau_load, u_vgt]`` in ms, Nm, %.
@@ -487,7 +487,7 @@ class Genset:
     def manifold(
         self, omega_e: float, omega_t: float, x_vgt: float, t_delta: float
     ) -> tuple[float, float]:
-        """Quasi-steady manifold pressures (engine.md §5, step 1).
+        """Quasi-steady manifold pressures (docs/genset.md §5, step 1).
 
         Solves ``W_c(p_im, omega_t) = W_ei(p_im, omega_e)`` for ``p_im`` (a bracketed 1-D
         root: compressor flow falls and engine flow rises with ``p_im``), then

@@ -1,4 +1,4 @@
-"""Parameters and operating limits of the diesel genset (engine.md §3, Table I of the paper).
+"""Parameters and operating limits of the diesel genset (docs/genset.md §3, Table I of the paper).
 
 Every value carries its provenance: ``[P]`` a published value of Wahlström & Eriksson (W&E,
 Proc. IMechE Part D 225(7), 2011; LiTH-ISY-R-2882), ``[E]`` an estimate chosen for this ~3 L
@@ -62,7 +62,7 @@ class GensetParams:
         constant of 2-7 s with frozen inputs, slow against the 0.1 s control step.
     V_im, V_em : float
         Intake and exhaust manifold volumes, m^3. [E] scaled to the displacement; they give
-        the 16-26 ms and 5-12 ms manifold time constants of engine.md §3.
+        the 16-26 ms and 5-12 ms manifold time constants of docs/genset.md §3.
     c_vol : tuple of float
         Volumetric efficiency ``eta_vol = c_vol[0] sqrt(p_im) + c_vol[1] sqrt(N) + c_vol[2]``
         with p_im in Pa and N in rpm. [P]
@@ -140,7 +140,7 @@ class GensetParams:
         Effective-area law ``A = A_vgt (1 - c_v x_vgt/100)``. [E] a linear closing law
         replacing W&E's elliptic fit; 100 % closed keeps 20 % of the area open.
     tau_vgt : float
-        VGT actuator time constant, s. [E] the 100 ms of engine.md §3 (W&E's actuator has a
+        VGT actuator time constant, s. [E] the 100 ms of docs/genset.md §3 (W&E's actuator has a
         similar first-order lag).
     """
 

@@ -1,4 +1,4 @@
-"""Model reduction (engine.md §5): quasi-steady manifolds, linearisation, ZOH discretisation.
+"""Model reduction (docs/genset.md §5): quasi-steady manifolds, linearisation, ZOH discretisation.
 
 Coordinates
 -----------
@@ -314,7 +314,7 @@ class ReducedModel:
             :func:`rempc.engine.constraints` (``Y = {y : H y <= h}``); otherwise ``C``, ``D``
             are this model's linearised outputs and ``H``, ``h`` are absent.
         augmented : bool, optional
-            Return the slew-augmented system of controllers.md §6, ``x~ = [x; u_prev]``:
+            Return the slew-augmented system of docs/method.md §6, ``x~ = [x; u_prev]``:
             ``A~ = [[A, 0], [0, 0]]``, ``B~ = [B; I]``, and ``C~ = [C, C_prev]``. Requires
             ``constraints``. When False and the constraints contain slew rows, they are
             dropped (they cannot be written without ``u_prev``).
@@ -503,7 +503,7 @@ def _operating_point(genset: Genset, operating_point: Any) -> tuple[np.ndarray, 
 
 
 def reduce(genset: Genset, operating_point: Any = None, dt: float = 0.1) -> ReducedModel:
-    """Reduce the genset to the controller's linear model (engine.md §5).
+    """Reduce the genset to the controller's linear model (docs/genset.md §5).
 
     1. Quasi-steady manifolds: ``p_im, p_em`` solve ``W_c = W_ei`` and
        ``W_ei + W_f = W_t`` for given ``(omega_e, omega_t, x_vgt, t_delta)`` (CasADi Newton,

@@ -3,9 +3,9 @@
 The plant is :class:`rempc.engine.Genset` (5 states, integrated over each 100 ms zero-order-hold
 interval); the controller sees the reduced state ``[ω_e, ω_t, x_vgt]`` measured with small
 Gaussian noise, augmented with the previous input when its model carries the VGT slew
-(controllers.md §6). Every step logs the plant state, the input, the request, the controller's
+(docs/method.md §6). Every step logs the plant state, the input, the request, the controller's
 status and fallback, its solve time and the one-step prediction error ``w_k`` of the reduced
-linear model (controllers.md §7, measurement noise included).
+linear model (docs/method.md §7, measurement noise included).
 
 The economic cost is accumulated on the *plant*: ``l_k = (P_k/1000 − P_ref,k)² + (Ψ ṁ_f,k)²``
 with the plant's brake power in W and fuel flow in kg/s (paper eq. 23).

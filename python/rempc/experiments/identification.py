@@ -1,4 +1,4 @@
-"""Monte Carlo identification of the disturbance set W (controllers.md §7, paper §V.A).
+"""Monte Carlo identification of the disturbance set W (docs/method.md §7, paper §V.A).
 
 1. Start with a conservative box ``W⁰``.
 2. Run CT-TEMPC with ``Wⁱ`` against the full nonlinear genset on many random references.
