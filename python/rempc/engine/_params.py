@@ -63,7 +63,7 @@ class GensetParams:
         permanent-magnet generator of this rating about 0.3-0.6 kg m^2, so the set has an
         inertia constant ``H = J omega^2 / (2 S)`` of about 0.4 s at 1500 rpm and 60 kVA, a
         typical small genset's. (0.6 kg m^2, the first estimate, is a bare engine with
-        H = 0.1 s; it made the fixed linear model's one-step speed error three times as large,
+        H = 0.1 s; it made the fixed linear model's one-step speed error 2.5 times as wide,
         since that error is the torque map's departure from its tangent plane times
         ``dt / J_e``: docs/genset.md §6.)
     V_im, V_em : float
