@@ -1,58 +1,246 @@
-"""Offline tuning of CT-TMPC's tracking weights (controllers.md §4).
+"""Offline tuning of CT-TMPC's tracking weights (controllers.md §4, paper §V.C).
 
-``Q = L_Q L_Qᵀ``, ``R = L_R L_Rᵀ`` with the lower-triangular Cholesky factors as the free
-parameters (so Q, R stay positive semidefinite; a ``1e-9 I`` floor keeps them definite),
-chosen by a derivative-free scipy optimiser (Nelder–Mead or Powell) to minimise the cumulative
-economic cost ``Σ_k l(x_k, u_k, p_k)`` of a closed-loop simulation of :class:`CtTmpc` on a
-reference, with the controller's own linear model as the plant (nominal, ``w = 0``). The result
-is recorded (JSON) so that reproduction runs don't retune.
+``Q = L_Q L_Qᵀ``, ``R = L_R L_Rᵀ`` with lower-triangular Cholesky factors as the free
+parameters (so Q, R are positive definite for every parameter vector), chosen by a
+derivative-free scipy optimiser (Nelder–Mead or Powell) that stops on a stated tolerance, to
+minimise the cumulative economic cost ``Σ_k l(x_k, u_k, p_k)`` of a closed loop of
+:class:`~rempc.controllers.CtTmpc` on a reference. The plant of that closed loop is the
+controller's own linear model (nominal, ``w = 0``: the paper's offline tuning) unless another
+plant is given (for example the full genset, :mod:`rempc.experiments.tmpc_tuning`).
+
+The factors are taken in Bryson-normalised coordinates: with ``S = diag(r)`` the ranges of the
+signals (Bryson's rule: weight ``1/r_i²`` on a signal whose acceptable excursion is ``r_i``),
+
+    Q = S⁻¹ L Lᵀ S⁻¹,    L = diag(exp(d)) U,    U unit lower triangular,
+
+so ``d = 0, U = I`` is the Bryson diagonal, each ``d_i`` is the log-scale of one signal's weight
+(a tolerance on ``d`` is a relative one on the weights) and ``U`` shapes the correlations
+independently of the scales. :class:`CholeskyWeights` maps parameters to weights and back for
+three parametrisations:
+
+``"physical"`` (default)
+    Full Cholesky factors of Q over the physical states and of R over the inputs. The states
+    a model adds to carry the previous input (the VGT slew, controllers.md §6) get a ``1e-9``
+    weight: their deviation ``u_{j−1} − u_a`` is the previous stage's input deviation, which R
+    already weighs.
+``"full"``
+    Full Cholesky factors of the whole Q (previous-input block included, ranged like the
+    inputs) and of R.
+``"diagonal"``
+    Only the scales ``d``: diagonal Q (physical states) and R.
+
+Examples
+--------
+>>> import numpy as np
+>>> from rempc.tuning import CholeskyWeights
+>>> cw = CholeskyWeights(n=2, m=1, x_range=[10.0, 1.0], u_range=[2.0])
+>>> Q, R = cw.weights(np.zeros(cw.size))          # the Bryson diagonal
+>>> np.diag(Q).round(4).tolist(), R.tolist()
+([0.01, 1.0], [[0.25]])
+>>> theta = np.random.default_rng(0).normal(size=cw.size)
+>>> bool(np.allclose(cw.params(*cw.weights(theta)), theta))
+True
 """
 
 from __future__ import annotations
 
 import json
+import math
 import time
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from rempc.errors import InfeasibleError, InvalidArgumentError
+from rempc.errors import DimensionError, InfeasibleError, InvalidArgumentError
 
 __all__ = [
+    "CholeskyWeights",
+    "PARAMETRISATIONS",
     "TuningResult",
-    "cholesky_params",
     "closed_loop_cost",
     "tune_tracking_weights",
-    "weights_from_params",
 ]
 
+#: Weight on states that carry no tracking meaning (the previous-input block).
 _FLOOR = 1e-9
 
+#: The parametrisations of :class:`CholeskyWeights`.
+PARAMETRISATIONS = ("physical", "full", "diagonal")
 
-def _tril(k: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.tril_indices(k)
-
-
-def cholesky_params(Q: Any, R: Any) -> np.ndarray:
-    """The parameter vector ``[vech(L_Q); vech(L_R)]`` of positive definite Q, R."""
-    LQ = np.linalg.cholesky(np.asarray(Q, float))
-    LR = np.linalg.cholesky(np.asarray(R, float))
-    return np.concatenate([LQ[_tril(LQ.shape[0])], LR[_tril(LR.shape[0])]])
+#: Objective value for a closed loop that could not be run to its end (plant left its domain,
+#: non-finite cost): large and finite, so that the simplex arithmetic stays finite.
+_PENALTY = 1e12
 
 
-def weights_from_params(theta: Any, n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(Q, R) = (L_Q L_Qᵀ + 1e-9 I, L_R L_Rᵀ + 1e-9 I)`` from the parameter vector."""
-    theta = np.asarray(theta, float)
-    kq = n * (n + 1) // 2
-    if theta.shape != (kq + m * (m + 1) // 2,):
-        raise InvalidArgumentError(f"theta: expected {kq + m * (m + 1) // 2} parameters")
-    LQ = np.zeros((n, n))
-    LQ[_tril(n)] = theta[:kq]
-    LR = np.zeros((m, m))
-    LR[_tril(m)] = theta[kq:]
-    return LQ @ LQ.T + _FLOOR * np.eye(n), LR @ LR.T + _FLOOR * np.eye(m)
+def _positive_ranges(name: str, r: Any, k: int) -> np.ndarray:
+    r = np.ones(k) if r is None else np.asarray(r, float).ravel()
+    if r.shape != (k,):
+        raise DimensionError(f"{name}: expected {k} ranges, got shape {r.shape}")
+    if not np.all(np.isfinite(r) & (r > 0)):
+        raise InvalidArgumentError(f"{name}: expected finite positive ranges, got {r.tolist()}")
+    return r
+
+
+@dataclass(frozen=True)
+class CholeskyWeights:
+    """Parameters ↔ tracking weights ``(Q, R)`` through Bryson-normalised Cholesky factors.
+
+    Parameters
+    ----------
+    n, m : int
+        State and input dimensions of the model.
+    n_physical : int, optional
+        States with tracking meaning (default ``n``); the rest (the previous-input block of a
+        slew-augmented model) are weighted ``1e-9`` unless ``kind="full"``.
+    x_range : array_like, shape (n_physical,), optional
+        Bryson ranges of the physical states (default ones).
+    u_range : array_like, shape (m,), optional
+        Bryson ranges of the inputs (default ones); they also range the previous-input block
+        for ``kind="full"``.
+    kind : {"physical", "full", "diagonal"}
+        The parametrisation (module docstring).
+
+    Attributes
+    ----------
+    size : int
+        Number of parameters.
+    """
+
+    n: int
+    m: int
+    n_physical: int | None = None
+    x_range: Any = None
+    u_range: Any = None
+    kind: str = "physical"
+
+    def __post_init__(self) -> None:
+        n, m = int(self.n), int(self.m)
+        npx = n if self.n_physical is None else int(self.n_physical)
+        if n < 1 or m < 1 or not 1 <= npx <= n:
+            raise InvalidArgumentError(f"n, m, n_physical: expected n >= n_physical >= 1 and "
+                                       f"m >= 1, got {n}, {m}, {npx}")
+        if self.kind not in PARAMETRISATIONS:
+            raise InvalidArgumentError(f"kind: expected one of {PARAMETRISATIONS}, got "
+                                       f"{self.kind!r}")
+        xr = _positive_ranges("x_range", self.x_range, npx)
+        ur = _positive_ranges("u_range", self.u_range, m)
+        if self.kind == "full" and n > npx:
+            extra = n - npx
+            if extra % m:
+                raise InvalidArgumentError(f"kind: 'full' needs the {extra} non-physical "
+                                           f"states to be whole copies of the {m} inputs")
+            xr = np.concatenate([xr, np.tile(ur, extra // m)])
+        object.__setattr__(self, "n", n)
+        object.__setattr__(self, "m", m)
+        object.__setattr__(self, "n_physical", npx)
+        object.__setattr__(self, "x_range", xr)
+        object.__setattr__(self, "u_range", ur)
+
+    # ---- layout
+    @property
+    def _q_dim(self) -> int:
+        return self.n if self.kind == "full" else int(self.n_physical)  # type: ignore[arg-type]
+
+    def _block_size(self, k: int) -> int:
+        return k if self.kind == "diagonal" else k * (k + 1) // 2
+
+    @property
+    def size(self) -> int:
+        """Number of parameters."""
+        return self._block_size(self._q_dim) + self._block_size(self.m)
+
+    # ---- one block: parameters <-> normalised weight
+    def _block_weight(self, p: np.ndarray, k: int) -> np.ndarray:
+        d = p[:k]
+        if self.kind == "diagonal":
+            return np.diag(np.exp(2.0 * d))
+        U = np.eye(k)
+        U[np.tril_indices(k, -1)] = p[k:]
+        L = np.exp(d)[:, None] * U
+        return L @ L.T
+
+    def _block_params(self, W: np.ndarray) -> np.ndarray:
+        k = W.shape[0]
+        if self.kind == "diagonal":
+            return 0.5 * np.log(np.diag(W))
+        L = np.linalg.cholesky(W)
+        s = np.diag(L)
+        U = L / s[:, None]
+        return np.concatenate([np.log(s), U[np.tril_indices(k, -1)]])
+
+    # ---- public maps
+    def weights(self, theta: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(Q, R)`` of a parameter vector (both positive definite).
+
+        Raises
+        ------
+        DimensionError
+            If ``theta`` does not have :attr:`size` entries.
+        """
+        theta = np.asarray(theta, float).ravel()
+        if theta.shape != (self.size,):
+            raise DimensionError(f"theta: expected {self.size} parameters, got {theta.shape}")
+        kq = self._block_size(self._q_dim)
+        xr, ur = np.asarray(self.x_range), np.asarray(self.u_range)
+        Qp = self._block_weight(theta[:kq], self._q_dim) / np.outer(xr, xr)
+        R = self._block_weight(theta[kq:], self.m) / np.outer(ur, ur)
+        Q = _FLOOR * np.eye(self.n)
+        Q[:self._q_dim, :self._q_dim] = Qp
+        return Q, R
+
+    def params(self, Q: Any, R: Any) -> np.ndarray:
+        """The parameters whose weights are closest to ``(Q, R)`` in this parametrisation.
+
+        The blocks of Q outside the parametrisation (the previous-input block unless
+        ``kind="full"``; the off-diagonals for ``"diagonal"``) are dropped.
+
+        Raises
+        ------
+        DimensionError
+            If Q is not (n, n) or R not (m, m).
+        InvalidArgumentError
+            If the kept blocks are not symmetric positive definite.
+        """
+        Q = np.asarray(Q, float)
+        R = np.asarray(R, float)
+        if Q.shape != (self.n, self.n) or R.shape != (self.m, self.m):
+            raise DimensionError(f"Q, R: expected ({self.n}, {self.n}) and ({self.m}, "
+                                 f"{self.m}), got {Q.shape} and {R.shape}")
+        q = self._q_dim
+        xr, ur = np.asarray(self.x_range), np.asarray(self.u_range)
+        Qn = Q[:q, :q] * np.outer(xr, xr)
+        Rn = R * np.outer(ur, ur)
+        try:
+            if self.kind == "diagonal" and (np.any(np.diag(Qn) <= 0) or np.any(np.diag(Rn) <= 0)):
+                raise np.linalg.LinAlgError
+            return np.concatenate([self._block_params(Qn), self._block_params(Rn)])
+        except np.linalg.LinAlgError:
+            raise InvalidArgumentError("Q, R: expected symmetric positive definite weights on "
+                                       "the parametrised blocks") from None
+
+    def bounds(self, scale_bound: float = 8.0, shape_bound: float = 20.0) -> list[tuple]:
+        """Box bounds per parameter: ``|d_i| <= scale_bound`` (a weight within e^±16 of
+        Bryson's: beyond, it is zero or infinite for any practical purpose, and a flat
+        objective would otherwise let it drift), ``|U_ij| <= shape_bound``."""
+        out: list[tuple] = []
+        for k in (self._q_dim, self.m):
+            out += [(-scale_bound, scale_bound)] * k
+            if self.kind != "diagonal":
+                out += [(-shape_bound, shape_bound)] * (k * (k - 1) // 2)
+        return out
+
+    def names(self) -> list[str]:
+        """A readable name per parameter (``d_Q[i]``, ``U_Q[i,j]``, ``d_R[i]``, ``U_R[i,j]``)."""
+        out: list[str] = []
+        for tag, k in (("Q", self._q_dim), ("R", self.m)):
+            out += [f"d_{tag}[{i}]" for i in range(k)]
+            if self.kind != "diagonal":
+                out += [f"U_{tag}[{i},{j}]" for i, j in zip(*np.tril_indices(k, -1),
+                                                           strict=True)]
+        return out
 
 
 def closed_loop_cost(ctrl: Any, reference: Any, x0: Any = None) -> tuple[float, dict]:
@@ -78,6 +266,17 @@ def closed_loop_cost(ctrl: Any, reference: Any, x0: Any = None) -> tuple[float, 
     ------
     InfeasibleError
         If ``x0`` is defaulted and the target of ``reference[0]`` is not admissible.
+
+    Examples
+    --------
+    >>> import rempc
+    >>> from rempc.controllers import CtTmpc
+    >>> Y = rempc.Polytope.box([-1.0, -1.0], [1.0, 1.0])
+    >>> model = rempc.LinearModel([[0.9]], [[0.5]], [[1.0], [0.0]], [[0.0], [1.0]], Y, dt=0.1)
+    >>> cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0], 0.0, param=0)], 1)
+    >>> total, info = closed_loop_cost(CtTmpc(model, cost, N=5), [0.0] * 5 + [0.5] * 20)
+    >>> info["u"].shape, bool(total > 0), info["fallbacks"]
+    ((25, 1), True, 0)
     """
     model, cost = ctrl.model, ctrl.cost
     ref = np.asarray(reference, float).reshape(len(reference), -1)
@@ -110,6 +309,9 @@ def closed_loop_cost(ctrl: Any, reference: Any, x0: Any = None) -> tuple[float, 
 class TuningResult:
     """The recorded outcome of :func:`tune_tracking_weights`.
 
+    Files written before the convergence record existed (no ``converged``, ``history`` …)
+    load with those fields at their defaults.
+
     Attributes
     ----------
     Q, R : list of list of float
@@ -117,10 +319,29 @@ class TuningResult:
     cost, initial_cost : float
         Cumulative economic cost at the tuned and at the initial weights.
     method : str
+        The scipy optimiser.
     n_evaluations : int
+        Closed loops run.
     elapsed_s : float
+        Wall time of the tuning.
     settings : dict
-        N, reference length, optimiser options, etc.
+        N, reference (length, seed, duration), W, optimiser options, etc.
+    converged : bool or None
+        Whether the optimiser stopped on its tolerance (False: it hit the evaluation cap;
+        None: not recorded).
+    message : str
+        The optimiser's stopping message.
+    n_iterations : int or None
+        Optimiser iterations.
+    tolerance : dict
+        The stopping rule (``xtol``, ``ftol`` and how each is applied).
+    plant : str
+        The plant of the tuning closed loops (``"linear model"`` for the controller's own).
+    parametrisation : dict
+        ``kind``, the Bryson ranges, the parameter names and the tuned parameters ``theta``.
+    history : dict
+        ``cost``: objective per evaluation, in order; ``best_cost``: best objective after each
+        optimiser iteration.
     """
 
     Q: list
@@ -131,6 +352,13 @@ class TuningResult:
     n_evaluations: int
     elapsed_s: float
     settings: dict = field(default_factory=dict)
+    converged: bool | None = None
+    message: str = ""
+    n_iterations: int | None = None
+    tolerance: dict = field(default_factory=dict)
+    plant: str = ""
+    parametrisation: dict = field(default_factory=dict)
+    history: dict = field(default_factory=dict)
 
     def weights(self) -> tuple[np.ndarray, np.ndarray]:
         """``(Q, R)`` as arrays."""
@@ -140,26 +368,52 @@ class TuningResult:
         """Write the result as JSON (creating the folder if needed)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(asdict(self), indent=2))
+        path.write_text(json.dumps(asdict(self), indent=1))
 
     @classmethod
     def load(cls, path: str | Path) -> TuningResult:
-        """Read a result written by :meth:`save`."""
-        return cls(**json.loads(Path(path).read_text()))
+        """Read a result written by :meth:`save` (also by earlier versions).
+
+        Raises
+        ------
+        InvalidArgumentError
+            If the file lacks the weights or has keys this class does not know.
+        """
+        data = json.loads(Path(path).read_text())
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown or not {"Q", "R"} <= set(data):
+            raise InvalidArgumentError(f"path: {path} is not a recorded tuning (unknown keys "
+                                       f"{sorted(unknown)}, or no Q/R)")
+        return cls(**data)
+
+
+def _plant_name(plant: Any) -> str:
+    if plant is None:
+        return "linear model"
+    return str(getattr(plant, "name", type(plant).__name__))
 
 
 def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
                           QV: Any = None, RV: Any = None, feedback: Any = "optimal",
                           x0: Any = None, Q0: Any = None, R0: Any = None,
-                          method: str = "Nelder-Mead", maxiter: int = 200,
-                          path: str | Path | None = None, backend: str = "auto",
-                          **ctrl_kwargs: Any) -> TuningResult:
+                          x_range: Any = None, u_range: Any = None,
+                          parametrisation: str = "physical", method: str = "Powell",
+                          xtol: float = 1e-3, ftol: float = 1e-4,
+                          max_evaluations: int = 4000, initial_step: float = 0.5,
+                          plant: Callable[[Any, Any], float] | None = None,
+                          callback: Callable[[dict], None] | None = None,
+                          path: str | Path | None = None, record: dict | None = None,
+                          backend: str = "auto", **ctrl_kwargs: Any) -> TuningResult:
     """Tune CT-TMPC's Q, R on a closed-loop simulation (controllers.md §4).
+
+    The optimiser stops on its tolerance; ``max_evaluations`` is only a safety bound, and
+    whether it was reached is :attr:`TuningResult.converged`.
 
     Parameters
     ----------
     model : rempc.LinearModel
-        The controller's model, also used as the (nominal) plant.
+        The controller's model (also the plant unless ``plant`` is given).
     cost : rempc.ResidualCost
         The economic cost that is accumulated (and that gives the target).
     reference : array_like, shape (K,) or (K, n_params)
@@ -167,59 +421,154 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
     N, QV, RV, feedback, backend, **ctrl_kwargs
         Passed to :class:`rempc.controllers.CtTmpc`.
     x0 : array_like, optional
-        Initial state (default: the target of ``reference[0]``).
+        Initial state of the linear-model closed loop (default: the target of
+        ``reference[0]``); unused with ``plant``.
     Q0, R0 : array_like, optional
-        Initial weights (default identity).
+        Initial weights (default: the Bryson diagonal of ``x_range``, ``u_range``).
+    x_range, u_range : array_like, optional
+        Bryson ranges of the physical states and of the inputs (default ones), the
+        normalisation of the parameters (:class:`CholeskyWeights`).
+    parametrisation : {"physical", "full", "diagonal"}
     method : {"Nelder-Mead", "Powell"}
-    maxiter : int
-        Optimiser iterations.
+    xtol : float
+        Parameter tolerance. Powell: each line search is a bounded Brent search over the
+        whole segment of its line inside :meth:`CholeskyWeights.bounds`, to a step of
+        ``xtol``. Nelder–Mead: its simplex must shrink to ``xtol`` in every parameter.
+    ftol : float
+        Relative objective tolerance, the stopping rule. Powell stops after a sweep of line
+        searches (one per direction) that lowers the objective by less than
+        ``ftol · (|J_before| + |J_after|) / 2``. Nelder–Mead stops when its vertices are
+        within ``ftol · |J_0|`` of each other (``J_0`` the initial cost) *and* within ``xtol``.
+        Nelder–Mead rarely meets its ``xtol`` on this problem: weights the cost is
+        insensitive to leave the simplex wide in those directions.
+    max_evaluations : int
+        Safety bound on the closed loops run.
+    initial_step : float
+        Size of the initial Nelder–Mead simplex (per parameter, in the normalised
+        coordinates; 0.5 is a factor e ≈ 2.7 on a weight). Powell starts from the unit
+        directions. Parameters are bounded by :meth:`CholeskyWeights.bounds`.
+    plant : callable, optional
+        ``plant(ctrl, reference) -> float``: the cumulative economic cost of a closed loop of
+        ``ctrl`` on another plant (its ``name`` attribute is recorded). Default: the
+        controller's own linear model (:func:`closed_loop_cost`).
+    callback : callable, optional
+        Called after every optimiser iteration with a dict ``iteration``, ``evaluations``,
+        ``best_cost``, ``initial_cost``, ``elapsed_s``.
     path : str or Path, optional
-        If given and the file exists, the recorded result is loaded and returned without
-        retuning; otherwise the new result is saved there.
+        Save the result there (JSON, :meth:`TuningResult.save`).
+    record : dict, optional
+        Extra entries for :attr:`TuningResult.settings` (the reference's seed and duration,
+        W, …).
 
     Returns
     -------
     TuningResult
-        ``cost <= initial_cost`` always (the initial point is kept if nothing is better).
+        ``cost <= initial_cost`` always (the best closed loop evaluated is kept).
+
+    Raises
+    ------
+    InvalidArgumentError
+        For an unknown ``method`` or ``parametrisation``, or tolerances that are not positive.
+
+    Examples
+    --------
+    >>> import rempc
+    >>> Y = rempc.Polytope.box([-1.0, -1.0], [1.0, 1.0])
+    >>> model = rempc.LinearModel([[0.9]], [[0.5]], [[1.0], [0.0]], [[0.0], [1.0]], Y, dt=0.1)
+    >>> cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0], 0.0, param=0)], 1)
+    >>> res = tune_tracking_weights(model, cost, [0.0] * 5 + [0.5] * 15, N=4,
+    ...                             parametrisation="diagonal", xtol=0.05, ftol=1e-3)
+    >>> res.converged, res.cost <= res.initial_cost, len(res.history["cost"]) == res.n_evaluations
+    (True, True, True)
     """
     from scipy.optimize import minimize
 
     from rempc.controllers import CtTmpc
 
-    if path is not None and Path(path).exists():
-        return TuningResult.load(path)
     if method not in ("Nelder-Mead", "Powell"):
         raise InvalidArgumentError(f"method: expected 'Nelder-Mead' or 'Powell', got {method!r}")
+    for name, v in (("xtol", xtol), ("ftol", ftol), ("initial_step", initial_step)):
+        if not (math.isfinite(v) and v > 0):
+            raise InvalidArgumentError(f"{name}: expected a finite positive number, got {v!r}")
+    if int(max_evaluations) < 2:
+        raise InvalidArgumentError(f"max_evaluations: expected >= 2, got {max_evaluations}")
     n, m = model.n, model.m
-    Q0_ = np.eye(n) if Q0 is None else np.asarray(Q0, float)
-    R0_ = np.eye(m) if R0 is None else np.asarray(R0, float)
-    theta0 = cholesky_params(Q0_, R0_)
+    cw = CholeskyWeights(n, m, model.n_physical, x_range, u_range, parametrisation)
+    if Q0 is None and R0 is None:
+        theta0 = np.zeros(cw.size)
+    else:
+        Qs, Rs = cw.weights(np.zeros(cw.size))
+        theta0 = cw.params(Qs if Q0 is None else Q0, Rs if R0 is None else R0)
+    bounds = cw.bounds()
+    theta0 = np.clip(theta0, [b[0] for b in bounds], [b[1] for b in bounds])
+    Qi, Ri = cw.weights(theta0)
     ctrl = CtTmpc(model, cost, N=N, QV=QV, RV=RV, feedback=feedback, backend=backend,
-                  Q=Q0_, R=R0_, **ctrl_kwargs)
-    evals: dict[str, Any] = {"n": 0, "best": np.inf, "theta": theta0}
+                  Q=Qi, R=Ri, **ctrl_kwargs)
+    hist: list[float] = []
+    best_hist: list[float] = []
+    state: dict[str, Any] = {"best": np.inf, "theta": theta0}
+    t0 = time.perf_counter()
 
     def objective(theta: np.ndarray) -> float:
-        Q, R = weights_from_params(theta, n, m)
+        Q, R = cw.weights(theta)
         ctrl.set_tracking_weights(Q, R)
-        total, _ = closed_loop_cost(ctrl, reference, x0)
-        evals["n"] += 1
-        if not np.isfinite(total):
-            total = 1e300
-        if total < evals["best"]:
-            evals["best"], evals["theta"] = total, np.array(theta)
+        if plant is None:
+            total, _ = closed_loop_cost(ctrl, reference, x0)
+        else:
+            total = float(plant(ctrl, reference))
+        if not math.isfinite(total):
+            total = _PENALTY
+        hist.append(total)
+        if total < state["best"]:
+            state["best"], state["theta"] = total, np.array(theta)
         return total
 
-    t0 = time.perf_counter()
+    def on_iteration(_xk: np.ndarray) -> None:
+        best_hist.append(float(state["best"]))
+        if callback is not None:
+            callback({"iteration": len(best_hist), "evaluations": len(hist),
+                      "best_cost": float(state["best"]), "initial_cost": hist[0],
+                      "elapsed_s": time.perf_counter() - t0})
+
     initial = objective(theta0)
-    opts = {"maxiter": int(maxiter), "xatol": 1e-4, "fatol": 1e-9 * max(1.0, abs(initial))} \
-        if method == "Nelder-Mead" else {"maxiter": int(maxiter), "xtol": 1e-4}
-    minimize(objective, theta0, method=method, options=opts)
-    Q, R = weights_from_params(evals["theta"], n, m)
-    result = TuningResult(Q=Q.tolist(), R=R.tolist(), cost=float(evals["best"]),
-                          initial_cost=float(initial), method=method,
-                          n_evaluations=int(evals["n"]), elapsed_s=time.perf_counter() - t0,
-                          settings={"N": N, "reference_length": len(reference),
-                                    "maxiter": int(maxiter), "backend": ctrl.backend})
+    fatol = ftol * max(abs(initial), 1e-12)
+    if method == "Nelder-Mead":
+        lo, hi = np.array(bounds).T
+        simplex = np.vstack([theta0, np.clip(theta0 + initial_step * np.eye(cw.size), lo, hi)])
+        opts: dict[str, Any] = {"xatol": xtol, "fatol": fatol, "maxfev": int(max_evaluations),
+                                "maxiter": int(max_evaluations), "initial_simplex": simplex,
+                                "adaptive": True}
+        tol_rec = {"xtol": xtol, "ftol": ftol, "fatol": fatol,
+                   "rule": "every simplex vertex within xtol of the best in every parameter "
+                           "and within fatol = ftol * |initial cost| in objective"}
+    else:
+        # with box bounds each line search is a bounded Brent search over the whole feasible
+        # segment of its line, to an absolute step of xtol (scipy passes xatol = tol / 100
+        # with tol = 100 * xtol); unit directions make that step a parameter tolerance
+        opts = {"xtol": xtol, "ftol": ftol, "maxfev": int(max_evaluations),
+                "direc": np.eye(cw.size)}
+        tol_rec = {"xtol": xtol, "ftol": ftol,
+                   "rule": "a sweep of bounded line searches (each over the whole feasible "
+                           "segment, to a parameter step of xtol) lowering the objective by "
+                           "less than ftol * (|J_before| + |J_after|) / 2"}
+    out = minimize(objective, theta0, method=method, options=opts, callback=on_iteration,
+                   bounds=bounds)
+    elapsed = time.perf_counter() - t0
+    Q, R = cw.weights(state["theta"])
+    settings = {"N": int(N), "reference_length": len(reference),
+                "max_evaluations": int(max_evaluations), "initial_step": initial_step,
+                "backend": ctrl.backend}
+    settings.update(record or {})
+    result = TuningResult(
+        Q=Q.tolist(), R=R.tolist(), cost=float(state["best"]), initial_cost=float(initial),
+        method=method, n_evaluations=len(hist), elapsed_s=elapsed, settings=settings,
+        converged=bool(out.success), message=str(out.message),
+        n_iterations=int(getattr(out, "nit", len(best_hist))), tolerance=tol_rec,
+        plant=_plant_name(plant),
+        parametrisation={"kind": parametrisation, "x_range": np.asarray(cw.x_range).tolist(),
+                         "u_range": np.asarray(cw.u_range).tolist(), "names": cw.names(),
+                         "theta0": theta0.tolist(), "theta": state["theta"].tolist()},
+        history={"cost": hist, "best_cost": best_hist})
     if path is not None:
         result.save(path)
     return result
