@@ -11,12 +11,13 @@ plant is given (for example the full genset, :mod:`rempc.experiments.tmpc_tuning
 The factors are taken in Bryson-normalised coordinates: with ``S = diag(r)`` the ranges of the
 signals (Bryson's rule: weight ``1/r_i²`` on a signal whose acceptable excursion is ``r_i``),
 
-    Q = S⁻¹ L Lᵀ S⁻¹,    L = diag(exp(d)) U,    U unit lower triangular,
+    Q = S⁻¹ L Lᵀ S⁻¹,    L lower triangular,  L_ii = exp(d_i),  L_ij = l_ij (i > j),
 
-so ``d = 0, U = I`` is the Bryson diagonal, each ``d_i`` is the log-scale of one signal's weight
-(a tolerance on ``d`` is a relative one on the weights) and ``U`` shapes the correlations
-independently of the scales. :class:`CholeskyWeights` maps parameters to weights and back for
-three parametrisations:
+a log-Cholesky factor (positive diagonal for every parameter vector): ``d = 0, l = 0`` is the
+Bryson diagonal, a tolerance on ``d`` is a relative one on the weights, and a weight matrix of
+low rank (weights on a few combinations of signals, which is where the genset's tuning goes)
+is reached at finite parameters (``d_i`` at its lower bound, ``l`` finite).
+:class:`CholeskyWeights` maps parameters to weights and back for three parametrisations:
 
 ``"physical"`` (default)
     Full Cholesky factors of Q over the physical states and of R over the inputs. The states
@@ -157,9 +158,8 @@ class CholeskyWeights:
         d = p[:k]
         if self.kind == "diagonal":
             return np.diag(np.exp(2.0 * d))
-        U = np.eye(k)
-        U[np.tril_indices(k, -1)] = p[k:]
-        L = np.exp(d)[:, None] * U
+        L = np.diag(np.exp(d))
+        L[np.tril_indices(k, -1)] = p[k:]
         return L @ L.T
 
     def _block_params(self, W: np.ndarray) -> np.ndarray:
@@ -167,9 +167,7 @@ class CholeskyWeights:
         if self.kind == "diagonal":
             return 0.5 * np.log(np.diag(W))
         L = np.linalg.cholesky(W)
-        s = np.diag(L)
-        U = L / s[:, None]
-        return np.concatenate([np.log(s), U[np.tril_indices(k, -1)]])
+        return np.concatenate([np.log(np.diag(L)), L[np.tril_indices(k, -1)]])
 
     # ---- public maps
     def weights(self, theta: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -221,10 +219,10 @@ class CholeskyWeights:
             raise InvalidArgumentError("Q, R: expected symmetric positive definite weights on "
                                        "the parametrised blocks") from None
 
-    def bounds(self, scale_bound: float = 8.0, shape_bound: float = 20.0) -> list[tuple]:
-        """Box bounds per parameter: ``|d_i| <= scale_bound`` (a weight within e^±16 of
-        Bryson's: beyond, it is zero or infinite for any practical purpose, and a flat
-        objective would otherwise let it drift), ``|U_ij| <= shape_bound``."""
+    def bounds(self, scale_bound: float = 8.0, shape_bound: float = 50.0) -> list[tuple]:
+        """Box bounds per parameter: ``|d_i| <= scale_bound`` (a diagonal factor within
+        e^±8 of Bryson's: beyond, it is zero or infinite for any practical purpose, and a
+        flat objective would otherwise let it drift), ``|l_ij| <= shape_bound``."""
         out: list[tuple] = []
         for k in (self._q_dim, self.m):
             out += [(-scale_bound, scale_bound)] * k
@@ -233,12 +231,12 @@ class CholeskyWeights:
         return out
 
     def names(self) -> list[str]:
-        """A readable name per parameter (``d_Q[i]``, ``U_Q[i,j]``, ``d_R[i]``, ``U_R[i,j]``)."""
+        """A readable name per parameter (``d_Q[i]``, ``l_Q[i,j]``, ``d_R[i]``, ``l_R[i,j]``)."""
         out: list[str] = []
         for tag, k in (("Q", self._q_dim), ("R", self.m)):
             out += [f"d_{tag}[{i}]" for i in range(k)]
             if self.kind != "diagonal":
-                out += [f"U_{tag}[{i},{j}]" for i, j in zip(*np.tril_indices(k, -1),
+                out += [f"l_{tag}[{i},{j}]" for i, j in zip(*np.tril_indices(k, -1),
                                                            strict=True)]
         return out
 
