@@ -27,8 +27,11 @@ is reached at finite parameters (``d_i`` at its lower bound, ``l`` finite).
 ``"full"``
     Full Cholesky factors of the whole Q (previous-input block included, ranged like the
     inputs) and of R.
-``"diagonal"``
-    Only the scales ``d``: diagonal Q (physical states) and R.
+``"scales"``
+    Only a scale per signal, ``Q = E Q_b E``, ``R = F R_b F`` with ``E = diag(exp(d))`` over
+    the physical states and ``F`` over the inputs, of base weights ``Q_b, R_b`` (default the
+    Bryson diagonal, when this is the diagonal-weight tuning; from a tuned start, it retunes
+    each signal's gain and keeps the start's cross terms).
 
 Examples
 --------
@@ -69,7 +72,7 @@ __all__ = [
 _FLOOR = 1e-9
 
 #: The parametrisations of :class:`CholeskyWeights`.
-PARAMETRISATIONS = ("physical", "full", "diagonal")
+PARAMETRISATIONS = ("physical", "full", "scales")
 
 #: Objective value for a closed loop that could not be run to its end (plant left its domain,
 #: non-finite cost): large and finite, so that the simplex arithmetic stays finite.
@@ -101,8 +104,11 @@ class CholeskyWeights:
     u_range : array_like, shape (m,), optional
         Bryson ranges of the inputs (default ones); they also range the previous-input block
         for ``kind="full"``.
-    kind : {"physical", "full", "diagonal"}
+    kind : {"physical", "full", "scales"}
         The parametrisation (module docstring).
+    Q_base, R_base : array_like, optional
+        The base weights of ``kind="scales"`` (default the Bryson diagonal); ignored
+        otherwise.
 
     Attributes
     ----------
@@ -116,6 +122,8 @@ class CholeskyWeights:
     x_range: Any = None
     u_range: Any = None
     kind: str = "physical"
+    Q_base: Any = None
+    R_base: Any = None
 
     def __post_init__(self) -> None:
         n, m = int(self.n), int(self.m)
@@ -139,6 +147,23 @@ class CholeskyWeights:
         object.__setattr__(self, "n_physical", npx)
         object.__setattr__(self, "x_range", xr)
         object.__setattr__(self, "u_range", ur)
+        # the bases, normalised like the weights (identity = the Bryson diagonal)
+        q = self._q_dim
+        bq = np.eye(q) if self.Q_base is None else np.asarray(self.Q_base, float)
+        br = np.eye(m) if self.R_base is None else np.asarray(self.R_base, float)
+        if self.Q_base is not None:
+            if bq.shape != (n, n):
+                raise DimensionError(f"Q_base: expected ({n}, {n}), got {bq.shape}")
+            bq = bq[:q, :q] * np.outer(xr, xr)
+        if self.R_base is not None:
+            if br.shape != (m, m):
+                raise DimensionError(f"R_base: expected ({m}, {m}), got {br.shape}")
+            br = br * np.outer(ur, ur)
+        for name, b in (("Q_base", bq), ("R_base", br)):
+            if not (np.allclose(b, b.T) and np.linalg.eigvalsh(b).min() > 0):
+                raise InvalidArgumentError(f"{name}: expected symmetric positive definite "
+                                           f"weights")
+        object.__setattr__(self, "_bases", (bq, br))
 
     # ---- layout
     @property
@@ -146,7 +171,7 @@ class CholeskyWeights:
         return self.n if self.kind == "full" else int(self.n_physical)  # type: ignore[arg-type]
 
     def _block_size(self, k: int) -> int:
-        return k if self.kind == "diagonal" else k * (k + 1) // 2
+        return k if self.kind == "scales" else k * (k + 1) // 2
 
     @property
     def size(self) -> int:
@@ -154,18 +179,19 @@ class CholeskyWeights:
         return self._block_size(self._q_dim) + self._block_size(self.m)
 
     # ---- one block: parameters <-> normalised weight
-    def _block_weight(self, p: np.ndarray, k: int) -> np.ndarray:
+    def _block_weight(self, p: np.ndarray, k: int, base: np.ndarray) -> np.ndarray:
         d = p[:k]
-        if self.kind == "diagonal":
-            return np.diag(np.exp(2.0 * d))
+        if self.kind == "scales":
+            e = np.exp(d)
+            return e[:, None] * base * e[None, :]
         L = np.diag(np.exp(d))
         L[np.tril_indices(k, -1)] = p[k:]
         return L @ L.T
 
-    def _block_params(self, W: np.ndarray) -> np.ndarray:
+    def _block_params(self, W: np.ndarray, base: np.ndarray) -> np.ndarray:
         k = W.shape[0]
-        if self.kind == "diagonal":
-            return 0.5 * np.log(np.diag(W))
+        if self.kind == "scales":
+            return 0.5 * np.log(np.diag(W) / np.diag(base))
         L = np.linalg.cholesky(W)
         return np.concatenate([np.log(np.diag(L)), L[np.tril_indices(k, -1)]])
 
@@ -183,8 +209,9 @@ class CholeskyWeights:
             raise DimensionError(f"theta: expected {self.size} parameters, got {theta.shape}")
         kq = self._block_size(self._q_dim)
         xr, ur = np.asarray(self.x_range), np.asarray(self.u_range)
-        Qp = self._block_weight(theta[:kq], self._q_dim) / np.outer(xr, xr)
-        R = self._block_weight(theta[kq:], self.m) / np.outer(ur, ur)
+        bq, br = self._bases  # type: ignore[attr-defined]
+        Qp = self._block_weight(theta[:kq], self._q_dim, bq) / np.outer(xr, xr)
+        R = self._block_weight(theta[kq:], self.m, br) / np.outer(ur, ur)
         Q = _FLOOR * np.eye(self.n)
         Q[:self._q_dim, :self._q_dim] = Qp
         return Q, R
@@ -193,7 +220,8 @@ class CholeskyWeights:
         """The parameters whose weights are closest to ``(Q, R)`` in this parametrisation.
 
         The blocks of Q outside the parametrisation (the previous-input block unless
-        ``kind="full"``; the off-diagonals for ``"diagonal"``) are dropped.
+        ``kind="full"``) are dropped; for ``"scales"`` the diagonal sets the scales (exact
+        when ``(Q, R)`` are scalings of the base).
 
         Raises
         ------
@@ -211,10 +239,11 @@ class CholeskyWeights:
         xr, ur = np.asarray(self.x_range), np.asarray(self.u_range)
         Qn = Q[:q, :q] * np.outer(xr, xr)
         Rn = R * np.outer(ur, ur)
+        bq, br = self._bases  # type: ignore[attr-defined]
         try:
-            if self.kind == "diagonal" and (np.any(np.diag(Qn) <= 0) or np.any(np.diag(Rn) <= 0)):
+            if self.kind == "scales" and (np.any(np.diag(Qn) <= 0) or np.any(np.diag(Rn) <= 0)):
                 raise np.linalg.LinAlgError
-            return np.concatenate([self._block_params(Qn), self._block_params(Rn)])
+            return np.concatenate([self._block_params(Qn, bq), self._block_params(Rn, br)])
         except np.linalg.LinAlgError:
             raise InvalidArgumentError("Q, R: expected symmetric positive definite weights on "
                                        "the parametrised blocks") from None
@@ -226,7 +255,7 @@ class CholeskyWeights:
         out: list[tuple] = []
         for k in (self._q_dim, self.m):
             out += [(-scale_bound, scale_bound)] * k
-            if self.kind != "diagonal":
+            if self.kind != "scales":
                 out += [(-shape_bound, shape_bound)] * (k * (k - 1) // 2)
         return out
 
@@ -235,7 +264,7 @@ class CholeskyWeights:
         out: list[str] = []
         for tag, k in (("Q", self._q_dim), ("R", self.m)):
             out += [f"d_{tag}[{i}]" for i in range(k)]
-            if self.kind != "diagonal":
+            if self.kind != "scales":
                 out += [f"l_{tag}[{i},{j}]" for i, j in zip(*np.tril_indices(k, -1),
                                                            strict=True)]
         return out
@@ -396,7 +425,7 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
                           QV: Any = None, RV: Any = None, feedback: Any = "optimal",
                           x0: Any = None, Q0: Any = None, R0: Any = None,
                           x_range: Any = None, u_range: Any = None,
-                          parametrisation: str = "physical", method: str = "Powell",
+                          parametrisation: Any = "physical", method: str = "Powell",
                           xtol: float = 1e-3, ftol: float = 1e-4,
                           max_evaluations: int = 4000, initial_step: float = 0.5,
                           plant: Callable[[Any, Any], float] | None = None,
@@ -426,7 +455,10 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
     x_range, u_range : array_like, optional
         Bryson ranges of the physical states and of the inputs (default ones), the
         normalisation of the parameters (:class:`CholeskyWeights`).
-    parametrisation : {"physical", "full", "diagonal"}
+    parametrisation : {"physical", "full", "scales"} or sequence of them
+        A sequence is a staged search: each stage starts from the best weights of the one
+        before (for example ``("scales", "physical")``: the diagonal weights first, then the
+        cross terms). The record's ``history["stages"]`` reports each stage.
     method : {"Nelder-Mead", "Powell"}
     xtol : float
         Parameter tolerance. Powell: each line search is a bounded Brent search over the
@@ -475,7 +507,7 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
     >>> model = rempc.LinearModel([[0.9]], [[0.5]], [[1.0], [0.0]], [[0.0], [1.0]], Y, dt=0.1)
     >>> cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0], 0.0, param=0)], 1)
     >>> res = tune_tracking_weights(model, cost, [0.0] * 5 + [0.5] * 15, N=4,
-    ...                             parametrisation="diagonal", xtol=0.05, ftol=1e-3)
+    ...                             parametrisation="scales", xtol=0.05, ftol=1e-3)
     >>> res.converged, res.cost <= res.initial_cost, len(res.history["cost"]) == res.n_evaluations
     (True, True, True)
     """
@@ -490,83 +522,117 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
             raise InvalidArgumentError(f"{name}: expected a finite positive number, got {v!r}")
     if int(max_evaluations) < 2:
         raise InvalidArgumentError(f"max_evaluations: expected >= 2, got {max_evaluations}")
+    kinds = [parametrisation] if isinstance(parametrisation, str) else list(parametrisation)
+    if not kinds or any(k not in PARAMETRISATIONS for k in kinds):
+        raise InvalidArgumentError(f"parametrisation: expected one of {PARAMETRISATIONS} or a "
+                                   f"sequence of them, got {parametrisation!r}")
     n, m = model.n, model.m
-    cw = CholeskyWeights(n, m, model.n_physical, x_range, u_range, parametrisation)
-    if Q0 is None and R0 is None:
-        theta0 = np.zeros(cw.size)
-    else:
-        Qs, Rs = cw.weights(np.zeros(cw.size))
-        theta0 = cw.params(Qs if Q0 is None else Q0, Rs if R0 is None else R0)
-    bounds = cw.bounds()
-    theta0 = np.clip(theta0, [b[0] for b in bounds], [b[1] for b in bounds])
-    Qi, Ri = cw.weights(theta0)
+    bryson = CholeskyWeights(n, m, model.n_physical, x_range, u_range, "physical")
+    Qb, Rb = bryson.weights(np.zeros(bryson.size))
+    Q_start = Qb if Q0 is None else np.asarray(Q0, float)
+    R_start = Rb if R0 is None else np.asarray(R0, float)
     ctrl = CtTmpc(model, cost, N=N, QV=QV, RV=RV, feedback=feedback, backend=backend,
-                  Q=Qi, R=Ri, **ctrl_kwargs)
+                  Q=Q_start, R=R_start, **ctrl_kwargs)
     hist: list[float] = []
     best_hist: list[float] = []
-    state: dict[str, Any] = {"best": np.inf, "theta": theta0}
+    stages: list[dict[str, Any]] = []
+    best: dict[str, Any] = {"cost": np.inf, "Q": Q_start, "R": R_start}
     t0 = time.perf_counter()
 
-    def objective(theta: np.ndarray) -> float:
-        Q, R = cw.weights(theta)
+    def evaluate(Q: np.ndarray, R: np.ndarray) -> float:
         ctrl.set_tracking_weights(Q, R)
         if plant is None:
             total, _ = closed_loop_cost(ctrl, reference, x0)
         else:
             total = float(plant(ctrl, reference))
-        if not math.isfinite(total):
-            total = _PENALTY
+        total = total if math.isfinite(total) else _PENALTY
         hist.append(total)
-        if total < state["best"]:
-            state["best"], state["theta"] = total, np.array(theta)
+        if total < best["cost"]:
+            best.update(cost=total, Q=Q, R=R)
         return total
 
-    def on_iteration(_xk: np.ndarray) -> None:
-        best_hist.append(float(state["best"]))
-        if callback is not None:
-            callback({"iteration": len(best_hist), "evaluations": len(hist),
-                      "best_cost": float(state["best"]), "initial_cost": hist[0],
-                      "elapsed_s": time.perf_counter() - t0})
-
-    initial = objective(theta0)
-    fatol = ftol * max(abs(initial), 1e-12)
-    if method == "Nelder-Mead":
+    initial = evaluate(Q_start, R_start)
+    tol_rec: dict[str, Any] = {}
+    cw = bryson
+    theta_start = theta_best = np.zeros(0)
+    for si, kind in enumerate(kinds):
+        Qs, Rs = best["Q"], best["R"]
+        cw = CholeskyWeights(n, m, model.n_physical, x_range, u_range, kind,
+                             Q_base=Qs if kind == "scales" else None,
+                             R_base=Rs if kind == "scales" else None)
+        bounds = cw.bounds()
         lo, hi = np.array(bounds).T
-        simplex = np.vstack([theta0, np.clip(theta0 + initial_step * np.eye(cw.size), lo, hi)])
-        opts: dict[str, Any] = {"xatol": xtol, "fatol": fatol, "maxfev": int(max_evaluations),
-                                "maxiter": int(max_evaluations), "initial_simplex": simplex,
-                                "adaptive": True}
-        tol_rec = {"xtol": xtol, "ftol": ftol, "fatol": fatol,
-                   "rule": "every simplex vertex within xtol of the best in every parameter "
-                           "and within fatol = ftol * |initial cost| in objective"}
-    else:
-        # with box bounds each line search is a bounded Brent search over the whole feasible
-        # segment of its line, to an absolute step of xtol (scipy passes xatol = tol / 100
-        # with tol = 100 * xtol); unit directions make that step a parameter tolerance
-        opts = {"xtol": xtol, "ftol": ftol, "maxfev": int(max_evaluations),
-                "direc": np.eye(cw.size)}
-        tol_rec = {"xtol": xtol, "ftol": ftol,
-                   "rule": "a sweep of bounded line searches (each over the whole feasible "
-                           "segment, to a parameter step of xtol) lowering the objective by "
-                           "less than ftol * (|J_before| + |J_after|) / 2"}
-    out = minimize(objective, theta0, method=method, options=opts, callback=on_iteration,
-                   bounds=bounds)
+        theta0 = np.clip(cw.params(Qs, Rs), lo, hi)
+        n_eval0, n_iter0, stage_initial = len(hist), len(best_hist), best["cost"]
+        stage_best: dict[str, Any] = {"cost": np.inf, "theta": theta0}
+
+        def objective(theta: np.ndarray, cw: CholeskyWeights = cw,
+                      sb: dict[str, Any] = stage_best) -> float:
+            total = evaluate(*cw.weights(theta))
+            if total < sb["cost"]:
+                sb.update(cost=total, theta=np.array(theta))
+            return total
+
+        def on_iteration(_xk: np.ndarray, stage: int = si) -> None:
+            best_hist.append(float(best["cost"]))
+            if callback is not None:
+                callback({"stage": stage, "kind": kinds[stage], "iteration": len(best_hist),
+                          "evaluations": len(hist), "best_cost": float(best["cost"]),
+                          "initial_cost": hist[0], "elapsed_s": time.perf_counter() - t0})
+
+        budget = int(max_evaluations) - len(hist)
+        if method == "Nelder-Mead":
+            fatol = ftol * max(abs(stage_initial), 1e-12)
+            simplex = np.vstack([theta0, np.clip(theta0 + initial_step * np.eye(cw.size),
+                                                 lo, hi)])
+            opts: dict[str, Any] = {"xatol": xtol, "fatol": fatol, "maxfev": max(budget, 1),
+                                    "maxiter": max(budget, 1), "initial_simplex": simplex,
+                                    "adaptive": True}
+            tol_rec = {"xtol": xtol, "ftol": ftol,
+                       "rule": "every simplex vertex within xtol of the best in every "
+                               "parameter and within ftol * |cost at the stage's start| in "
+                               "objective"}
+        else:
+            # with box bounds each line search is a bounded Brent search over the whole
+            # feasible segment of its line, to an absolute step of xtol (scipy passes
+            # xatol = tol / 100 with tol = 100 * xtol); unit directions make that step a
+            # parameter tolerance
+            opts = {"xtol": xtol, "ftol": ftol, "maxfev": max(budget, 1),
+                    "direc": np.eye(cw.size)}
+            tol_rec = {"xtol": xtol, "ftol": ftol,
+                       "rule": "a sweep of bounded line searches (each over the whole "
+                               "feasible segment, to a parameter step of xtol) lowering the "
+                               "objective by less than ftol * (|J_before| + |J_after|) / 2"}
+        if budget > 0:
+            out = minimize(objective, theta0, method=method, options=opts,
+                           callback=on_iteration, bounds=bounds)
+            ok, msg, nit = bool(out.success), str(out.message), int(out.nit)
+        else:
+            ok, msg, nit = False, "Maximum number of function evaluations has been exceeded.", 0
+        stages.append({"kind": kind, "parameters": cw.size, "converged": ok, "message": msg,
+                       "iterations": nit, "evaluations": len(hist) - n_eval0,
+                       "iteration_reports": len(best_hist) - n_iter0,
+                       "initial_cost": float(stage_initial), "cost": float(best["cost"])})
+        theta_start, theta_best = theta0, stage_best["theta"]
     elapsed = time.perf_counter() - t0
-    Q, R = cw.weights(state["theta"])
+    Q, R = best["Q"], best["R"]
     settings = {"N": int(N), "reference_length": len(reference),
                 "max_evaluations": int(max_evaluations), "initial_step": initial_step,
                 "backend": ctrl.backend}
     settings.update(record or {})
     result = TuningResult(
-        Q=Q.tolist(), R=R.tolist(), cost=float(state["best"]), initial_cost=float(initial),
-        method=method, n_evaluations=len(hist), elapsed_s=elapsed, settings=settings,
-        converged=bool(out.success), message=str(out.message),
-        n_iterations=int(getattr(out, "nit", len(best_hist))), tolerance=tol_rec,
+        Q=np.asarray(Q).tolist(), R=np.asarray(R).tolist(), cost=float(best["cost"]),
+        initial_cost=float(initial), method=method, n_evaluations=len(hist),
+        elapsed_s=elapsed, settings=settings,
+        converged=all(st["converged"] for st in stages),
+        message="; ".join(f"{st['kind']}: {st['message']}" for st in stages),
+        n_iterations=sum(st["iterations"] for st in stages), tolerance=tol_rec,
         plant=_plant_name(plant),
-        parametrisation={"kind": parametrisation, "x_range": np.asarray(cw.x_range).tolist(),
+        parametrisation={"kind": kinds[-1], "stages": kinds,
+                         "x_range": np.asarray(cw.x_range).tolist(),
                          "u_range": np.asarray(cw.u_range).tolist(), "names": cw.names(),
-                         "theta0": theta0.tolist(), "theta": state["theta"].tolist()},
-        history={"cost": hist, "best_cost": best_hist})
+                         "theta0": theta_start.tolist(), "theta": theta_best.tolist()},
+        history={"cost": hist, "best_cost": best_hist, "stages": stages})
     if path is not None:
         result.save(path)
     return result

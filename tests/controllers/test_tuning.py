@@ -25,7 +25,7 @@ def test_parameters_round_trip_and_give_positive_definite_weights(kind):
     rng = np.random.default_rng(0)
     cw = CholeskyWeights(n=5, m=2, n_physical=3, x_range=[2.0, 30.0, 0.5], u_range=[1.0, 7.0],
                          kind=kind)
-    assert cw.size == {"physical": 6 + 3, "full": 15 + 3, "diagonal": 3 + 2}[kind]
+    assert cw.size == {"physical": 6 + 3, "full": 15 + 3, "scales": 3 + 2}[kind]
     assert len(cw.names()) == len(cw.bounds()) == cw.size
     for _ in range(5):
         theta = rng.normal(size=cw.size)
@@ -80,7 +80,7 @@ def test_tuning_converges_on_a_small_case_and_records_its_history(tmp_path):
     results = {}
     for method in ("Powell", "Nelder-Mead"):
         results[method] = res = tune_tracking_weights(
-            model, cost, reference, N=6, QV=20.0, RV=20.0, parametrisation="diagonal",
+            model, cost, reference, N=6, QV=20.0, RV=20.0, parametrisation="scales",
             method=method, xtol=1e-2, ftol=1e-3, max_evaluations=2000, path=path)
         assert res.converged is True, res.message
         assert res.n_evaluations < 2000 and res.plant == "linear model"
@@ -101,12 +101,30 @@ def test_tuning_converges_on_a_small_case_and_records_its_history(tmp_path):
     total, _ = closed_loop_cost(ctrl, reference)
     assert np.isclose(total, res.cost, rtol=1e-9)
     # a local minimum: no single parameter moved by ten tolerances does better
-    cw = CholeskyWeights(model.n, model.m, kind="diagonal")
+    cw = CholeskyWeights(model.n, model.m, kind="scales")
     theta = np.asarray(res.parametrisation["theta"])
     for i in range(cw.size):
         for h in (-0.1, 0.1):
             ctrl.set_tracking_weights(*cw.weights(theta + h * np.eye(cw.size)[i]))
             assert closed_loop_cost(ctrl, reference)[0] >= res.cost * (1 - 1e-3)
+
+
+def test_a_staged_search_starts_each_stage_from_the_last_and_reports_each():
+    model, cost, reference = _small_case()
+    one = tune_tracking_weights(model, cost, reference, N=6, QV=20.0, RV=20.0,
+                                parametrisation="scales", xtol=1e-2, ftol=1e-3)
+    two = tune_tracking_weights(model, cost, reference, N=6, QV=20.0, RV=20.0,
+                                parametrisation=("scales", "physical"), xtol=1e-2, ftol=1e-3)
+    st = two.history["stages"]
+    assert [s["kind"] for s in st] == ["scales", "physical"] and two.converged is True
+    assert sum(s["evaluations"] for s in st) + 1 == two.n_evaluations
+    assert st[0]["cost"] == one.cost and st[1]["initial_cost"] == one.cost
+    assert two.cost <= one.cost and two.parametrisation["stages"] == ["scales", "physical"]
+    # the second stage started from the first one's weights
+    first_of_second = two.history["cost"][one.n_evaluations]
+    assert np.isclose(first_of_second, one.cost, rtol=1e-12)
+    with pytest.raises(rempc.InvalidArgumentError, match="parametrisation"):
+        tune_tracking_weights(model, cost, reference, parametrisation=("scales", "diag"))
 
 
 def test_an_evaluation_cap_is_reported_as_not_converged():
@@ -127,7 +145,7 @@ def test_another_plant_is_used_and_recorded():
 
     plant.name = "odd plant"  # type: ignore[attr-defined]
     res = tune_tracking_weights(model, cost, reference, N=6, QV=20.0, RV=20.0,
-                                parametrisation="diagonal", plant=plant, max_evaluations=10)
+                                parametrisation="scales", plant=plant, max_evaluations=10)
     assert res.plant == "odd plant" and len(calls) == res.n_evaluations
     assert max(res.history["cost"]) == 1e12      # a failed closed loop is a finite penalty
 
