@@ -1,4 +1,4 @@
-"""Offline tuning of CT-TMPC's tracking weights (docs/method.md §4).
+"""Offline tuning of CT-TMPC's tracking weights (docs/method.md §4, paper §V.C).
 
 ``Q = L_Q L_Qᵀ``, ``R = L_R L_Rᵀ`` with lower-triangular Cholesky factors as the free
 parameters (so Q, R are positive definite for every parameter vector), chosen by a
@@ -424,9 +424,14 @@ def _plant_name(plant: Any) -> str:
 def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
                           QV: Any = None, RV: Any = None, feedback: Any = "optimal",
                           x0: Any = None, Q0: Any = None, R0: Any = None,
-                          method: str = "Nelder-Mead", maxiter: int = 200,
-                          path: str | Path | None = None, backend: str = "auto",
-                          **ctrl_kwargs: Any) -> TuningResult:
+                          x_range: Any = None, u_range: Any = None,
+                          parametrisation: Any = "physical", method: str = "Powell",
+                          xtol: float = 1e-3, ftol: float = 1e-4,
+                          max_evaluations: int = 4000, initial_step: float = 0.5,
+                          plant: Callable[[Any, Any], float] | None = None,
+                          callback: Callable[[dict], None] | None = None,
+                          path: str | Path | None = None, record: dict | None = None,
+                          backend: str = "auto", **ctrl_kwargs: Any) -> TuningResult:
     """Tune CT-TMPC's Q, R on a closed-loop simulation (docs/method.md §4).
 
     The optimiser stops on its tolerance; ``max_evaluations`` is only a safety bound, and
