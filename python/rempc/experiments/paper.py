@@ -568,7 +568,10 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     first = seeds[0]
     # ---- the runs after the identification: every comparison kind on every seed (the
     # first seed's runs are Figures 3 and 4), CT-TEMPC-H on the first, Fig. 2's horizons
-    kinds = ["CT-TEMPC", "CT-TMPC", "CT-TMPC-plant", "TEMPC", "CT-EMPC-D"]
+    # the plant-tuned baseline runs only where its tuning is recorded (never on made-up weights)
+    plant_tuned = _PLANT_TUNING_FILE.exists()
+    kinds = ["CT-TEMPC", "CT-TMPC", *(["CT-TMPC-plant"] if plant_tuned else []), "TEMPC",
+             "CT-EMPC-D"]
 
     def label(kind: str, sd_: int) -> str:
         return kind if sd_ == first else f"{kind} seed={sd_}"
@@ -633,7 +636,8 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     figures.fig3(out / "fig3.png", [runs[k] for k in ("CT-TEMPC-H", "CT-TEMPC", "TEMPC")],
                  failure_time=results["tempc_failure_time_s"],
                  violation_time=results["tempc_first_violation_time_s"])
-    figures.fig4(out / "fig4.png", [runs[k] for k in ("CT-TMPC", "CT-TMPC-plant", "CT-TEMPC")])
+    figures.fig4(out / "fig4.png", [runs[k] for k in ("CT-TMPC", "CT-TMPC-plant", "CT-TEMPC")
+                                    if k in runs])
     figures.fig5(out / "fig5.png", d_pic)
     tick("report")
     results["elapsed_s"] = time.perf_counter() - t0
@@ -660,7 +664,8 @@ def _results(s: PaperSettings, seeds: list[int], runs: dict[str, dict[str, Any]]
     ratio = {str(sd_): run("CT-TEMPC", sd_)["summary"]["cumulative_cost"]
              / run("CT-TMPC", sd_)["summary"]["cumulative_cost"] for sd_ in seeds}
     ratio_p = {str(sd_): run("CT-TEMPC", sd_)["summary"]["cumulative_cost"]
-               / run("CT-TMPC-plant", sd_)["summary"]["cumulative_cost"] for sd_ in seeds}
+               / run("CT-TMPC-plant", sd_)["summary"]["cumulative_cost"] for sd_ in seeds
+               if "CT-TMPC-plant" in runs}
     empc = {str(n): runs[f"CT-EMPC N={n}"] for n in s.fig2_horizons}
     empc_err = {n: lg["summary"]["steady_state_error_kw"] for n, lg in empc.items()}
     empc_fb = {n: lg["summary"]["fallback_steps"] / max(1, lg["summary"]["steps"])
@@ -708,7 +713,8 @@ def _results(s: PaperSettings, seeds: list[int], runs: dict[str, dict[str, Any]]
         "cost_ratio_by_seed": ratio,
         "cost_ratio_summary": _stats(list(ratio.values())),
         "cost_ratio_vs_plant_tuned_tmpc": {"by_seed": ratio_p,
-                                           **_stats(list(ratio_p.values()))},
+                                           **_stats(list(ratio_p.values())),
+                                           "recorded": bool(ratio_p)},
         "comparison_seeds": seeds,
         "tempc_failure_time_s": summ["TEMPC"]["failure_time_s"],
         "tempc_first_violation_time_s": summ["TEMPC"]["violations"]["first_time_s"],

@@ -56,6 +56,8 @@ def _cost_claim(r: dict[str, Any]) -> dict[str, str]:
         if plant.get("mean") is not None:
             ours += (f"; against CT-TMPC tuned on the plant {_fmt(plant['mean'])} "
                      f"({_fmt(plant.get('min'))}–{_fmt(plant.get('max'))})")
+        elif plant.get("recorded") is False:
+            ours += "; no plant-tuned CT-TMPC is recorded, so that comparison was not run"
         if hi >= 1.0 and lo < 1.0:
             code, verdict = "partly", "mixed: CT-TEMPC is cheaper on some references only"
         elif lo >= 1.0:
