@@ -213,6 +213,7 @@ class MpcSolution:
         qp_iterations: int = 0,
         solve_time_s: float = 0.0,
         soft_slack: float = 0.0,
+        clarabel_qps: int = 0,
     ) -> MpcSolution: ...
     @property
     def status(self) -> _Status: ...
@@ -232,6 +233,9 @@ class MpcSolution:
     def iterations(self) -> int: ...
     @property
     def qp_iterations(self) -> int: ...
+    @property
+    def clarabel_qps(self) -> int:
+        """QPs of the solve that clarabel solved (0: every QP was the reduced method's)."""
     @property
     def solve_time_s(self) -> float: ...
     @property

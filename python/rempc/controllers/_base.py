@@ -459,7 +459,7 @@ class HorizonController:
                              hard_status == "infeasible"),
             step_time_s=time.perf_counter() - t_step,
             extra={} if sol is None else {k: getattr(sol, k) for k in (
-                "qp_iterations", "soft_slack", "max_violation")})
+                "qp_iterations", "soft_slack", "max_violation", "clarabel_qps")})
         return res
 
     def __repr__(self) -> str:

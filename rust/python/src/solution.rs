@@ -33,6 +33,9 @@ use crate::errors::core;
 /// solve_time_s : float
 /// soft_slack : float
 ///     ``Σ s`` of the soft problem (0 otherwise).
+/// clarabel_qps : int
+///     QPs of the solve that clarabel solved (the reduced active-set answer rejected or
+///     abandoned, or no reduced form).
 ///
 /// Raises
 /// ------
@@ -55,7 +58,7 @@ impl From<MpcSolution> for PyMpcSolution {
 impl PyMpcSolution {
     #[new]
     #[pyo3(signature = (*, status, u, x, y, cost, iterations, max_violation, qp_iterations=0,
-        solve_time_s=0.0, soft_slack=0.0))]
+        solve_time_s=0.0, soft_slack=0.0, clarabel_qps=0))]
     // the Python constructor's keyword arguments, one Rust argument each
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -69,6 +72,7 @@ impl PyMpcSolution {
         qp_iterations: usize,
         solve_time_s: f64,
         soft_slack: f64,
+        clarabel_qps: usize,
     ) -> PyResult<Self> {
         let inner = MpcSolution {
             status: core(status.parse())?,
@@ -81,6 +85,7 @@ impl PyMpcSolution {
             solve_time_s,
             max_violation,
             soft_slack,
+            clarabel_qps,
         };
         core(inner.check_shapes())?;
         Ok(Self { inner })
@@ -128,6 +133,12 @@ impl PyMpcSolution {
     #[getter]
     fn qp_iterations(&self) -> usize {
         self.inner.qp_iterations
+    }
+
+    /// QPs of the solve that clarabel solved.
+    #[getter]
+    fn clarabel_qps(&self) -> usize {
+        self.inner.clarabel_qps
     }
 
     /// Wall clock of the solve, seconds.

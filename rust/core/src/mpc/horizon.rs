@@ -168,6 +168,54 @@ impl MpcSolver {
         self.spec.horizon
     }
 
+    /// The problem's definition.
+    pub fn spec(&self) -> &MpcSpec {
+        &self.spec
+    }
+
+    /// The offsets of `Y_0 … Y_{N−1}` (N × nf) and of `Y^s` (nf) last set.
+    pub fn offsets(&self) -> (&DMatrix<f64>, &DVector<f64>) {
+        (&self.offsets.stage, &self.offsets.steady)
+    }
+
+    /// The controller's objective of a plan built elsewhere (the candidate of Theorem 1):
+    /// `u` (N × m), `x` ((N+1) × n, `x_0 = x̂`), evaluated as [`MpcSolution::cost`] is for
+    /// the hard problem (stage costs and `V_O`, the offset slacks at their optimum).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for wrong shapes.
+    pub fn plan_objective(
+        &mut self,
+        u: &DMatrix<f64>,
+        x: &DMatrix<f64>,
+        p: &DVector<f64>,
+        x_target: &DVector<f64>,
+        u_target: &DVector<f64>,
+    ) -> Result<f64> {
+        let lay = self.hard.lay;
+        let (n, m, nn) = (lay.n, lay.m, lay.horizon);
+        check::shape("u", u, nn, m)?;
+        check::shape("x", x, nn + 1, n)?;
+        let x0 = DVector::from_fn(n, |k, _| x[(0, k)]);
+        let step = StepData {
+            x0: &x0,
+            x_target,
+            u_target,
+        };
+        let shifted = matches!(self.spec.stage_cost, StageCost::EconomicShifted);
+        fill_stage_constants(&mut self.hard.ws, &lay, shifted, step);
+        let mut v = vec![0.0; lay.nv()];
+        for j in 0..nn {
+            for k in 0..m {
+                v[lay.u(j) + k] = u[(j, k)];
+            }
+            for k in 0..n {
+                v[lay.x(j + 1) + k] = x[(j + 1, k)];
+            }
+        }
+        Ok(self.plan_cost(&v, p, step, (u, x), 0.0, false))
+    }
+
     /// Solve one step. `x0` (n), `p` (n_params), targets `x*_s` (n), `u*_s` (m).
     ///
     /// # Errors
@@ -189,6 +237,8 @@ impl MpcSolver {
         };
         self.check_step(step, p)?;
         self.load_step(step, soft);
+        let var = if soft { &mut self.soft } else { &mut self.hard };
+        var.ws.take_clarabel_qps();
         let settings = self.settings;
         let is_tracking = matches!(self.spec.stage_cost, StageCost::Tracking { .. });
         let var = if soft { &mut self.soft } else { &mut self.hard };
@@ -215,6 +265,7 @@ impl MpcSolver {
         }
         let var = if soft { &mut self.soft } else { &mut self.hard };
         var.ws.v = v;
+        let clarabel_qps = var.ws.take_clarabel_qps();
         let max_violation = self.plan_violation(&x, &u, x_target);
         let SqpOutcome {
             status,
@@ -232,6 +283,7 @@ impl MpcSolver {
             solve_time_s: clock.elapsed().as_secs_f64(),
             max_violation,
             soft_slack,
+            clarabel_qps,
         })
     }
 
@@ -271,20 +323,10 @@ impl MpcSolver {
         let (n, m) = (lay.n, lay.m);
         var.rows.fill_b(lay, spec, hc, offsets, step, &mut ws.b);
         let shifted = matches!(spec.stage_cost, StageCost::EconomicShifted);
+        fill_stage_constants(ws, lay, shifted, step);
         let StepData {
-            x0,
-            x_target,
-            u_target,
+            u_target, x_target, ..
         } = step;
-        for (j, st) in ws.stages.iter_mut().enumerate() {
-            for k in 0..n {
-                st.konst[k] =
-                    if j == 0 { x0[k] } else { 0.0 } + if shifted { x_target[k] } else { 0.0 };
-            }
-            for k in 0..m {
-                st.konst[n + k] = if shifted { u_target[k] } else { 0.0 };
-            }
-        }
         match (prev.as_ref(), settings.warm_start) {
             (Some(prev), true) => {
                 let sz = m + n;
@@ -470,5 +512,25 @@ impl MpcSolver {
             }
         }
         worst.max(0.0)
+    }
+}
+
+/// The stage maps' constants of one step: `x̂` at stage 0 and, for EconomicShifted, the
+/// target shift `z*_s` at every stage.
+fn fill_stage_constants(ws: &mut SqpWorkspace, lay: &Layout, shifted: bool, step: StepData<'_>) {
+    let (n, m) = (lay.n, lay.m);
+    let StepData {
+        x0,
+        x_target,
+        u_target,
+    } = step;
+    for (j, st) in ws.stages.iter_mut().enumerate() {
+        for k in 0..n {
+            st.konst[k] =
+                if j == 0 { x0[k] } else { 0.0 } + if shifted { x_target[k] } else { 0.0 };
+        }
+        for k in 0..m {
+            st.konst[n + k] = if shifted { u_target[k] } else { 0.0 };
+        }
     }
 }

@@ -99,6 +99,9 @@ pub struct MpcSolution {
     pub max_violation: f64,
     /// `Σ s` when soft (0 otherwise).
     pub soft_slack: f64,
+    /// QPs of this solve that clarabel solved (0 when every QP was the reduced active-set
+    /// method's; see [`super::QpMethod`]).
+    pub clarabel_qps: usize,
 }
 
 impl MpcSolution {

@@ -124,6 +124,9 @@ pub(in crate::mpc) struct SqpWorkspace {
     row_mag: Vec<f64>,
     /// clarabel's copy of P is older than `p_nz` (the dense path solved since).
     clarabel_p_stale: bool,
+    /// QPs clarabel solved since the last [`SqpWorkspace::take_clarabel_qps`] (a reduced
+    /// answer rejected or abandoned, or no reduced form).
+    clarabel_qps: usize,
 }
 
 impl SqpWorkspace {
@@ -204,6 +207,7 @@ impl SqpWorkspace {
             eig_v: DMatrix::zeros(n_act, n_act),
             eig_w: vec![0.0; n_act],
             clarabel_p_stale: false,
+            clarabel_qps: 0,
         };
         // constant P (Tracking: 2 Mᵀ W M per stage) and the initial values used for equilibration
         if ws.track_w.is_some() {
@@ -405,19 +409,26 @@ impl SqpWorkspace {
     }
 
     /// Whether `w` satisfies every row of `A w + s = b, s ∈ cones` to rounding level:
-    /// `|r_i|` (equalities) or `r_i` (inequalities) `≤ tol · (|b_i| + Σ_j |a_ij w_j|)`, the
-    /// size of the terms the row sums (a per-row relative test: rows of very different
-    /// magnitudes, ω_t ~ 1e4 rad/s beside ṁ_f ~ 1e-2 kg/s, are each held to their own scale).
+    /// `|r_i|` (equalities) or `r_i` (inequalities) `≤ tol · (|b_i| + Σ_j |a_ij| (|w_j| + D_j))`,
+    /// the size of the terms the row sums, each variable counted at least at its typical
+    /// magnitude `D_j` (the column scaling). A per-row relative test: rows of very different
+    /// magnitudes, ω_t ~ 1e4 rad/s beside ṁ_f ~ 1e-2 kg/s, are each held to their own scale.
+    /// The floor `D_j` is the scale the QP is solved in: the reduced method computes the
+    /// scaled `w_j / D_j`, so its rounding in `w_j` is relative to `D_j`, not to `|w_j|`.
+    /// Without it a dynamics row whose terms all sit near zero (a state at its operating
+    /// point) was held to 1e-9 of ~1e-6, i.e. 1e-15 absolute, below the rounding of a
+    /// correct answer (residuals of 1e-13 were rejected and the QP handed to clarabel).
     fn rows_hold(&mut self, tol: f64) -> bool {
         let (ax, mag) = (&mut self.gz_rows, &mut self.row_mag);
         ax.iter_mut().for_each(|x| *x = 0.0);
         mag.iter_mut().for_each(|x| *x = 0.0);
         for c in 0..self.nv {
             let wc = self.w[c];
+            let floor = wc.abs() + self.col_scale[c];
             for k in self.a.colptr[c]..self.a.colptr[c + 1] {
-                let t = self.a.nzval[k] * wc;
-                ax[self.a.rowval[k]] += t;
-                mag[self.a.rowval[k]] += t.abs();
+                let a = self.a.nzval[k];
+                ax[self.a.rowval[k]] += a * wc;
+                mag[self.a.rowval[k]] += a.abs() * floor;
             }
         }
         let empty = &self.a_row_empty;
@@ -430,6 +441,11 @@ impl SqpWorkspace {
             let r = if i < self.n_eq { r.abs() } else { r };
             r <= tol * (self.b[i].abs() + mag[i])
         })
+    }
+
+    /// The number of QPs clarabel solved since the last call (and reset it).
+    pub(in crate::mpc) fn take_clarabel_qps(&mut self) -> usize {
+        std::mem::take(&mut self.clarabel_qps)
     }
 
     /// Worst violation of `A v + s = b, s ∈ cones`.
@@ -474,6 +490,7 @@ impl SqpWorkspace {
                 }
             }
         }
+        self.clarabel_qps += 1;
         if (update_p || self.clarabel_p_stale) && self.solver.update_P(&self.p_scaled).is_err() {
             return (SolveStatus::NumericalError, 0);
         }
