@@ -324,3 +324,51 @@ class SteadyTargetSolver:
     def solve(
         self, steady_offsets: ArrayLike, p: ArrayLike, z_init: ArrayLike | None = None
     ) -> TargetSolution: ...
+
+__all__ += ["HorizonStep"]
+
+_StepTuple: TypeAlias = tuple[
+    str, str, str | None, _F, _F, _F, float, _F, _F, int, float, _F | None, bool | None,
+    tuple[float, float, float], tuple[int, float, float, int] | None, int,
+]
+
+@final
+class HorizonStep:
+    """A controller's whole step in one call: w ∈ W, the target (cached), the hard solve, the
+    soft solve when the hard problem is infeasible, the certificate, the candidate or the held
+    input. Works on the given solvers (GIL released)."""
+
+    def __new__(
+        cls,
+        solver: MpcSolver,
+        target: SteadyTargetSolver,
+        *,
+        x_offset: ArrayLike,
+        u_offset: ArrayLike,
+        y_offset: ArrayLike,
+        n_physical: int,
+        feedback: ArrayLike | None = None,
+        W: Polytope | Zonotope | None = None,
+        tracking: bool = False,
+    ) -> HorizonStep: ...
+    def step(
+        self, x_hat: ArrayLike, p: ArrayLike, fail: int = 0,
+        fail_status: str = "injected_failure",
+    ) -> _StepTuple:
+        """``(status, fallback, hard_status, u_pred, x_pred, y_pred, cost, x_target,
+        u_target, iterations, solve_time_s, w, w_in_W, certificate, last_solve, injected)``,
+        absolute units; ``certificate`` is (dynamics, outputs, terminal), ``last_solve``
+        (qp_iterations, soft_slack, max_violation, clarabel_qps) or None."""
+    def target(self, p: ArrayLike) -> tuple[str, _F, _F]:
+        """``(status, x*_s, u*_s)`` for ``p``, model coordinates (cached)."""
+    def certify(
+        self, x: ArrayLike, u: ArrayLike, x_target: ArrayLike | None = None
+    ) -> tuple[float, float, float]:
+        """The certificate (dynamics, outputs, terminal) of a plan, model coordinates."""
+    def reset(self) -> None: ...
+    def state(self) -> tuple[_F | None, _F | None, _F | None]:
+        """``(x_prev, u_prev, plan)``, model coordinates."""
+    def set_state(
+        self, x_prev: ArrayLike | None = None, u_prev: ArrayLike | None = None,
+        plan: ArrayLike | None = None,
+    ) -> None: ...

@@ -23,6 +23,12 @@ when no admissible plan exists; ``max_violation`` of the result says by how much
 
 Nothing in ``step`` raises for a solver outcome; bad input (shape, non-finite) raises
 :class:`rempc.DimensionError`.
+
+With the native backend the whole step (1–5, the certificate included) is one call into the
+Rust core (``rempc._core.HorizonStep``: W's factorisation and the target table kept there);
+the numpy certificate of :meth:`HorizonController.certify` stays as an independent check,
+run beside it when ``check_plans`` is set (the tests do). The CasADi backend, and a solver
+object replaced from outside, take the same steps in Python.
 """
 
 from __future__ import annotations
@@ -48,8 +54,12 @@ if TYPE_CHECKING:
 
 __all__ = ["HorizonController"]
 
-#: Relative tolerance of the plan certificate (dynamics, outputs, terminal).
+#: Relative tolerance of the plan certificate (dynamics, outputs, terminal); the native
+#: step's is the core's ``PLAN_TOL``, the same value.
 PLAN_TOL = 1e-6
+
+#: The last solve's numbers a step reports in ``StepResult.extra``.
+_EXTRA = ("qp_iterations", "soft_slack", "max_violation", "clarabel_qps")
 
 
 def _native_available() -> bool:
@@ -155,6 +165,11 @@ class HorizonController:
         self._target_cache: dict[bytes, tuple[str, np.ndarray, np.ndarray]] = {}
         self.fail_next = 0
         self.fail_status = "injected_failure"
+        #: Also certify every native plan with the numpy certificate (:meth:`certify`) and
+        #: store it in ``StepResult.extra["numpy_certificate"]`` (an independent check).
+        self.check_plans = False
+        self._native_solver = self._solver
+        self._native = self._make_native_step()
         self.reset()
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
@@ -202,6 +217,31 @@ class HorizonController:
 
         return ReferenceTargetSolver(m.A, m.B, m.C, m.D, self.normals, self._cost_model)
 
+    def _make_native_step(self) -> Any:
+        """The native per-step call (None for the CasADi backend, or a W the core's closed
+        forms do not cover: then the Python step runs)."""
+        if self.backend != "native":
+            return None
+        from rempc import _core
+        from rempc.errors import RempcError
+
+        m = self.model
+        M = None
+        if self.feedback is not None and self.feedback.N_np > 0:
+            M = np.ascontiguousarray(self.feedback.M, dtype=float)
+        try:
+            return _core.HorizonStep(
+                self._solver, self._target_solver, x_offset=np.asarray(m.x_offset, float),
+                u_offset=np.asarray(m.u_offset, float), y_offset=np.asarray(m.y_offset, float),
+                n_physical=m.n_physical, feedback=M, W=m.W,
+                tracking=self._stage_cost == "tracking")
+        except (RempcError, TypeError):  # pragma: no cover - a W without a closed form
+            return None
+
+    def _on_native(self) -> bool:
+        """Whether this step runs natively (not when the solver was replaced from outside)."""
+        return self._native is not None and self._solver is self._native_solver
+
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         """Forget the previous step (plan, state, input) and the solver's warm start."""
@@ -209,11 +249,15 @@ class HorizonController:
         self._u_prev: np.ndarray | None = None
         self._plan: np.ndarray | None = None
         self._target_prev: np.ndarray | None = None
+        if self._native is not None:
+            self._native.reset()
         self._solver.reset_warm_start()
 
     @property
     def plan(self) -> np.ndarray | None:
         """The last applied input plan (N, m), model coordinates (None before the first step)."""
+        if self._native is not None:
+            return self._native.state()[2]
         return None if self._plan is None else self._plan.copy()
 
     # ------------------------------------------------------------------ pieces
@@ -227,6 +271,8 @@ class HorizonController:
     def target_model(self, p: Any) -> tuple[str, np.ndarray, np.ndarray]:
         """``(status, x*_s, u*_s)`` in model coordinates for ``p`` (cached)."""
         p_ = self._p(p)
+        if self._native is not None:
+            return self._native.target(p_)  # type: ignore[no-any-return]
         key = p_.tobytes()
         if key in self._target_cache:
             return self._target_cache[key]
@@ -378,6 +424,42 @@ class HorizonController:
             Never raises for a solver outcome; see :data:`rempc.controllers.STATUS`.
         """
         t_step = time.perf_counter()
+        if self._native is not None:
+            if self._solver is self._native_solver:
+                return self._step_native(x_hat, p, t_step)
+            # a solver replaced from outside: this step in Python, on the native step's memory
+            self._x_prev, self._u_prev, self._plan = self._native.state()
+        res = self._step_python(x_hat, p, t_step)
+        if self._native is not None:
+            self._native.set_state(self._x_prev, self._u_prev, self._plan)
+        return res
+
+    def _step_native(self, x_hat: Any, p: Any, t_step: float) -> StepResult:
+        if not (type(p) is np.ndarray and p.ndim == 1):
+            p = self._p(p)
+        (status, fallback, hard_status, U, X, Y, cost, xs, us, iterations, solve_time, w, w_ok,
+         cert, last, injected) = self._native.step(x_hat, p, self.fail_next, self.fail_status)
+        if injected:
+            self.fail_next -= injected
+        hard_status = hard_status or ""
+        hard_infeasible = hard_status == "infeasible"
+        extra = {} if last is None else dict(zip(_EXTRA, last, strict=True))
+        if self.check_plans:
+            m = self.model
+            xs_m = xs - m.x_offset
+            extra["numpy_certificate"] = self.certify(
+                X - m.x_offset, U - m.u_offset, xs_m if np.all(np.isfinite(xs_m)) else None)
+            extra["certificate"] = dict(zip(("dynamics", "outputs", "terminal"), cert,
+                                            strict=True))
+        return StepResult(
+            u=U[0], status=status, fallback=fallback, success=fallback in ("none", "soft"),
+            x_pred=X, u_pred=U, y_pred=Y, cost=cost, target=(xs, us), iterations=iterations,
+            solve_time_s=solve_time, w=w, w_in_W=w_ok, hard_status=hard_status,
+            hard_infeasible=hard_infeasible, max_violation=max(cert),
+            message=_message(status, fallback, w_ok, hard_infeasible),
+            step_time_s=time.perf_counter() - t_step, extra=extra)
+
+    def _step_python(self, x_hat: Any, p: Any, t_step: float) -> StepResult:
         model = self.model
         x = model.to_model_state(x_hat)
         p_ = self._p(p)
@@ -458,8 +540,7 @@ class HorizonController:
             max_violation=max(report.values()), message=_message(status, fallback, w_ok,
                              hard_status == "infeasible"),
             step_time_s=time.perf_counter() - t_step,
-            extra={} if sol is None else {k: getattr(sol, k) for k in (
-                "qp_iterations", "soft_slack", "max_violation", "clarabel_qps")})
+            extra={} if sol is None else {k: getattr(sol, k) for k in _EXTRA})
         return res
 
     def __repr__(self) -> str:

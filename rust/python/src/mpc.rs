@@ -2,14 +2,20 @@
 //! target, built once and solved each step (GIL released). Each solve returns a typed
 //! result ([`crate::solution`]).
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 use rempc_core::mpc::{
-    MpcSolver, MpcSpec, OffsetCost, QpMethod, SqpSettings, StageCost, SteadyTargetSolver, Terminal,
+    DisturbanceTest, HorizonStep, Injection, MpcSolver, MpcSpec, OffsetCost, QpMethod, SolveStatus,
+    SqpSettings, StageCost, SteadyTargetSolver, StepSpec, StepStatus, Terminal,
 };
+use rempc_core::sets::SetRef;
 
-use crate::convert::{matrix_arg, opt_matrix_arg, vector_arg};
+use crate::convert::{
+    matrices_arg, matrix_arg, matrix_out, opt_matrix_arg, set_arg, vector_arg, vector_out,
+};
 use crate::cost::PyResidualCost;
 use crate::errors::core;
 use crate::solution::{PyMpcSolution, PyTargetSolution};
@@ -201,9 +207,223 @@ impl PySteadyTargetSolver {
     }
 }
 
+/// A controller's whole step in one call (w ∈ W, target, hard and soft solves, the
+/// certificate, the candidate): the per-step work of `rempc.controllers`, on the controller's
+/// own `MpcSolver` and `SteadyTargetSolver` (GIL released).
+#[pyclass(name = "HorizonStep", module = "rempc._core")]
+pub struct PyHorizonStep {
+    inner: HorizonStep,
+    solver: Py<PyMpcSolver>,
+    target: Py<PySteadyTargetSolver>,
+}
+
+/// What `HorizonStep.step` returns, in this order.
+type StepTuple<'py> = Bound<'py, PyTuple>;
+
+fn status_word(status: StepStatus, injected_as: &str) -> String {
+    match status {
+        StepStatus::Solver(s) => s.as_str().to_string(),
+        StepStatus::Injected => injected_as.to_string(),
+        StepStatus::TargetInfeasible => "target_infeasible".to_string(),
+        StepStatus::TargetFailed => "numerical_error".to_string(),
+    }
+}
+
+#[pymethods]
+impl PyHorizonStep {
+    #[new]
+    #[pyo3(signature = (solver, target, *, x_offset, u_offset, y_offset, n_physical,
+        feedback=None, W=None, tracking=false))]
+    // the Python constructor's keyword arguments, one Rust argument each
+    #[allow(non_snake_case, clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        solver: Py<PyMpcSolver>,
+        target: Py<PySteadyTargetSolver>,
+        x_offset: &Bound<'_, PyAny>,
+        u_offset: &Bound<'_, PyAny>,
+        y_offset: &Bound<'_, PyAny>,
+        n_physical: usize,
+        feedback: Option<&Bound<'_, PyAny>>,
+        W: Option<&Bound<'_, PyAny>>,
+        tracking: bool,
+    ) -> PyResult<Self> {
+        let w_test = match W {
+            None => DisturbanceTest::Nominal,
+            Some(w) => match set_arg(w, "W")? {
+                SetRef::Polytope(p) => DisturbanceTest::polytope(p),
+                SetRef::Zonotope(z) => core(DisturbanceTest::zonotope(z))?,
+            },
+        };
+        let feedback = match feedback {
+            Some(f) => matrices_arg(f, "feedback", "(N_np, m, n)")?,
+            None => Vec::new(),
+        };
+        let spec = StepSpec {
+            w_test,
+            feedback,
+            x_offset: vector_arg(x_offset, "x_offset", "(n,)")?,
+            u_offset: vector_arg(u_offset, "u_offset", "(m,)")?,
+            y_offset: vector_arg(y_offset, "y_offset", "(l,)")?,
+            n_physical,
+            tracking,
+        };
+        let inner = core(HorizonStep::new(spec, &solver.borrow(py).inner))?;
+        Ok(Self {
+            inner,
+            solver,
+            target,
+        })
+    }
+
+    /// One step; returns ``(status, fallback, hard_status, u_pred, x_pred, y_pred, cost,
+    /// x_target, u_target, iterations, solve_time_s, w, w_in_W, certificate, last_solve,
+    /// injected)`` (absolute units; ``certificate`` the (dynamics, outputs, terminal)
+    /// triple; ``last_solve`` (qp_iterations, soft_slack, max_violation, clarabel_qps) of
+    /// the last solver call or None; ``hard_status`` None when nothing was solved). The next
+    /// ``fail`` solver calls report ``fail_status`` without solving (the test seam).
+    #[pyo3(signature = (x_hat, p, fail=0, fail_status="injected_failure"))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        x_hat: &Bound<'py, PyAny>,
+        p: &Bound<'py, PyAny>,
+        fail: usize,
+        fail_status: &str,
+    ) -> PyResult<StepTuple<'py>> {
+        let x_hat = vector_arg(x_hat, "x_hat", "(n,)")?;
+        let p = vector_arg(p, "p", "(n_params,)")?;
+        let inject = Injection {
+            count: fail,
+            status: fail_status.parse::<SolveStatus>().ok(),
+        };
+        let mut solver = self.solver.borrow_mut(py);
+        let mut target = self.target.borrow_mut(py);
+        let (s, t, inner) = (&mut solver.inner, &mut target.inner, &mut self.inner);
+        let o = core(py.detach(|| inner.step(s, t, &x_hat, &p, inject)))?;
+        let c = o.certificate;
+        let w: Option<Bound<'py, PyArray1<f64>>> = o.w.as_ref().map(|w| vector_out(py, w));
+        let items: [Bound<'py, PyAny>; 16] = [
+            status_word(o.status, fail_status)
+                .into_pyobject(py)?
+                .into_any(),
+            o.fallback.as_str().into_pyobject(py)?.into_any(),
+            o.hard_status
+                .map(|h| status_word(h, fail_status))
+                .into_pyobject(py)?
+                .into_any(),
+            matrix_out(py, &o.u).into_any(),
+            matrix_out(py, &o.x).into_any(),
+            matrix_out(py, &o.y).into_any(),
+            o.cost.into_pyobject(py)?.into_any(),
+            vector_out(py, &o.x_target).into_any(),
+            vector_out(py, &o.u_target).into_any(),
+            o.iterations.into_pyobject(py)?.into_any(),
+            o.solve_time_s.into_pyobject(py)?.into_any(),
+            w.into_pyobject(py)?.into_any(),
+            o.w_in_w.into_pyobject(py)?.into_any(),
+            (c.dynamics, c.outputs, c.terminal)
+                .into_pyobject(py)?
+                .into_any(),
+            o.last_solve.into_pyobject(py)?.into_any(),
+            o.injected.into_pyobject(py)?.into_any(),
+        ];
+        PyTuple::new(py, items)
+    }
+
+    /// The target ``(status, x*_s, u*_s)`` for ``p`` in model coordinates (cached; status
+    /// ``"solved"``, ``"infeasible"`` or ``"numerical_error"``).
+    #[allow(clippy::type_complexity)]
+    fn target<'py>(
+        &mut self,
+        py: Python<'py>,
+        p: &Bound<'py, PyAny>,
+    ) -> PyResult<(
+        &'static str,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+    )> {
+        let p = vector_arg(p, "p", "(n_params,)")?;
+        let steady = self.solver.borrow(py).inner.offsets().1.clone();
+        let mut target = self.target.borrow_mut(py);
+        let (t, inner) = (&mut target.inner, &mut self.inner);
+        let (status, x, u) = core(py.detach(|| inner.target(t, &steady, &p)))?;
+        let word = match status {
+            StepStatus::Solver(SolveStatus::Solved) => "solved",
+            StepStatus::TargetInfeasible => "infeasible",
+            _ => "numerical_error",
+        };
+        Ok((word, vector_out(py, &x), vector_out(py, &u)))
+    }
+
+    /// The certificate ``(dynamics, outputs, terminal)`` of a plan, model coordinates.
+    #[pyo3(signature = (x, u, x_target=None))]
+    fn certify(
+        &self,
+        py: Python<'_>,
+        x: &Bound<'_, PyAny>,
+        u: &Bound<'_, PyAny>,
+        x_target: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<(f64, f64, f64)> {
+        let solver = self.solver.borrow(py);
+        let nn = solver.inner.horizon();
+        let u = matrix_arg(u, "u", "(N, m)")?;
+        let x = matrix_arg(x, "x", "(N + 1, n)")?;
+        let (n, m) = (solver.inner.spec().a.nrows(), solver.inner.spec().b.ncols());
+        if u.shape() != (nn, m) || x.shape() != (nn + 1, n) {
+            return core(Err(rempc_core::Error::dim(
+                "plan",
+                format!("u ({nn}, {m}) and x ({}, {n})", nn + 1),
+                format!("u {:?} and x {:?}", u.shape(), x.shape()),
+            )));
+        }
+        let xt = crate::convert::opt_vector_arg(x_target, "x_target", "(n,)")?;
+        let c = HorizonStep::certify(&solver.inner, &x, &u, xt.as_ref());
+        Ok((c.dynamics, c.outputs, c.terminal))
+    }
+
+    /// Forget the previous step (state, input, plan; the targets stay cached).
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// ``(x_prev, u_prev, plan)`` in model coordinates (each None before the first step).
+    #[allow(clippy::type_complexity)]
+    fn state<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (
+        Option<Bound<'py, PyArray1<f64>>>,
+        Option<Bound<'py, PyArray1<f64>>>,
+        Option<Bound<'py, PyArray2<f64>>>,
+    ) {
+        let (x, u, plan) = self.inner.state();
+        (
+            x.map(|v| vector_out(py, v)),
+            u.map(|v| vector_out(py, v)),
+            plan.map(|m| matrix_out(py, m)),
+        )
+    }
+
+    /// Replace ``(x_prev, u_prev, plan)`` (model coordinates; None forgets).
+    #[pyo3(signature = (x_prev=None, u_prev=None, plan=None))]
+    fn set_state(
+        &mut self,
+        x_prev: Option<&Bound<'_, PyAny>>,
+        u_prev: Option<&Bound<'_, PyAny>>,
+        plan: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let x: Option<DVector<f64>> = crate::convert::opt_vector_arg(x_prev, "x_prev", "(n,)")?;
+        let u = crate::convert::opt_vector_arg(u_prev, "u_prev", "(m,)")?;
+        let plan: Option<DMatrix<f64>> = opt_matrix_arg(plan, "plan", "(N, m)")?;
+        core(self.inner.set_state(x, u, plan))
+    }
+}
+
 /// Add the solver classes to `rempc._core`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMpcSolver>()?;
     m.add_class::<PySteadyTargetSolver>()?;
+    m.add_class::<PyHorizonStep>()?;
     Ok(())
 }

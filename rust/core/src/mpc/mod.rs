@@ -13,6 +13,7 @@
 //! | `sqp/` | the SQP workspace (`mod.rs`: build, scale, one QP), its Gauss–Newton model (`model.rs`) and iteration (`iterate.rs`) |
 //! | `jacobi.rs` | the allocation-free eigensolver of the stage Hessians |
 //! | `horizon.rs` | [`MpcSolver`] |
+//! | `step.rs` | [`HorizonStep`]: a controller's whole step (w ∈ W, target, solves, certificate, fallback) in one call |
 //! | `target.rs` | [`SteadyTargetSolver`] |
 //!
 //! # The horizon problem (docs/method.md §4)
@@ -90,12 +91,17 @@ mod settings;
 mod solution;
 mod spec;
 mod sqp;
+mod step;
 mod target;
 
 pub use horizon::MpcSolver;
 pub use settings::{QpMethod, SqpSettings};
 pub use solution::{map_clarabel_status, MpcSolution, SolveStatus, TargetSolution};
 pub use spec::{MpcSpec, OffsetCost, StageCost, Terminal};
+pub use step::{
+    Certificate, DisturbanceTest, Fallback, HorizonStep, Injection, StepMemory, StepOutcome,
+    StepSpec, StepStatus, PLAN_TOL, W_MEMBERSHIP_TOL,
+};
 pub use target::SteadyTargetSolver;
 
 pub use crate::tolerances::{
