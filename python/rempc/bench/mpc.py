@@ -1,4 +1,11 @@
-"""``python -m rempc.bench mpc``: per-step solve times of the controllers on the genset model.
+"""``python -m rempc.bench mpc``: what a user pays per ``ctrl.step`` on the genset model.
+
+The first row of every case is ``ctrl.step`` timed from Python around the call (what a
+user's loop pays: the native step, the result object), then the native solve alone (the
+solver's ``solve_time_s``), then the alternatives re-solving the identical problem; the
+reference-change steps are also summarised on their own. A second table runs CT-TEMPC over
+the horizon N (``ctrl.step`` and the native solve, medians and p99) to show how the step
+grows with N.
 
 Runs CT-TEMPC (N = 10 and 16) and CT-TMPC (N = 10) in closed loop on the genset controller
 model (the engine's reduced model when available, else the specification stand-in, see
@@ -273,7 +280,8 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
     st0, xs0, _ = ctrl.target_model(reference[:1])
     if st0 == "solved":
         x = xs0 + model.x_offset
-    times: dict[str, list[float]] = {"rempc": [], "rempc step": []}
+    times: dict[str, list[float]] = {"rempc ctrl.step": [], "rempc": [],
+                                     "rempc ctrl.step, reference changes": []}
     gaps: dict[str, list[float]] = {}
     missing: dict[str, str] = {}
     solvers: dict[str, Any] = {}
@@ -288,12 +296,16 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
     viols: dict[str, float] = {}
     for k, p in enumerate(reference):
         pk = np.atleast_1d(p)
+        t0 = time.perf_counter()
         res = ctrl.step(x, pk)
+        t_step = time.perf_counter() - t0
         statuses[f"{res.status}/{res.fallback}"] = statuses.get(
             f"{res.status}/{res.fallback}", 0) + 1
         if k > 0:   # the first solve includes one-off setup in every stack
             times["rempc"].append(res.solve_time_s)
-            times["rempc step"].append(res.step_time_s)
+            times["rempc ctrl.step"].append(t_step)
+            if reference[k] != reference[k - 1]:
+                times["rempc ctrl.step, reference changes"].append(t_step)
         xm = model.to_model_state(x)
         _, xs, us = ctrl.target_model(pk)
         X, U = res.x_pred - model.x_offset, res.u_pred - model.u_offset
@@ -322,15 +334,46 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
             "viols": viols, "missing": missing, "statuses": statuses, "backend": ctrl.backend}
 
 
-def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
-        markdown: str | None = None) -> int:
+def scaling(model: Any, cost: Any, reference: np.ndarray, seed: int,
+            horizons: tuple[int, ...]) -> list[dict[str, Any]]:
+    """CT-TEMPC's ``ctrl.step`` (from Python) and native solve over the horizon N, in closed
+    loop on the same reference and disturbance draws; the horizons interleaved step by
+    step so that machine load hits every N alike."""
+    from rempc.controllers import CtTempc
+
+    ctrls = {N: CtTempc(model, cost, N=N, QV=10.0, RV=10.0) for N in horizons}
+    rng = np.random.default_rng(seed)
+    G = np.asarray(model.W.generators).reshape(model.n, -1)
+    half = np.abs(G).sum(axis=1)
+    xs0 = ctrls[horizons[0]].target_model(reference[:1])[1]
+    x = {N: xs0 + model.x_offset for N in horizons}
+    step_t: dict[int, list[float]] = {N: [] for N in horizons}
+    solve_t: dict[int, list[float]] = {N: [] for N in horizons}
+    clarabel: dict[int, int] = dict.fromkeys(horizons, 0)
+    for k, p in enumerate(reference):
+        w = half * rng.uniform(-1.0, 1.0, model.n)
+        for N, ctrl in ctrls.items():
+            t0 = time.perf_counter()
+            res = ctrl.step(x[N], [p])
+            dt = time.perf_counter() - t0
+            if k > 0:
+                step_t[N].append(dt)
+                solve_t[N].append(res.solve_time_s)
+            clarabel[N] += int(res.extra.get("clarabel_qps", 0) > 0)
+            x[N] = model.next_state(x[N], res.u, w)
+    return [{"N": N, "step": _stats(step_t[N]), "solve": _stats(solve_t[N]),
+             "clarabel_steps": clarabel[N]} for N in horizons]
+
+
+def run(*, steps: int = 1200, seed: int = 0, quick: bool = False,
+        markdown: str | None = None, scaling_steps: int = 300) -> int:
     """Run the benchmark and print (and optionally write) the tables."""
     from rempc.bench.genset import genset
     from rempc.controllers import CtTempc, CtTmpc
     from rempc.experiments.reference import random_power_reference
 
     if quick:
-        steps = 40
+        steps, scaling_steps = 40, 20
     model, cost = genset()
     reference = random_power_reference(steps * model.dt, dt=model.dt, seed=seed)
     alternatives_nlp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _reference}
@@ -351,25 +394,43 @@ def run(*, steps: int = 300, seed: int = 0, quick: bool = False,
              f"{platform.system()} {platform.release()}, Python {platform.python_version()}; "
              f"model: {type(model).__name__} n={model.n} m={model.m} l={model.l} "
              f"facets={model.Y.n_facets}; {steps} closed-loop steps, seed {seed}", ""]
+    lines.append("Each case leads with what the user's loop pays (`ctrl.step` from Python), then "
+                 "the native solve alone; ratios are medians over the native solve's median; "
+                 "`x ctrl.step` is the alternative's median over `ctrl.step`'s.")
+    lines.append("")
     lines.append("| case | solver | median ms | p90 ms | p99 ms | max ms | median ratio | "
+                 "x ctrl.step | "
                  "objective gap vs rempc, (J_alt − J) / max(abs J, 1e-3), min / max | "
                  "worst plan violation (relative) |")
-    lines.append("|---|---|---|---|---|---|---|---|---|")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|")
     for c in cases:
         base = c["times"].get("rempc", {}).get("median", float("nan"))
+        user = c["times"].get("rempc ctrl.step", {}).get("median", float("nan"))
         for solver, s in c["times"].items():
             ratio = s["median"] / base if solver != "rempc" else 1.0
+            vs_user = "" if solver.startswith("rempc") else f"{s['median'] / user:.1f}x"
             gap = c["gaps"].get(solver)
             gap_s = "" if gap is None else f"{gap[0]:+.1e} / {gap[1]:+.1e}"
             label = solver if solver != "rempc" else f"rempc ({c['backend']})"
             viol = c["viols"].get(solver)
             viol_s = "" if viol is None else f"{viol:.1e}"
             lines.append(f"| {c['name']} | {label} | {s['median']:.3f} | {s['p90']:.3f} | "
-                         f"{s['p99']:.3f} | {s['max']:.3f} | {ratio:.1f}x | {gap_s} | "
-                         f"{viol_s} |")
+                         f"{s['p99']:.3f} | {s['max']:.3f} | {ratio:.1f}x | {vs_user} | "
+                         f"{gap_s} | {viol_s} |")
         for solver, why in c["missing"].items():
-            lines.append(f"| {c['name']} | {solver} | missing ({why}) | | | | | | |")
-        lines.append(f"| {c['name']} | statuses | {c['statuses']} | | | | | | |")
+            lines.append(f"| {c['name']} | {solver} | missing ({why}) | | | | | | | |")
+        lines.append(f"| {c['name']} | statuses | {c['statuses']} | | | | | | | |")
+    horizons = (5, 10) if quick else (5, 10, 16, 25, 40, 60)
+    ref_s = random_power_reference(scaling_steps * model.dt, dt=model.dt, seed=seed)
+    rows = scaling(model, cost, ref_s, seed, horizons)
+    lines += ["", f"CT-TEMPC over the horizon ({scaling_steps} closed-loop steps, the horizons "
+              "interleaved step by step):", "",
+              "| N | ctrl.step median ms | ctrl.step p99 ms | native solve median ms | "
+              "native solve p99 ms | steps with a clarabel QP |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['N']} | {r['step']['median']:.3f} | {r['step']['p99']:.3f} | "
+                     f"{r['solve']['median']:.3f} | {r['solve']['p99']:.3f} | "
+                     f"{r['clarabel_steps']} |")
     text = "\n".join(lines)
     print(text)
     if markdown:
@@ -388,7 +449,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The ``mpc`` subcommand's options."""
-    ap.add_argument("--steps", type=int, default=300, help="closed-loop steps per case")
+    ap.add_argument("--steps", type=int, default=1200, help="closed-loop steps per case")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--quick", action="store_true", help="40 steps (smoke run)")
     ap.add_argument("--markdown", metavar="FILE", help="also write the table to FILE")
