@@ -28,6 +28,7 @@ __all__ = [
     "EmptySetError",
     "UnboundedError",
     "SolverError",
+    "NumericRangeError",
     "InfeasibleError",
 ]
 
@@ -78,6 +79,14 @@ class UnboundedError(RempcError, ValueError):
 
 class SolverError(RempcError, RuntimeError):
     """A numerical solver failed where an answer was required."""
+
+
+class NumericRangeError(RempcError, OverflowError):
+    """A result is not representable in double precision although every input was finite.
+
+    For example the image of a box under a map with entries of ``1e300`` whose offsets
+    overflow: the operation raises instead of returning an unbounded or NaN set.
+    """
 
 
 class InfeasibleError(RempcError, RuntimeError):

@@ -128,3 +128,49 @@ pub(crate) fn psd(what: &str, m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     }
     Ok(sym)
 }
+
+/// The largest workspace, in bytes, a size argument (a horizon `N`, a number of steps) may
+/// ask for: 4 GiB. A larger request is refused with [`Error::TooLarge`] before anything is
+/// allocated, instead of aborting the process when the allocation fails.
+pub const MAX_WORKSPACE_BYTES: usize = 4 << 30;
+
+/// The workspace of `value` (argument `what`) is `f64s` doubles: at most
+/// [`MAX_WORKSPACE_BYTES`]. `f64s = None` means the count overflowed `usize`.
+///
+/// # Errors
+/// [`Error::TooLarge`].
+pub(crate) fn workspace(what: &str, value: usize, f64s: Option<usize>) -> Result<()> {
+    let bytes = f64s.and_then(|k| k.checked_mul(8));
+    match bytes {
+        Some(b) if b <= MAX_WORKSPACE_BYTES => Ok(()),
+        _ => Err(Error::TooLarge {
+            what: what.to_string(),
+            value,
+            bytes: bytes.unwrap_or(usize::MAX),
+            limit: MAX_WORKSPACE_BYTES,
+        }),
+    }
+}
+
+/// Every value a computation produced is finite (its inputs were).
+///
+/// # Errors
+/// [`Error::Overflow`] naming `context`.
+pub(crate) fn no_overflow<'a>(context: &str, v: impl IntoIterator<Item = &'a f64>) -> Result<()> {
+    if v.into_iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::overflow(context))
+    }
+}
+
+/// The 2-norm of `row`, computed without underflow or overflow of the squares (rows with
+/// entries of 1e-300 or 1e300 have their true norm).
+pub(crate) fn row_norm<'a>(row: impl IntoIterator<Item = &'a f64> + Clone) -> f64 {
+    let amax = row.clone().into_iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    if amax == 0.0 || !amax.is_finite() {
+        return amax;
+    }
+    let ss: f64 = row.into_iter().map(|v| (v / amax) * (v / amax)).sum();
+    amax * ss.sqrt()
+}

@@ -59,6 +59,26 @@ pub enum Error {
         /// What is unbounded.
         context: String,
     },
+    /// A result is not representable in double precision (an intermediate or final value
+    /// overflowed to ±∞ or became NaN although every input was finite).
+    #[error("overflow in {context}: the result is not representable in f64 (rescale the data)")]
+    Overflow {
+        /// What overflowed.
+        context: String,
+    },
+    /// The memory a size argument asks for exceeds the stated limit
+    /// ([`crate::MAX_WORKSPACE_BYTES`]), or its size overflows `usize`.
+    #[error("{what}: {value} would need about {bytes} bytes of workspace, more than the limit of {limit} bytes")]
+    TooLarge {
+        /// Which argument (e.g. `"N"`).
+        what: String,
+        /// Its value.
+        value: usize,
+        /// The estimated workspace (saturated at `usize::MAX`).
+        bytes: usize,
+        /// The limit.
+        limit: usize,
+    },
     /// A numerical solver failed where an answer was required.
     #[error("solver failure in {context}: {status}")]
     Solver {
@@ -80,6 +100,13 @@ impl Error {
             what: what.into(),
             expected: expected.into(),
             got: got.into(),
+        }
+    }
+
+    /// Shorthand for [`Error::Overflow`].
+    pub fn overflow(context: impl Into<String>) -> Self {
+        Error::Overflow {
+            context: context.into(),
         }
     }
 

@@ -41,4 +41,5 @@ pub mod tolerances;
 /// The former name of [`tolerances`], kept as an alias for one release.
 pub use tolerances as settings;
 
+pub use check::MAX_WORKSPACE_BYTES;
 pub use error::{Error, Result};

@@ -100,6 +100,11 @@ impl ActiveSet {
         let mut k = 0;
         let mut idx = 0;
         while idx < self.w.len() {
+            if k >= n {
+                // at most n independent rows: the rest are dependent by counting
+                self.w.truncate(idx);
+                break;
+            }
             let row = &a[self.w[idx] * n..(self.w[idx] + 1) * n];
             let norm0 = dot(row, row).sqrt();
             self.tmp.copy_from_slice(row);
@@ -118,7 +123,8 @@ impl ActiveSet {
                 }
             }
             let rkk = dot(&self.tmp, &self.tmp).sqrt();
-            if rkk <= LP_DEPENDENCE_TOL * norm0.max(f64::MIN_POSITIVE) || k >= n {
+            // a NaN residual (non-finite data) counts as dependent
+            if rkk.is_nan() || rkk <= LP_DEPENDENCE_TOL * norm0.max(f64::MIN_POSITIVE) {
                 self.w.remove(idx);
                 continue;
             }
@@ -502,15 +508,15 @@ pub enum LpOutcome {
 
 /// Maximises `cᵀx` subject to `H x ≤ h` (dense, `H` is `m × n`), exactly.
 ///
-/// Rows are normalised internally (multipliers are reported for the rows as
-/// given); zero rows with `h_i ≥ 0` are ignored, a zero row with `h_i < 0`
+/// Rows are normalised internally, each in its own scale (multipliers are reported for the
+/// rows as given); exactly zero rows with `h_i ≥ 0` are ignored, a zero row with `h_i < 0`
 /// makes the problem infeasible. Feasibility is decided with the relative
 /// tolerance `1e-9` of [`crate::tolerances::Tolerances::default`].
 ///
 /// # Errors
 /// [`Error::DimensionMismatch`] for inconsistent shapes or `n = 0`,
-/// [`Error::NonFinite`] for NaN/inf entries, [`Error::Solver`] if the
-/// iteration limit is hit.
+/// [`Error::NonFinite`] for NaN/inf entries, [`Error::Overflow`] if a normalised offset
+/// or the optimum is not representable, [`Error::Solver`] if the iteration limit is hit.
 pub fn maximize(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, c: &DVector<f64>) -> Result<LpOutcome> {
     let (m, n) = h_mat.shape();
     if n == 0 {
@@ -522,15 +528,15 @@ pub fn maximize(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, c: &DVector<f64>) ->
     check::finite("h", h_vec.as_slice())?;
     check::finite("c", c.as_slice())?;
     let tol = crate::tolerances::Tolerances::default();
-    let maxnorm = (0..m).map(|i| h_mat.row(i).norm()).fold(0.0, f64::max);
     let mut a = vec![0.0; m * n];
     let mut b = vec![0.0; m];
     let mut norms = vec![0.0; m];
     let mut enabled = vec![true; m];
     for i in 0..m {
-        let nrm = h_mat.row(i).norm();
+        // each row in its own scale: only an exactly zero row is a zero row
+        let nrm = check::row_norm(h_mat.row(i).iter());
         norms[i] = nrm;
-        if nrm <= tol.zero_row * maxnorm || nrm == 0.0 {
+        if nrm == 0.0 {
             enabled[i] = false;
             if h_vec[i] < 0.0 {
                 let mut cert = DVector::zeros(m);
@@ -544,6 +550,7 @@ pub fn maximize(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, c: &DVector<f64>) ->
         }
         b[i] = h_vec[i] / nrm;
     }
+    check::no_overflow("LP (normalised offsets)", &b)?;
     match phase1(&a, &b, n, Some(&enabled), tol.feasibility)? {
         Phase1::Infeasible { certificate } => {
             let cert = DVector::from_iterator(
@@ -567,13 +574,15 @@ pub fn maximize(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, c: &DVector<f64>) ->
                     ray: DVector::from_vec(st.ray.clone()),
                 }),
                 _ => {
+                    let value = st.value(&b);
+                    check::no_overflow("LP optimum", std::iter::once(&value).chain(&st.x))?;
                     let mut y = DVector::zeros(m);
                     for (&i, &yi) in st.w.iter().zip(&st.y) {
                         y[i] = yi.max(0.0) / norms[i];
                     }
                     Ok(LpOutcome::Optimal {
                         x: DVector::from_vec(st.x.clone()),
-                        value: st.value(&b),
+                        value,
                         active: st.w.clone(),
                         multipliers: y,
                     })

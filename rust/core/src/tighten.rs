@@ -22,6 +22,7 @@
 //! [`Error::EmptySet`] with the first empty stage, a facet and a Farkas
 //! certificate.
 
+use crate::check;
 use crate::lp::Phase1;
 use crate::nilpotent::{check_output_maps, NilpotentFeedback};
 use crate::sets::{Polytope, SetRef, SupportFunction, Zonotope};
@@ -89,7 +90,8 @@ impl Tightening {
 ///
 /// # Errors
 /// [`Error::DimensionMismatch`], [`Error::NonFinite`],
-/// [`Error::InvalidArgument`] (negative `eps`, empty `W`);
+/// [`Error::InvalidArgument`] (negative `eps`, empty `W`); [`Error::TooLarge`] when the
+/// offsets of `N` stages would exceed [`crate::MAX_WORKSPACE_BYTES`];
 /// [`Error::EmptySet`] with `stage = Some(j)` (the first empty `Y_j`, or
 /// `N + 1` for `Y^s`), `facet = Some(i)` (the facet whose tightening
 /// contributes most to the Farkas combination, or whose offset became
@@ -111,6 +113,12 @@ pub fn tighten(
         ));
     }
     let m = y.n_facets();
+    // the offsets are (N + 1) × m, the steady set m more: refuse before allocating
+    check::workspace(
+        "N",
+        n,
+        n.checked_add(2).and_then(|k| k.checked_mul(m.max(1))),
+    )?;
     let mut offsets = DMatrix::zeros(n + 1, m);
     for (i, &h) in y.offsets().iter().enumerate() {
         offsets[(0, i)] = h;

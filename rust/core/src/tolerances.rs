@@ -49,8 +49,10 @@ pub struct Tolerances {
     /// A row is redundant when the maximum of its normal over the other rows
     /// is at most `h_i + redundancy · s` (default `1e-9`).
     pub redundancy: f64,
-    /// A row whose 2-norm is below `zero_row` times the largest row norm of the
-    /// matrix is a zero row (default `1e-12`).
+    /// A computed row (of a preimage or an image) whose 2-norm is at most `zero_row` times
+    /// the magnitude of the terms that formed it is a zero row (cancellation); rows given
+    /// as data are zero only when exactly zero. No row is compared with another row's
+    /// scale. Default `1e-12`.
     pub zero_row: f64,
     /// Default tolerance of [`crate::sets::Polytope::contains`] (default `1e-9`).
     pub containment: f64,

@@ -415,3 +415,30 @@ fn tighten_entries() {
         Err(Error::EmptySet { stage: Some(1), .. })
     ));
 }
+
+/// A size argument whose workspace exceeds the stated limit is an error before anything is
+/// allocated (N = 10⁹ used to abort the process: "memory allocation of 48000000048 bytes
+/// failed").
+#[test]
+fn huge_horizons_are_refused_before_allocating() {
+    let a = nalgebra::dmatrix![0.5];
+    let b = nalgebra::dmatrix![1.0];
+    let fb = deadbeat(&a, &b).unwrap();
+    let y = unit_box(2);
+    let w = Zonotope::from_box(&dvector![-0.1], &dvector![0.1]).unwrap();
+    let (c, d) = (nalgebra::dmatrix![1.0; 0.0], nalgebra::dmatrix![0.0; 1.0]);
+    for n in [1_000_000_000usize, usize::MAX / 2, usize::MAX] {
+        let r = tighten(&y, SetRef::Zonotope(&w), &c, &d, &fb, n, 0.0);
+        match r {
+            Err(Error::TooLarge {
+                what, value, limit, ..
+            }) => {
+                assert_eq!((what.as_str(), value), ("N", n));
+                assert_eq!(limit, rempc_core::MAX_WORKSPACE_BYTES);
+            }
+            other => panic!("N = {n}: expected TooLarge, got {:?}", other.map(|_| ())),
+        }
+    }
+    // a long but affordable horizon still works
+    assert!(tighten(&y, SetRef::Zonotope(&w), &c, &d, &fb, 100_000, 0.0).is_ok());
+}

@@ -197,3 +197,19 @@ fn target_inputs_are_checked() {
         .solve(&off, &DVector::from_vec(vec![f64::NAN]), None)
         .is_err());
 }
+
+/// A horizon whose workspace exceeds the stated limit is refused before allocating.
+#[test]
+fn huge_horizon_is_refused_before_allocating() {
+    for n in [1_000_000_000usize, usize::MAX] {
+        let mut s = spec();
+        s.horizon = n;
+        match MpcSolver::new(s, SqpSettings::default()) {
+            Err(Error::TooLarge { what, value, .. }) => {
+                assert_eq!((what.as_str(), value), ("N", n))
+            }
+            Err(e) => panic!("N = {n}: expected TooLarge, got {e:?}"),
+            Ok(_) => panic!("N = {n}: accepted"),
+        }
+    }
+}

@@ -179,7 +179,7 @@ fn optimal_tightens_less_than_deadbeat_on_genset() {
 #[test]
 fn optimal_with_polytope_w_matches_zonotope_w() {
     let (a, b, c, d, y, w) = genset_problem(false);
-    let (lo, hi) = w.bounding_box();
+    let (lo, hi) = w.bounding_box().unwrap();
     let wp = Polytope::from_box(&lo, &hi).unwrap();
     let z = optimal(&a, &b, &c, &d, &y, SetRef::Zonotope(&w), 2, None).unwrap();
     let p = optimal(&a, &b, &c, &d, &y, SetRef::Polytope(&wp), 2, None).unwrap();

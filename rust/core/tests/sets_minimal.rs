@@ -120,12 +120,22 @@ fn unbounded_flat_and_empty() {
     let h = dmatrix![0.0, 1.0; 0.0, -1.0; 1.0, 0.0; -1.0, 0.0; 1.0, 0.0];
     let p = Polytope::new(h, dvector![0.0, 0.0, 1.0, 1.0, 5.0]).unwrap();
     assert_eq!(p.minimal_indices().unwrap(), vec![0, 1, 2, 3]);
-    // empty: an infeasible subsystem is returned and stays empty
+    // empty: no irredundant form, an EmptySet error whose certificate names the
+    // infeasible subsystem (rows 0 and 1)
     let h = dmatrix![1.0, 0.0; -1.0, 0.0; 0.0, 1.0; 0.0, -1.0];
     let p = Polytope::new(h, dvector![-1.0, -1.0, 5.0, 5.0]).unwrap();
-    let q = p.minimal().unwrap();
-    assert!(q.is_empty().unwrap());
-    assert_eq!(p.minimal_indices().unwrap(), vec![0, 1]);
+    for r in [p.minimal().map(|_| ()), p.minimal_indices().map(|_| ())] {
+        match r {
+            Err(rempc_core::Error::EmptySet {
+                certificate: Some(y),
+                ..
+            }) => {
+                let rows: Vec<usize> = (0..4).filter(|&i| y[i] > 0.0).collect();
+                assert_eq!(rows, vec![0, 1]);
+            }
+            other => panic!("expected EmptySet, got {other:?}"),
+        }
+    }
 }
 
 #[test]

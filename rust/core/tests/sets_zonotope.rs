@@ -14,7 +14,10 @@ fn support_closed_form_and_box() {
     assert_eq!(s, dvector![1.0 + 1.5, -1.0 + 2.0, 0.0 + 1.0 + 2.5]);
     let b = Zonotope::from_box(&dvector![0.0, 2.0], &dvector![2.0, 6.0]).unwrap();
     assert_eq!(b.center(), &dvector![1.0, 4.0]);
-    assert_eq!(b.bounding_box(), (dvector![0.0, 2.0], dvector![2.0, 6.0]));
+    assert_eq!(
+        b.bounding_box().unwrap(),
+        (dvector![0.0, 2.0], dvector![2.0, 6.0])
+    );
     assert!(matches!(
         Zonotope::from_box(&dvector![1.0], &dvector![0.0]),
         Err(Error::InvalidArgument { .. })

@@ -21,7 +21,7 @@ fn zonotope_closed_form_equals_polytope_lp_and_exact() {
     assert_eq!(fb.steps(), 2);
     let y = Polytope::from_box(&dvector![-5.0, -2.0, -30.0], &dvector![5.0, 2.0, 30.0]).unwrap();
     let wz = Zonotope::from_box(&dvector![-0.01, -0.02], &dvector![0.01, 0.03]).unwrap();
-    let (lo, hi) = wz.bounding_box();
+    let (lo, hi) = wz.bounding_box().unwrap();
     let wp = Polytope::from_box(&lo, &hi).unwrap();
     let n = 6;
     let tz = tighten(&y, SetRef::Zonotope(&wz), &c, &d, &fb, n, 1e-3).unwrap();

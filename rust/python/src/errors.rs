@@ -12,6 +12,7 @@ import_exception!(rempc.errors, InvalidArgumentError);
 import_exception!(rempc.errors, EmptySetError);
 import_exception!(rempc.errors, UnboundedError);
 import_exception!(rempc.errors, SolverError);
+import_exception!(rempc.errors, NumericRangeError);
 
 /// A core result as a Python one: the one conversion of every binding.
 pub(crate) fn core<T>(r: rempc_core::Result<T>) -> PyResult<T> {
@@ -42,7 +43,10 @@ impl From<CoreError> for PyErr {
             } => EmptySetError::new_err((msg, stage, facet, certificate)),
             Error::Unbounded { .. } => UnboundedError::new_err(msg),
             Error::Solver { .. } => SolverError::new_err(msg),
-            Error::InvalidArgument { .. } => InvalidArgumentError::new_err(msg),
+            Error::InvalidArgument { .. } | Error::TooLarge { .. } => {
+                InvalidArgumentError::new_err(msg)
+            }
+            Error::Overflow { .. } => NumericRangeError::new_err(msg),
             _ => SolverError::new_err(msg),
         }
     }

@@ -219,9 +219,9 @@ impl PyZonotope {
     /// >>> import rempc
     /// >>> rempc.Zonotope([1.0], [[0.5, 0.25]]).bounding_box()
     /// (array([0.25]), array([1.75]))
-    fn bounding_box<'py>(&self, py: Python<'py>) -> BoxOut<'py> {
-        let (lo, hi) = self.inner.bounding_box();
-        (vector_out(py, &lo), vector_out(py, &hi))
+    fn bounding_box<'py>(&self, py: Python<'py>) -> PyResult<BoxOut<'py>> {
+        let (lo, hi) = core(self.inner.bounding_box())?;
+        Ok((vector_out(py, &lo), vector_out(py, &hi)))
     }
 
     fn __reduce__<'py>(

@@ -71,7 +71,8 @@ impl MpcSolver {
     /// # Errors
     /// [`Error::DimensionMismatch`] / [`Error::NonFinite`] for malformed matrices;
     /// [`Error::InvalidArgument`] for `N = 0`, a missing or mis-sized economic cost, a
-    /// non-PSD `Q`/`R`, a non-positive soft penalty or bad settings; [`Error::Solver`] if
+    /// non-PSD `Q`/`R`, a non-positive soft penalty or bad settings; [`Error::TooLarge`] for
+    /// a horizon whose workspace would exceed [`crate::MAX_WORKSPACE_BYTES`]; [`Error::Solver`] if
     /// clarabel rejects the problem.
     pub fn new(spec: MpcSpec, settings: SqpSettings) -> Result<Self> {
         settings.validate()?;

@@ -176,6 +176,14 @@ impl MpcSpec {
         if self.horizon == 0 {
             return Err(Error::invalid("horizon", "N must be ≥ 1"));
         }
+        // the sparse horizon problem and its factorisation hold about 16 (n + m + nf + 2)²
+        // doubles per stage: refuse a horizon whose workspace exceeds the limit before any
+        // of it is allocated
+        let per_stage = (n + m + dims.nf + 2)
+            .checked_pow(2)
+            .and_then(|k| k.checked_mul(16));
+        let total = per_stage.and_then(|k| k.checked_mul(self.horizon.saturating_add(1)));
+        check::workspace("N", self.horizon, total)?;
         if !(self.soft_penalty.is_finite() && self.soft_penalty > 0.0) {
             return Err(Error::invalid(
                 "soft_penalty",

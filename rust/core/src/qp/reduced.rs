@@ -381,6 +381,11 @@ impl ReducedQp {
         col_scale: &[f64],
     ) -> Option<Self> {
         let (nv, n_in) = (a.n, a.m - n_eq);
+        // the null space has at least nv − n_eq dimensions: decide "too large" before the
+        // dense nv × nv matrices below are allocated (a long horizon would exhaust memory)
+        if nv.saturating_sub(n_eq) > MAX_REDUCED_DIM {
+            return None;
+        }
         let (p_colptr, p_rowval) = (&p.colptr, &p.rowval);
         let (a_colptr, a_rowval, a_nz) = (&a.colptr, &a.rowval, &a.nzval);
         let mut aeq = DMatrix::<f64>::zeros(nv.max(n_eq), nv);

@@ -28,14 +28,16 @@ pub struct Polytope {
 impl Polytope {
     /// `{x : H x ≤ h}` with default [`Tolerances`].
     ///
-    /// Rows are normalised to unit 2-norm. A zero row (norm below
-    /// `zero_row` times the largest row norm) is dropped if `0 ≤ h_i` (within
-    /// `feasibility · max_j |h_j|`); otherwise the polytope is empty and is
-    /// stored as the canonical infeasible system `x₀ ≤ −1, −x₀ ≤ −1`.
+    /// Each row is normalised to unit 2-norm in its own scale (its norm is computed without
+    /// underflow or overflow), so rows of any magnitude, `1e-300` to `1e300`, side by side,
+    /// describe the same set as their normalised forms. Only an exactly zero row is a zero
+    /// row: it is dropped if `0 ≤ h_i` and makes the polytope empty otherwise (stored as the
+    /// canonical infeasible system `x₀ ≤ −1, −x₀ ≤ −1`).
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] if `H` has no columns or `h` has the wrong
-    /// length, [`Error::NonFinite`] for NaN/inf entries.
+    /// length, [`Error::NonFinite`] for NaN/inf entries, [`Error::Overflow`] if a
+    /// normalised offset `h_i / ‖H_i‖` is not representable.
     pub fn new(h_mat: DMatrix<f64>, h_vec: DVector<f64>) -> Result<Self> {
         Self::with_tolerances(h_mat, h_vec, Tolerances::default())
     }
@@ -63,41 +65,43 @@ impl Polytope {
         }
         check::finite_matrix("H", &h_mat)?;
         check::finite("h", h_vec.as_slice())?;
-        Ok(Self::build(&h_mat, &h_vec, tol))
+        let zeros = vec![0.0; m];
+        Self::build(&h_mat, &h_vec, &zeros, &zeros, tol, "Polytope")
     }
 
     /// Normalises rows and handles zero rows; inputs already validated.
-    /// Offsets may be `+inf` (row dropped) or `−inf` (empty).
-    fn build(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, tol: Tolerances) -> Self {
+    ///
+    /// `row_scale[i]` and `off_scale[i]` are the magnitudes of the terms that formed row
+    /// `i` and its offset (0 for data given as they are): a row whose norm is at most
+    /// `zero_row · row_scale[i]` is zero (cancellation left nothing of it), and such a row
+    /// closes the set when `h_i < −feasibility · off_scale[i]`. No other row enters a
+    /// row's decisions: each row is judged in its own scale.
+    ///
+    /// # Errors
+    /// [`Error::Overflow`] (naming `what`) if an entry or a normalised offset is not finite.
+    fn build(
+        h_mat: &DMatrix<f64>,
+        h_vec: &DVector<f64>,
+        row_scale: &[f64],
+        off_scale: &[f64],
+        tol: Tolerances,
+        what: &str,
+    ) -> Result<Self> {
         let (m, n) = h_mat.shape();
-        let norms: Vec<f64> = (0..m).map(|i| h_mat.row(i).norm()).collect();
-        let maxnorm = norms.iter().copied().fold(0.0, f64::max);
-        let hscale = h_vec
-            .iter()
-            .filter(|v| v.is_finite())
-            .fold(0.0f64, |s, v| s.max(v.abs()));
+        check::no_overflow(what, h_mat.iter())?;
+        check::no_overflow(what, h_vec.iter())?;
+        let norms: Vec<f64> = (0..m)
+            .map(|i| check::row_norm(h_mat.row(i).iter()))
+            .collect();
         let mut keep = Vec::with_capacity(m);
-        let mut empty = false;
         for i in 0..m {
-            let hi = h_vec[i];
-            if hi == f64::INFINITY {
-                continue;
-            }
-            if hi == f64::NEG_INFINITY {
-                empty = true;
-                break;
-            }
-            if norms[i] == 0.0 || norms[i] <= tol.zero_row * maxnorm {
-                if hi < -tol.feasibility * hscale {
-                    empty = true;
-                    break;
+            if norms[i] == 0.0 || norms[i] <= tol.zero_row * row_scale[i] {
+                if h_vec[i] < -tol.feasibility * off_scale[i] {
+                    return Ok(Self::canonical_empty(n, tol));
                 }
                 continue;
             }
             keep.push(i);
-        }
-        if empty {
-            return Self::canonical_empty(n, tol);
         }
         let k = keep.len();
         let mut hm = DMatrix::zeros(k, n);
@@ -109,7 +113,19 @@ impl Polytope {
             }
             hv[r] = h_vec[i] / nrm;
         }
-        Self::from_normalised(hm, hv, tol)
+        check::no_overflow(what, hv.iter())?;
+        Ok(Self::from_normalised(hm, hv, tol))
+    }
+
+    /// [`Self::from_normalised`] for computed offsets: an error if one overflowed.
+    fn computed(
+        h_mat: DMatrix<f64>,
+        h_vec: DVector<f64>,
+        tol: Tolerances,
+        what: &str,
+    ) -> Result<Self> {
+        check::no_overflow(what, h_vec.iter())?;
+        Ok(Self::from_normalised(h_mat, h_vec, tol))
     }
 
     pub(super) fn from_normalised(
@@ -258,7 +274,12 @@ impl Polytope {
                     st.w.clear();
                     f64::INFINITY
                 }
-                _ => st.value(b),
+                _ => {
+                    // a finite LP whose optimum overflowed is not "unbounded"
+                    let v = st.value(b);
+                    check::no_overflow("support function", std::iter::once(&v))?;
+                    v
+                }
             };
         }
         Ok(out)
@@ -283,7 +304,11 @@ impl Polytope {
         let b = self.h_vec.as_slice();
         match st.maximize(&self.rows, b, None, direction.as_slice(), None)? {
             Status::Unbounded => Ok((f64::INFINITY, None)),
-            _ => Ok((st.value(b), Some(DVector::from_vec(st.x.clone())))),
+            _ => {
+                let v = st.value(b);
+                check::no_overflow("support function", std::iter::once(&v).chain(&st.x))?;
+                Ok((v, Some(DVector::from_vec(st.x.clone()))))
+            }
         }
     }
 
@@ -311,11 +336,12 @@ impl Polytope {
         if hq.iter().any(|v| *v == f64::INFINITY) {
             return Ok(Self::canonical_empty(self.dim(), self.tol));
         }
-        Ok(Self::from_normalised(
+        Self::computed(
             self.h_mat.clone(),
             &self.h_vec - hq,
             self.tol,
-        ))
+            "Pontryagin difference",
+        )
     }
 
     /// Intersection `P ∩ Q` (rows stacked, `P`'s first; no redundancy removal).
@@ -355,7 +381,14 @@ impl Polytope {
         check::finite("t", t.as_slice())?;
         let hm = &self.h_mat * m;
         let hv = &self.h_vec - &self.h_mat * t;
-        Ok(Self::build(&hm, &hv, self.tol))
+        let habs = self.h_mat.abs();
+        let row_scale = terms(&habs, &m.abs());
+        let off_scale: Vec<f64> = (habs * t.abs())
+            .iter()
+            .zip(self.h_vec.iter())
+            .map(|(s, h)| s + h.abs())
+            .collect();
+        Self::build(&hm, &hv, &row_scale, &off_scale, self.tol, "preimage")
     }
 
     /// Image `{M x : x ∈ P}` for square invertible `M`: rows `H M⁻¹`.
@@ -367,21 +400,35 @@ impl Polytope {
     pub fn image(&self, m: &DMatrix<f64>) -> Result<Polytope> {
         let n = self.dim();
         check::matrix("M", m, n, n)?;
-        let sv = m.clone().singular_values();
+        // work with M̃ = M / s (s = max |M_ij|), so that neither the singular values nor
+        // the inverse over- or underflow: H M⁻¹ = (H M̃⁻¹) / s, whose rows normalise to
+        // those of H M̃⁻¹ with offsets s h_i / ‖(H M̃⁻¹)_i‖
+        let s = m.amax();
+        if s == 0.0 {
+            return Err(Error::invalid(
+                "M",
+                "image needs an invertible matrix, got the zero matrix; use Zonotope::map for singular maps",
+            ));
+        }
+        let mt = m / s;
+        let sv = mt.clone().singular_values();
         let smax = sv.max();
         let smin = sv.min();
         if smax == 0.0 || smin <= SINGULAR_MAP_TOL * smax {
             return Err(Error::invalid(
                 "M",
-                format!("image needs an invertible matrix (singular values {smin:e} .. {smax:e}); use Zonotope::map for singular maps"),
+                format!("image needs an invertible matrix (singular values {:e} .. {:e}); use Zonotope::map for singular maps", smin * s, smax * s),
             ));
         }
-        let inv = m
-            .clone()
+        let inv = mt
             .try_inverse()
             .ok_or_else(|| Error::invalid("M", "matrix is not invertible"))?;
-        let hm = &self.h_mat * inv;
-        Ok(Self::build(&hm, &self.h_vec, self.tol))
+        check::no_overflow("image (the inverse of M)", inv.iter())?;
+        let hm = &self.h_mat * &inv;
+        let row_scale = terms(&self.h_mat.abs(), &inv.abs());
+        let zeros = vec![0.0; hm.nrows()];
+        let hv = &self.h_vec * s;
+        Self::build(&hm, &hv, &row_scale, &zeros, self.tol, "image")
     }
 
     /// Translate: `P + t = {x + t : x ∈ P}` (offsets `h + H t`).
@@ -391,11 +438,12 @@ impl Polytope {
     pub fn translate(&self, t: &DVector<f64>) -> Result<Polytope> {
         let n = self.dim();
         check::vector("t", t.as_slice(), n)?;
-        Ok(Self::from_normalised(
+        Self::computed(
             self.h_mat.clone(),
             &self.h_vec + &self.h_mat * t,
             self.tol,
-        ))
+            "translate",
+        )
     }
 
     /// Chebyshev centre and radius: the largest ball `{c + u : ‖u‖₂ ≤ r}` in
@@ -555,6 +603,15 @@ impl Polytope {
             DVector::from_fn(n, |j, _| s[j]),
         ))
     }
+}
+
+/// The 2-norm of each row of `|A| |B|`: the magnitude of the terms that form the rows of
+/// `A B` (a row of `A B` much shorter than this is cancellation, not data).
+fn terms(a_abs: &DMatrix<f64>, b_abs: &DMatrix<f64>) -> Vec<f64> {
+    let p = a_abs * b_abs;
+    (0..p.nrows())
+        .map(|i| check::row_norm(p.row(i).iter()))
+        .collect()
 }
 
 impl SupportFunction for Polytope {

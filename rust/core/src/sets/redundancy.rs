@@ -53,11 +53,11 @@ impl Polytope {
     /// coordinates centred at the Chebyshev centre (`h_i'` the offset there,
     /// `ρ` the Chebyshev radius). Of identical rows (same normal) the one with
     /// the smallest offset is kept (the first of those equal within the
-    /// redundancy tolerance). For an empty
-    /// polytope the rows of the Farkas certificate (an infeasible subsystem)
-    /// are returned.
+    /// redundancy tolerance). An empty polytope has no irredundant form: it is an error
+    /// carrying the Farkas certificate (whose support is an infeasible subsystem).
     ///
     /// # Errors
+    /// [`Error::EmptySet`](crate::Error::EmptySet) with the certificate if `P` is empty;
     /// [`Error::Solver`](crate::Error::Solver) if an LP hits its iteration limit.
     pub fn minimal_indices(&self) -> Result<Vec<usize>> {
         let m = self.n_facets();
@@ -66,7 +66,12 @@ impl Polytope {
         }
         let (center, radius) = match self.phase1()? {
             Phase1::Infeasible { certificate } => {
-                return Ok((0..m).filter(|&i| certificate[i] > 0.0).collect());
+                return Err(crate::Error::EmptySet {
+                    context: "irredundant form of an empty polytope".into(),
+                    stage: None,
+                    facet: None,
+                    certificate: Some(certificate.clone()),
+                });
             }
             Phase1::Feasible { center, radius } => (center.clone(), *radius),
         };

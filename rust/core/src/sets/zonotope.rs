@@ -47,8 +47,9 @@ impl Zonotope {
     /// As [`Polytope::from_box`].
     pub fn from_box(lo: &DVector<f64>, hi: &DVector<f64>) -> Result<Self> {
         check_box(lo, hi)?;
-        let c = (lo + hi) * 0.5;
-        let g = DMatrix::from_diagonal(&((hi - lo) * 0.5));
+        // halve first: (hi − lo) of ±1e308 would overflow although the half-widths do not
+        let c = lo * 0.5 + hi * 0.5;
+        let g = DMatrix::from_diagonal(&(hi * 0.5 - lo * 0.5));
         Ok(Zonotope {
             center: c,
             generators: g,
@@ -81,10 +82,12 @@ impl Zonotope {
             ));
         }
         check::finite_matrix("M", m)?;
-        Ok(Zonotope {
+        let z = Zonotope {
             center: m * &self.center,
             generators: m * &self.generators,
-        })
+        };
+        z.representable("linear image of a zonotope")?;
+        Ok(z)
     }
 
     /// Minkowski sum: centres added, generators concatenated.
@@ -98,10 +101,17 @@ impl Zonotope {
         let mut g = DMatrix::zeros(n, p1 + p2);
         g.columns_mut(0, p1).copy_from(&self.generators);
         g.columns_mut(p1, p2).copy_from(&other.generators);
-        Ok(Zonotope {
+        let z = Zonotope {
             center: &self.center + &other.center,
             generators: g,
-        })
+        };
+        z.representable("Minkowski sum")?;
+        Ok(z)
+    }
+
+    /// Every entry of the centre and generators is finite.
+    fn representable(&self, what: &str) -> Result<()> {
+        check::no_overflow(what, self.center.iter().chain(self.generators.iter()))
     }
 
     /// `h_Z(a) = aᵀc + ‖Gᵀa‖₁` for each row `a` of `directions`.
@@ -110,7 +120,9 @@ impl Zonotope {
     /// [`Error::DimensionMismatch`], [`Error::NonFinite`].
     pub fn support(&self, directions: &DMatrix<f64>) -> Result<DVector<f64>> {
         check_directions(directions, self.dim())?;
-        Ok(self.support_unchecked(directions))
+        let v = self.support_unchecked(directions);
+        check::no_overflow("support function of a zonotope", v.iter())?;
+        Ok(v)
     }
 
     fn support_unchecked(&self, directions: &DMatrix<f64>) -> DVector<f64> {
@@ -134,11 +146,16 @@ impl Zonotope {
     }
 
     /// Axis-aligned bounding box `c ± Σ_g |G_{·g}|`.
-    pub fn bounding_box(&self) -> (DVector<f64>, DVector<f64>) {
+    ///
+    /// # Errors
+    /// [`Error::Overflow`] if a bound is not representable.
+    pub fn bounding_box(&self) -> Result<(DVector<f64>, DVector<f64>)> {
         let r = DVector::from_fn(self.dim(), |j, _| {
             self.generators.row(j).iter().map(|v| v.abs()).sum::<f64>()
         });
-        (&self.center - &r, &self.center + &r)
+        let (lo, hi) = (&self.center - &r, &self.center + &r);
+        check::no_overflow("bounding box of a zonotope", lo.iter().chain(hi.iter()))?;
+        Ok((lo, hi))
     }
 
     /// Exact H-representation, for dimension ≤ 4.
@@ -284,6 +301,7 @@ impl Zonotope {
             hm.row_mut(r).copy_from(&v.transpose());
         }
         let hv = self.support_unchecked(&hm);
+        check::no_overflow("H-representation of a zonotope", hv.iter())?;
         Ok(Polytope::from_normalised(hm, hv, Tolerances::default()))
     }
 }
