@@ -172,11 +172,13 @@ def _vertices_of(P: Polytope, backend: str) -> np.ndarray:
     # Full-dimensional unless the inscribed ball is negligible against the distances from its
     # centre to the facets (scale free: no LP, no absolute threshold).
     reach = float(np.max(h - H @ center))
+    if reach <= 0.0:
+        # every facet passes through the centre: a single point, whatever rounding-level
+        # radius the Chebyshev LP reports (it gives 5.6e-17 for the point box at (1, 2))
+        return center[None, :].copy()
     if radius > 0 and radius > _MERGE_TOL * reach:
         return _vertices_full(H, h, center, radius, backend)
     # Flat: enumerate inside the affine hull {x : H_E x = h_E}, x = center + N z.
-    if reach <= 0.0:
-        return center[None, :].copy()
     eq = _implicit_equalities(P)
     _, s, vt = np.linalg.svd(H[eq], full_matrices=True)
     rank = int(np.sum(s > 1e-9 * max(1.0, s.max()))) if len(s) else 0
