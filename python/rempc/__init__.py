@@ -17,6 +17,7 @@ from rempc.errors import (
     EmptySetError,
     InfeasibleError,
     InvalidArgumentError,
+    NumericRangeError,
     RempcError,
     SolverError,
     UnboundedError,
@@ -37,6 +38,7 @@ __all__ = [
     "EmptySetError",
     "UnboundedError",
     "SolverError",
+    "NumericRangeError",
     "InfeasibleError",
     # sets, tightening, nilpotent feedback
     "Polytope",
