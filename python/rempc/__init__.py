@@ -12,6 +12,7 @@ from rempc._core import __version__
 from rempc.controllers import OffsetWeightWarning, RempcWarning
 from rempc.cost import CallableCost, QuadraticResidual, ResidualCost
 from rempc.errors import (
+    ArgumentTypeError,
     DimensionError,
     DomainError,
     EmptySetError,
@@ -34,6 +35,7 @@ __all__ = [
     "RempcError",
     "DimensionError",
     "InvalidArgumentError",
+    "ArgumentTypeError",
     "DomainError",
     "EmptySetError",
     "UnboundedError",

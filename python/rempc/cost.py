@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from rempc import _validate
 from rempc.errors import DimensionError, InvalidArgumentError
 
 __all__ = ["CallableCost", "QuadraticResidual", "ResidualCost"]
@@ -72,20 +73,16 @@ class QuadraticResidual:
                  weight: float = 1.0) -> None:
         q_ = _vec("q", q)
         nz = q_.shape[0]
-        Q_ = np.asarray(Q, dtype=float)
-        if Q_.shape != (nz, nz):
-            raise DimensionError(f"Q: expected shape ({nz}, {nz}), got {Q_.shape}")
-        if not np.all(np.isfinite(Q_)) or not np.isfinite(c):
-            raise DimensionError("Q, c: expected finite entries")
-        if param is not None and (int(param) != param or param < 0):
-            raise InvalidArgumentError(f"param: expected a non-negative index or None, got {param}")
-        if not (np.isfinite(weight) and weight >= 0):
-            raise InvalidArgumentError(f"weight: expected a finite weight >= 0, got {weight}")
+        Q_ = _validate.matrix("Q", Q, (nz, nz))
+        c = _validate.real("c", c)
+        if param is not None:
+            param = _validate.integer("param", param)
+        weight = _validate.real("weight", weight, minimum=0.0)
         self._Q = 0.5 * (Q_ + Q_.T)
         self._q = q_
-        self._c = float(c)
-        self._param = None if param is None else int(param)
-        self._weight = float(weight)
+        self._c = c
+        self._param = param
+        self._weight = weight
         for a in (self._Q, self._q):
             a.setflags(write=False)
 
@@ -95,15 +92,17 @@ class QuadraticResidual:
         """``(a1ᵀz + b1)(a2ᵀz + b2) − p[param]``, expanded exactly into ``(Q, q, c)``."""
         a1_ = _vec("a1", a1)
         a2_ = _vec("a2", a2, a1_.shape[0])
+        b1, b2 = _validate.real("b1", b1), _validate.real("b2", b2)
         return cls(0.5 * (np.outer(a1_, a2_) + np.outer(a2_, a1_)), b2 * a1_ + b1 * a2_,
-                   float(b1) * float(b2), param, weight)
+                   b1 * b2, param, weight)
 
     @classmethod
     def affine(cls, a: Any, b: float, param: int | None = None,
                weight: float = 1.0) -> QuadraticResidual:
         """``aᵀz + b − p[param]``."""
         a_ = _vec("a", a)
-        return cls(np.zeros((a_.shape[0], a_.shape[0])), a_, b, param, weight)
+        return cls(np.zeros((a_.shape[0], a_.shape[0])), a_, _validate.real("b", b), param,
+                   weight)
 
     Q = property(lambda self: self._Q, doc="Symmetric quadratic part, (nz, nz).")
     q = property(lambda self: self._q, doc="Linear part, (nz,).")
@@ -178,6 +177,11 @@ class ResidualCost:
     __slots__ = ("_n_params", "_native", "_res")
 
     def __init__(self, residuals: Sequence[QuadraticResidual], n_params: int) -> None:
+        n_params = _validate.integer("n_params", n_params)
+        if isinstance(residuals, (str, bytes)) or not hasattr(residuals, "__iter__"):
+            raise _validate.ArgumentTypeError(f"residuals: expected a sequence of "
+                                              f"QuadraticResidual, got "
+                                              f"{type(residuals).__name__}")
         res = list(residuals)
         if not res:
             raise InvalidArgumentError("residuals: expected at least one residual")
@@ -192,10 +196,8 @@ class ResidualCost:
             if r.param is not None and r.param >= n_params:
                 raise InvalidArgumentError(
                     f"residuals[{i}]: param {r.param} out of range for n_params={n_params}")
-        if int(n_params) != n_params or n_params < 0:
-            raise InvalidArgumentError(f"n_params: expected an integer >= 0, got {n_params}")
         self._res = tuple(res)
-        self._n_params = int(n_params)
+        self._n_params = n_params
         self._native: Any = None
 
     @property
@@ -303,8 +305,14 @@ class CallableCost:
         self._symbolic_ok = False
         self.residual_fn = residual
         self.jacobian_fn = jacobian
-        self._dim = int(dim)
-        self._n_params = int(n_params)
+        if not callable(residual):
+            raise _validate.ArgumentTypeError(f"residual: expected a callable, got "
+                                              f"{type(residual).__name__}")
+        if jacobian is not None and not callable(jacobian):
+            raise _validate.ArgumentTypeError(f"jacobian: expected a callable or None, got "
+                                              f"{type(jacobian).__name__}")
+        self._dim = _validate.integer("dim", dim, minimum=1)
+        self._n_params = _validate.integer("n_params", n_params)
         r0 = np.atleast_1d(np.asarray(self._call(residual, np.zeros(self._dim),
                                                  np.zeros(self._n_params)), dtype=float))
         self._n_res = r0.shape[0]

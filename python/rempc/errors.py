@@ -24,6 +24,7 @@ __all__ = [
     "RempcError",
     "DimensionError",
     "InvalidArgumentError",
+    "ArgumentTypeError",
     "DomainError",
     "EmptySetError",
     "UnboundedError",
@@ -43,6 +44,15 @@ class DimensionError(RempcError, ValueError):
 
 class InvalidArgumentError(RempcError, ValueError):
     """An argument has the right shape but violates a required property."""
+
+
+class ArgumentTypeError(InvalidArgumentError, TypeError):
+    """An argument is of the wrong Python type (``N=None``, ``max_iter=1.5``, ``tol="a"``, a
+    list where a Polytope is expected).
+
+    It is both an :class:`InvalidArgumentError` and the builtin ``TypeError``, so callers may
+    catch either.
+    """
 
 
 class DomainError(RempcError, ValueError):

@@ -237,11 +237,11 @@ class LinearModel:
     # ------------------------------------------------------------------ coordinates
     def to_model_state(self, x_abs: Any) -> np.ndarray:
         """Absolute state → model coordinates (validated, shape (n,))."""
-        return _vector("x", x_abs, self.n) - self._x_offset
+        return _validate.vector("x", x_abs, self.n) - self._x_offset
 
     def to_model_input(self, u_abs: Any) -> np.ndarray:
         """Absolute input → model coordinates (validated, shape (m,))."""
-        return _vector("u", u_abs, self.m) - self._u_offset
+        return _validate.vector("u", u_abs, self.m) - self._u_offset
 
     def output(self, x_abs: Any, u_abs: Any) -> np.ndarray:
         """Absolute output ``C x + D u + y_offset`` for absolute ``x``, ``u``."""

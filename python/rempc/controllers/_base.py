@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rempc import _validate
 from rempc.controllers._design import (
     Feedback,
     check_offset_weights,
@@ -150,9 +151,19 @@ class HorizonController:
         if cost.dim != model.n_physical + model.m:
             raise DimensionError(f"cost: expected dimension n_physical + m = "
                                  f"{model.n_physical + model.m}, got {cost.dim}")
-        if int(N) != N or N < 2:
-            raise InvalidArgumentError(f"N: expected an integer horizon >= 2, got {N}")
-        self.model, self.cost, self.N = model, cost, int(N)
+        N = _validate.integer("N", N, minimum=2)
+        N_np = _validate.optional(_validate.integer, "N_np", N_np, minimum=1)
+        eps = _validate.real("eps", eps, minimum=0.0)
+        lipschitz = _validate.optional(_validate.real, "lipschitz", lipschitz, minimum=0.0)
+        backend = _validate.choice("backend", backend, ("auto", "native", "casadi"))
+        soft_penalty = _validate.real("soft_penalty", soft_penalty, minimum=0.0,
+                                      strict_minimum=True)
+        tol = _validate.real("tol", tol, minimum=0.0, strict_minimum=True)
+        max_iter = _validate.integer("max_iter", max_iter, minimum=1, maximum=10**6)
+        time_limit_s = _validate.optional(_validate.real, "time_limit_s", time_limit_s,
+                                          minimum=0.0, strict_minimum=True)
+        qp_method = _validate.choice("qp_method", qp_method, ("active_set", "clarabel"))
+        self.model, self.cost, self.N = model, cost, N
         n, m = model.n, model.m
         S, s0 = model.cost_selection()
         self._cost_model = cost.compose_affine(S, s0)   # cost of model-coordinate z
@@ -252,11 +263,8 @@ class HorizonController:
 
     # ------------------------------------------------------------------ pieces
     def _p(self, p: Any) -> np.ndarray:
-        p_ = np.atleast_1d(np.asarray(p if p is not None else [], float)).reshape(-1)
-        if p_.shape != (self.n_params,) or not np.all(np.isfinite(p_)):
-            raise DimensionError(f"p: expected {self.n_params} finite parameters, got "
-                                 f"shape {p_.shape}")
-        return p_
+        p_ = _validate.real_array("p", p if p is not None else [])
+        return _validate.vector("p", p_.reshape(-1), self.n_params)
 
     def target_model(self, p: Any) -> tuple[str, np.ndarray, np.ndarray]:
         """``(status, x*_s, u*_s)`` in model coordinates for ``p`` (cached)."""

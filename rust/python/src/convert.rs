@@ -13,12 +13,11 @@ use numpy::{
     IntoPyArray, PyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods,
     PyUntypedArrayMethods,
 };
-use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
 use rempc_core::sets::{Polytope, SetRef};
 
-use crate::errors::{DimensionError, InvalidArgumentError};
+use crate::errors::{ArgumentTypeError, DimensionError, InvalidArgumentError};
 use crate::polytope::PyPolytope;
 use crate::zonotope::PyZonotope;
 
@@ -207,7 +206,7 @@ pub(crate) fn count_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
                 return count_arg(&idx, what);
             }
         }
-        return Err(PyTypeError::new_err(format!(
+        return Err(ArgumentTypeError::new_err(format!(
             "{what}: expected an int, got {}",
             describe(obj)
         )));
@@ -224,6 +223,27 @@ pub(crate) fn count_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
     }
 }
 
+/// A real-number argument (a Python or numpy float or int, not a bool): an
+/// `ArgumentTypeError` naming the argument otherwise. Finiteness and range are the core's.
+pub(crate) fn real_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
+    let numpy_complex = obj
+        .getattr("dtype")
+        .and_then(|d| d.getattr("kind"))
+        .and_then(|k| k.extract::<String>())
+        .is_ok_and(|k| k == "c");
+    let wrong = obj.is_instance_of::<pyo3::types::PyBool>()
+        || obj.is_instance_of::<pyo3::types::PyComplex>()
+        || obj.is_instance_of::<pyo3::types::PyString>()
+        || numpy_complex;
+    match obj.extract::<f64>() {
+        Ok(v) if !wrong => Ok(v),
+        _ => Err(ArgumentTypeError::new_err(format!(
+            "{what}: expected a real number, got {}",
+            describe(obj)
+        ))),
+    }
+}
+
 /// A Polytope or Zonotope argument.
 pub(crate) fn set_arg<'a>(obj: &'a Bound<'_, PyAny>, what: &str) -> PyResult<SetRef<'a>> {
     if let Ok(p) = obj.cast::<PyPolytope>() {
@@ -232,7 +252,7 @@ pub(crate) fn set_arg<'a>(obj: &'a Bound<'_, PyAny>, what: &str) -> PyResult<Set
     if let Ok(z) = obj.cast::<PyZonotope>() {
         return Ok(SetRef::Zonotope(&z.get().inner));
     }
-    Err(PyTypeError::new_err(format!(
+    Err(ArgumentTypeError::new_err(format!(
         "{what}: expected a rempc.Polytope or rempc.Zonotope, got {}",
         describe(obj)
     )))
@@ -242,7 +262,7 @@ pub(crate) fn polytope_arg<'a>(obj: &'a Bound<'_, PyAny>, what: &str) -> PyResul
     obj.cast::<PyPolytope>()
         .map(|p| &p.get().inner)
         .map_err(|_| {
-            PyTypeError::new_err(format!(
+            ArgumentTypeError::new_err(format!(
                 "{what}: expected a rempc.Polytope, got {}",
                 describe(obj)
             ))

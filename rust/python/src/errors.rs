@@ -9,6 +9,7 @@ use rempc_core::Error;
 
 import_exception!(rempc.errors, DimensionError);
 import_exception!(rempc.errors, InvalidArgumentError);
+import_exception!(rempc.errors, ArgumentTypeError);
 import_exception!(rempc.errors, EmptySetError);
 import_exception!(rempc.errors, UnboundedError);
 import_exception!(rempc.errors, SolverError);

@@ -9,8 +9,8 @@ use pyo3::prelude::*;
 use rempc_core::sets::Polytope;
 
 use crate::convert::{
-    batch_arg, matrix_arg, matrix_out, polytope_arg, set_arg, vector_arg, vector_out, Arr1, Arr2,
-    BoxOut,
+    batch_arg, matrix_arg, matrix_out, polytope_arg, real_arg, set_arg, vector_arg, vector_out,
+    Arr1, Arr2, BoxOut,
 };
 use crate::errors::core;
 use crate::zonotope::PyZonotope;
@@ -506,9 +506,13 @@ impl PyPolytope {
         &self,
         py: Python<'_>,
         points: &Bound<'_, PyAny>,
-        tol: Option<f64>,
+        tol: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Py<PyAny>> {
         let (pts, single) = batch_arg(points, "points", self.inner.dim())?;
+        let tol = match tol {
+            Some(t) if !t.is_none() => Some(real_arg(t, "tol")?),
+            _ => None,
+        };
         let inside = core(self.inner.contains(&pts, tol))?;
         Ok(if single {
             inside[0].into_pyobject(py)?.to_owned().into_any().unbind()

@@ -1,14 +1,13 @@
 //! `rempc._core.Tightening` and `tighten`: whole-horizon constraint tightening.
 
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
 use rempc_core::sets::Polytope;
 use rempc_core::tighten::{tighten as core_tighten, Tightening};
 
-use crate::convert::{count_arg, describe, matrix_arg, matrix_out, set_arg, vector_out};
-use crate::errors::core;
+use crate::convert::{count_arg, describe, matrix_arg, matrix_out, real_arg, set_arg, vector_out};
+use crate::errors::{core, ArgumentTypeError};
 use crate::feedback::PyNilpotentFeedback;
 use crate::polytope::PyPolytope;
 
@@ -122,7 +121,7 @@ impl PyTightening {
 #[pyfunction]
 // the Python signature (the paper's names and order), one Rust argument each
 #[allow(non_snake_case, clippy::too_many_arguments)]
-#[pyo3(name = "tighten", signature = (Y, W, C, D, feedback, N, eps = 0.0))]
+#[pyo3(name = "tighten", signature = (Y, W, C, D, feedback, N, eps = None))]
 fn tighten_py<'py>(
     py: Python<'py>,
     Y: &Bound<'py, PyAny>,
@@ -131,15 +130,16 @@ fn tighten_py<'py>(
     D: &Bound<'py, PyAny>,
     feedback: &Bound<'py, PyAny>,
     N: &Bound<'py, PyAny>,
-    eps: f64,
+    eps: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<PyTightening> {
     let n_steps = count_arg(N, "N")?;
+    let eps = eps.map_or(Ok(0.0), |e| real_arg(e, "eps"))?;
     let yb = Y.cast::<PyPolytope>().map_err(|_| {
-        PyTypeError::new_err(format!("Y: expected a rempc.Polytope, got {}", describe(Y)))
+        ArgumentTypeError::new_err(format!("Y: expected a rempc.Polytope, got {}", describe(Y)))
     })?;
     let w = set_arg(W, "W")?;
     let f = feedback.cast::<PyNilpotentFeedback>().map_err(|_| {
-        PyTypeError::new_err(format!(
+        ArgumentTypeError::new_err(format!(
             "feedback: expected a rempc.NilpotentFeedback, got {}",
             describe(feedback)
         ))

@@ -1,7 +1,6 @@
 //! `rempc._core.Zonotope`: the zonotope binding (`plot` is added by `rempc.sets`).
 
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
 use rempc_core::sets::Zonotope;
@@ -9,7 +8,7 @@ use rempc_core::sets::Zonotope;
 use crate::convert::{
     batch_arg, describe, matrix_arg, matrix_out, vector_arg, vector_out, Arr1, Arr2, BoxOut,
 };
-use crate::errors::core;
+use crate::errors::{core, ArgumentTypeError};
 use crate::polytope::PyPolytope;
 
 /// The zonotope ``{c + G xi : ||xi||_inf <= 1}``, an immutable value. Linear images and
@@ -151,7 +150,7 @@ impl PyZonotope {
     /// ((array([0.]), array([3.])), 2)
     fn minkowski_sum(&self, other: &Bound<'_, PyAny>) -> PyResult<Self> {
         let o = other.cast::<PyZonotope>().map_err(|_| {
-            PyTypeError::new_err(format!(
+            ArgumentTypeError::new_err(format!(
                 "other: expected a rempc.Zonotope, got {}",
                 describe(other)
             ))
