@@ -91,8 +91,8 @@ impl PyTightening {
 /// feedback : NilpotentFeedback
 /// N : int
 ///     Horizon.
-/// eps : float
-///     Radius of the steady-state margin.
+/// eps : float, optional
+///     Radius of the steady-state margin (default, and ``None``: 0).
 ///
 /// Returns
 /// -------
