@@ -13,6 +13,7 @@ from rempc.controllers import OffsetWeightWarning, RempcWarning
 from rempc.cost import CallableCost, QuadraticResidual, ResidualCost
 from rempc.errors import (
     ArgumentTypeError,
+    ConcurrentStepError,
     DimensionError,
     DomainError,
     EmptySetError,
@@ -40,6 +41,7 @@ __all__ = [
     "EmptySetError",
     "UnboundedError",
     "SolverError",
+    "ConcurrentStepError",
     "NumericRangeError",
     "InfeasibleError",
     # sets, tightening, nilpotent feedback

@@ -29,6 +29,7 @@ __all__ = [
     "EmptySetError",
     "UnboundedError",
     "SolverError",
+    "ConcurrentStepError",
     "NumericRangeError",
     "InfeasibleError",
 ]
@@ -89,6 +90,11 @@ class UnboundedError(RempcError, ValueError):
 
 class SolverError(RempcError, RuntimeError):
     """A numerical solver failed where an answer was required."""
+
+
+class ConcurrentStepError(RempcError, RuntimeError):
+    """``step`` of one controller was called while another ``step`` of it was running in
+    another thread. A controller carries state between steps: use one per thread."""
 
 
 class NumericRangeError(RempcError, OverflowError):

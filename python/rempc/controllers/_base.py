@@ -27,6 +27,7 @@ Nothing in ``step`` raises for a solver outcome; bad input (shape, non-finite) r
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import TYPE_CHECKING, Any
 
@@ -40,7 +41,7 @@ from rempc.controllers._design import (
     tightened_offsets,
 )
 from rempc.controllers._result import StepResult, status_usable
-from rempc.errors import DimensionError, InvalidArgumentError
+from rempc.errors import ConcurrentStepError, DimensionError, InvalidArgumentError
 
 if TYPE_CHECKING:
     from rempc._core import MpcSolution
@@ -125,6 +126,22 @@ class HorizonController:
         γ_0 when ``lipschitz`` was given.
     fail_next : int
         Test seam: the next ``fail_next`` solver calls report ``fail_status`` without solving.
+
+    Notes
+    -----
+    **Threads.** The native solve releases the GIL, so controllers stepped in different
+    threads run in parallel, each bitwise identical to running alone (tested). One
+    controller carries the previous state, input and plan between steps, so a step is not
+    re-entrant: a ``step`` called while another ``step`` of the *same* controller is
+    running in another thread raises :class:`rempc.ConcurrentStepError` at once instead of
+    interleaving the two (which would look like disturbances outside W). Use one
+    controller per thread.
+
+    **Pickling.** A controller pickles (for a process pool or a Dask worker) through its
+    constructor arguments, the tracking weights and the failure seam included; the
+    unpickled copy is a fresh controller as after :meth:`reset`: the previous state, plan
+    and the solver's warm start are not carried over, so its next step equals the first
+    step of the original after ``reset()`` (tested).
     """
 
     _stage_cost = "economic_shifted"
@@ -151,6 +168,12 @@ class HorizonController:
         if cost.dim != model.n_physical + model.m:
             raise DimensionError(f"cost: expected dimension n_physical + m = "
                                  f"{model.n_physical + model.m}, got {cost.dim}")
+        self._init_args = (model, cost, N, QV, RV)
+        self._init_kwargs = dict(feedback=feedback, N_np=N_np, eps=eps, lipschitz=lipschitz,
+                                 backend=backend, soft_penalty=soft_penalty, tol=tol,
+                                 max_iter=max_iter, time_limit_s=time_limit_s, Q=Q, R=R,
+                                 qp_method=qp_method)
+        self._stepping = threading.Lock()
         N = _validate.integer("N", N, minimum=2)
         N_np = _validate.optional(_validate.integer, "N_np", N_np, minimum=1)
         eps = _validate.real("eps", eps, minimum=0.0)
@@ -246,6 +269,18 @@ class HorizonController:
         from rempc.reference import ReferenceTargetSolver
 
         return ReferenceTargetSolver(m.A, m.B, m.C, m.D, self.normals, self._cost_model)
+
+    # ------------------------------------------------------------------ pickling
+    def __reduce__(self) -> tuple[Any, ...]:
+        kwargs = dict(self._init_kwargs)
+        if self._stage_cost == "tracking":           # set_tracking_weights may have changed them
+            kwargs["Q"], kwargs["R"] = self.Q, self.R
+        return (_rebuild, (type(self), self._init_args, kwargs),
+                {"fail_next": self.fail_next, "fail_status": self.fail_status})
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.fail_next = state["fail_next"]
+        self.fail_status = state["fail_status"]
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
@@ -418,7 +453,26 @@ class HorizonController:
         -------
         StepResult
             Never raises for a solver outcome; see :data:`rempc.controllers.STATUS`.
+
+        Raises
+        ------
+        DimensionError
+            ``x_hat`` or ``p`` of the wrong shape, dtype (complex, strings, ragged) or
+            non-finite.
+        ConcurrentStepError
+            Another ``step`` of this controller is running in another thread.
         """
+        if not self._stepping.acquire(blocking=False):
+            raise ConcurrentStepError(
+                f"{type(self).__name__}.step: called while another step of the same "
+                "controller is running in another thread; a controller carries state between "
+                "steps, so use one controller per thread")
+        try:
+            return self._step(x_hat, p)
+        finally:
+            self._stepping.release()
+
+    def _step(self, x_hat: Any, p: Any) -> StepResult:
         t_step = time.perf_counter()
         model = self.model
         x = model.to_model_state(x_hat)
@@ -508,6 +562,11 @@ class HorizonController:
         return (f"{type(self).__name__}(N={self.N}, backend={self.backend!r}, "
                 f"N_np={None if self.feedback is None else self.feedback.N_np}, "
                 f"eps={self.eps})")
+
+
+def _rebuild(cls: type, args: tuple[Any, ...], kwargs: dict[str, Any]) -> HorizonController:
+    """Unpickle a controller: a fresh one from its constructor arguments."""
+    return cls(*args, **kwargs)  # type: ignore[no-any-return]
 
 
 def _message(status: str, fallback: str, w_ok: bool | None, hard_infeasible: bool) -> str:

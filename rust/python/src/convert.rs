@@ -23,6 +23,7 @@ use crate::zonotope::PyZonotope;
 
 pub(crate) type Arr1<'py> = Bound<'py, PyArray1<f64>>;
 pub(crate) type Arr2<'py> = Bound<'py, PyArray2<f64>>;
+pub(crate) type Arr3<'py> = Bound<'py, PyArray3<f64>>;
 /// `(lo, hi)` of a bounding box.
 pub(crate) type BoxOut<'py> = (Arr1<'py>, Arr1<'py>);
 

@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 
 use rempc_core::cost::{QuadraticResidual, ResidualCost};
 
-use crate::convert::{matrix_arg, matrix_out, vector_arg, vector_out};
+use crate::convert::{matrix_arg, matrix_out, vector_arg, vector_out, Arr1, Arr2};
 use crate::errors::core;
 
 /// The point `(z, p)` a residual or a cost is evaluated at.
@@ -135,6 +135,22 @@ impl PyQuadraticResidual {
         self.inner.dim()
     }
 
+    /// Pickling through the constructor: ``QuadraticResidual(Q, q, c, param, weight)``.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(
+        Bound<'py, PyAny>,
+        (Arr2<'py>, Arr1<'py>, f64, Option<usize>, f64),
+    )> {
+        let py = slf.py();
+        let me = slf.get();
+        Ok((
+            slf.get_type().into_any(),
+            (me.get_Q(py), me.q(py), me.c(), me.param(), me.weight()),
+        ))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "QuadraticResidual(dim={}, c={}, param={:?}, weight={})",
@@ -221,6 +237,15 @@ impl PyResidualCost {
     #[getter]
     fn n_params(&self) -> usize {
         self.inner.n_params()
+    }
+
+    /// Pickling through the constructor: ``ResidualCost(terms, n_params)``.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Vec<PyQuadraticResidual>, usize))> {
+        let me = slf.get();
+        Ok((slf.get_type().into_any(), (me.terms(), me.n_params())))
     }
 
     fn __len__(&self) -> usize {

@@ -1,12 +1,14 @@
 //! `rempc._core.NilpotentFeedback` and the two feedback designs (deadbeat, LP-optimal).
 
+use nalgebra::DMatrix;
 use numpy::PyArray3;
 use pyo3::prelude::*;
 
 use rempc_core::nilpotent::{self, NilpotentFeedback};
 
 use crate::convert::{
-    count_arg, matrices_arg, matrices_out, matrix_arg, opt_vector_arg, polytope_arg, set_arg,
+    count_arg, matrices_arg, matrices_out, matrix_arg, matrix_out, opt_vector_arg, polytope_arg,
+    set_arg, Arr2, Arr3,
 };
 use crate::errors::core;
 
@@ -38,6 +40,9 @@ use crate::errors::core;
 #[pyclass(frozen, module = "rempc._core", name = "NilpotentFeedback")]
 pub struct PyNilpotentFeedback {
     pub(crate) inner: NilpotentFeedback,
+    /// The system it was designed for (kept so that pickling goes through the constructor).
+    a: DMatrix<f64>,
+    b: DMatrix<f64>,
 }
 
 #[pymethods]
@@ -56,7 +61,30 @@ impl PyNilpotentFeedback {
         let m = matrices_arg(M, "M", "(N_np, m, n)")?;
         Ok(PyNilpotentFeedback {
             inner: core(NilpotentFeedback::new(&a, &b, l, m))?,
+            a,
+            b,
         })
+    }
+
+    /// Pickling through the constructor: ``NilpotentFeedback(A, B, L, M)``.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(
+        Bound<'py, PyAny>,
+        (Arr2<'py>, Arr2<'py>, Arr3<'py>, Arr3<'py>),
+    )> {
+        let py = slf.py();
+        let me = slf.get();
+        Ok((
+            slf.get_type().into_any(),
+            (
+                matrix_out(py, &me.a),
+                matrix_out(py, &me.b),
+                me.l_mats(py),
+                me.m_mats(py),
+            ),
+        ))
     }
 
     /// ``L_0 ... L_{N_np}``, shape (N_np + 1, n, n); ``L[N_np]`` is zero.
@@ -107,6 +135,8 @@ fn deadbeat_feedback(
     let b = matrix_arg(B, "B", &format!("({}, m)", a.nrows()))?;
     Ok(PyNilpotentFeedback {
         inner: core(py.detach(|| nilpotent::deadbeat(&a, &b)))?,
+        a,
+        b,
     })
 }
 
@@ -146,7 +176,7 @@ fn optimal_feedback(
     let w = set_arg(W, "W")?;
     let wts = opt_vector_arg(weights, "weights", &format!("({},)", y.n_facets()))?;
     let f = core(py.detach(|| nilpotent::optimal(&a, &b, &c, &d, y, w, n_np, wts.as_ref())))?;
-    Ok(PyNilpotentFeedback { inner: f })
+    Ok(PyNilpotentFeedback { inner: f, a, b })
 }
 
 /// Add the feedback class and designs to `rempc._core`.

@@ -6,8 +6,11 @@ use pyo3::prelude::*;
 use rempc_core::sets::Polytope;
 use rempc_core::tighten::{tighten as core_tighten, Tightening};
 
-use crate::convert::{count_arg, describe, matrix_arg, matrix_out, real_arg, set_arg, vector_out};
-use crate::errors::{core, ArgumentTypeError};
+use crate::convert::{
+    count_arg, describe, matrix_arg, matrix_out, real_arg, set_arg, vector_arg, vector_out, Arr1,
+    Arr2,
+};
+use crate::errors::{core, ArgumentTypeError, DimensionError, InvalidArgumentError};
 use crate::feedback::PyNilpotentFeedback;
 use crate::polytope::PyPolytope;
 
@@ -22,6 +25,69 @@ pub struct PyTightening {
 
 #[pymethods]
 impl PyTightening {
+    /// A tightening from its data (what pickling stores): ``Y`` and the offsets of
+    /// ``Y_0 … Y_N`` (shape (N + 1, n_facets), row 0 equal to ``Y.h``) and of ``Y^s``.
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     Shapes that do not match ``Y``, or non-finite offsets.
+    /// InvalidArgumentError
+    ///     Row 0 of ``offsets`` is not ``Y.h``.
+    #[new]
+    #[allow(non_snake_case)]
+    fn new_py(
+        Y: &Bound<'_, PyAny>,
+        offsets: &Bound<'_, PyAny>,
+        steady: &Bound<'_, PyAny>,
+    ) -> PyResult<Self> {
+        let yb = Y.cast::<PyPolytope>().map_err(|_| {
+            ArgumentTypeError::new_err(format!("Y: expected a rempc.Polytope, got {}", describe(Y)))
+        })?;
+        let y = &yb.get().inner;
+        let m = y.n_facets();
+        let off = matrix_arg(offsets, "offsets", &format!("(N + 1, {m})"))?;
+        let st = vector_arg(steady, "steady", &format!("({m},)"))?;
+        if off.ncols() != m || off.nrows() == 0 {
+            return Err(DimensionError::new_err(format!(
+                "offsets: expected (N + 1, {m}), got ({}, {})",
+                off.nrows(),
+                off.ncols()
+            )));
+        }
+        if st.len() != m {
+            return Err(DimensionError::new_err(format!(
+                "steady: expected ({m},), got ({},)",
+                st.len()
+            )));
+        }
+        if off.row(0).transpose() != *y.offsets() {
+            return Err(InvalidArgumentError::new_err(
+                "offsets: row 0 must equal Y.h (the untightened set)",
+            ));
+        }
+        Ok(PyTightening {
+            inner: Tightening {
+                offsets: off,
+                steady: st,
+            },
+            y: yb.clone().unbind(),
+        })
+    }
+
+    /// Pickling through the constructor: ``Tightening(Y, offsets, steady)``.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Py<PyPolytope>, Arr2<'py>, Arr1<'py>))> {
+        let py = slf.py();
+        let me = slf.get();
+        Ok((
+            slf.get_type().into_any(),
+            (me.y.clone_ref(py), me.offsets(py), me.steady(py)),
+        ))
+    }
+
     /// Offsets of ``Y_0 ... Y_N``, shape (N + 1, n_facets); row 0 is ``Y.h``.
     #[getter]
     fn offsets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
