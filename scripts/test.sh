@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Install rempc with its test extras, lint both languages, and run every test: the Rust
-# workspace (cargo) and pytest. This is the README's test command and the whole of CI (.ci/run).
+# workspace (cargo) and pytest, once without the optional extras and the set tests once with
+# them. This is the README's test command and the whole of CI (.ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,8 +15,6 @@ if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
 fi
 
 python3 -m pip install -q --disable-pip-version-check -e ".[test]"
-python3 -m pip install -q --disable-pip-version-check "pycddlib>=3" "pypoman>=1.1" \
-  || echo "test.sh: pycddlib/pypoman did not install; cdd cross-checks will be skipped"
 
 # Lint: the Rust workspace (the pyo3 crate included: clippy builds it against this python3),
 # the Python package and tests, and the native module's stubs against the built module.
@@ -30,4 +29,13 @@ python3 -m mypy python/rempc
 python3 -m mypy.stubtest rempc._core
 
 cargo test --quiet
-python3 -m pytest -q "$@"
+# The whole suite without the optional extras (the path most users get: backend="auto" is
+# qhull), whether or not they are installed here (tests/conftest.py hides them) ...
+REMPC_WITHOUT_EXTRAS=1 python3 -m pytest -q "$@"
+# ... then the set tests again with pycddlib/pypoman, so the cdd backend and the cdd
+# cross-checks run too (about 10 s).
+if python3 -m pip install -q --disable-pip-version-check "pycddlib>=3" "pypoman>=1.1"; then
+  python3 -m pytest -q tests/sets
+else
+  echo "test.sh: pycddlib/pypoman did not install; the cdd backend was not tested"
+fi
