@@ -29,3 +29,53 @@ if os.environ.get("REMPC_WITHOUT_EXTRAS") == "1":
 def pytest_report_header(config):
     hidden = os.environ.get("REMPC_WITHOUT_EXTRAS") == "1"
     return f"rempc optional extras (pycddlib, pypoman): {'hidden' if hidden else 'as installed'}"
+
+
+# ---------------------------------------------------------------- Pontryagin differences
+
+import itertools  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from scipy.optimize import linprog  # noqa: E402
+
+
+def zonotope_vertices(center, generators):
+    """Every point ``c + G s``, ``s ∈ {±1}^p`` (a superset of the vertices)."""
+    G = np.asarray(generators, float).reshape(len(center), -1)
+    signs = np.array(list(itertools.product([-1.0, 1.0], repeat=G.shape[1])))
+    return np.asarray(center, float) + signs @ G.T
+
+
+def check_pontryagin(H, h_outer, h_inner, V, rng, n_random=16):
+    """``{z : H z ≤ h_inner}`` is the Pontryagin difference ``{H y ≤ h_outer} ⊖ conv V``, by
+    its definition and without its formula: points of the inner set (on rays from its HiGHS
+    Chebyshev centre, up to the boundary) plus every point of ``V`` stay in the outer set, and
+    points just beyond the inner boundary leave it for some point of ``V``. A too small and a
+    too large inner set both fail."""
+    H, h_outer, h_inner, V = (np.asarray(a, float) for a in (H, h_outer, h_inner, V))
+    n = H.shape[1]
+    norms = np.linalg.norm(H, axis=1)
+    res = linprog(np.r_[np.zeros(n), -1.0], A_ub=np.hstack([H, norms[:, None]]), b_ub=h_inner,
+                  bounds=[(None, None)] * n + [(0, None)], method="highs")
+    assert res.status == 0 and res.x[-1] > 0, "inner set empty or flat"
+    c = res.x[:n]
+    scale = 1.0 + np.abs(h_outer).max() + np.abs(V @ H.T).max() + np.abs(H @ c).max()
+    tol = 1e-9 * scale
+    dirs = np.vstack([H / norms[:, None], rng.standard_normal((n_random, n))])
+    for d in dirs:
+        hd = H @ d
+        t = np.min((h_inner - H @ c)[hd > 0] / hd[hd > 0])
+        for s in (0.0, 0.5, 1.0):
+            z = c + s * t * d
+            assert ((z + V) @ H.T - h_outer).max() <= tol, "inner point + V leaves the outer set"
+        z = c + (t + 1e-6 * scale / np.linalg.norm(d)) * d
+        assert ((z + V) @ H.T - h_outer).max() > tol, "a point beyond the inner set also fits"
+
+
+@pytest.fixture
+def pontryagin():
+    """``check_pontryagin(H, h_outer, h_inner, V, rng)`` and ``zonotope_vertices``."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(check=check_pontryagin, zonotope_vertices=zonotope_vertices)

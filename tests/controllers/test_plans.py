@@ -1,5 +1,5 @@
 """Every returned plan satisfies the tightened constraints, the dynamics and the terminal
-condition; the tightening itself is recomputed independently from the gains."""
+condition; the tightening itself is checked by the definition of the Pontryagin difference."""
 
 from __future__ import annotations
 
@@ -11,20 +11,26 @@ from rempc.controllers import CtEmpc, CtEmpcD, CtTempc, CtTempcH, CtTmpc, Tempc
 TOL = 1e-6
 
 
-def independent_offsets(ctrl):
-    """Y_{j+1} = Y_j ⊖ (C L_j + D M_j) W for a zonotope W, by the closed-form support."""
+def check_tightening(ctrl, pontryagin):
+    """The controller's offsets are the tightening of Y, by the definition of the Pontryagin
+    difference: ``Y_{j+1} = Y_j ⊖ (C L_j + D M_j) W``, ``Y^s = Y_N ⊖ B_eps``."""
     m = ctrl.model
     H = np.asarray(m.Y_model.H)
-    h = np.asarray(m.Y_model.h)
-    c, G = np.asarray(m.W.center), np.asarray(m.W.generators).reshape(m.n, -1)
-    out = [h]
-    for j in range(ctrl.N):
-        if j < ctrl.feedback.N_np:
-            T = H @ (m.C @ ctrl.feedback.L[j] + m.D @ ctrl.feedback.M[j])
-            out.append(out[-1] - (T @ c + np.abs(T @ G).sum(axis=1)))
-        else:
-            out.append(out[-1])
-    return np.array(out), out[-1] - ctrl.eps * np.abs(H).sum(axis=1)
+    np.testing.assert_array_equal(ctrl.normals, H)
+    np.testing.assert_array_equal(ctrl.offsets[0], np.asarray(m.Y_model.h))
+    rng = np.random.default_rng(0)
+    if m.is_nominal or not ctrl._tighten:
+        np.testing.assert_array_equal(ctrl.offsets, np.tile(m.Y_model.h, (ctrl.N + 1, 1)))
+    else:
+        W = pontryagin.zonotope_vertices(m.W.center, m.W.generators)
+        V = [W @ (m.C @ ctrl.feedback.L[j] + m.D @ ctrl.feedback.M[j]).T
+             if j < ctrl.feedback.N_np else np.zeros((1, H.shape[1]))
+             for j in range(ctrl.N)]
+        for j in range(ctrl.N):
+            pontryagin.check(H, ctrl.offsets[j], ctrl.offsets[j + 1], V[j], rng)
+    l_out = H.shape[1]
+    box = pontryagin.zonotope_vertices(np.zeros(l_out), ctrl.eps * np.eye(l_out))
+    pontryagin.check(H, ctrl.offsets[ctrl.N], ctrl.steady_offsets, box, rng)
 
 
 def check_plan(ctrl, res, x_hat):
@@ -37,10 +43,7 @@ def check_plan(ctrl, res, x_hat):
     Y = X[:-1] @ m.C.T + U @ m.D.T
     assert np.allclose(Y + m.y_offset, res.y_pred, atol=1e-9)
     H = ctrl.normals
-    off, steady = independent_offsets(ctrl) if not m.is_nominal and ctrl._tighten else \
-        (np.tile(np.asarray(m.Y_model.h), (ctrl.N + 1, 1)), ctrl.steady_offsets)
-    assert np.allclose(off, ctrl.offsets, atol=1e-9)
-    assert np.allclose(steady, ctrl.steady_offsets, atol=1e-9)
+    off, steady = ctrl.offsets, ctrl.steady_offsets
     viol = (Y @ H.T - off[:ctrl.N]) / np.maximum(1, np.abs(off[:ctrl.N]))
     assert viol.max() <= TOL
     xs, _ = (v - o for v, o in zip(res.target, (m.x_offset, m.u_offset), strict=True))
@@ -54,9 +57,10 @@ def check_plan(ctrl, res, x_hat):
 
 @pytest.mark.parametrize("cls", [CtTempc, CtTempcH, Tempc, CtEmpc, CtEmpcD, CtTmpc])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_every_plan_is_certified(helpers, cls, seed):
+def test_every_plan_is_certified(helpers, pontryagin, cls, seed):
     model, cost = helpers.random_instance(seed)
     ctrl = cls(model, cost, N=6, feedback="deadbeat" if seed == 0 else "optimal")
+    check_tightening(ctrl, pontryagin)
     rng = np.random.default_rng(seed)
     target = ctrl.target_model([1.0])
     x = target[1] + model.x_offset

@@ -1,4 +1,4 @@
-"""Whole-horizon tightening against an independent numpy computation of eq. 4–5."""
+"""Whole-horizon tightening, checked by the definition of the Pontryagin difference (eq. 4–5)."""
 
 from __future__ import annotations
 
@@ -8,18 +8,17 @@ import pytest
 import rempc
 
 
-def _reference_offsets(Y, W, C, D, F, N, eps):
-    """h_{j+1} = h_j - h_W((C L_j + D M_j)^T H_i) for a zonotope W; L_j = M_j = 0 past N_np."""
-    H, h = Y.H, Y.h.copy()
-    c, G = W.center, W.generators
-    rows = [h.copy()]
+def _check_by_inclusion(pontryagin, T, Y, W, C, D, F, N, eps, rng):
+    """Each ``Y_{j+1}`` is ``Y_j ⊖ (C L_j + D M_j) W`` and ``Y^s = Y_N ⊖ B_eps``, checked by
+    the definition of the difference (points plus vertices), not by its formula."""
+    V = pontryagin.zonotope_vertices(W.center, W.generators)
+    l_out = C.shape[0]
     for j in range(N):
-        if j < F.N_np:
-            E = C @ F.L[j] + D @ F.M[j]
-            h = h - (H @ E @ c + np.abs(H @ E @ G).sum(axis=1))
-        rows.append(h.copy())
-    steady = h - eps * np.abs(H).sum(axis=1)
-    return np.array(rows), steady
+        E = C @ F.L[j] + D @ F.M[j] if j < F.N_np else np.zeros((l_out, C.shape[1]))
+        pontryagin.check(Y.H, T.offsets[j], T.offsets[j + 1], V @ E.T, rng)
+    if eps > 0:
+        box = pontryagin.zonotope_vertices(np.zeros(l_out), eps * np.eye(l_out))
+        pontryagin.check(Y.H, T.offsets[N], T.steady, box, rng)
 
 
 def _system(rng, n=3, m=2, l_out=5):
@@ -31,7 +30,7 @@ def _system(rng, n=3, m=2, l_out=5):
 
 
 @pytest.mark.parametrize("method", ["deadbeat", "optimal"])
-def test_offsets_match_reference_and_are_nested(method, rng):
+def test_offsets_match_reference_and_are_nested(method, rng, pontryagin):
     A, B, C, D = _system(rng)
     Y = rempc.Polytope.box(-10 * np.ones(5), 10 * np.ones(5))
     Y = Y.intersect(rempc.Polytope(rng.standard_normal((6, 5)), 8 * np.ones(6)))
@@ -40,11 +39,9 @@ def test_offsets_match_reference_and_are_nested(method, rng):
     F = rempc.nilpotent_feedback(A, B, method, **kw)
     N, eps = 10, 1e-3
     T = rempc.tighten(Y, W, C, D, F, N, eps=eps)
-    ref, steady = _reference_offsets(Y, W, C, D, F, N, eps)
     assert T.offsets.shape == (N + 1, Y.n_facets)
     assert T.N == N
-    np.testing.assert_allclose(T.offsets, ref, rtol=1e-12, atol=1e-13)
-    np.testing.assert_allclose(T.steady, steady, rtol=1e-12, atol=1e-13)
+    _check_by_inclusion(pontryagin, T, Y, W, C, D, F, N, eps, rng)
     np.testing.assert_array_equal(T.offsets[0], Y.h)
     # nested when 0 ∈ W
     Wc = rempc.Zonotope(np.zeros(3), W.generators)
@@ -57,7 +54,7 @@ def test_offsets_match_reference_and_are_nested(method, rng):
     assert T.Y is Y or np.array_equal(T.Y.h, Y.h)
 
 
-def test_optimal_longer_than_minimal_length(rng):
+def test_optimal_longer_than_minimal_length(rng, pontryagin):
     A, B, C, D = _system(rng)
     Y = rempc.Polytope.box(-10 * np.ones(5), 10 * np.ones(5))
     Y = Y.intersect(rempc.Polytope(rng.standard_normal((6, 5)), 8 * np.ones(6)))
@@ -65,8 +62,7 @@ def test_optimal_longer_than_minimal_length(rng):
     F = rempc.nilpotent_feedback(A, B, "optimal", C=C, D=D, Y=Y, W=W, N_np=3)
     assert F.N_np == 3
     T = rempc.tighten(Y, W, C, D, F, 8)
-    ref, _ = _reference_offsets(Y, W, C, D, F, 8, 0.0)
-    np.testing.assert_allclose(T.offsets, ref, rtol=1e-12, atol=1e-13)
+    _check_by_inclusion(pontryagin, T, Y, W, C, D, F, 8, 0.0, rng)
 
 
 def test_polytope_disturbance_matches_zonotope(rng):
@@ -79,7 +75,7 @@ def test_polytope_disturbance_matches_zonotope(rng):
     np.testing.assert_allclose(Tp.offsets, Tz.offsets, rtol=1e-12, atol=1e-12)
 
 
-def test_empty_stage_names_stage_facet_and_certificate(rng):
+def test_empty_stage_names_stage_facet_and_certificate(rng, pontryagin):
     A, B = np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([[0.0], [1.0]])
     C, D = np.vstack([np.eye(2), np.zeros((1, 2))]), np.array([[0.0], [0.0], [1.0]])
     Y = rempc.Polytope.box([-1.0, -1.0, -0.1], [1.0, 1.0, 0.1])
@@ -91,11 +87,17 @@ def test_empty_stage_names_stage_facet_and_certificate(rng):
     assert e.stage is not None and 1 <= e.stage <= 5
     assert e.facet is not None and 0 <= e.facet < Y.n_facets
     assert str(e.stage) in str(e)
-    ref, _ = _reference_offsets(Y, W, C, D, F, e.stage, 0.0)
+    # the empty stage's offsets, independently: the last non-empty stage shrunk by the
+    # support of E W, the maximum over the enumerated points of W
+    prev = Y.h if e.stage == 1 else rempc.tighten(Y, W, C, D, F, N=e.stage - 1).offsets[-1]
+    j = e.stage - 1
+    E = C @ F.L[j] + D @ F.M[j] if j < F.N_np else np.zeros_like(C)
+    V = pontryagin.zonotope_vertices(W.center, W.generators)
+    stage_h = prev - (V @ E.T @ Y.H.T).max(axis=0)
     y = np.asarray(e.certificate)
     assert np.all(y >= 0)
     assert np.abs(y @ Y.H).max() <= 1e-12 * np.abs(y).max()
-    assert y @ ref[e.stage] < 0
+    assert y @ stage_h < 0
 
 
 def test_zero_disturbance_is_identity(rng):
