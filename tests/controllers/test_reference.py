@@ -1,5 +1,8 @@
-"""The native optimum matches the independent CasADi + IPOPT solve of the identical problem
-(relative cost difference <= 1e-6) on seeded random instances and on the genset."""
+"""The native optimum matches the CasADi + IPOPT solve of the identical problem (relative
+cost difference <= 1e-6) on seeded random instances and on the genset. The reference is
+built from the controller's own offsets and cost model, so this checks the solver;
+test_independent_problem.py checks the problem (its own tightening, target and objective),
+for both backends."""
 
 from __future__ import annotations
 
@@ -69,14 +72,6 @@ def test_native_matches_reference_on_the_genset(native, cls, N):
     for P in (40.0, 45.0, 50.0):
         res = compare(ctrl, x, [P])
         x = model.next_state(x, res.u)
-
-
-def test_casadi_backend_is_the_reference(helpers):
-    """The controllers' casadi backend and a freshly built reference agree exactly."""
-    model, cost = helpers.random_instance(7)
-    ctrl = CtTempc(model, cost, N=6, backend="casadi")
-    _, xs, _ = ctrl.target_model([1.0])
-    compare(ctrl, xs + 0.1, [1.0])
 
 
 def test_native_matches_reference_on_the_engine_model(native):
