@@ -26,6 +26,16 @@ if os.environ.get("REMPC_WITHOUT_EXTRAS") == "1":
     sys.meta_path.insert(0, _HideExtras())
 
 
+# Hypothesis runs derandomised (a fixed seed per test, no example database) so that CI and
+# every re-run see the same cases; HYPOTHESIS_PROFILE=explore draws fresh ones locally.
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+settings.register_profile("ci", derandomize=True, database=None, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("explore", derandomize=False, deadline=None)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
 def pytest_report_header(config):
     hidden = os.environ.get("REMPC_WITHOUT_EXTRAS") == "1"
     return f"rempc optional extras (pycddlib, pypoman): {'hidden' if hidden else 'as installed'}"

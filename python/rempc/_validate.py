@@ -36,17 +36,14 @@ def real_array(name: str, value: Any) -> np.ndarray:
     except (TypeError, ValueError) as exc:          # ragged nesting
         raise DimensionError(f"{name}: expected a real number array, got a ragged "
                              f"{type(value).__name__} ({exc})") from exc
-    if raw.dtype.kind == "c" or (raw.dtype == object and any(
-            isinstance(v, (complex, np.complexfloating)) for v in raw.reshape(-1))):
+    if raw.dtype.kind == "c":
         raise DimensionError(f"{name}: expected real numbers, got complex values")
-    if raw.dtype.kind not in "biufO":
+    # bool, int, uint and float dtypes only (as the native conversion): object arrays (mixed
+    # lists such as [1.0, None]), strings and dates are refused, never guessed at
+    if raw.dtype.kind not in "biuf":
         raise DimensionError(f"{name}: expected a real number array, got dtype {raw.dtype} "
                              f"(from {type(value).__name__})")
-    try:
-        return raw.astype(float)
-    except (TypeError, ValueError) as exc:          # objects that are not real numbers
-        raise DimensionError(f"{name}: expected a real number array, got entries that are "
-                             f"not real numbers ({exc})") from exc
+    return raw.astype(float)
 
 
 def matrix(name: str, value: Any, shape: tuple[int | None, int | None]) -> np.ndarray:

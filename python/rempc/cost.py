@@ -34,7 +34,7 @@ __all__ = ["CallableCost", "QuadraticResidual", "ResidualCost"]
 
 
 def _vec(name: str, v: Any, n: int | None = None) -> np.ndarray:
-    a = np.asarray(v, dtype=float)
+    a = _validate.real_array(name, v)
     if a.ndim == 0 and n in (None, 1):
         a = a.reshape(1)
     if a.ndim != 1 or (n is not None and a.shape[0] != n):
@@ -182,7 +182,12 @@ class ResidualCost:
             raise _validate.ArgumentTypeError(f"residuals: expected a sequence of "
                                               f"QuadraticResidual, got "
                                               f"{type(residuals).__name__}")
-        res = list(residuals)
+        try:
+            res = list(residuals)
+        except TypeError as exc:                    # e.g. a 0-d array
+            raise _validate.ArgumentTypeError(f"residuals: expected a sequence of "
+                                              f"QuadraticResidual, got "
+                                              f"{type(residuals).__name__}") from exc
         if not res:
             raise InvalidArgumentError("residuals: expected at least one residual")
         for r in res:
