@@ -170,3 +170,57 @@ def test_first_step_failure_holds_the_measured_previous_input(helpers):
     res = ctrl.step(aug.augment_state(np.zeros(model.n), u_prev), [2.0])
     assert res.fallback == "hold"
     np.testing.assert_allclose(res.u, u_prev)
+
+
+class _Tamper:
+    """A solver proxy that hands the controller a real solution with something changed:
+    ``status`` replaced, or the first input pushed out of the input bound while the status
+    still says "solved" (a plan the certificate must reject)."""
+
+    def __init__(self, solver, *, status=None, push=0.0):
+        self._solver, self._status, self._push = solver, status, push
+        self.calls = 0
+
+    def __getattr__(self, name):
+        return getattr(self._solver, name)
+
+    def solve(self, x, p, xs, us, soft=False):
+        from rempc._core import MpcSolution
+
+        sol = self._solver.solve(x, p, xs, us, soft)
+        self.calls += 1
+        u, xx = np.array(sol.u), np.array(sol.x)
+        u[0] += self._push
+        return MpcSolution(status=self._status or str(sol.status), u=u, x=xx,
+                           y=np.array(sol.y), cost=sol.cost, iterations=sol.iterations,
+                           max_violation=sol.max_violation)
+
+
+def _two_steps(ctrl, model, tamper):
+    x = np.zeros(2)
+    first = ctrl.step(x, [2.0])
+    assert first.fallback == "none"
+    x = model.next_state(x, first.u, np.array([HALF, -HALF]))
+    ctrl._solver = tamper(ctrl._solver)
+    return first, ctrl.step(x, [2.0])
+
+
+def test_a_plan_failing_the_certificate_is_rejected_for_the_candidate(helpers, native):
+    model, cost = helpers.theorem1_case(HALF)
+    ctrl = CtTempc(model, cost, N=6, QV=20.0, RV=20.0, feedback="deadbeat", backend="native")
+    first, res = _two_steps(ctrl, model, lambda s: _Tamper(s, push=5.0))
+    assert ctrl._solver.calls == 1                      # the hard solve ran and was refused
+    assert (res.status, res.fallback) == ("invalid_plan", "candidate")
+    assert not res.success and res.w_in_W
+    expected = first.u_pred[1] + ctrl.feedback.M[0] @ res.w
+    assert np.allclose(res.u, expected, atol=1e-12)     # Theorem 1's candidate, not the plan
+    assert res.max_violation <= 1e-7                    # the candidate is certified
+
+
+def test_a_numerical_error_of_the_solver_runs_on_the_candidate(helpers, native):
+    model, cost = helpers.theorem1_case(HALF)
+    ctrl = CtTempc(model, cost, N=6, QV=20.0, RV=20.0, feedback="deadbeat", backend="native")
+    first, res = _two_steps(ctrl, model, lambda s: _Tamper(s, status="numerical_error"))
+    assert (res.status, res.fallback) == ("numerical_error", "candidate")
+    assert not res.hard_infeasible                       # a failure, not infeasibility
+    assert np.allclose(res.u, first.u_pred[1] + ctrl.feedback.M[0] @ res.w, atol=1e-12)

@@ -498,6 +498,10 @@ class HorizonController:
             if sol is not None and self._accept(sol, status, xs, False):
                 U, X = np.asarray(sol.u, dtype=float), np.asarray(sol.x, dtype=float)
                 iterations = int(sol.iterations)
+            elif sol is not None and status_usable(status):
+                # the solver reported a usable plan that failed the certificate: say so
+                # (reporting "solved" beside a candidate fallback would hide it)
+                status = hard_status = "invalid_plan"
             elif status == "infeasible":
                 # the hard problem has no solution: the soft problem (an exact penalty, so it
                 # would return the hard optimum if there were one) keeps the plant running
