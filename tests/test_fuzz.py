@@ -8,7 +8,7 @@ support values, Chebyshev radii and irredundant rows agree with scipy's HiGHS on
 row-normalised data for rows scaled by 1e-9 … 1e9.
 
 ``FUZZ_EXAMPLES`` examples per property run by default (a few thousand in all); the
-``slow``-marked copies run ten times as many (over 10⁴).
+``slow``-marked copies run 4000 each (over 10⁴ examples, about 6·10⁴ entry-point calls).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import rempc
 from rempc.controllers import CtTempc
 
 FUZZ_EXAMPLES = 250
-SLOW_EXAMPLES = 2500
+SLOW_EXAMPLES = 4000
 
 _values = st.sampled_from([0.0, 1.0, -2.5, 0.5, 3.0, np.nan, np.inf, -np.inf, 1e308, -1e308,
                            1e-308, 5e-324, 1e300, 1e-300, 1e154])
