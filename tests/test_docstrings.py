@@ -40,15 +40,25 @@ def _tests():
         for t in _FINDER.find(mod, name):
             if t.examples:
                 out.append(pytest.param(name, t, id=t.name))
-    root = Path(rempc.__file__).resolve().parents[2]
+    # the checkout these tests belong to, not where rempc is installed (a wheel in
+    # site-packages has no README beside it, which silently collected nothing)
+    root = _REPO
     parser = doctest.DocTestParser()
     for md in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
-        if md.is_file():
-            text = md.read_text(encoding="utf-8")
-            t = parser.get_doctest(text, {}, md.name, str(md), 0)
-            if t.examples:
-                out.append(pytest.param(md.name, t, id=md.name))
+        text = md.read_text(encoding="utf-8")
+        t = parser.get_doctest(text, {}, md.name, str(md), 0)
+        if t.examples:
+            out.append(pytest.param(md.name, t, id=md.name))
     return out
+
+
+_REPO = Path(__file__).resolve().parents[1]
+
+
+def test_the_readme_examples_are_collected():
+    """The README has doctests and they are collected wherever rempc is installed."""
+    assert (_REPO / "README.md").is_file()
+    assert "README.md" in [p.id for p in _tests()]
 
 
 @pytest.mark.parametrize(("module", "test"), _tests())
