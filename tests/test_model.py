@@ -101,6 +101,20 @@ def test_augment_slew_structure():
         mdl.augment_slew([0], [-1.0])
 
 
+def test_from_statespace_duck_typed():
+    """Any object with A, B, C, D and dt (python-control's StateSpace, scipy's dlti-like
+    records): runs without python-control, which no test extra installs."""
+    from types import SimpleNamespace
+
+    A, B, C, D, Y = _parts()
+    mdl = LinearModel.from_statespace(SimpleNamespace(A=A, B=B, C=C, D=D, dt=0.1), Y)
+    assert np.array_equal(mdl.A, A) and np.array_equal(mdl.D, D)
+    assert mdl.dt == 0.1 and mdl.n == 2
+    for dt in (0, None):
+        with pytest.raises(InvalidArgumentError, match="discrete"):
+            LinearModel.from_statespace(SimpleNamespace(A=A, B=B, C=C, D=D, dt=dt), Y)
+
+
 def test_from_statespace():
     control = pytest.importorskip("control")
     A, B, C, D, Y = _parts()
