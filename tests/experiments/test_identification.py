@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -84,6 +86,23 @@ def test_dask_local_cluster():
                                        scheduler=cluster.scheduler_address)
     serial = identify_disturbance_set(synthetic_errors, -TRUE_HALF, TRUE_HALF,
                                       runs_per_round=3, max_rounds=1)
+    np.testing.assert_array_equal(serial.w_hi, res.w_hi)
+
+
+def test_dask_cluster_of_separate_processes():
+    """The scheduler path with real worker processes (every task pickled across)."""
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        res = identify_disturbance_set(synthetic_errors, -TRUE_HALF, TRUE_HALF,
+                                       runs_per_round=3, max_rounds=1,
+                                       scheduler=cluster.scheduler_address)
+        with distributed.Client(cluster.scheduler_address) as client:
+            pids = set(client.run(os.getpid).values())
+    serial = identify_disturbance_set(synthetic_errors, -TRUE_HALF, TRUE_HALF,
+                                      runs_per_round=3, max_rounds=1)
+    assert len(pids) == 2 and os.getpid() not in pids
+    np.testing.assert_array_equal(serial.w_lo, res.w_lo)
     np.testing.assert_array_equal(serial.w_hi, res.w_hi)
 
 
