@@ -12,11 +12,14 @@ from rempc._core import __version__
 from rempc.controllers import OffsetWeightWarning, RempcWarning
 from rempc.cost import CallableCost, QuadraticResidual, ResidualCost
 from rempc.errors import (
+    ArgumentTypeError,
+    ConcurrentStepError,
     DimensionError,
     DomainError,
     EmptySetError,
     InfeasibleError,
     InvalidArgumentError,
+    NumericRangeError,
     RempcError,
     SolverError,
     UnboundedError,
@@ -33,10 +36,13 @@ __all__ = [
     "RempcError",
     "DimensionError",
     "InvalidArgumentError",
+    "ArgumentTypeError",
     "DomainError",
     "EmptySetError",
     "UnboundedError",
     "SolverError",
+    "ConcurrentStepError",
+    "NumericRangeError",
     "InfeasibleError",
     # sets, tightening, nilpotent feedback
     "Polytope",

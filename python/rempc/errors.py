@@ -24,10 +24,13 @@ __all__ = [
     "RempcError",
     "DimensionError",
     "InvalidArgumentError",
+    "ArgumentTypeError",
     "DomainError",
     "EmptySetError",
     "UnboundedError",
     "SolverError",
+    "ConcurrentStepError",
+    "NumericRangeError",
     "InfeasibleError",
 ]
 
@@ -42,6 +45,15 @@ class DimensionError(RempcError, ValueError):
 
 class InvalidArgumentError(RempcError, ValueError):
     """An argument has the right shape but violates a required property."""
+
+
+class ArgumentTypeError(InvalidArgumentError, TypeError):
+    """An argument is of the wrong Python type (``N=None``, ``max_iter=1.5``, ``tol="a"``, a
+    list where a Polytope is expected).
+
+    It is both an :class:`InvalidArgumentError` and the builtin ``TypeError``, so callers may
+    catch either.
+    """
 
 
 class DomainError(RempcError, ValueError):
@@ -78,6 +90,19 @@ class UnboundedError(RempcError, ValueError):
 
 class SolverError(RempcError, RuntimeError):
     """A numerical solver failed where an answer was required."""
+
+
+class ConcurrentStepError(RempcError, RuntimeError):
+    """``step`` of one controller was called while another ``step`` of it was running in
+    another thread. A controller carries state between steps: use one per thread."""
+
+
+class NumericRangeError(RempcError, OverflowError):
+    """A result is not representable in double precision although every input was finite.
+
+    For example the image of a box under a map with entries of ``1e300`` whose offsets
+    overflow: the operation raises instead of returning an unbounded or NaN set.
+    """
 
 
 class InfeasibleError(RempcError, RuntimeError):

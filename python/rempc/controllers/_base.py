@@ -34,12 +34,14 @@ object replaced from outside, take the same steps in Python.
 from __future__ import annotations
 
 import inspect
+import threading
 import time
 import types
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rempc import _validate
 from rempc.controllers._design import (
     Feedback,
     check_offset_weights,
@@ -47,7 +49,7 @@ from rempc.controllers._design import (
     tightened_offsets,
 )
 from rempc.controllers._result import StepResult, status_usable
-from rempc.errors import DimensionError, InvalidArgumentError
+from rempc.errors import ConcurrentStepError, DimensionError, InvalidArgumentError
 
 if TYPE_CHECKING:
     from rempc._core import MpcSolution
@@ -92,6 +94,22 @@ class HorizonController:
     an unknown keyword names the class the user called), and its docstring gains the
     Parameters, Raises and Examples sections of :func:`_constructor_doc`, with that class's
     defaults (docs/method.md §4).
+
+    Notes
+    -----
+    **Threads.** The native solve releases the GIL, so controllers stepped in different
+    threads run in parallel, each bitwise identical to running alone (tested). One
+    controller carries the previous state, input and plan between steps, so a step is not
+    re-entrant: a ``step`` called while another ``step`` of the *same* controller is
+    running in another thread raises :class:`rempc.ConcurrentStepError` at once instead of
+    interleaving the two (which would look like disturbances outside W). Use one
+    controller per thread.
+
+    **Pickling.** A controller pickles (for a process pool or a Dask worker) through its
+    constructor arguments, the tracking weights and the failure seam included; the
+    unpickled copy is a fresh controller as after :meth:`reset`: the previous state, plan
+    and the solver's warm start are not carried over, so its next step equals the first
+    step of the original after ``reset()`` (tested).
     """
 
     _stage_cost = "economic_shifted"
@@ -120,9 +138,25 @@ class HorizonController:
         if cost.dim != model.n_physical + model.m:
             raise DimensionError(f"cost: expected dimension n_physical + m = "
                                  f"{model.n_physical + model.m}, got {cost.dim}")
-        if int(N) != N or N < 2:
-            raise InvalidArgumentError(f"N: expected an integer horizon >= 2, got {N}")
-        self.model, self.cost, self.N = model, cost, int(N)
+        self._init_args = (model, cost, N, QV, RV)
+        self._init_kwargs = dict(feedback=feedback, N_np=N_np, eps=eps, lipschitz=lipschitz,
+                                 backend=backend, soft_penalty=soft_penalty, tol=tol,
+                                 max_iter=max_iter, time_limit_s=time_limit_s, Q=Q, R=R,
+                                 qp_method=qp_method)
+        self._stepping = threading.Lock()
+        N = _validate.integer("N", N, minimum=2)
+        N_np = _validate.optional(_validate.integer, "N_np", N_np, minimum=1)
+        eps = _validate.real("eps", eps, minimum=0.0)
+        lipschitz = _validate.optional(_validate.real, "lipschitz", lipschitz, minimum=0.0)
+        backend = _validate.choice("backend", backend, ("auto", "native", "casadi"))
+        soft_penalty = _validate.real("soft_penalty", soft_penalty, minimum=0.0,
+                                      strict_minimum=True)
+        tol = _validate.real("tol", tol, minimum=0.0, strict_minimum=True)
+        max_iter = _validate.integer("max_iter", max_iter, minimum=1, maximum=10**6)
+        time_limit_s = _validate.optional(_validate.real, "time_limit_s", time_limit_s,
+                                          minimum=0.0, strict_minimum=True)
+        qp_method = _validate.choice("qp_method", qp_method, ("active_set", "clarabel"))
+        self.model, self.cost, self.N = model, cost, N
         n, m = model.n, model.m
         S, s0 = model.cost_selection()
         self._cost_model = cost.compose_affine(S, s0)   # cost of model-coordinate z
@@ -242,6 +276,18 @@ class HorizonController:
         """Whether this step runs natively (not when the solver was replaced from outside)."""
         return self._native is not None and self._solver is self._native_solver
 
+    # ------------------------------------------------------------------ pickling
+    def __reduce__(self) -> tuple[Any, ...]:
+        kwargs = dict(self._init_kwargs)
+        if self._stage_cost == "tracking":           # set_tracking_weights may have changed them
+            kwargs["Q"], kwargs["R"] = self.Q, self.R
+        return (_rebuild, (type(self), self._init_args, kwargs),
+                {"fail_next": self.fail_next, "fail_status": self.fail_status})
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.fail_next = state["fail_next"]
+        self.fail_status = state["fail_status"]
+
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         """Forget the previous step (plan, state, input) and the solver's warm start."""
@@ -262,11 +308,8 @@ class HorizonController:
 
     # ------------------------------------------------------------------ pieces
     def _p(self, p: Any) -> np.ndarray:
-        p_ = np.atleast_1d(np.asarray(p if p is not None else [], float)).reshape(-1)
-        if p_.shape != (self.n_params,) or not np.all(np.isfinite(p_)):
-            raise DimensionError(f"p: expected {self.n_params} finite parameters, got "
-                                 f"shape {p_.shape}")
-        return p_
+        p_ = _validate.real_array("p", p if p is not None else [])
+        return _validate.vector("p", p_.reshape(-1), self.n_params)
 
     def target_model(self, p: Any) -> tuple[str, np.ndarray, np.ndarray]:
         """``(status, x*_s, u*_s)`` in model coordinates for ``p`` (cached)."""
@@ -422,7 +465,26 @@ class HorizonController:
         -------
         StepResult
             Never raises for a solver outcome; see :data:`rempc.controllers.STATUS`.
+
+        Raises
+        ------
+        DimensionError
+            ``x_hat`` or ``p`` of the wrong shape, dtype (complex, strings, ragged) or
+            non-finite.
+        ConcurrentStepError
+            Another ``step`` of this controller is running in another thread.
         """
+        if not self._stepping.acquire(blocking=False):
+            raise ConcurrentStepError(
+                f"{type(self).__name__}.step: called while another step of the same "
+                "controller is running in another thread; a controller carries state between "
+                "steps, so use one controller per thread")
+        try:
+            return self._step(x_hat, p)
+        finally:
+            self._stepping.release()
+
+    def _step(self, x_hat: Any, p: Any) -> StepResult:
         t_step = time.perf_counter()
         if self._native is not None:
             if self._solver is self._native_solver:
@@ -484,6 +546,10 @@ class HorizonController:
             if sol is not None and self._accept(sol, status, xs, False):
                 U, X = np.asarray(sol.u, dtype=float), np.asarray(sol.x, dtype=float)
                 iterations = int(sol.iterations)
+            elif sol is not None and status_usable(status):
+                # the solver reported a usable plan that failed the certificate: say so
+                # (reporting "solved" beside a candidate fallback would hide it)
+                status = hard_status = "invalid_plan"
             elif status == "infeasible":
                 # the hard problem has no solution: the soft problem (an exact penalty, so it
                 # would return the hard optimum if there were one) keeps the plant running
@@ -672,6 +738,11 @@ def _class_doc(cls: type) -> str:
 
 
 HorizonController.__doc__ = _class_doc(HorizonController)
+
+
+def _rebuild(cls: type, args: tuple[Any, ...], kwargs: dict[str, Any]) -> HorizonController:
+    """Unpickle a controller: a fresh one from its constructor arguments."""
+    return cls(*args, **kwargs)  # type: ignore[no-any-return]
 
 
 def _message(status: str, fallback: str, w_ok: bool | None, hard_infeasible: bool) -> str:
