@@ -59,7 +59,8 @@ def test_bad_command_lines_exit_2_without_running(recorded, argv, capsys):
         cli.main(argv)
     assert info.value.code == 2
     assert not recorded
-    assert "usage: rempc" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith("rempc") and "error" in err and err.count("\n") == 1  # one line
 
 
 def test_help_exits_0():

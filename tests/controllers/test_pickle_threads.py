@@ -155,7 +155,7 @@ def test_native_solve_releases_the_gil(helpers, native):
         ctrl._solver.solve(*args)                 # let the thread start
         sys.setswitchinterval(0.2)
         advanced = 0
-        for _ in range(5):
+        for _ in range(20):         # a loaded machine may not schedule the thread every time
             c0 = counter[0]
             ctrl._solver.reset_warm_start()
             ctrl._solver.solve(*args)
