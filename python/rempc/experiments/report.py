@@ -23,12 +23,15 @@ FULL_RUN_VERDICTS = Path(__file__).with_name("data") / "full_run_verdicts.json"
 
 #: Why a shortened run can reach another verdict than the full run, per claim.
 _QUICK_CAVEATS = {
-    "cost": "the quick comparison runs are 20 s (two or three request changes) instead of 60 s",
+    "cost": "the quick comparison runs are 20 s (two or three request changes) instead of 60 s, "
+            "and its W comes from two short identification rounds",
     "tempc": "the quick runs see fewer request changes",
     "empc_horizon": "the quick Fig. 2 run ends 10 s after the step (the full run 20 s), so a "
                     "slow horizon has not settled when the error is measured",
-    "empc_d": "the quick runs see two or three request changes instead of eleven, so fewer "
-              "chances to leave CT-EMPC-D's small region of attraction",
+    "empc_d": "the quick run's W comes from two short identification rounds (about 400 "
+              "samples) and is narrower than the full run's, so the tightened sets and "
+              "CT-EMPC-D's region of attraction differ, and its 20 s runs see two or three "
+              "request changes instead of eleven",
 }
 
 
