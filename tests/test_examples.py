@@ -24,10 +24,7 @@ def test_the_examples_are_found():
 
 @pytest.mark.parametrize("script", EXAMPLES, ids=lambda p: p.name)
 def test_example_runs_in_quick_mode(script, tmp_path, declared_only):
-    if script.name == "tune_ct_tmpc.py" and not _has_quick_mode(script):
-        # narrow and temporary: the tuning script is being rewritten (issue 14) and gains
-        # --quick/--out there; remove this skip with that change
-        pytest.skip("tune_ct_tmpc.py has no --quick/--out yet")
+    assert _has_quick_mode(script), f"{script.name} has no --quick/--out"
     out = tmp_path / "out"
     proc = declared_only.run("script", str(script), "--quick", "--out", str(out))
     assert proc.returncode == 0, proc.stderr[-3000:]
