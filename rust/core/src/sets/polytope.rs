@@ -68,7 +68,7 @@ impl Polytope {
 
     /// Normalises rows and handles zero rows; inputs already validated.
     /// Offsets may be `+inf` (row dropped) or `−inf` (empty).
-    fn build(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, tol: Tolerances) -> Self {
+    pub(super) fn build(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, tol: Tolerances) -> Self {
         let (m, n) = h_mat.shape();
         let norms: Vec<f64> = (0..m).map(|i| h_mat.row(i).norm()).collect();
         let maxnorm = norms.iter().copied().fold(0.0, f64::max);
@@ -133,7 +133,7 @@ impl Polytope {
         }
     }
 
-    fn canonical_empty(n: usize, tol: Tolerances) -> Self {
+    pub(super) fn canonical_empty(n: usize, tol: Tolerances) -> Self {
         let mut hm = DMatrix::zeros(2, n);
         hm[(0, 0)] = 1.0;
         hm[(1, 0)] = -1.0;
@@ -358,28 +358,29 @@ impl Polytope {
         Ok(Self::build(&hm, &hv, self.tol))
     }
 
-    /// Image `{M x : x ∈ P}` for square invertible `M`: rows `H M⁻¹`.
+    /// Image `{M x : x ∈ P}` for any `M` of shape `k × n`: for a square, well-conditioned
+    /// `M` the closed form (rows `H M⁻¹`), otherwise by projection (non-square or singular
+    /// maps; a rank-deficient image is flat and carries equality pairs). See
+    /// `projection.rs`.
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`] unless `M` is `n × n`; [`Error::NonFinite`];
-    /// [`Error::InvalidArgument`] if `M` is singular (reciprocal condition
-    /// number below `1e-13`), since the image is then lower dimensional.
+    /// [`Error::DimensionMismatch`] unless `M` has `n` columns and at least one row;
+    /// [`Error::NonFinite`]; [`Error::Solver`] if an LP or the SVD fails.
     pub fn image(&self, m: &DMatrix<f64>) -> Result<Polytope> {
         let n = self.dim();
-        check::matrix("M", m, n, n)?;
+        super::projection::check_map(m, n)?;
+        if m.nrows() != n {
+            return self.image_by_projection(m);
+        }
         let sv = m.clone().singular_values();
         let smax = sv.max();
         let smin = sv.min();
         if smax == 0.0 || smin <= SINGULAR_MAP_TOL * smax {
-            return Err(Error::invalid(
-                "M",
-                format!("image needs an invertible matrix (singular values {smin:e} .. {smax:e}); use Zonotope::map for singular maps"),
-            ));
+            return self.image_by_projection(m);
         }
-        let inv = m
-            .clone()
-            .try_inverse()
-            .ok_or_else(|| Error::invalid("M", "matrix is not invertible"))?;
+        let Some(inv) = m.clone().try_inverse() else {
+            return self.image_by_projection(m);
+        };
         let hm = &self.h_mat * inv;
         Ok(Self::build(&hm, &self.h_vec, self.tol))
     }
