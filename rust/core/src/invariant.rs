@@ -110,11 +110,7 @@ fn support_or_zero(w: Option<SetRef<'_>>, dirs: &DMatrix<f64>) -> Result<DVector
 ///
 /// # Errors
 /// Errors of the support functions.
-pub fn invariance_violation(
-    s: &Polytope,
-    a: &DMatrix<f64>,
-    w: Option<SetRef<'_>>,
-) -> Result<f64> {
+pub fn invariance_violation(s: &Polytope, a: &DMatrix<f64>, w: Option<SetRef<'_>>) -> Result<f64> {
     let n = s.dim();
     check_square("A", a, n)?;
     if s.n_facets() == 0 {
@@ -362,7 +358,10 @@ pub fn mrpi_outer(
     }
     if let Some(e) = epsilon {
         if !(e.is_finite() && e > 0.0) {
-            return Err(Error::invalid("epsilon", format!("must be finite and > 0, got {e}")));
+            return Err(Error::invalid(
+                "epsilon",
+                format!("must be finite and > 0, got {e}"),
+            ));
         }
     }
     // H-representation of W for α(s): {f_i w ≤ g_i}, g_i > 0 ⇔ 0 ∈ int W
@@ -371,14 +370,20 @@ pub fn mrpi_outer(
             check_bounded_nonempty("W", p)?;
             (p.minimal()?, Disturbance::Polytope(p.clone()))
         }
-        SetRef::Zonotope(z) => (Polytope::from_zonotope(z)?, Disturbance::Zonotope(z.clone())),
+        SetRef::Zonotope(z) => (
+            Polytope::from_zonotope(z)?,
+            Disturbance::Zonotope(z.clone()),
+        ),
     };
     let (f, g) = (wp.normals().clone(), wp.offsets().clone());
     let gscale = g.iter().fold(0.0f64, |s, v| s.max(v.abs()));
     if let Some(i) = (0..g.len()).find(|&i| g[i] <= INVARIANCE_TOL * gscale) {
         return Err(Error::invalid(
             "W",
-            format!("must contain the origin in its interior (facet {i} has offset {:e})", g[i]),
+            format!(
+                "must contain the origin in its interior (facet {i} has offset {:e})",
+                g[i]
+            ),
         ));
     }
     let mut e_dirs = DMatrix::zeros(2 * n, n);
@@ -397,9 +402,7 @@ pub fn mrpi_outer(
         let m_s = fs.max();
         let eps = *target.get_or_insert(1e-6 * m_s);
         let hw = w.support(&fa)?;
-        let alpha = (0..g.len())
-            .map(|i| hw[i] / g[i])
-            .fold(0.0f64, f64::max);
+        let alpha = (0..g.len()).map(|i| hw[i] / g[i]).fold(0.0f64, f64::max);
         if alpha < 1.0 && alpha <= eps / (eps + m_s) {
             let zonotope = match w {
                 SetRef::Zonotope(z) => Some(scaled_sum(a, z, s, 1.0 / (1.0 - alpha))?),
@@ -430,7 +433,8 @@ fn scaled_sum(a: &DMatrix<f64>, z: &Zonotope, s: usize, scale: f64) -> Result<Zo
     let mut c = DVector::zeros(n);
     let mut ai = DMatrix::identity(n, n);
     for i in 0..s {
-        gens.columns_mut(i * p, p).copy_from(&(&ai * z.generators()));
+        gens.columns_mut(i * p, p)
+            .copy_from(&(&ai * z.generators()));
         c += &ai * z.center();
         ai = &ai * a;
     }

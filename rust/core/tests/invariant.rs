@@ -75,17 +75,16 @@ fn random_stable_systems_get_certified_mpi_and_mrpi() {
                 let d = rng.unit(n);
                 let (_, v) = r.set.support_with_maximizer(&d).unwrap();
                 let next = &a * v.unwrap();
-                let w: DVector<f64> = DVector::from_fn(n, |_, _| {
-                    if rng.uniform() < 0.5 {
-                        -0.02
-                    } else {
-                        0.02
-                    }
-                });
+                let w: DVector<f64> =
+                    DVector::from_fn(n, |_, _| if rng.uniform() < 0.5 { -0.02 } else { 0.02 });
                 let p = DMatrix::from_row_slice(1, n, (next + w).as_slice());
                 assert!(r.set.contains(&p, Some(1e-8)).unwrap()[0]);
             }
-            assert!(r.set.contains(&DMatrix::from_row_slice(1, n, c.as_slice()), None).unwrap()[0]);
+            assert!(
+                r.set
+                    .contains(&DMatrix::from_row_slice(1, n, c.as_slice()), None)
+                    .unwrap()[0]
+            );
 
             let f = mrpi_outer(&a, SetRef::Zonotope(&wz), Some(1e-4), 500).unwrap();
             assert!(f.epsilon <= 1e-4 && f.alpha < 1.0);

@@ -47,7 +47,9 @@ fn projections_agree_with_the_lifted_support_function_at_every_scale() {
         for &s in &[1e-6, 1.0, 1e6] {
             let p = scaled(&base, s);
             for dims in [vec![0, 2], vec![1, 0, n - 1]] {
-                let q = p.project_with(&dims, ProjectionMethod::FourierMotzkin).unwrap();
+                let q = p
+                    .project_with(&dims, ProjectionMethod::FourierMotzkin)
+                    .unwrap();
                 let d = random_dirs(&mut rng, 40, dims.len());
                 let lifted = DMatrix::from_fn(40, n, |r, c| {
                     dims.iter().position(|&k| k == c).map_or(0.0, |j| d[(r, j)])
@@ -55,7 +57,9 @@ fn projections_agree_with_the_lifted_support_function_at_every_scale() {
                 let gap = max_rel_gap(&q.support(&d).unwrap(), &p.support(&lifted).unwrap());
                 assert!(gap < 1e-9, "n={n} scale={s} dims={dims:?}: {gap:e}");
                 if dims.len() == 2 {
-                    let w = p.project_with(&dims, ProjectionMethod::SupportWalk).unwrap();
+                    let w = p
+                        .project_with(&dims, ProjectionMethod::SupportWalk)
+                        .unwrap();
                     assert_eq!(w.n_facets(), q.n_facets(), "walk vs FM facets");
                     let gap = max_rel_gap(&w.support(&d).unwrap(), &q.support(&d).unwrap());
                     assert!(gap < 1e-9, "walk vs FM: {gap:e}");
@@ -87,9 +91,7 @@ fn bad_projection_arguments_are_errors() {
             Err(Error::InvalidArgument { .. })
         ));
     }
-    assert!(p
-        .project_with(&[0], ProjectionMethod::SupportWalk)
-        .is_err());
+    assert!(p.project_with(&[0], ProjectionMethod::SupportWalk).is_err());
 }
 
 #[test]
@@ -186,7 +188,10 @@ fn hull_of_random_points_contains_them_and_touches_them() {
             for f in 0..h.n_facets() {
                 let best = touch.column(f).max();
                 let off = h.offsets()[f];
-                assert!((best - off).abs() <= 1e-9 * s * 10.0, "facet {f} misses the points");
+                assert!(
+                    (best - off).abs() <= 1e-9 * s * 10.0,
+                    "facet {f} misses the points"
+                );
             }
         }
     }

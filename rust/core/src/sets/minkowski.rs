@@ -94,8 +94,9 @@ impl Polytope {
             .collect();
         let shifted = self.translate(z.center())?;
         if n <= 2 {
-            let mut normals: Vec<DVector<f64>> =
-                (0..self.n_facets()).map(|r| self.h_mat.row(r).transpose()).collect();
+            let mut normals: Vec<DVector<f64>> = (0..self.n_facets())
+                .map(|r| self.h_mat.row(r).transpose())
+                .collect();
             if n == 2 {
                 for gv in &gens {
                     let nu = DVector::from_vec(vec![gv[1], -gv[0]]) / gv.norm();

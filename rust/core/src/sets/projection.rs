@@ -25,7 +25,8 @@
 
 use super::Polytope;
 use crate::tolerances::{
-    Tolerances, COMPLEMENT_TOL, FM_MAX_ROWS, FM_ZERO_TOL, SINGULAR_MAP_TOL, SUPPORT_WALK_MAX_QUERIES,
+    Tolerances, COMPLEMENT_TOL, FM_MAX_ROWS, FM_ZERO_TOL, SINGULAR_MAP_TOL,
+    SUPPORT_WALK_MAX_QUERIES,
 };
 use crate::{check, Error, Result};
 use nalgebra::{DMatrix, DVector};
@@ -361,7 +362,9 @@ pub(super) fn support_walk(oracle: &mut Oracle2<'_>, tol: Tolerances) -> Result<
         }
         start.push((a, h, v));
     }
-    let span = (start[0].1 + start[2].1).max(start[1].1 + start[3].1).max(0.0);
+    let span = (start[0].1 + start[2].1)
+        .max(start[1].1 + start[3].1)
+        .max(0.0);
     let mut rows: Vec<([f64; 2], f64)> = start.iter().map(|(a, h, _)| (*a, *h)).collect();
     let mut queries = 4usize;
     // arcs between consecutive known maximisers, counter-clockwise
@@ -381,7 +384,9 @@ pub(super) fn support_walk(oracle: &mut Oracle2<'_>, tol: Tolerances) -> Result<
         if queries >= SUPPORT_WALK_MAX_QUERIES {
             return Err(Error::Solver {
                 context: "support-function walk".into(),
-                status: format!("{SUPPORT_WALK_MAX_QUERIES} support queries without closing the polygon"),
+                status: format!(
+                    "{SUPPORT_WALK_MAX_QUERIES} support queries without closing the polygon"
+                ),
             });
         }
         queries += 1;
