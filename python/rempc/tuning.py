@@ -1,4 +1,4 @@
-"""Offline tuning of CT-TMPC's tracking weights (controllers.md §4, paper §V.C).
+"""Offline tuning of CT-TMPC's tracking weights (docs/method.md §4, paper §V.C).
 
 ``Q = L_Q L_Qᵀ``, ``R = L_R L_Rᵀ`` with lower-triangular Cholesky factors as the free
 parameters (so Q, R are positive definite for every parameter vector), chosen by a
@@ -21,7 +21,7 @@ is reached at finite parameters (``d_i`` at its lower bound, ``l`` finite).
 
 ``"physical"`` (default)
     Full Cholesky factors of Q over the physical states and of R over the inputs. The states
-    a model adds to carry the previous input (the VGT slew, controllers.md §6) get a ``1e-9``
+    a model adds to carry the previous input (the VGT slew, docs/method.md §6) get a ``1e-9``
     weight: their deviation ``u_{j−1} − u_a`` is the previous stage's input deviation, which R
     already weighs.
 ``"full"``
@@ -432,7 +432,7 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
                           callback: Callable[[dict], None] | None = None,
                           path: str | Path | None = None, record: dict | None = None,
                           backend: str = "auto", **ctrl_kwargs: Any) -> TuningResult:
-    """Tune CT-TMPC's Q, R on a closed-loop simulation (controllers.md §4).
+    """Tune CT-TMPC's Q, R on a closed-loop simulation (docs/method.md §4).
 
     The optimiser stops on its tolerance; ``max_evaluations`` is only a safety bound, and
     whether it was reached is :attr:`TuningResult.converged`.
