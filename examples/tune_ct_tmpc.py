@@ -1,99 +1,137 @@
-"""Offline tuning of CT-TMPC's Q and R for the genset (paper §V.C, docs/method.md §4).
+"""Offline tuning of CT-TMPC's Q and R for the genset (paper §V.C, docs/method.md).
 
-Q = L_Q L_Qᵀ, R = L_R L_Rᵀ through Bryson-normalised Cholesky factors, starting from the Bryson
-diagonal, chosen by a Powell search that stops on its tolerance to minimise the cumulative
-economic cost of a closed loop on a 150 s random power reference (seed 42), with the
-controller's own linear model as the plant (the paper's tuning). The controller uses the W of
-the packaged record (the full reproduction's identified box).
+Q = L_Q L_Qᵀ, R = L_R L_Rᵀ through Bryson-normalised Cholesky factors, from the Bryson
+diagonal, minimising the cumulative economic cost of a closed loop on a 150 s random power
+reference; the optimiser stops on its tolerance (the evaluation cap is only a safety bound,
+and the record says whether it was reached). ``--plant linear`` is the paper's tuning (the
+controller's own linear model as the plant), ``--plant nonlinear`` tunes on the full genset.
 
-The packaged record, ``python/rempc/experiments/data/ct_tmpc_weights.json``, is written only
-with ``--overwrite-packaged``; otherwise ``--out DIR`` is required and the result goes to
-``DIR/ct_tmpc_weights.json``. Nothing is ever deleted.
+The packaged records (``python/rempc/experiments/data/ct_tmpc_weights.json`` and
+``ct_tmpc_weights_plant.json``) are written only with ``--overwrite-packaged``; otherwise
+``--out`` is required and must be somewhere else.
 
 Run::
 
-    python examples/tune_ct_tmpc.py --quick --out tune-out      # a short reference, seconds
-    python examples/tune_ct_tmpc.py --out tune-out              # the paper's tuning, ~10 min
+    python examples/tune_ct_tmpc.py --quick --out /tmp/tuned.json       # seconds
+
+The packaged records were made by::
+
+    python examples/tune_ct_tmpc.py --plant linear --overwrite-packaged
+    python examples/tune_ct_tmpc.py --plant nonlinear --parametrisation scales \
+        --start python/rempc/experiments/data/ct_tmpc_weights.json --overwrite-packaged
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
-from rempc.experiments.paper import (
-    TUNING_FILE,
-    PaperSettings,
-    genset_setup,
-    with_disturbance_box,
-)
-from rempc.experiments.reference import random_power_reference
-from rempc.tuning import TuningResult, tune_tracking_weights
+from rempc.engine import RPM
+from rempc.experiments.tmpc_tuning import PACKAGED_FILES, TUNING_SEED, TUNING_W, tune_genset
+
+#: rad/s, rad/s, % per rpm, rpm, %
+_SCALE = np.array([RPM, RPM, 1.0])
 
 
-def _packaged_w(s: PaperSettings) -> tuple[np.ndarray, np.ndarray]:
-    """W of the packaged record, else the identification's conservative start box."""
-    if TUNING_FILE.exists():
-        st = TuningResult.load(TUNING_FILE).settings
-        if "w_lo" in st and "w_hi" in st:
-            return np.asarray(st["w_lo"], float), np.asarray(st["w_hi"], float)
-    wb = np.asarray(s.w0_hi, float)
-    return -wb, wb
+def _output_path(args: argparse.Namespace, ap: argparse.ArgumentParser) -> Path:
+    packaged = PACKAGED_FILES[args.plant].resolve()
+    if args.overwrite_packaged:
+        if args.out is not None:
+            ap.error("--overwrite-packaged writes the packaged file; do not also give --out")
+        return packaged
+    if args.out is None:
+        ap.error("--out is required (or --overwrite-packaged to replace the packaged record)")
+    out = Path(args.out)
+    if out.is_dir():
+        out = out / packaged.name
+    if out.resolve() in {p.resolve() for p in PACKAGED_FILES.values()}:
+        ap.error(f"--out {out} is a packaged record; pass --overwrite-packaged to replace it")
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+    ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", type=Path, help="folder for ct_tmpc_weights.json (created)")
-    ap.add_argument("--overwrite-packaged", action="store_true",
-                    help="write the packaged record instead of --out")
+    ap.add_argument("--plant", choices=("linear", "nonlinear"), default="linear")
     ap.add_argument("--quick", action="store_true",
-                    help="a 20 s reference and a loose tolerance (seconds, for a test)")
-    ap.add_argument("--duration", type=float, default=150.0, help="reference length, s")
-    ap.add_argument("--seed", type=int, default=42, help="reference seed")
-    ap.add_argument("--max-evaluations", type=int, default=3000,
-                    help="safety bound on the closed loops (the stop is the tolerance)")
+                    help="10 s reference, per-signal scales only, loose tolerance (seconds)")
+    ap.add_argument("--out", help="file (or folder) to write the record to")
+    ap.add_argument("--overwrite-packaged", action="store_true",
+                    help="write the packaged record of --plant")
+    ap.add_argument("--duration", type=float, help="reference length, s (default 150; quick 10)")
+    ap.add_argument("--seed", type=int, default=TUNING_SEED, help="reference seed")
+    ap.add_argument("--method", choices=("Powell", "Nelder-Mead"), default="Powell")
+    ap.add_argument("--parametrisation",
+                    help="physical, full, scales, or stages joined by commas (default "
+                         "scales,physical: per-signal scales of the Bryson diagonal first, then "
+                         "full Cholesky factors over the physical states and inputs; quick: "
+                         "scales)")
+    ap.add_argument("--xtol", type=float, help="parameter tolerance (default 1e-2; quick 5e-2)")
+    ap.add_argument("--ftol", type=float,
+                    help="relative objective tolerance (default 1e-3; quick 1e-2)")
+    ap.add_argument("--max-evaluations", type=int, help="safety cap (default 3000; quick 300)")
+    ap.add_argument("--start", type=Path,
+                    help="a tuning record (JSON) to start from instead of the Bryson diagonal")
+    w_lo, w_hi = (np.asarray(TUNING_W[k]) / _SCALE for k in ("lo", "hi"))
+    ap.add_argument("--note", help="a sentence recorded in the record's settings")
+    ap.add_argument("--w-lo", type=float, nargs=3, default=w_lo.tolist(),
+                    metavar=("RPM", "RPM", "PCT"),
+                    help="lower corner of W per step (default: the packaged tunings' W)")
+    ap.add_argument("--w-hi", type=float, nargs=3, default=w_hi.tolist(),
+                    metavar=("RPM", "RPM", "PCT"), help="upper corner of W per step")
+    ap.add_argument("--print-every", type=int, default=10, help="progress line every k iterations")
     args = ap.parse_args(argv)
-    if args.overwrite_packaged == (args.out is not None):
-        ap.error("give exactly one of --out DIR and --overwrite-packaged")
-    path = TUNING_FILE if args.overwrite_packaged else args.out / "ct_tmpc_weights.json"
-    if args.out is not None:
-        try:
-            args.out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            print(f"tune_ct_tmpc.py: --out {args.out}: {exc.strerror}", file=sys.stderr)
-            return 2
-    duration = 20.0 if args.quick else args.duration
-    xtol, ftol = (0.3, 0.05) if args.quick else (0.01, 0.001)
-    max_eval = min(args.max_evaluations, 40) if args.quick else args.max_evaluations
-    s = PaperSettings()
-    setup = genset_setup(s.op_kw, s.psi)
-    w_lo, w_hi = _packaged_w(s)
-    model = with_disturbance_box(setup.model, w_lo, w_hi)
-    qv = np.zeros(model.n)
-    qv[:3] = s.qv
-    ref = random_power_reference(duration, seed=args.seed, start_kw=20.0)
-    print(f"tuning CT-TMPC on its linear model: {duration:g} s reference (seed {args.seed}), "
-          f"Powell, xtol {xtol}, ftol {ftol}, at most {max_eval} closed loops", flush=True)
+    out = _output_path(args, ap)
+    q = args.quick
+    duration = args.duration or (10.0 if q else 150.0)
+    kw = {"method": args.method,
+          "parametrisation": (args.parametrisation or ("scales" if q else "scales,physical")
+                              ).split(","),
+          "xtol": args.xtol or (5e-2 if q else 1e-2), "ftol": args.ftol or (1e-2 if q else 1e-3),
+          "max_evaluations": args.max_evaluations or (300 if q else 3000)}
+    Q0 = R0 = None
+    record = {}
+    if args.start is not None:
+        from rempc.tuning import TuningResult
+
+        start = TuningResult.load(args.start)
+        Q0, R0 = start.weights()
+        record["start"] = {"record": args.start.name, "plant": start.plant,
+                           "initial_cost": start.initial_cost, "cost": start.cost,
+                           "converged": start.converged, "message": start.message,
+                           "evaluations": start.n_evaluations, "elapsed_s": start.elapsed_s,
+                           "parametrisation": start.parametrisation.get("stages")
+                           or start.parametrisation.get("kind"),
+                           "tolerance": start.tolerance, "settings": start.settings,
+                           "history_cost": start.history.get("cost"),
+                           "Q": start.Q, "R": start.R}
+    if args.note:
+        record["note"] = args.note
+
+    t0 = time.perf_counter()
 
     def progress(info: dict) -> None:
-        print(f"  iteration {info['iteration']:3d}  closed loops {info['evaluations']:5d}  "
-              f"best {info['best_cost']:.6g} ({info['best_cost'] / info['initial_cost']:.3f} "
-              f"of the start)  {info['elapsed_s']:.0f} s", flush=True)
+        if info["iteration"] % max(1, args.print_every) == 0:
+            print(f"{info['kind']:8s} iter {info['iteration']:4d}  evals {info['evaluations']:5d}  "
+                  f"best {info['best_cost']:.6g} ({info['best_cost'] / info['initial_cost']:.3f}"
+                  f" of the start)  {info['elapsed_s']:.0f} s", flush=True)
 
-    res = tune_tracking_weights(
-        model, setup.cost, ref, N=s.N, QV=np.diag(qv), RV=s.rv * np.eye(model.m),
-        method="Powell", xtol=xtol, ftol=ftol, max_evaluations=max_eval, callback=progress,
-        record={"seed": args.seed, "duration_s": duration, "w_lo": w_lo.tolist(),
-                "w_hi": w_hi.tolist(), "op_kw": s.op_kw, "psi": s.psi})
-    res.save(path)
-    state = "converged" if res.converged else "NOT converged (evaluation bound reached)"
-    print(f"{state}: cost {res.initial_cost:.6g} -> {res.cost:.6g} in {res.n_evaluations} "
-          f"closed loops, {res.elapsed_s:.0f} s")
-    print(f"wrote {path}")
+    print(f"tuning CT-TMPC on the {args.plant} plant: {duration:g} s reference (seed "
+          f"{args.seed}), {kw}", flush=True)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    res = tune_genset(args.plant, w_lo=np.asarray(args.w_lo) * _SCALE,
+                      w_hi=np.asarray(args.w_hi) * _SCALE, duration_s=duration, seed=args.seed,
+                      Q0=Q0, R0=R0, callback=progress, path=tmp, record=record, **kw)
+    tmp.replace(out)   # a finished record only: an interrupted run leaves the old file alone
+    state = "converged" if res.converged else "NOT converged"
+    print(f"{state} ({res.message}): cost {res.initial_cost:.6g} -> {res.cost:.6g} in "
+          f"{res.n_iterations} iterations, {res.n_evaluations} closed loops, "
+          f"{time.perf_counter() - t0:.0f} s; saved to {out}", flush=True)
     return 0
 
 
