@@ -71,9 +71,9 @@ def main(argv: list[str] | None = None) -> int:
                          "scales,physical: per-signal scales of the Bryson diagonal first, then "
                          "full Cholesky factors over the physical states and inputs; quick: "
                          "scales)")
-    ap.add_argument("--xtol", type=float, help="parameter tolerance (default 1e-2; quick 5e-2)")
+    ap.add_argument("--xtol", type=float, help="parameter tolerance (default 1e-2; quick 0.1)")
     ap.add_argument("--ftol", type=float,
-                    help="relative objective tolerance (default 1e-3; quick 1e-2)")
+                    help="relative objective tolerance (default 1e-3; quick 5e-2)")
     ap.add_argument("--max-evaluations", type=int, help="safety cap (default 3000; quick 300)")
     ap.add_argument("--start", type=Path,
                     help="a tuning record (JSON) to start from instead of the Bryson diagonal")
@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     kw = {"method": args.method,
           "parametrisation": (args.parametrisation or ("scales" if q else "scales,physical")
                               ).split(","),
-          "xtol": args.xtol or (5e-2 if q else 1e-2), "ftol": args.ftol or (1e-2 if q else 1e-3),
+          "xtol": args.xtol or (1e-1 if q else 1e-2), "ftol": args.ftol or (5e-2 if q else 1e-3),
           "max_evaluations": args.max_evaluations or (300 if q else 3000)}
     Q0 = R0 = None
     record = {}
