@@ -47,7 +47,8 @@ def _output_path(args: argparse.Namespace, ap: argparse.ArgumentParser) -> Path:
     if args.out is None:
         ap.error("--out is required (or --overwrite-packaged to replace the packaged record)")
     out = Path(args.out)
-    if out.is_dir():
+    if out.suffix != ".json":   # a folder, as for the other examples (made if it is missing)
+        out.mkdir(parents=True, exist_ok=True)
         out = out / packaged.name
     if out.resolve() in {p.resolve() for p in PACKAGED_FILES.values()}:
         ap.error(f"--out {out} is a packaged record; pass --overwrite-packaged to replace it")
@@ -60,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plant", choices=("linear", "nonlinear"), default="linear")
     ap.add_argument("--quick", action="store_true",
                     help="10 s reference, per-signal scales only, loose tolerance (seconds)")
-    ap.add_argument("--out", help="file (or folder) to write the record to")
+    ap.add_argument("--out", help="folder to write the record into (or a .json file name)")
     ap.add_argument("--overwrite-packaged", action="store_true",
                     help="write the packaged record of --plant")
     ap.add_argument("--duration", type=float, help="reference length, s (default 150; quick 10)")
@@ -131,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     state = "converged" if res.converged else "NOT converged"
     print(f"{state} ({res.message}): cost {res.initial_cost:.6g} -> {res.cost:.6g} in "
           f"{res.n_iterations} iterations, {res.n_evaluations} closed loops, "
-          f"{time.perf_counter() - t0:.0f} s; saved to {out}", flush=True)
+          f"{time.perf_counter() - t0:.0f} s; wrote {out}", flush=True)
     return 0
 
 

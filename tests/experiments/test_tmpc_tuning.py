@@ -57,7 +57,9 @@ def test_packaged_weights_reproduce_their_recorded_cost(plant):
         total, _ = closed_loop_cost(ctrl, ref)
     else:
         total = GensetPlant(setup.genset, setup.reduced, s.psi, seed=st["noise_seed"])(ctrl, ref)
-    assert np.isclose(total, rec.cost, rtol=1e-6)
+    # 1e-4: the QPs are solved to their tolerances, and a warm start that changes (the target's,
+    # say) moves the total in its sixth digit; a changed plant or W moves it by percent.
+    assert np.isclose(total, rec.cost, rtol=1e-4)
 
 
 # ---------------------------------------------------------------- the script
@@ -91,7 +93,7 @@ def test_script_writes_only_where_it_is_told(tmp_path, capsys):
                         "--out", str(tmp_path)]) == 0
     assert _fingerprints() == before
     out = capsys.readouterr().out
-    assert "iter" in out and "saved to" in out
+    assert "iter" in out and "wrote" in out
     lin = TuningResult.load(tmp_path / "w.json")
     plant = TuningResult.load(tmp_path / "ct_tmpc_weights_plant.json")
     assert lin.plant == "linear model" and plant.plant == "nonlinear genset"
