@@ -158,3 +158,43 @@ def test_run_campaign_ticks_once_per_task_and_keeps_order(workers):
         assert run_campaign(pow, [(3, k) for k in range(4)], executor=ex,
                             on_done=lambda: ticks.append(1)) == [1, 3, 9, 27]
     assert len(ticks) == 4
+
+
+def normal_errors(w_lo, w_hi, seed):
+    """Errors that do not depend on W, with tails: their 0.1/99.9 percentiles of 4000 samples
+    move by several per cent from round to round by chance alone."""
+    return np.random.default_rng(seed).normal(0.0, TRUE_HALF / 3.09, size=(4000, 3))
+
+
+def test_sampling_noise_alone_never_meets_rtol_but_meets_the_confidence_test():
+    start = (-TRUE_HALF, TRUE_HALF)          # the true 0.1/99.9 percentiles: the fixed point
+    plain = identify_disturbance_set(normal_errors, *start, runs_per_round=1, max_rounds=6,
+                                     rtol=0.02, seed=3)
+    assert not plain.converged and plain.converged_by is None
+    assert min(r.max_rel_change for r in plain.rounds) > 0.02
+    assert all(r.within_ci is None for r in plain.rounds)
+    ci = identify_disturbance_set(normal_errors, *start, runs_per_round=1, max_rounds=6,
+                                  rtol=0.02, confidence=0.95, seed=3)
+    assert ci.converged and ci.converged_by == "confidence"
+    last = ci.rounds[-1]
+    assert last.within_ci and last.max_rel_change > 0.02
+    assert np.all((last.ci_lo[0] <= -TRUE_HALF) & (-TRUE_HALF <= last.ci_lo[1]))
+    # a box far from the fixed point is outside the intervals: no early stop
+    far = identify_disturbance_set(normal_errors, -10 * TRUE_HALF, 10 * TRUE_HALF,
+                                   runs_per_round=1, max_rounds=1, confidence=0.95, seed=3)
+    assert far.rounds[0].within_ci is False and not far.converged
+
+
+def test_percentile_intervals_cover_the_true_percentiles():
+    from rempc.experiments.identification import percentile_intervals
+
+    rng = np.random.default_rng(5)
+    hits = 0
+    for _ in range(40):
+        a, b, c, d = percentile_intervals(rng.uniform(-1.0, 1.0, size=(5000, 1)))
+        hits += bool(a[0] <= -0.998 <= b[0]) and bool(c[0] <= 0.998 <= d[0])
+    assert hits >= 32                 # each at 95 %: both ≈ 90 % of the time
+    with pytest.raises(rempc.InvalidArgumentError, match="confidence"):
+        percentile_intervals(np.zeros((10, 1)), confidence=1.0)
+    with pytest.raises(rempc.InvalidArgumentError, match="confidence"):
+        identify_disturbance_set(normal_errors, -TRUE_HALF, TRUE_HALF, confidence=0.0)

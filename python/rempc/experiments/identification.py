@@ -5,7 +5,11 @@
 3. Record the one-step prediction error ``w_k = x_{k+1} − (A x_k + B u_k)`` of the reduced linear
    model at every step (measurement noise included).
 4. ``Wⁱ⁺¹`` is the box between the 0.1 and 99.9 percentiles of each component.
-5. Repeat until every bound moves by less than ``rtol`` (2 %) or ``max_rounds`` is reached.
+5. Repeat until every bound moves by less than ``rtol`` (2 %) or ``max_rounds`` is reached;
+   optionally (``confidence``) also stop when the box each round ran with lies inside the
+   confidence interval of the percentiles its own closed loop produced — the iteration is at
+   a fixed point as far as the samples can tell (a 0.1 % percentile of a few thousand samples
+   rests on a handful of them and moves by more than 2 % from round to round by chance alone).
 
 Because percentiles are used the guarantee becomes practical, not absolute: the fraction of
 steps with ``w_k ∉ W`` (the *coverage miss*) is reported for every round.
@@ -28,7 +32,7 @@ import numpy as np
 from rempc.errors import InvalidArgumentError
 
 __all__ = ["IdentificationRound", "IdentificationResult", "identify_disturbance_set",
-           "percentile_box", "coverage_miss", "run_campaign"]
+           "percentile_box", "percentile_intervals", "coverage_miss", "run_campaign"]
 
 
 def percentile_box(w: np.ndarray, lower: float = 0.1, upper: float = 99.9
@@ -65,6 +69,43 @@ def percentile_box(w: np.ndarray, lower: float = 0.1, upper: float = 99.9
     return lo, hi
 
 
+def percentile_intervals(w: np.ndarray, lower: float = 0.1, upper: float = 99.9,
+                         confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray,
+                                                            np.ndarray, np.ndarray]:
+    """Distribution-free confidence intervals of each column's ``lower`` and ``upper``
+    percentiles (order statistics, :func:`scipy.stats.quantile_test`).
+
+    Returns
+    -------
+    (lo_low, lo_high, hi_low, hi_high) : ndarray, shape (n,)
+        The interval of the lower percentile and that of the upper one, per component.
+
+    Examples
+    --------
+    >>> w = np.random.default_rng(0).uniform(-1.0, 1.0, size=(100_000, 1))
+    >>> a, b, c, d = percentile_intervals(w)
+    >>> bool(a[0] < -0.998 < b[0] and c[0] < 0.998 < d[0])
+    True
+    """
+    from scipy.stats import quantile_test
+
+    w = np.asarray(w, dtype=float)
+    if w.ndim != 2 or w.shape[0] < 2:
+        raise InvalidArgumentError(f"w: expected an array (K >= 2, n), got shape {w.shape}")
+    if not 0.0 < confidence < 1.0:
+        raise InvalidArgumentError(f"confidence: expected a level in (0, 1), got {confidence}")
+    out = np.empty((4, w.shape[1]))
+    for j in range(w.shape[1]):
+        for i, pct in enumerate((lower, upper)):
+            col = w[:, j]
+            q = float(np.percentile(col, pct))
+            ci = quantile_test(col, q=q, p=pct / 100.0).confidence_interval(confidence)
+            # an interval reaching past the extreme samples is closed at them
+            out[2 * i, j] = ci.low if np.isfinite(ci.low) else col.min()
+            out[2 * i + 1, j] = ci.high if np.isfinite(ci.high) else col.max()
+    return out[0], out[1], out[2], out[3]
+
+
 def coverage_miss(w: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     """Fraction of rows of ``w`` outside the box ``[lo, hi]`` (any component).
 
@@ -93,6 +134,11 @@ class IdentificationRound:
     coverage_miss: float          # fraction of this round's w outside the box it ran with
     coverage_miss_next: float     # fraction outside the box it produced
     max_rel_change: float
+    #: The ``confidence`` intervals of this round's lower and upper percentiles (None when not
+    #: asked for), and whether the box the round ran with lies inside them.
+    ci_lo: np.ndarray | None = None
+    ci_hi: np.ndarray | None = None
+    within_ci: bool | None = None
 
 
 @dataclass
@@ -106,7 +152,9 @@ class IdentificationResult:
     rounds : list of IdentificationRound
         Every round, in order.
     converged : bool
-        Whether the last change of every bound was within ``rtol``.
+        Whether the last change of every bound was within ``rtol`` or, with ``confidence``,
+        the box of the last round lay inside its percentiles' confidence intervals
+        (:attr:`converged_by` says which).
     samples : ndarray, shape (K, n)
         The prediction errors of the last round (for the histograms of Fig. 1).
     transient : ndarray of bool, shape (K,) or None
@@ -121,6 +169,8 @@ class IdentificationResult:
     samples: np.ndarray
     transient: np.ndarray | None = None
     info: dict[str, Any] = field(default_factory=dict)
+    #: ``"rtol"``, ``"confidence"`` or None (not converged).
+    converged_by: str | None = None
 
     @property
     def coverage_miss(self) -> float:
@@ -201,6 +251,7 @@ def identify_disturbance_set(
     max_rounds: int = 5,
     rtol: float = 0.02,
     percentiles: tuple[float, float] = (0.1, 99.9),
+    confidence: float | None = None,
     seed: int = 0,
     executor: Executor | None = None,
     workers: int | None = None,
@@ -226,6 +277,11 @@ def identify_disturbance_set(
         Upper bound on the number of rounds.
     rtol : float
         Convergence: every bound changes by at most ``rtol`` relative to its magnitude.
+    confidence : float, optional
+        Also converged when every bound of the box a round ran with lies inside the
+        ``confidence`` interval (e.g. 0.95) of the percentile that round's samples give
+        (:func:`percentile_intervals`): the change is then indistinguishable from sampling
+        noise. ``None`` (default): the ``rtol`` test only.
     percentiles : (float, float)
         Lower and upper percentiles of the box (paper: 0.1 and 99.9).
     seed : int
@@ -256,10 +312,14 @@ def identify_disturbance_set(
         raise InvalidArgumentError("runs_per_round, max_rounds: expected positive integers")
     if not (math.isfinite(rtol) and rtol > 0):
         raise InvalidArgumentError(f"rtol: expected a positive tolerance, got {rtol}")
+    if confidence is not None and not 0.0 < confidence < 1.0:
+        raise InvalidArgumentError(f"confidence: expected a level in (0, 1) or None, got "
+                                   f"{confidence}")
     rounds: list[IdentificationRound] = []
     samples = np.empty((0, lo.size))
     transient: np.ndarray | None = None
     converged = False
+    converged_by: str | None = None
     it: Any = range(max_rounds)
     if progress:
         from tqdm.auto import tqdm
@@ -280,13 +340,24 @@ def identify_disturbance_set(
         nlo, nhi = percentile_box(samples, *percentiles)
         scale = np.maximum(np.maximum(np.abs(lo), np.abs(hi)), 1e-12)
         change = float(max(np.max(np.abs(nlo - lo) / scale), np.max(np.abs(nhi - hi) / scale)))
+        ci_lo = ci_hi = None
+        within: bool | None = None
+        if confidence is not None and len(samples) >= 2:
+            a, b, c, d = percentile_intervals(samples, *percentiles, confidence=confidence)
+            # the box is clipped to contain 0 (percentile_box), so are its intervals
+            ci_lo = np.stack([np.minimum(a, 0.0), np.minimum(b, 0.0)])
+            ci_hi = np.stack([np.maximum(c, 0.0), np.maximum(d, 0.0)])
+            within = bool(np.all((ci_lo[0] <= lo) & (lo <= ci_lo[1]))
+                          and np.all((ci_hi[0] <= hi) & (hi <= ci_hi[1])))
         rounds.append(IdentificationRound(
             index=i, w_lo=lo, w_hi=hi, next_lo=nlo, next_hi=nhi, n_samples=len(samples),
             coverage_miss=coverage_miss(samples, lo, hi),
-            coverage_miss_next=coverage_miss(samples, nlo, nhi), max_rel_change=change))
+            coverage_miss_next=coverage_miss(samples, nlo, nhi), max_rel_change=change,
+            ci_lo=ci_lo, ci_hi=ci_hi, within_ci=within))
         lo, hi = nlo, nhi
-        if change <= rtol:
+        if change <= rtol or within:
             converged = True
+            converged_by = "rtol" if change <= rtol else "confidence"
             break
     return IdentificationResult(w_lo=lo, w_hi=hi, rounds=rounds, converged=converged,
-                                samples=samples, transient=transient)
+                                samples=samples, transient=transient, converged_by=converged_by)

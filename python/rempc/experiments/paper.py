@@ -40,6 +40,10 @@ CONTROLLER_KINDS = ("CT-TEMPC", "CT-TEMPC-H", "TEMPC", "CT-EMPC", "CT-EMPC-D", "
 #: The tracking baselines: CT-TMPC tuned on its own linear model (the paper's method) and
 #: CT-TMPC tuned on the nonlinear plant (the strongest tracking controller we can make).
 BASELINE_KINDS = ("CT-TMPC", "CT-TMPC-plant")
+#: The identification also stops when the box a round ran with lies inside the 95 %
+#: confidence intervals of the percentiles it produced (a 0.1 % percentile of ≈ 5000 samples
+#: rests on ≈ 5 of them and moves by 3–16 % from round to round by chance alone).
+IDENT_CONFIDENCE = 0.95
 
 _DATA = Path(__file__).with_name("data")
 _TUNING_FILE = _DATA / "ct_tmpc_weights.json"
@@ -597,7 +601,7 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     w0 = np.asarray(s.w0_hi, float)
     ident = identify_disturbance_set(
         _IdentTask(sd), -w0, w0, runs_per_round=s.ident_runs, max_rounds=s.ident_rounds,
-        seed=s.seed + 100, executor=executor, workers=workers, scheduler=scheduler,
+        confidence=IDENT_CONFIDENCE, seed=s.seed + 100, executor=executor, workers=workers, scheduler=scheduler,
         on_run_done=tick)
     w_lo, w_hi = ident.w_lo, ident.w_hi
     if bar is not None:   # rounds the identification did not need
@@ -734,9 +738,11 @@ def _results(s: PaperSettings, seeds: list[int], runs: dict[str, dict[str, Any]]
         "w_coverage": {"miss_fraction": ident.coverage_miss,
                        "rounds": [{"index": r.index, "miss_with_own_W": r.coverage_miss,
                                    "miss_with_next_W": r.coverage_miss_next,
-                                   "samples": r.n_samples, "max_rel_change": r.max_rel_change}
+                                   "samples": r.n_samples, "max_rel_change": r.max_rel_change,
+                                   "within_confidence_intervals": r.within_ci}
                                   for r in ident.rounds],
-                       "converged": ident.converged},
+                       "converged": ident.converged, "converged_by": ident.converged_by,
+                       "confidence": IDENT_CONFIDENCE},
         "violations": {k: v["violations"] for k, v in summ.items()},
         "cumulative_cost": cost,
         "steady_state_error_kw": {k: v["steady_state_error_kw"] for k, v in summ.items()},

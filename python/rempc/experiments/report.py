@@ -35,6 +35,17 @@ _QUICK_CAVEATS = {
 }
 
 
+def _converged_text(cov: dict[str, Any]) -> str:
+    """'yes' / 'no', and by which test the identification stopped."""
+    if not cov.get("converged"):
+        return _fmt(cov.get("converged"))
+    if cov.get("converged_by") == "confidence":
+        level = cov.get("confidence") or 0.95
+        return (f"yes (the box each bound ran with inside the {100 * level:g} % confidence "
+                "interval of the percentile it produced)")
+    return "yes (every bound moved by less than 2 %)"
+
+
 def _fmt(v: Any, spec: str = ".3g") -> str:
     if v is None:
         return "—"
@@ -275,7 +286,7 @@ def render(r: dict[str, Any], full_run_verdicts: Path = FULL_RUN_VERDICTS) -> st
         if ws.get(key) is not None:
             lines.append(f"| {name} | " + " | ".join(_fmt(v) for v in ws[key]) + " |")
     lines += ["", f"Fraction of identification steps with w ∉ W: "
-              f"{_fmt(cov.get('miss_fraction'))}; converged: {_fmt(cov.get('converged'))} after "
+              f"{_fmt(cov.get('miss_fraction'))}; converged: {_converged_text(cov)} after "
               f"{len(cov.get('rounds', []))} rounds. The model is linearised once, at a mid "
               "power; its error over 20–57 kW is what W must cover.", "",
               "## Robustness: w outside W and hard-problem infeasibility, per controller", "",
