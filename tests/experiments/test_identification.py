@@ -79,7 +79,7 @@ def test_executors_give_the_same_answer():
 def test_dask_local_cluster():
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         res = identify_disturbance_set(synthetic_errors, -TRUE_HALF, TRUE_HALF,
                                        runs_per_round=3, max_rounds=1,
                                        scheduler=cluster.scheduler_address)
@@ -92,7 +92,7 @@ def test_dask_cluster_of_separate_processes():
     """The scheduler path with real worker processes (every task pickled across)."""
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         res = identify_disturbance_set(synthetic_errors, -TRUE_HALF, TRUE_HALF,
                                        runs_per_round=3, max_rounds=1,
                                        scheduler=cluster.scheduler_address)
