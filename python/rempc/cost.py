@@ -17,7 +17,7 @@ cross-checked.
 
 Costs outside the family: :class:`CallableCost` takes Python callables for the residual and
 its Jacobian, or a CasADi ``Function``. The controllers solve those with the CasADi + IPOPT
-path of :mod:`rempc.reference` (``backend="casadi"``), which is slower but general.
+path of :mod:`rempc.backends.casadi` (``backend="casadi"``), which is slower but general.
 """
 
 from __future__ import annotations
@@ -297,7 +297,7 @@ class CallableCost:
     Notes
     -----
     The native solver handles only :class:`ResidualCost`. Controllers given a
-    ``CallableCost`` solve through :mod:`rempc.reference` (``backend="casadi"``, chosen
+    ``CallableCost`` solve through :mod:`rempc.backends.casadi` (``backend="casadi"``, chosen
     automatically): a CasADi ``Function`` residual is used symbolically (IPOPT with the exact
     Hessian); plain Python callables are wrapped as a ``casadi.Callback`` with the supplied
     Jacobian, and IPOPT runs with a limited-memory (L-BFGS) Hessian since no second derivatives

@@ -111,9 +111,9 @@ def steady_target(model: Any, cost: Any, p: Any, *, feedback: Any = "optimal",
         solver = _core.SteadyTargetSolver(np.array(model.A), np.array(model.B),
                                           np.array(model.C), np.array(model.D), H, cm.native())
     else:
-        from rempc.reference import ReferenceTargetSolver
+        from rempc.backends.casadi import CasadiTargetSolver
 
-        solver = ReferenceTargetSolver(model.A, model.B, model.C, model.D, H, cm)
+        solver = CasadiTargetSolver(model.A, model.B, model.C, model.D, H, cm)
     p_ = np.atleast_1d(np.asarray(p, float))
     res = solver.solve(hs, p_, None if z_init is None else np.asarray(z_init, float))
     status = str(res.status)

@@ -231,13 +231,13 @@ class HorizonController:
                                    max_iter=self._settings["max_iter"], time_limit_s=tl,
                                    warm_start=True, qp_method=self._settings["qp_method"],
                                    **kw)
-        from rempc.reference import ReferenceMpcSolver
+        from rempc.backends.casadi import CasadiMpcSolver
 
         if self._stage_cost != "tracking":
             kw["economic"] = self._cost_model
-        return ReferenceMpcSolver(m.A, m.B, m.C, m.D, self.normals, self.N, tol=1e-10,
-                                  max_iter=500, time_limit_s=self._settings["time_limit_s"],
-                                  warm_start=True, **kw)
+        return CasadiMpcSolver(m.A, m.B, m.C, m.D, self.normals, self.N, tol=1e-10,
+                               max_iter=500, time_limit_s=self._settings["time_limit_s"],
+                               warm_start=True, **kw)
 
     def _make_target_solver(self) -> Any:
         m = self.model
@@ -247,9 +247,9 @@ class HorizonController:
             return _core.SteadyTargetSolver(np.array(m.A), np.array(m.B), np.array(m.C),
                                             np.array(m.D), self.normals,
                                             self._cost_model.native())  # type: ignore[union-attr]
-        from rempc.reference import ReferenceTargetSolver
+        from rempc.backends.casadi import CasadiTargetSolver
 
-        return ReferenceTargetSolver(m.A, m.B, m.C, m.D, self.normals, self._cost_model)
+        return CasadiTargetSolver(m.A, m.B, m.C, m.D, self.normals, self._cost_model)
 
     def _make_native_step(self) -> Any:
         """The native per-step call (None for the CasADi backend, or a W the core's closed
@@ -678,7 +678,7 @@ lipschitz : float, optional
     γ_0 and :class:`~rempc.controllers.OffsetWeightWarning` is issued if below.
 backend : {{"auto", "native", "casadi"}}
     ``native``: the Rust SQP (``rempc._core.MpcSolver``); ``casadi``: CasADi + IPOPT
-    (:mod:`rempc.reference`; required for a ``CallableCost``); ``auto``: native when
+    (:mod:`rempc.backends.casadi`; required for a ``CallableCost``); ``auto``: native when
     available and the cost allows it.
 soft_penalty : float
     Exact L1 penalty of the soft problem, solved only when the hard problem is infeasible

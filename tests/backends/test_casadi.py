@@ -9,15 +9,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rempc.backends.casadi import CasadiMpcSolver
 from rempc.controllers import CtEmpc, CtEmpcD, CtTempc, CtTmpc, Tempc
-from rempc.reference import ReferenceMpcSolver
 
 RTOL = 1e-6
 
 
 def reference_for(ctrl):
     m = ctrl.model
-    ref = ReferenceMpcSolver(
+    ref = CasadiMpcSolver(
         m.A, m.B, m.C, m.D, ctrl.normals, ctrl.N, stage_cost=ctrl._stage_cost,
         terminal=ctrl._terminal, economic=None if ctrl._stage_cost == "tracking" else
         ctrl._cost_model, Q=ctrl.Q, R=ctrl.R, QV=ctrl.QV, RV=ctrl.RV, tol=1e-11)
@@ -63,7 +63,7 @@ def test_native_matches_reference_on_random_instances(helpers, native, cls, seed
 
 @pytest.mark.parametrize("cls, N", [(CtTempc, 10), (CtTempc, 16), (CtTmpc, 10), (CtEmpc, 10)])
 def test_native_matches_reference_on_the_genset(native, cls, N):
-    from rempc.bench.genset import genset_cost, spec_genset_model
+    from _fixtures.genset import genset_cost, spec_genset_model
 
     model = spec_genset_model()
     cost = genset_cost(model)
@@ -76,9 +76,9 @@ def test_native_matches_reference_on_the_genset(native, cls, N):
 
 def test_native_matches_reference_on_the_engine_model(native):
     """The same check on the controller model reduced from the engine package's genset."""
-    from rempc.bench.genset import genset
+    from _fixtures.genset import genset
 
-    model, cost = genset("engine", power_kw=40.0)
+    model, cost = genset(power_kw=40.0)
     ctrl = CtTempc(model, cost, N=10, QV=10.0, RV=10.0, feedback="optimal", backend="native")
     _, xs, _ = ctrl.target_model([30.0])
     x = xs + model.x_offset
