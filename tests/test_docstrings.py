@@ -1,13 +1,15 @@
-"""Run the numpydoc Examples of every rempc module (native module included) as doctests,
-and the ``>>>`` examples of the README and docs/*.md.
+"""Run the numpydoc Examples of every rempc module (native module included) and of the
+scripts in examples/ as doctests, and the ``>>>`` examples of the README and docs/*.md.
 
-New modules are picked up automatically: every module under the rempc package is walked.
+New modules are picked up automatically: every module under the rempc package is walked, and
+every script in examples/ is loaded (not run: its ``main`` is behind ``__name__``).
 """
 
 from __future__ import annotations
 
 import doctest
 import importlib
+import importlib.util
 import pkgutil
 from pathlib import Path
 
@@ -43,6 +45,15 @@ def _tests():
     # the checkout these tests belong to, not where rempc is installed (a wheel in
     # site-packages has no README beside it, which silently collected nothing)
     root = _REPO
+    for script in sorted((root / "examples").glob("*.py")):
+        name = f"examples.{script.stem}"
+        spec = importlib.util.spec_from_file_location(name, script)
+        assert spec is not None and spec.loader is not None
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        for t in _FINDER.find(mod, name):
+            if t.examples:
+                out.append(pytest.param(name, t, id=t.name))
     parser = doctest.DocTestParser()
     for md in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
         text = md.read_text(encoding="utf-8")

@@ -1,16 +1,18 @@
-"""A short demo: tighten the engine example's output constraints and print the sets.
+"""Tighten the genset's output constraints for three nilpotent feedbacks and print the sets.
 
-The controller's model is the reduced diesel-genset model (engine spec §5): states
+The controller's model is the reduced diesel-genset model (docs/genset.md §5): states
 x = [ω_e (rad/s), ω_t (rad/s), x_vgt (%)], inputs u = [t_δ (ms), τ_load (Nm), u_vgt (%)],
-discretised at 0.1 s around a mid-power operating point (the A_d, B_d quoted in the engine
-spec). The constrained outputs y = C x + D u are the two speeds and the three inputs, with the
-bounds of engine spec §1. The disturbance set W is a box of the size of the paper's Fig. 1:
-±2 rpm engine speed, ±3000 rpm turbo speed, ±0.1 % VGT position.
+discretised at 0.1 s around a mid-power operating point (the A_d, B_d quoted in
+docs/genset.md §5). The constrained outputs y = C x + D u are the two speeds and the three
+inputs, with the bounds of docs/genset.md §1. The disturbance set W is a box of the size of
+the paper's Fig. 1: ±2 rpm engine speed, ±3000 rpm turbo speed, ±0.1 % VGT position.
 
 For a deadbeat gain and the LP-optimal nilpotent sequences of 2 and 3 steps, the demo prints
-how much each constraint is tightened, the steady-state set Y^s and whether it is non-empty.
+how much each constraint is tightened, the steady-state set Y^s and whether it is non-empty,
+and writes the same table to ``--out``/tightening.txt.
 
-Run ``python -m rempc.demo``.
+Run: ``python examples/tightening_demo.py [--out tightening-demo-out] [--quick]``
+(formerly ``python -m rempc.demo``).
 
 Examples
 --------
@@ -21,13 +23,18 @@ Examples
 
 from __future__ import annotations
 
+import argparse
+import contextlib
+import io
+from pathlib import Path
+
 import numpy as np
 
 import rempc
 
 RPM = 2.0 * np.pi / 60.0  # rad/s per rpm
 
-#: Discrete-time pair of the reduced engine model at a mid-power point (engine spec §5).
+#: Discrete-time pair of the reduced engine model at a mid-power point (docs/genset.md §5).
 A_D = np.array([[0.949, 3.5e-4, -0.054], [15.9, 0.789, 19.6], [0.0, 0.0, 0.368]])
 B_D = np.array([[94.0, -0.162, -0.033], [2797.0, -1.39, 12.2], [0.0, 0.0, 0.632]])
 
@@ -53,7 +60,7 @@ def engine_sets() -> tuple[rempc.Polytope, rempc.Zonotope]:
     Returns
     -------
     Y : Polytope
-        The box of engine spec §1 on y = [ω_e, ω_t, t_δ, τ_load, u_vgt] (10 facets).
+        The box of docs/genset.md §1 on y = [ω_e, ω_t, t_δ, τ_load, u_vgt] (10 facets).
     W : Zonotope
         The box ±[2 rpm, 3000 rpm, 0.1 %] on the state.
 
@@ -103,7 +110,7 @@ def _bounds(P: rempc.Polytope) -> tuple[np.ndarray, np.ndarray]:
     return lo * TO_DISPLAY + 0.0, hi * TO_DISPLAY + 0.0  # + 0.0: no "-0" in the table
 
 
-def main() -> int:
+def report() -> None:
     """Print the tightened engine constraints for deadbeat and LP-optimal feedback."""
     np.set_printoptions(precision=4, suppress=True)
     Y, _W = engine_sets()
@@ -134,6 +141,27 @@ def main() -> int:
             print(f"   {name:22s} {tight:11.4g} {slo[i]:10.4g} {shi[i]:10.4g}")
         print(f"   Y^s non-empty: {not Ys.is_empty()}; stages tightened: "
               f"{int(np.sum(np.any(np.diff(T.offsets, axis=0) != 0, axis=1)))}")
+
+
+def main() -> int:
+    """Print the table and write it into ``--out``."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, default=Path("tightening-demo-out"),
+                    help="folder for tightening.txt, created if needed (default %(default)s)")
+    ap.add_argument("--quick", action="store_true",
+                    help="accepted for uniformity with the other examples: the demo is quick")
+    args = ap.parse_args()
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        ap.error(f"--out {args.out}: cannot be created ({exc.strerror})")
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        report()
+    print(buf.getvalue(), end="")
+    table = args.out / "tightening.txt"
+    table.write_text(buf.getvalue(), encoding="utf-8")
+    print(f"wrote {table}")
     return 0
 
 
