@@ -162,3 +162,28 @@ def declared_only(tmp_path: Path) -> SimpleNamespace:
                               cwd=tmp_path, capture_output=True, text=True, timeout=timeout)
 
     return SimpleNamespace(run=run, reachable=reachable_distributions)
+
+
+# ---------------------------------------------------------------- shared builders
+# The builders live in tests/_fixtures (importable as `_fixtures`: pyproject's pytest
+# `pythonpath`); the controller builders reach tests through these fixtures, the genset
+# models by `from _fixtures.genset import ...`.
+
+import _fixtures.controllers as _controllers  # noqa: E402
+
+
+@pytest.fixture
+def helpers():
+    """The controller builders of ``_fixtures.controllers``, as a namespace."""
+    return SimpleNamespace(random_instance=_controllers.random_instance,
+                           theorem1_case=_controllers.theorem1_case,
+                           draw_w=_controllers.draw_w,
+                           native_available=_controllers.native_available)
+
+
+@pytest.fixture
+def native():
+    """Skip unless the native MPC solver is built."""
+    if not _controllers.native_available():
+        pytest.skip("the native MpcSolver is not built in this checkout")
+

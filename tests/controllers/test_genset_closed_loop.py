@@ -14,9 +14,9 @@ from rempc.controllers import CtTempc, Tempc
 
 @pytest.fixture(scope="module")
 def genset_pair():
-    from rempc.bench.genset import genset
+    from _fixtures.genset import genset
 
-    return genset("engine", power_kw=40.0)
+    return genset(power_kw=40.0)
 
 
 def closed_loop(ctrl, model, reference, seed):
@@ -76,8 +76,9 @@ def test_active_set_and_clarabel_qp_methods_agree(genset_pair, native, cls):
     same closed loop on the genset: every plan certified, the same objective to 2e-5 relative
     + 1e-6. clarabel stops with ~1e-7 dynamics and ~1e-8 output residuals, which are worth up
     to ~1e-6 of objective (its plans look slightly cheaper than the exact optimum, see also
-    test_reference against IPOPT); the active-set answers hold every row to ~1e-11, and the
-    economic plans differ along the cost's flat directions (e.g. the VGT position)."""
+    tests/backends/test_casadi.py against IPOPT); the active-set answers hold every row to
+    ~1e-11, and the economic plans differ along the cost's flat directions (e.g. the VGT
+    position)."""
     from rempc.controllers import CtTmpc
     from rempc.experiments.reference import random_power_reference
 

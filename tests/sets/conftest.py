@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from rempc.bench._data import random_polytope_data
+from rempc.bench.data import random_polytope_data
 
 # When a hypothesis test fails, its pytest plugin imports hypothesis.extra._patching (libcst),
 # whose import emits a mypy_extensions DeprecationWarning; under filterwarnings=error that

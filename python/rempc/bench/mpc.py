@@ -8,8 +8,8 @@ the horizon N (``ctrl.step`` and the native solve, medians and p99) to show how 
 grows with N.
 
 Runs CT-TEMPC (N = 10 and 16) and CT-TMPC (N = 10) in closed loop on the genset controller
-model (the engine's reduced model when available, else the specification stand-in, see
-:mod:`rempc.bench.genset`) with disturbances drawn from W on a seeded random power reference,
+model (:func:`genset_problem`: the engine's reduced model at 40 kW) with disturbances drawn
+from W on a seeded random power reference,
 and re-solves the *identical* problem at every visited state with the alternatives:
 
 - rempc itself with ``qp_method="clarabel"`` (every QP by clarabel's interior point on the
@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["main", "run", "tracking_qp"]
+__all__ = ["ClarabelQP", "genset_problem", "main", "run", "tracking_qp"]
 
 
 def _stats(t: list[float]) -> dict[str, float]:
@@ -155,7 +155,7 @@ def tracking_qp(ctrl: Any) -> dict[str, Any]:
     }
 
 
-class _ClarabelQP:
+class ClarabelQP:
     """Clarabel's Python API on the QP: built once, ``update(q, b)`` + ``solve()`` per step."""
 
     def __init__(self, ctrl: Any) -> None:
@@ -254,11 +254,24 @@ class _RempcClarabel:
         return self.solver.solve(x0, np.zeros(0) if self.tracking else p, xs, us, False)
 
 
-def _reference(ctrl: Any) -> Any:
-    from rempc.reference import ReferenceMpcSolver
+def genset_problem(power_kw: float = 40.0, psi: float = 100.0) -> tuple[Any, Any]:
+    """``(model, cost)`` the benchmark runs: :func:`rempc.engine.controller_model` of the
+    reduced genset at ``power_kw`` with W = ±(2 rpm, 3000 rpm, 0.1 %) (the paper's Fig. 1
+    size), and :func:`rempc.engine.paper_cost` with weight ``psi``."""
+    import rempc
+    from rempc.engine import RPM, Genset, controller_model, paper_cost, reduce
+
+    reduced = reduce(Genset(), power_kw)
+    w_half = np.array([2.0 * RPM, 3000.0 * RPM, 0.1])
+    return (controller_model(reduced, rempc.Zonotope.box(-w_half, w_half)),
+            paper_cost(reduced, psi=psi))
+
+
+def _casadi(ctrl: Any) -> Any:
+    from rempc.backends.casadi import CasadiMpcSolver
 
     m = ctrl.model
-    ref = ReferenceMpcSolver(
+    ref = CasadiMpcSolver(
         m.A, m.B, m.C, m.D, ctrl.normals, ctrl.N, stage_cost=ctrl._stage_cost,
         terminal=ctrl._terminal,
         economic=None if ctrl._stage_cost == "tracking" else ctrl._cost_model,
@@ -368,18 +381,17 @@ def scaling(model: Any, cost: Any, reference: np.ndarray, seed: int,
 def run(*, steps: int = 1200, seed: int = 0, quick: bool = False,
         markdown: str | None = None, scaling_steps: int = 300) -> int:
     """Run the benchmark and print (and optionally write) the tables."""
-    from rempc.bench.genset import genset
     from rempc.controllers import CtTempc, CtTmpc
     from rempc.experiments.reference import random_power_reference
 
     if quick:
         steps, scaling_steps = 40, 20
-    model, cost = genset()
+    model, cost = genset_problem()
     reference = random_power_reference(steps * model.dt, dt=model.dt, seed=seed)
-    alternatives_nlp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _reference}
-    alternatives_qp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _reference,
+    alternatives_nlp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _casadi}
+    alternatives_qp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _casadi,
                        "cvxpy+clarabel": _CvxpyQP,
-                       "clarabel-py": _ClarabelQP}
+                       "clarabel-py": ClarabelQP}
     cases = []
     for name, cls, N, alts in (("CtTempc N=10", CtTempc, 10, alternatives_nlp),
                                ("CtTempc N=16", CtTempc, 16, alternatives_nlp),

@@ -1,7 +1,7 @@
 """Set operations and whole-horizon tightening: rempc against the alternatives, in one run.
 
 For random polytopes P in R^n (n = 3, 6) with m = 20, 50, 100, 200 rows (the box [-1, 1]^n
-plus random cuts, some redundant; :func:`rempc.bench._data.random_polytope_data`) and the
+plus random cuts, some redundant; :func:`rempc.bench.data.random_polytope_data`) and the
 disturbance box W = [-0.05, 0.05]^n, each operation is timed (median of repeated
 ``time.perf_counter`` runs) for rempc and for what a user would otherwise pick, and the
 results are compared (offsets, row counts, vertex counts, radii).
@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 import rempc
-from rempc.bench._data import random_box, random_polytope_data
+from rempc.bench.data import random_box, random_polytope_data
 
 __all__ = ["Result", "run"]
 

@@ -38,7 +38,7 @@ def test_target_matches_scipy(helpers, seed, backend):
 
 
 def test_steady_target_function_on_the_genset():
-    from rempc.bench.genset import genset_cost, spec_genset_model
+    from _fixtures.genset import genset_cost, spec_genset_model
 
     model = spec_genset_model()
     cost = genset_cost(model)

@@ -82,7 +82,7 @@ def test_callable_cost_matches_quadratic_family():
 
 
 def test_paper_cost_genset_values():
-    from rempc.bench.genset import spec_genset_model
+    from _fixtures.genset import spec_genset_model
     from rempc.engine.cost import paper_cost
 
     model = spec_genset_model()

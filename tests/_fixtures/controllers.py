@@ -1,9 +1,10 @@
-"""Shared builders for the controller tests: seeded instances, the Theorem 1 case, the genset."""
+"""Builders for the controller tests: seeded instances, the Theorem 1 case, disturbance draws.
+
+The suite's conftest hands them to tests as the ``helpers`` fixture."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 import rempc
 
@@ -60,19 +61,3 @@ def draw_w(rng: np.random.Generator, half: np.ndarray) -> np.ndarray:
     if rng.random() < 0.5:
         return half * rng.choice([-1.0, 1.0], size=half.shape)
     return half * rng.uniform(-1.0, 1.0, size=half.shape)
-
-
-@pytest.fixture
-def helpers():
-    """The builders above, as a namespace (test modules cannot import conftest)."""
-    from types import SimpleNamespace
-
-    return SimpleNamespace(random_instance=random_instance, theorem1_case=theorem1_case,
-                           draw_w=draw_w, native_available=native_available)
-
-
-@pytest.fixture
-def native():
-    """Skip unless the native MPC solver is built."""
-    if not native_available():
-        pytest.skip("the native MpcSolver is not built in this checkout")

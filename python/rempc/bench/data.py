@@ -1,4 +1,7 @@
-"""Seeded random inputs shared by the benchmarks (and reused by the tests)."""
+"""Seeded random inputs of the benchmarks.
+
+Public (not ``_data``) because the tests draw the very inputs the benchmarks time.
+"""
 
 from __future__ import annotations
 

@@ -11,11 +11,11 @@ from rempc.controllers import CtTmpc
 @pytest.mark.parametrize("seed", [0, 3])
 def test_tracking_qp_matches_the_controller(helpers, seed):
     pytest.importorskip("clarabel")
-    from rempc.bench.mpc import _ClarabelQP
+    from rempc.bench.mpc import ClarabelQP
 
     model, cost = helpers.random_instance(seed)
     ctrl = CtTmpc(model, cost, N=6, QV=5.0, RV=5.0, Q=2.0, R=0.5)
-    qp = _ClarabelQP(ctrl)
+    qp = ClarabelQP(ctrl)
     rng = np.random.default_rng(seed)
     _, xs, us = ctrl.target_model([1.0])
     for _ in range(3):

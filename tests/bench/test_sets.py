@@ -35,7 +35,7 @@ def test_tighten_speed(benchmark):
     """pytest-benchmark of the headline call: 20-facet Y, N = 16 (aim < 5 µs)."""
     import numpy as np
 
-    from rempc.bench._data import random_polytope_data
+    from rempc.bench.data import random_polytope_data
 
     H, h = random_polytope_data(np.random.default_rng(0), 3, 20)
     Y = rempc.Polytope(H, h)
