@@ -83,7 +83,7 @@ def test_callable_cost_matches_quadratic_family():
 
 def test_paper_cost_genset_values():
     from _fixtures.genset import spec_genset_model
-    from rempc.engine.cost import paper_cost
+    from rempc.engine import paper_cost
 
     model = spec_genset_model()
     cost = paper_cost(model, psi=200.0)

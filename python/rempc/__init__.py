@@ -24,8 +24,8 @@ from rempc.errors import (
     SolverError,
     UnboundedError,
 )
-from rempc.feedback import NilpotentFeedback, nilpotent_feedback
 from rempc.model import LinearModel
+from rempc.nilpotent import NilpotentFeedback, nilpotent_feedback
 from rempc.sets import Polytope, Zonotope
 from rempc.target import SteadyTarget, steady_target
 from rempc.tightening import Tightening, tighten

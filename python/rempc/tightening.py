@@ -1,4 +1,4 @@
-"""Whole-horizon constraint tightening (controllers spec §2, the paper's eq. 4–5).
+"""Whole-horizon constraint tightening (docs/method.md §2, the paper's eq. 4–5).
 
 ``Y_0 = Y``, ``Y_{j+1} = Y_j ⊖ (C L_j + D M_j) W`` and ``Y^s = Y_N ⊖ B_eps``. Every stage
 keeps the normals of ``Y``; only the offsets shrink, by one support-function value of ``W``

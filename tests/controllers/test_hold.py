@@ -18,8 +18,7 @@ import pytest
 def hold_run():
     import rempc
     from rempc.controllers import CtTempc
-    from rempc.engine import Genset, controller_model, reduce
-    from rempc.engine.cost import paper_cost
+    from rempc.engine import Genset, controller_model, paper_cost, reduce
     from rempc.experiments.reference import random_power_reference
 
     g = Genset()

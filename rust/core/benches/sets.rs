@@ -6,7 +6,7 @@ use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criteri
 use nalgebra::{DMatrix, DVector};
 use rempc_core::nilpotent::{deadbeat, SetRef};
 use rempc_core::sets::{Polytope, Zonotope};
-use rempc_core::tighten::tighten;
+use rempc_core::tightening::tighten;
 
 struct Rng(u64);
 impl Rng {

@@ -9,7 +9,7 @@
 //! * [`lp`]: small dense linear programs with exact (polished) answers.
 //! * [`sets`]: H-polytopes and zonotopes: support functions, Pontryagin
 //!   differences, intersections, maps, redundancy removal, Chebyshev centres.
-//! * [`tighten`]: whole-horizon constraint tightening (paper eq. 4–5).
+//! * [`tightening`]: whole-horizon constraint tightening (paper eq. 4–5).
 //! * [`nilpotent`]: nilpotent disturbance-feedback gains (deadbeat, LP-optimal).
 //! * [`cost`]: economic costs as weighted sums of squared quadratic residuals.
 //! * [`mpc`]: the horizon problem and the steady target, built once and solved each step
@@ -35,9 +35,12 @@ pub mod mpc;
 pub mod nilpotent;
 pub mod qp;
 pub mod sets;
-pub mod tighten;
+pub mod tightening;
 pub mod tolerances;
 
+/// The former name of [`tightening`] (named as the Python module `rempc.tightening` and the
+/// binding's `tightening.rs` are), kept as an alias for one release.
+pub use tightening as tighten;
 /// The former name of [`tolerances`], kept as an alias for one release.
 pub use tolerances as settings;
 

@@ -6,7 +6,7 @@ use rempc_core::lp::maximize;
 use rempc_core::nilpotent::{deadbeat, optimal, total_tightening, NilpotentFeedback, SetRef};
 use rempc_core::sets::{Polytope, Zonotope};
 use rempc_core::settings::Tolerances;
-use rempc_core::tighten::tighten;
+use rempc_core::tightening::tighten;
 use rempc_core::Error;
 
 fn is_dim<T: std::fmt::Debug>(r: rempc_core::Result<T>) -> bool {

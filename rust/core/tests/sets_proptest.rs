@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use rempc_core::nilpotent::{deadbeat, SetRef};
 use rempc_core::sets::{Polytope, Zonotope};
-use rempc_core::tighten::tighten;
+use rempc_core::tightening::tighten;
 use sets_util::{random_polytope, samples, vertices_2d, Rng};
 
 const CONTAIN_TOL: f64 = 1e-9;

@@ -9,8 +9,8 @@ use pyo3::prelude::*;
 mod convert;
 mod cost;
 mod errors;
-mod feedback;
 mod mpc;
+mod nilpotent;
 mod polytope;
 mod solution;
 mod tightening;
@@ -22,7 +22,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     polytope::register(m)?;
     zonotope::register(m)?;
-    feedback::register(m)?;
+    nilpotent::register(m)?;
     tightening::register(m)?;
     cost::register(m)?;
     mpc::register(m)?;

@@ -4,14 +4,14 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
 use rempc_core::sets::Polytope;
-use rempc_core::tighten::{tighten as core_tighten, Tightening};
+use rempc_core::tightening::{tighten as core_tighten, Tightening};
 
 use crate::convert::{
     count_arg, describe, matrix_arg, matrix_out, real_arg, set_arg, vector_arg, vector_out, Arr1,
     Arr2,
 };
 use crate::errors::{core, ArgumentTypeError, DimensionError, InvalidArgumentError};
-use crate::feedback::PyNilpotentFeedback;
+use crate::nilpotent::PyNilpotentFeedback;
 use crate::polytope::PyPolytope;
 
 /// The tightened output sets ``Y_0 ... Y_N`` and ``Y^s`` (same normals as ``Y``).

@@ -3,7 +3,7 @@
 use nalgebra::{dmatrix, dvector, DMatrix, DVector};
 use rempc_core::nilpotent::{deadbeat, optimal, SetRef};
 use rempc_core::sets::{Polytope, Zonotope};
-use rempc_core::tighten::tighten;
+use rempc_core::tightening::tighten;
 use rempc_core::Error;
 
 fn system() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
