@@ -11,9 +11,10 @@ genset cost (ω_e τ_eng/1000 − P_ref)² + (Ψ ṁ_f)² is of this family: its
 products of affine outputs (:meth:`QuadraticResidual.product`). The Rust core evaluates and
 differentiates this family itself; a Gauss–Newton SQP uses ``JᵀJ`` as the Hessian.
 
-These classes are immutable value objects evaluated in numpy; :meth:`ResidualCost.native`
-hands the same data to the native core (``rempc._core``), so the two evaluations can be
-cross-checked.
+:class:`QuadraticResidual` is the native class ``rempc._core.QuadraticResidual`` itself
+(validated and evaluated by the core); :class:`ResidualCost` holds such terms and
+:meth:`ResidualCost.native` hands them to the native ``rempc._core.ResidualCost`` the solvers
+take. Both are immutable values.
 
 Costs outside the family: :class:`CallableCost` takes Python callables for the residual and
 its Jacobian, or a CasADi ``Function``. The controllers solve those with the CasADi + IPOPT
@@ -28,128 +29,10 @@ from typing import Any
 import numpy as np
 
 from rempc import _validate
+from rempc._core import QuadraticResidual
 from rempc.errors import DimensionError, InvalidArgumentError
 
 __all__ = ["CallableCost", "QuadraticResidual", "ResidualCost"]
-
-
-def _vec(name: str, v: Any, n: int | None = None) -> np.ndarray:
-    a = _validate.real_array(name, v)
-    if a.ndim == 0 and n in (None, 1):
-        a = a.reshape(1)
-    if a.ndim != 1 or (n is not None and a.shape[0] != n):
-        raise DimensionError(f"{name}: expected shape ({'?' if n is None else n},), "
-                             f"got {np.shape(v)}")
-    if not np.all(np.isfinite(a)):
-        raise DimensionError(f"{name}: expected finite entries")
-    return a
-
-
-class QuadraticResidual:
-    """One residual ``r(z, p) = zᵀ Q z + qᵀ z + c − p[param]`` with weight ``w >= 0``.
-
-    Parameters
-    ----------
-    Q : array_like, shape (nz, nz)
-        Quadratic part (symmetrised on construction).
-    q : array_like, shape (nz,)
-    c : float
-    param : int or None
-        Index of the economic parameter subtracted (None: none).
-    weight : float
-        Weight ``w`` of ``r²`` in the cost, ``>= 0``.
-
-    Examples
-    --------
-    >>> import numpy as np, rempc
-    >>> r = rempc.QuadraticResidual.product([1.0, 0.0], 0.0, [0.0, 1.0], 1.0, param=0)
-    >>> float(r.value([2.0, 3.0], [5.0]))   # 2 * (3 + 1) - 5
-    3.0
-    """
-
-    __slots__ = ("_Q", "_c", "_param", "_q", "_weight")
-
-    def __init__(self, Q: Any, q: Any, c: float, param: int | None = None,
-                 weight: float = 1.0) -> None:
-        q_ = _vec("q", q)
-        nz = q_.shape[0]
-        Q_ = _validate.matrix("Q", Q, (nz, nz))
-        c = _validate.real("c", c)
-        if param is not None:
-            param = _validate.integer("param", param)
-        weight = _validate.real("weight", weight, minimum=0.0)
-        self._Q = 0.5 * (Q_ + Q_.T)
-        self._q = q_
-        self._c = c
-        self._param = param
-        self._weight = weight
-        for a in (self._Q, self._q):
-            a.setflags(write=False)
-
-    @classmethod
-    def product(cls, a1: Any, b1: float, a2: Any, b2: float, param: int | None = None,
-                weight: float = 1.0) -> QuadraticResidual:
-        """``(a1ᵀz + b1)(a2ᵀz + b2) − p[param]``, expanded exactly into ``(Q, q, c)``."""
-        a1_ = _vec("a1", a1)
-        a2_ = _vec("a2", a2, a1_.shape[0])
-        b1, b2 = _validate.real("b1", b1), _validate.real("b2", b2)
-        return cls(0.5 * (np.outer(a1_, a2_) + np.outer(a2_, a1_)), b2 * a1_ + b1 * a2_,
-                   b1 * b2, param, weight)
-
-    @classmethod
-    def affine(cls, a: Any, b: float, param: int | None = None,
-               weight: float = 1.0) -> QuadraticResidual:
-        """``aᵀz + b − p[param]``."""
-        a_ = _vec("a", a)
-        return cls(np.zeros((a_.shape[0], a_.shape[0])), a_, _validate.real("b", b), param,
-                   weight)
-
-    Q = property(lambda self: self._Q, doc="Symmetric quadratic part, (nz, nz).")
-    q = property(lambda self: self._q, doc="Linear part, (nz,).")
-    c = property(lambda self: self._c, doc="Constant.")
-    param = property(lambda self: self._param, doc="Parameter index or None.")
-    weight = property(lambda self: self._weight, doc="Weight of r² in the cost.")
-
-    @property
-    def dim(self) -> int:
-        """Dimension nz of z."""
-        return self._q.shape[0]
-
-    def value(self, z: Any, p: Any = ()) -> float:
-        """The residual ``r(z, p)``."""
-        z_ = _vec("z", z, self.dim)
-        r = float(z_ @ self._Q @ z_ + self._q @ z_ + self._c)
-        if self._param is not None:
-            p_ = np.atleast_1d(np.asarray(p, dtype=float))
-            if self._param >= p_.shape[0]:
-                raise DimensionError(f"p: expected at least {self._param + 1} parameters")
-            r -= float(p_[self._param])
-        return r
-
-    def gradient(self, z: Any) -> np.ndarray:
-        """``∂r/∂z = 2 Q z + q``."""
-        return 2.0 * self._Q @ _vec("z", z, self.dim) + self._q
-
-    def compose_affine(self, S: Any, s0: Any) -> QuadraticResidual:
-        """``r'(ζ) = r(S ζ + s0)``: S of shape (nz, nz'), the result has dimension nz'."""
-        S_ = np.asarray(S, dtype=float)
-        if S_.ndim != 2 or S_.shape[0] != self.dim:
-            raise DimensionError(f"S: expected shape ({self.dim}, ?), got {S_.shape}")
-        s0_ = _vec("s0", s0, self.dim)
-        Q, q = self._Q, self._q
-        return QuadraticResidual(S_.T @ Q @ S_, S_.T @ (2.0 * Q @ s0_ + q),
-                                 float(s0_ @ Q @ s0_ + q @ s0_ + self._c), self._param,
-                                 self._weight)
-
-    def native(self) -> Any:
-        """The same residual as a native ``rempc._core.QuadraticResidual``."""
-        from rempc import _core
-
-        return _core.QuadraticResidual(np.array(self._Q), np.array(self._q), self._c,
-                                       self._param, self._weight)
-
-    def __repr__(self) -> str:
-        return f"QuadraticResidual(dim={self.dim}, param={self._param}, weight={self._weight})"
 
 
 class ResidualCost:
@@ -224,7 +107,7 @@ class ResidualCost:
         return len(self._res)
 
     def _p(self, p: Any) -> np.ndarray:
-        return _vec("p", p if self._n_params else np.zeros(0), self._n_params)
+        return _validate.vector("p", p if self._n_params else np.zeros(0), self._n_params)
 
     def residuals(self, z: Any, p: Any = ()) -> np.ndarray:
         """The unweighted residuals ``r_i(z, p)``, shape (len(self),)."""
@@ -270,7 +153,7 @@ class ResidualCost:
         if self._native is None:
             from rempc import _core
 
-            self._native = _core.ResidualCost([r.native() for r in self._res], self._n_params)
+            self._native = _core.ResidualCost(list(self._res), self._n_params)
         return self._native
 
     def __repr__(self) -> str:
@@ -321,8 +204,8 @@ class CallableCost:
         r0 = np.atleast_1d(np.asarray(self._call(residual, np.zeros(self._dim),
                                                  np.zeros(self._n_params)), dtype=float))
         self._n_res = r0.shape[0]
-        self._w = np.ones(self._n_res) if weights is None else _vec("weights", weights,
-                                                                     self._n_res)
+        self._w = (np.ones(self._n_res) if weights is None
+                   else _validate.vector("weights", weights, self._n_res))
         if jacobian is None and not _is_casadi_function(residual):
             raise InvalidArgumentError("jacobian: required for a plain Python residual callable")
 
@@ -353,12 +236,12 @@ class CallableCost:
 
     def residuals(self, z: Any, p: Any = ()) -> np.ndarray:
         """``r(z, p)``."""
-        return np.asarray(self._call(self.residual_fn, _vec("z", z, self._dim),
-                                     _vec("p", p, self._n_params)), dtype=float).reshape(-1)
+        z_, p_ = _validate.vector("z", z, self._dim), _validate.vector("p", p, self._n_params)
+        return np.asarray(self._call(self.residual_fn, z_, p_), dtype=float).reshape(-1)
 
     def jacobian(self, z: Any, p: Any = ()) -> np.ndarray:
         """``∂r/∂z``, (n_res, nz)."""
-        z_, p_ = _vec("z", z, self._dim), _vec("p", p, self._n_params)
+        z_, p_ = _validate.vector("z", z, self._dim), _validate.vector("p", p, self._n_params)
         if self.jacobian_fn is None:
             import casadi as ca
 
@@ -380,7 +263,7 @@ class CallableCost:
     def compose_affine(self, S: Any, s0: Any) -> CallableCost:
         """The cost of ``ζ`` with ``z = S ζ + s0`` (chain rule on the Jacobian)."""
         S_ = np.asarray(S, dtype=float)
-        s0_ = _vec("s0", s0, self._dim)
+        s0_ = _validate.vector("s0", s0, self._dim)
         base = self
 
         def res(zeta: Any, p: Any) -> Any:

@@ -210,6 +210,17 @@ impl QuadraticResidual {
         Ok(self.eval_slice(z.as_slice(), p.as_slice()))
     }
 
+    /// `∇_z r = 2 Q z + q` with the length and finiteness of `z` checked.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] if `z` is not of length `nz`; [`Error::NonFinite`] for
+    /// NaN/∞ entries.
+    pub fn checked_gradient(&self, z: &DVector<f64>) -> Result<DVector<f64>> {
+        check::length("z", z.len(), self.dim())?;
+        check::finite("z", z.as_slice())?;
+        Ok(self.gradient(z))
+    }
+
     /// `∇_z r = 2 Q z + q`. A `z` of the wrong length gives a NaN vector of length `nz`.
     pub fn gradient(&self, z: &DVector<f64>) -> DVector<f64> {
         let mut g = DVector::from_element(self.dim(), f64::NAN);

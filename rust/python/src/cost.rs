@@ -3,10 +3,13 @@
 use nalgebra::{DMatrix, DVector};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
+use pyo3::types::PyFloat;
 
 use rempc_core::cost::{QuadraticResidual, ResidualCost};
 
-use crate::convert::{matrix_arg, matrix_out, vector_arg, vector_out, Arr1, Arr2};
+use crate::convert::{
+    count_arg, matrix_arg, matrix_out, opt_vector_arg, real_arg, vector_arg, vector_out, Arr1, Arr2,
+};
 use crate::errors::core;
 
 /// The point `(z, p)` a residual or a cost is evaluated at.
@@ -29,7 +32,53 @@ fn affine_map(
     ))
 }
 
-/// One quadratic residual r(z, p) = zᵀQz + qᵀz + c − p[param] with a weight.
+/// The default weight `1.0` as a Python object, so that an explicit `weight=None` is an
+/// error naming `weight` rather than the default.
+fn unit_weight() -> Py<PyAny> {
+    Python::attach(|py| PyFloat::new(py, 1.0).into_any().unbind())
+}
+
+/// The scalars every constructor takes: `c` (or `b`), `param`, `weight`.
+fn scalars(
+    py: Python<'_>,
+    c: (&Bound<'_, PyAny>, &str),
+    param: Option<&Bound<'_, PyAny>>,
+    weight: &Py<PyAny>,
+) -> PyResult<(f64, Option<usize>, f64)> {
+    let param = match param {
+        Some(k) if !k.is_none() => Some(count_arg(k, "param")?),
+        _ => None,
+    };
+    Ok((
+        real_arg(c.0, c.1)?,
+        param,
+        real_arg(weight.bind(py), "weight")?,
+    ))
+}
+
+/// One residual ``r(z, p) = zᵀ Q z + qᵀ z + c − p[param]`` with weight ``w >= 0``.
+///
+/// ``rempc.QuadraticResidual`` is this class. Every argument is validated by the core.
+///
+/// Parameters
+/// ----------
+/// Q : array_like, shape (nz, nz)
+///     Quadratic part (symmetrised on construction).
+/// q : array_like, shape (nz,)
+/// c : float
+/// param : int or None
+///     Index of the economic parameter subtracted (None: none).
+/// weight : float
+///     Weight ``w`` of ``r²`` in the cost, ``>= 0``.
+///
+/// Examples
+/// --------
+/// >>> import numpy as np, rempc
+/// >>> r = rempc.QuadraticResidual.product([1.0, 0.0], 0.0, [0.0, 1.0], 1.0, param=0)
+/// >>> float(r.value([2.0, 3.0], [5.0]))   # 2 * (3 + 1) - 5
+/// 3.0
+/// >>> r.gradient([2.0, 3.0]).tolist()
+/// [4.0, 2.0]
 #[pyclass(frozen, name = "QuadraticResidual", module = "rempc._core")]
 #[derive(Clone)]
 pub struct PyQuadraticResidual {
@@ -39,52 +88,65 @@ pub struct PyQuadraticResidual {
 #[pymethods]
 impl PyQuadraticResidual {
     #[new]
-    #[pyo3(signature = (Q, q, c, param=None, weight=1.0))]
+    #[pyo3(signature = (Q, q, c, param=None, weight=unit_weight()),
+           text_signature = "(Q, q, c, param=None, weight=1.0)")]
     #[allow(non_snake_case)]
     fn new(
+        py: Python<'_>,
         Q: &Bound<'_, PyAny>,
         q: &Bound<'_, PyAny>,
-        c: f64,
-        param: Option<usize>,
-        weight: f64,
+        c: &Bound<'_, PyAny>,
+        param: Option<&Bound<'_, PyAny>>,
+        weight: Py<PyAny>,
     ) -> PyResult<Self> {
-        let (q_mat, q_vec) = (
-            matrix_arg(Q, "Q", "(nz, nz)")?,
-            vector_arg(q, "q", "(nz,)")?,
-        );
+        let q_vec = vector_arg(q, "q", "(nz,)")?;
+        let q_mat = matrix_arg(Q, "Q", "(nz, nz)")?;
+        let (c, param, weight) = scalars(py, (c, "c"), param, &weight)?;
         let inner = core(QuadraticResidual::new(q_mat, q_vec, c, param, weight))?;
         Ok(Self { inner })
     }
 
-    /// (a1ᵀz + b1)(a2ᵀz + b2) − p[param], expanded exactly.
+    /// ``(a1ᵀz + b1)(a2ᵀz + b2) − p[param]``, expanded exactly into ``(Q, q, c)``.
     #[staticmethod]
-    #[pyo3(signature = (a1, b1, a2, b2, param=None, weight=1.0))]
+    #[pyo3(signature = (a1, b1, a2, b2, param=None, weight=unit_weight()),
+           text_signature = "(a1, b1, a2, b2, param=None, weight=1.0)")]
     fn product(
+        py: Python<'_>,
         a1: &Bound<'_, PyAny>,
-        b1: f64,
+        b1: &Bound<'_, PyAny>,
         a2: &Bound<'_, PyAny>,
-        b2: f64,
-        param: Option<usize>,
-        weight: f64,
+        b2: &Bound<'_, PyAny>,
+        param: Option<&Bound<'_, PyAny>>,
+        weight: Py<PyAny>,
     ) -> PyResult<Self> {
         let (a1, a2) = (
             vector_arg(a1, "a1", "(nz,)")?,
             vector_arg(a2, "a2", "(nz,)")?,
         );
+        let b2 = real_arg(b2, "b2")?;
+        let (b1, param, weight) = scalars(py, (b1, "b1"), param, &weight)?;
         let inner = core(QuadraticResidual::product(&a1, b1, &a2, b2, param, weight))?;
         Ok(Self { inner })
     }
 
-    /// aᵀz + b − p[param].
+    /// ``aᵀz + b − p[param]``.
     #[staticmethod]
-    #[pyo3(signature = (a, b, param=None, weight=1.0))]
-    fn affine(a: &Bound<'_, PyAny>, b: f64, param: Option<usize>, weight: f64) -> PyResult<Self> {
+    #[pyo3(signature = (a, b, param=None, weight=unit_weight()),
+           text_signature = "(a, b, param=None, weight=1.0)")]
+    fn affine(
+        py: Python<'_>,
+        a: &Bound<'_, PyAny>,
+        b: &Bound<'_, PyAny>,
+        param: Option<&Bound<'_, PyAny>>,
+        weight: Py<PyAny>,
+    ) -> PyResult<Self> {
         let a = vector_arg(a, "a", "(nz,)")?;
+        let (b, param, weight) = scalars(py, (b, "b"), param, &weight)?;
         let inner = core(QuadraticResidual::affine(&a, b, param, weight))?;
         Ok(Self { inner })
     }
 
-    /// The residual r'(ζ) = r(S ζ + s0).
+    /// ``r'(ζ) = r(S ζ + s0)``: S of shape (nz, nz'), the result has dimension nz'.
     #[allow(non_snake_case)]
     fn compose_affine(&self, S: &Bound<'_, PyAny>, s0: &Bound<'_, PyAny>) -> PyResult<Self> {
         let (s, s0) = affine_map(S, s0)?;
@@ -92,44 +154,63 @@ impl PyQuadraticResidual {
         Ok(Self { inner })
     }
 
-    /// The residual value r(z, p) (unweighted, not squared).
-    fn value(&self, z: &Bound<'_, PyAny>, p: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let (z, p) = point(z, p)?;
+    /// The residual ``r(z, p)`` (unweighted, not squared); ``p`` may be omitted when the
+    /// residual has no parameter.
+    #[pyo3(signature = (z, p=None))]
+    fn value(&self, z: &Bound<'_, PyAny>, p: Option<&Bound<'_, PyAny>>) -> PyResult<f64> {
+        let z = vector_arg(z, "z", "(nz,)")?;
+        let p = opt_vector_arg(p, "p", "(n_params,)")?.unwrap_or_else(|| DVector::zeros(0));
         core(self.inner.residual(&z, &p))
     }
 
-    /// The symmetrised quadratic term Q.
+    /// ``∂r/∂z = 2 Q z + q``.
+    fn gradient<'py>(
+        &self,
+        py: Python<'py>,
+        z: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let z = vector_arg(z, "z", "(nz,)")?;
+        Ok(vector_out(py, &core(self.inner.checked_gradient(&z))?))
+    }
+
+    /// The residual itself: it is the native one (kept for one release from the time
+    /// ``rempc.QuadraticResidual`` was a separate numpy class).
+    fn native(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    /// Symmetric quadratic part, (nz, nz).
     #[getter(Q)]
     #[allow(non_snake_case)]
     fn get_Q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         matrix_out(py, self.inner.q_mat())
     }
 
-    /// The linear term q.
+    /// Linear part, (nz,).
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vector_out(py, self.inner.q_vec())
     }
 
-    /// The constant c.
+    /// Constant.
     #[getter]
     fn c(&self) -> f64 {
         self.inner.c()
     }
 
-    /// The parameter index subtracted, or None.
+    /// Parameter index or None.
     #[getter]
     fn param(&self) -> Option<usize> {
         self.inner.param()
     }
 
-    /// The weight of r² in a ResidualCost.
+    /// Weight of r² in the cost.
     #[getter]
     fn weight(&self) -> f64 {
         self.inner.weight()
     }
 
-    /// The dimension of z.
+    /// Dimension nz of z.
     #[getter]
     fn dim(&self) -> usize {
         self.inner.dim()
@@ -152,11 +233,13 @@ impl PyQuadraticResidual {
     }
 
     fn __repr__(&self) -> String {
+        let param = self
+            .inner
+            .param()
+            .map_or_else(|| "None".to_string(), |k| k.to_string());
         format!(
-            "QuadraticResidual(dim={}, c={}, param={:?}, weight={})",
+            "QuadraticResidual(dim={}, param={param}, weight={:?})",
             self.inner.dim(),
-            self.inner.c(),
-            self.inner.param(),
             self.inner.weight()
         )
     }
