@@ -143,24 +143,24 @@ def report() -> None:
               f"{int(np.sum(np.any(np.diff(T.offsets, axis=0) != 0, axis=1)))}")
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     """Print the table and write it into ``--out``."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="accepted as by the other examples (this demo takes a second anyway)")
     ap.add_argument("--out", type=Path, default=Path("tightening-demo-out"),
                     help="folder for tightening.txt, created if needed (default %(default)s)")
-    ap.add_argument("--quick", action="store_true",
-                    help="accepted for uniformity with the other examples: the demo is quick")
-    args = ap.parse_args()
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        ap.error(f"--out {args.out}: cannot be created ({exc.strerror})")
+    out = ap.parse_args(argv).out
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         report()
     print(buf.getvalue(), end="")
-    table = args.out / "tightening.txt"
-    table.write_text(buf.getvalue(), encoding="utf-8")
+    table = out / "tightening.txt"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        table.write_text(buf.getvalue(), encoding="utf-8")
+    except OSError as exc:
+        ap.error(f"--out {out}: cannot write {table.name} ({exc.strerror})")
     print(f"wrote {table}")
     return 0
 

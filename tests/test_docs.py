@@ -13,8 +13,15 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 # a cited document: a path-like word ending in .md (links and plain mentions alike)
 MD_REF = re.compile(r"(?<![\w/.-])([\w./-]*[\w-]+\.md)\b")
-#: files the docs name as outputs of a command, not as documents to read
-OUTPUTS = {"REPORT.md"}   # written by `rempc reproduce`
+#: files the docs and code name as outputs of a command, not as documents to read
+OUTPUTS = {"REPORT.md",   # written by `rempc reproduce`
+           "bench.md"}    # written by tests/bench/test_sets.py into a temporary folder
+#: source, build and script files, whose comments and docstrings cite documents too
+SOURCES = [*(ROOT / "python").rglob("*.py"), *(ROOT / "python").rglob("*.pyi"),
+           *(ROOT / "rust").rglob("*.rs"), *(ROOT / "rust").rglob("Cargo.toml"),
+           *(ROOT / "tests").rglob("*.py"), *(ROOT / "examples").glob("*.py"),
+           *(ROOT / "scripts").glob("*"), ROOT / ".ci" / "run", ROOT / "pyproject.toml",
+           ROOT / "Cargo.toml"]
 SECTION_REF = re.compile(r"\b(method|genset)\.md\]?(?:\([^)]*\))?\s*§\s*(\d+)")
 
 
@@ -37,6 +44,17 @@ def test_every_cited_document_is_in_the_repository(doc):
         if not any(c.is_file() for c in candidates):
             missing.append(ref)
     assert not missing, f"{doc.name} cites files that are not in the repository: {missing}"
+
+
+def test_every_document_cited_in_code_is_in_the_repository():
+    missing = []
+    for f in SOURCES:
+        if "target" in f.relative_to(ROOT).parts or not f.is_file():
+            continue
+        for ref in set(MD_REF.findall(f.read_text(encoding="utf-8"))) - OUTPUTS:
+            if not any(c.is_file() for c in (f.parent / ref, ROOT / ref, ROOT / "docs" / ref)):
+                missing.append(f"{f.relative_to(ROOT)}: {ref}")
+    assert not missing, f"code cites documents that are not in the repository: {missing}"
 
 
 def test_every_section_citation_exists():

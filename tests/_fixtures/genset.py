@@ -30,7 +30,7 @@ B_D = np.array([[94.0, -0.162, -0.033], [2797.0, -1.39, 12.2], [0.0, 0.0, 0.632]
 
 
 def spec_genset_model(*, disturbance: bool = True, slew: bool = True, scale_w: float = 1.0) -> Any:
-    """The specification's stand-in genset model (see the module docstring).
+    """The stand-in genset model (see the module docstring).
 
     Outputs ``y = [omega_e, omega_t, t_delta, tau_load, u_vgt, tau_eng, mdot_f]`` (+ ``d_u_vgt``
     with ``slew``), Table I bounds, W = ±(2 rpm, 3000 rpm, 0.1 %) · ``scale_w``.
@@ -82,7 +82,7 @@ def w_box(scale_w: float = 1.0) -> Any:
 
 
 def genset_cost(model: Any, psi: float = 100.0) -> Any:
-    """The paper's cost on a model with ω_e, τ_eng, ṁ_f rows (the spec stand-in, or an engine
+    """The paper's cost on a model with ω_e, τ_eng, ṁ_f rows (the stand-in, or an engine
     ``ReducedModel``): :func:`rempc.engine.paper_cost`."""
     from rempc.engine import paper_cost
 
