@@ -174,3 +174,32 @@ def test_solution_types_are_built_and_validated() -> None:
                              iterations=2)
     assert (t.status, t.x.tolist(), t.u.tolist(), t.cost, t.iterations) == (
         "infeasible", [1.0, 2.0], [3.0], 0.5, 2)
+
+
+_STEP_FIELDS = ("status", "fallback", "hard_status", "u_pred", "x_pred", "y_pred", "cost",
+                "x_target", "u_target", "iterations", "solve_time_s", "w", "w_in_W",
+                "certificate", "last_solve", "injected")
+
+
+def test_horizon_step_returns_a_typed_outcome(helpers, native) -> None:
+    """``HorizonStep.step`` returns a ``StepOutcome`` whose attributes are, in order, what it
+    unpacks into (the former 16-tuple)."""
+    from rempc.controllers import CtTempc
+
+    model, cost = helpers.random_instance(1)
+    ctrl = CtTempc(model, cost, N=5)
+    hs = ctrl._native
+    assert isinstance(hs, _core.HorizonStep)
+    x = np.zeros(model.n)
+    for k in range(2):   # the second step has a recovered w
+        out = hs.step(x, np.array([0.5]))
+        assert type(out) is _core.StepOutcome and len(out) == len(_STEP_FIELDS)
+        for name, item in zip(_STEP_FIELDS, out, strict=True):
+            attr = getattr(out, name)
+            if isinstance(attr, np.ndarray):
+                np.testing.assert_array_equal(attr, item)
+            else:
+                assert attr == item, name
+        assert out.status == "solved" and out.fallback == "none"
+        assert (out.w is None) == (k == 0)
+        x = out.x_pred[1] - model.x_offset

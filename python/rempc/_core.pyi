@@ -19,6 +19,7 @@ __all__ = [
 # ---------------------------------------------------------------- sets, tightening, feedback
 # (owner: sets-py) Array arguments accept anything numpy converts to a real array.
 
+from collections.abc import Iterator
 from types import NotImplementedType
 from typing import Any, Literal, TypeAlias, final
 
@@ -336,12 +337,47 @@ class SteadyTargetSolver:
         self, steady_offsets: ArrayLike, p: ArrayLike, z_init: ArrayLike | None = None
     ) -> TargetSolution: ...
 
-__all__ += ["HorizonStep"]
+__all__ += ["HorizonStep", "StepOutcome"]
 
-_StepTuple: TypeAlias = tuple[
-    str, str, str | None, _F, _F, _F, float, _F, _F, int, float, _F | None, bool | None,
-    tuple[float, float, float], tuple[int, float, float, int] | None, int,
-]
+@final
+class StepOutcome:
+    """What one ``HorizonStep.step`` did (absolute units); unpacks, in the order of its
+    attributes, as the 16-tuple ``HorizonStep.step`` returned before it was typed."""
+
+    @property
+    def status(self) -> str: ...
+    @property
+    def fallback(self) -> str: ...
+    @property
+    def hard_status(self) -> str | None: ...
+    @property
+    def u_pred(self) -> _F: ...
+    @property
+    def x_pred(self) -> _F: ...
+    @property
+    def y_pred(self) -> _F: ...
+    @property
+    def cost(self) -> float: ...
+    @property
+    def x_target(self) -> _F: ...
+    @property
+    def u_target(self) -> _F: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def solve_time_s(self) -> float: ...
+    @property
+    def w(self) -> _F | None: ...
+    @property
+    def w_in_W(self) -> bool | None: ...
+    @property
+    def certificate(self) -> tuple[float, float, float]: ...
+    @property
+    def last_solve(self) -> tuple[int, float, float, int] | None: ...
+    @property
+    def injected(self) -> int: ...
+    def __len__(self) -> int: ...
+    def __iter__(self) -> Iterator[Any]: ...
 
 @final
 class HorizonStep:
@@ -365,11 +401,8 @@ class HorizonStep:
     def step(
         self, x_hat: ArrayLike, p: ArrayLike, fail: int = 0,
         fail_status: str = "injected_failure",
-    ) -> _StepTuple:
-        """``(status, fallback, hard_status, u_pred, x_pred, y_pred, cost, x_target,
-        u_target, iterations, solve_time_s, w, w_in_W, certificate, last_solve, injected)``,
-        absolute units; ``certificate`` is (dynamics, outputs, terminal), ``last_solve``
-        (qp_iterations, soft_slack, max_violation, clarabel_qps) or None."""
+    ) -> StepOutcome:
+        """The step's :class:`StepOutcome` (absolute units)."""
     def target(self, p: ArrayLike) -> tuple[str, _F, _F]:
         """``(status, x*_s, u*_s)`` for ``p``, model coordinates (cached)."""
     def certify(

@@ -5,7 +5,6 @@
 use nalgebra::{DMatrix, DVector};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
 
 use rempc_core::mpc::{
     DisturbanceTest, HorizonStep, Injection, MpcSolver, MpcSpec, OffsetCost, QpMethod, SolveStatus,
@@ -18,7 +17,7 @@ use crate::convert::{
 };
 use crate::cost::PyResidualCost;
 use crate::errors::core;
-use crate::solution::{PyMpcSolution, PyTargetSolution};
+use crate::solution::{PyMpcSolution, PyStepOutcome, PyTargetSolution};
 
 /// The horizon problem of every controller, built once and solved each step.
 #[pyclass(name = "MpcSolver", module = "rempc._core")]
@@ -218,17 +217,6 @@ pub struct PyHorizonStep {
 }
 
 /// What `HorizonStep.step` returns, in this order.
-type StepTuple<'py> = Bound<'py, PyTuple>;
-
-fn status_word(status: StepStatus, injected_as: &str) -> String {
-    match status {
-        StepStatus::Solver(s) => s.as_str().to_string(),
-        StepStatus::Injected => injected_as.to_string(),
-        StepStatus::TargetInfeasible => "target_infeasible".to_string(),
-        StepStatus::TargetFailed => "numerical_error".to_string(),
-    }
-}
-
 #[pymethods]
 impl PyHorizonStep {
     #[new]
@@ -276,11 +264,9 @@ impl PyHorizonStep {
         })
     }
 
-    /// One step; returns ``(status, fallback, hard_status, u_pred, x_pred, y_pred, cost,
-    /// x_target, u_target, iterations, solve_time_s, w, w_in_W, certificate, last_solve,
-    /// injected)`` (absolute units; ``certificate`` the (dynamics, outputs, terminal)
-    /// triple; ``last_solve`` (qp_iterations, soft_slack, max_violation, clarabel_qps) of
-    /// the last solver call or None; ``hard_status`` None when nothing was solved). The next
+    /// One step; returns a ``StepOutcome`` (absolute units), which also unpacks as
+    /// ``(status, fallback, hard_status, u_pred, x_pred, y_pred, cost, x_target, u_target,
+    /// iterations, solve_time_s, w, w_in_W, certificate, last_solve, injected)``. The next
     /// ``fail`` solver calls report ``fail_status`` without solving (the test seam).
     #[pyo3(signature = (x_hat, p, fail=0, fail_status="injected_failure"))]
     fn step<'py>(
@@ -290,7 +276,7 @@ impl PyHorizonStep {
         p: &Bound<'py, PyAny>,
         fail: usize,
         fail_status: &str,
-    ) -> PyResult<StepTuple<'py>> {
+    ) -> PyResult<PyStepOutcome> {
         let x_hat = vector_arg(x_hat, "x_hat", "(n,)")?;
         let p = vector_arg(p, "p", "(n_params,)")?;
         let inject = Injection {
@@ -301,34 +287,7 @@ impl PyHorizonStep {
         let mut target = self.target.borrow_mut(py);
         let (s, t, inner) = (&mut solver.inner, &mut target.inner, &mut self.inner);
         let o = core(py.detach(|| inner.step(s, t, &x_hat, &p, inject)))?;
-        let c = o.certificate;
-        let w: Option<Bound<'py, PyArray1<f64>>> = o.w.as_ref().map(|w| vector_out(py, w));
-        let items: [Bound<'py, PyAny>; 16] = [
-            status_word(o.status, fail_status)
-                .into_pyobject(py)?
-                .into_any(),
-            o.fallback.as_str().into_pyobject(py)?.into_any(),
-            o.hard_status
-                .map(|h| status_word(h, fail_status))
-                .into_pyobject(py)?
-                .into_any(),
-            matrix_out(py, &o.u).into_any(),
-            matrix_out(py, &o.x).into_any(),
-            matrix_out(py, &o.y).into_any(),
-            o.cost.into_pyobject(py)?.into_any(),
-            vector_out(py, &o.x_target).into_any(),
-            vector_out(py, &o.u_target).into_any(),
-            o.iterations.into_pyobject(py)?.into_any(),
-            o.solve_time_s.into_pyobject(py)?.into_any(),
-            w.into_pyobject(py)?.into_any(),
-            o.w_in_w.into_pyobject(py)?.into_any(),
-            (c.dynamics, c.outputs, c.terminal)
-                .into_pyobject(py)?
-                .into_any(),
-            o.last_solve.into_pyobject(py)?.into_any(),
-            o.injected.into_pyobject(py)?.into_any(),
-        ];
-        PyTuple::new(py, items)
+        Ok(PyStepOutcome::new(o, fail_status))
     }
 
     /// The target ``(status, x*_s, u*_s)`` for ``p`` in model coordinates (cached; status

@@ -1,13 +1,15 @@
-//! `rempc._core.MpcSolution` and `TargetSolution`: what a horizon solve and a target solve
-//! return, as immutable typed values (not dicts).
+//! `rempc._core.MpcSolution`, `TargetSolution` and `StepOutcome`: what a horizon solve, a
+//! target solve and a whole controller step return, as immutable typed values (not dicts
+//! or bare tuples).
 //!
 //! Both can also be built from Python (keyword arguments), so that another solver of the
 //! same problem — the CasADi reference — returns the same type.
 
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
+use pyo3::types::{PyIterator, PyTuple};
 
-use rempc_core::mpc::{MpcSolution, SolveStatus, TargetSolution};
+use rempc_core::mpc::{MpcSolution, SolveStatus, StepOutcome, StepStatus, TargetSolution};
 
 use crate::convert::{matrix_arg, matrix_out, vector_arg, vector_out};
 use crate::errors::core;
@@ -263,9 +265,186 @@ impl PyTargetSolution {
     }
 }
 
+/// A step status as the controllers report it (an injected failure under the name the test
+/// seam asked for).
+fn status_word(status: StepStatus, injected_as: &str) -> String {
+    match status {
+        StepStatus::Solver(s) => s.as_str().to_string(),
+        StepStatus::Injected => injected_as.to_string(),
+        StepStatus::TargetInfeasible => "target_infeasible".to_string(),
+        StepStatus::TargetFailed => "numerical_error".to_string(),
+    }
+}
+
+/// What one ``HorizonStep.step`` did: the statuses, the applied plan (absolute units), the
+/// target, the recovered disturbance and the plan's certificate.
+///
+/// It also unpacks, in the order of its attributes, as the 16-tuple ``HorizonStep.step``
+/// returned before it was typed.
+#[pyclass(frozen, name = "StepOutcome", module = "rempc._core")]
+pub struct PyStepOutcome {
+    status: String,
+    hard_status: Option<String>,
+    inner: StepOutcome,
+}
+
+impl PyStepOutcome {
+    /// The outcome of a step whose injected failures report `injected_as`.
+    pub(crate) fn new(inner: StepOutcome, injected_as: &str) -> Self {
+        Self {
+            status: status_word(inner.status, injected_as),
+            hard_status: inner.hard_status.map(|h| status_word(h, injected_as)),
+            inner,
+        }
+    }
+}
+
+#[pymethods]
+impl PyStepOutcome {
+    /// The step's status: the solver's (``"solved"``, ``"infeasible"``, …),
+    /// ``"target_infeasible"``, or the injected failure's.
+    #[getter]
+    fn status(&self) -> &str {
+        &self.status
+    }
+
+    /// What was applied: ``"none"``, ``"candidate"``, ``"soft"`` or ``"hold"``.
+    #[getter]
+    fn fallback(&self) -> &'static str {
+        self.inner.fallback.as_str()
+    }
+
+    /// The hard solve's status (None when nothing was solved).
+    #[getter]
+    fn hard_status(&self) -> Option<&str> {
+        self.hard_status.as_deref()
+    }
+
+    /// Applied plan's inputs, shape (N, m), absolute (a copy).
+    #[getter]
+    fn u_pred<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        matrix_out(py, &self.inner.u)
+    }
+
+    /// Applied plan's states, shape (N + 1, n), absolute (a copy).
+    #[getter]
+    fn x_pred<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        matrix_out(py, &self.inner.x)
+    }
+
+    /// Applied plan's outputs, shape (N, l), absolute (a copy).
+    #[getter]
+    fn y_pred<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        matrix_out(py, &self.inner.y)
+    }
+
+    /// The controller's objective of the applied plan (NaN when the target failed).
+    #[getter]
+    fn cost(&self) -> f64 {
+        self.inner.cost
+    }
+
+    /// ``x*_s``, absolute (NaN when the target failed).
+    #[getter]
+    fn x_target<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector_out(py, &self.inner.x_target)
+    }
+
+    /// ``u*_s``, absolute (NaN when the target failed).
+    #[getter]
+    fn u_target<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector_out(py, &self.inner.u_target)
+    }
+
+    /// SQP iterations of the applied solve (0 for a fallback).
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.inner.iterations
+    }
+
+    /// Wall time of the solver calls, s.
+    #[getter]
+    fn solve_time_s(&self) -> f64 {
+        self.inner.solve_time_s
+    }
+
+    /// The recovered disturbance, model coordinates (None at the first step).
+    #[getter]
+    fn w<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.w.as_ref().map(|w| vector_out(py, w))
+    }
+
+    /// Whether ``w`` lies in W (None at the first step).
+    #[getter]
+    #[allow(non_snake_case)]
+    fn w_in_W(&self) -> Option<bool> {
+        self.inner.w_in_w
+    }
+
+    /// The applied plan's certificate ``(dynamics, outputs, terminal)``.
+    #[getter]
+    fn certificate(&self) -> (f64, f64, f64) {
+        let c = &self.inner.certificate;
+        (c.dynamics, c.outputs, c.terminal)
+    }
+
+    /// ``(qp_iterations, soft_slack, max_violation, clarabel_qps)`` of the last solver call
+    /// (None when nothing was solved).
+    #[getter]
+    fn last_solve(&self) -> Option<(usize, f64, f64, usize)> {
+        self.inner.last_solve
+    }
+
+    /// Injected failures this step consumed.
+    #[getter]
+    fn injected(&self) -> usize {
+        self.inner.injected
+    }
+
+    fn __len__(&self) -> usize {
+        16
+    }
+
+    /// The attributes in order, so that the outcome unpacks as the former tuple.
+    fn __iter__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyIterator>> {
+        let py = slf.py();
+        let me = slf.get();
+        let items: [Bound<'py, PyAny>; 16] = [
+            me.status().into_pyobject(py)?.into_any(),
+            me.fallback().into_pyobject(py)?.into_any(),
+            me.hard_status().into_pyobject(py)?.into_any(),
+            me.u_pred(py).into_any(),
+            me.x_pred(py).into_any(),
+            me.y_pred(py).into_any(),
+            me.cost().into_pyobject(py)?.into_any(),
+            me.x_target(py).into_any(),
+            me.u_target(py).into_any(),
+            me.iterations().into_pyobject(py)?.into_any(),
+            me.solve_time_s().into_pyobject(py)?.into_any(),
+            me.w(py).into_pyobject(py)?.into_any(),
+            me.w_in_W().into_pyobject(py)?.into_any(),
+            me.certificate().into_pyobject(py)?.into_any(),
+            me.last_solve().into_pyobject(py)?.into_any(),
+            me.injected().into_pyobject(py)?.into_any(),
+        ];
+        PyTuple::new(py, items)?.try_iter()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "StepOutcome(status={:?}, fallback={:?}, cost={}, iterations={})",
+            self.status,
+            self.inner.fallback.as_str(),
+            self.inner.cost,
+            self.inner.iterations
+        )
+    }
+}
+
 /// Add the result classes to `rempc._core`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMpcSolution>()?;
     m.add_class::<PyTargetSolution>()?;
+    m.add_class::<PyStepOutcome>()?;
     Ok(())
 }
