@@ -1,5 +1,9 @@
 //! The dense Goldfarb–Idnani QP against clarabel, KKT conditions checked directly,
 //! ill-conditioned 1-norm problems, statuses and argument errors.
+//!
+//! (About 1,000 lines in one file on purpose: the house keeps one integration file per
+//! subject, and every test here drives the one `DenseQp` through the same seeded generators
+//! and KKT checker at the top; the warm-start tests are the second half.)
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
