@@ -155,7 +155,7 @@ def test_mpc_solver_bad_input() -> None:
 
 
 def test_solution_types_are_built_and_validated() -> None:
-    """The result classes the CasADi reference builds: typed, frozen, validated."""
+    """The result classes the CasADi backend builds: typed, frozen, validated."""
     u, x, y = np.zeros((3, 2)), np.ones((4, 1)), np.zeros((3, 5))
     sol = _core.MpcSolution(status="solved", u=u, x=x, y=y, cost=1.5, iterations=7,
                             max_violation=0.0)

@@ -209,7 +209,7 @@ _Status: TypeAlias = Literal[
 class MpcSolution:
     """The result of one ``MpcSolver.solve`` (immutable; arrays are copies).
 
-    Also built by the CasADi reference solver, from keyword arguments.
+    Also built by the CasADi backend (``rempc.backends.casadi``), from keyword arguments.
     """
 
     def __new__(

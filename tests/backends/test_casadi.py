@@ -1,8 +1,8 @@
 """The native optimum matches the CasADi + IPOPT solve of the identical problem (relative
-cost difference <= 1e-6) on seeded random instances and on the genset. The reference is
+cost difference <= 1e-6) on seeded random instances and on the genset. The CasADi problem is
 built from the controller's own offsets and cost model, so this checks the solver;
-test_independent_problem.py checks the problem (its own tightening, target and objective),
-for both backends."""
+tests/controllers/test_independent_problem.py checks the problem (its own tightening, target
+and objective), for both backends."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from rempc.controllers import CtEmpc, CtEmpcD, CtTempc, CtTmpc, Tempc
 RTOL = 1e-6
 
 
-def reference_for(ctrl):
+def casadi_for(ctrl):
     m = ctrl.model
     ref = CasadiMpcSolver(
         m.A, m.B, m.C, m.D, ctrl.normals, ctrl.N, stage_cost=ctrl._stage_cost,
@@ -26,16 +26,16 @@ def reference_for(ctrl):
 
 
 def compare(ctrl, x_abs, p):
-    """Solve one step natively and by the reference; compare objective values (evaluated by
+    """Solve one step natively and by CasADi + IPOPT; compare objective values (evaluated by
     the same independent numpy objective) and certify both plans."""
     m = ctrl.model
     res = ctrl.step(x_abs, p)
     _, xs, us = ctrl.target_model(p)
-    ref = reference_for(ctrl).solve(m.to_model_state(x_abs), [] if ctrl._stage_cost ==
+    ref = casadi_for(ctrl).solve(m.to_model_state(x_abs), [] if ctrl._stage_cost ==
                                     "tracking" else p, xs, us)
     if res.hard_infeasible or res.fallback != "none":
         # no certified hard plan natively (infeasible, or an SQP that could not certify one
-        # on a problem infeasible by ~1e-6): the reference must not have one either
+        # on a problem infeasible by ~1e-6): IPOPT must not have one either
         assert ref.status != "solved" or ref.max_violation > 1e-6, ref.status
         return res
     assert res.status == "solved" and res.fallback == "none", res
@@ -50,7 +50,7 @@ def compare(ctrl, x_abs, p):
 
 @pytest.mark.parametrize("cls", [CtTempc, Tempc, CtEmpc, CtEmpcD, CtTmpc])
 @pytest.mark.parametrize("seed", range(5))
-def test_native_matches_reference_on_random_instances(helpers, native, cls, seed):
+def test_native_matches_casadi_on_random_instances(helpers, native, cls, seed):
     model, cost = helpers.random_instance(seed)
     ctrl = cls(model, cost, N=8, QV=5.0, RV=5.0, feedback="optimal", backend="native")
     rng = np.random.default_rng(100 + seed)
@@ -62,7 +62,7 @@ def test_native_matches_reference_on_random_instances(helpers, native, cls, seed
 
 
 @pytest.mark.parametrize("cls, N", [(CtTempc, 10), (CtTempc, 16), (CtTmpc, 10), (CtEmpc, 10)])
-def test_native_matches_reference_on_the_genset(native, cls, N):
+def test_native_matches_casadi_on_the_genset(native, cls, N):
     from _fixtures.genset import genset_cost, spec_genset_model
 
     model = spec_genset_model()
@@ -74,7 +74,7 @@ def test_native_matches_reference_on_the_genset(native, cls, N):
         x = model.next_state(x, res.u)
 
 
-def test_native_matches_reference_on_the_engine_model(native):
+def test_native_matches_casadi_on_the_engine_model(native):
     """The same check on the controller model reduced from the engine package's genset."""
     from _fixtures.genset import genset
 

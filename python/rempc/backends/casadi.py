@@ -233,7 +233,7 @@ class CasadiMpcSolver:
             lbw[nUX:] = 0.0
             nlp = {"x": w, "p": par, "f": J, "g": ca.vertcat(*g)}
             exact = SX is ca.SX
-            solver = ca.nlpsol("ref", "ipopt", nlp, _ipopt_opts(tol, max_iter, exact,
+            solver = ca.nlpsol("horizon", "ipopt", nlp, _ipopt_opts(tol, max_iter, exact,
                                                                 time_limit_s))
             meta = {"lbg": np.array(lbg), "ubg": np.array(ubg), "lbw": lbw,
                     "nw": w.shape[0], "n_sig": n_sig, "fJ": ca.Function("J", [w, par], [J])}

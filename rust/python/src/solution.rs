@@ -2,8 +2,8 @@
 //! target solve and a whole controller step return, as immutable typed values (not dicts
 //! or bare tuples).
 //!
-//! Both can also be built from Python (keyword arguments), so that another solver of the
-//! same problem — the CasADi reference — returns the same type.
+//! The first two can also be built from Python (keyword arguments), so that another solver of
+//! the same problem — the CasADi backend, `rempc.backends.casadi` — returns the same type.
 
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
