@@ -17,7 +17,7 @@ __all__ = [
 ]
 
 # ---------------------------------------------------------------- sets, tightening, feedback
-# (owner: sets-py) Array arguments accept anything numpy converts to a real array.
+# Array arguments accept anything numpy converts to a real array.
 
 from collections.abc import Iterator
 from types import NotImplementedType
