@@ -156,8 +156,7 @@ def genset_setup(op_kw: float = 38.5, psi: float = 100.0) -> GensetSetup:
     """
     key = (float(op_kw), float(psi))
     if key not in _SETUP_CACHE:
-        from rempc.engine import Genset, controller_model, reduce
-        from rempc.engine.cost import paper_cost
+        from rempc.engine import Genset, controller_model, paper_cost, reduce
 
         g = Genset()
         rm = reduce(g, float(op_kw))
@@ -365,7 +364,7 @@ def run_nominal(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, 
         ``summary`` (name, steps, steady-state error, fallback steps), ``kind``, ``t``,
         ``p_ref``, ``power_kw`` (the model's affine power prediction).
     """
-    from rempc.engine.cost import affine_row
+    from rempc.engine import affine_row
     from rempc.experiments.closed_loop import ClosedLoopResult
     from rempc.experiments.reference import step_reference
 
