@@ -600,8 +600,8 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     w0 = np.asarray(s.w0_hi, float)
     ident = identify_disturbance_set(
         _IdentTask(sd), -w0, w0, runs_per_round=s.ident_runs, max_rounds=s.ident_rounds,
-        confidence=IDENT_CONFIDENCE, seed=s.seed + 100, executor=executor, workers=workers, scheduler=scheduler,
-        on_run_done=tick)
+        confidence=IDENT_CONFIDENCE, seed=s.seed + 100, executor=executor, workers=workers,
+        scheduler=scheduler, on_run_done=tick)
     w_lo, w_hi = ident.w_lo, ident.w_hi
     if bar is not None:   # rounds the identification did not need
         bar.total -= n_ident - len(ident.rounds) * s.ident_runs
