@@ -308,6 +308,8 @@ class MpcSolver:
         u_target: ArrayLike,
         soft: bool = False,
     ) -> MpcSolution: ...
+    def set_affine(self, c: ArrayLike) -> None:
+        """The known affine term ``c`` of ``x⁺ = A x + B u + c`` (zero until set)."""
     def reset_warm_start(self) -> None: ...
     @property
     def N(self) -> int: ...
@@ -331,6 +333,8 @@ class SteadyTargetSolver:
     def solve(
         self, steady_offsets: ArrayLike, p: ArrayLike, z_init: ArrayLike | None = None
     ) -> TargetSolution: ...
+    def set_affine(self, c: ArrayLike) -> None:
+        """The known affine term ``c`` of ``x = A x + B u + c`` (zero until set)."""
 
 __all__ += ["HorizonStep"]
 
@@ -360,12 +364,29 @@ class HorizonStep:
     ) -> HorizonStep: ...
     def step(
         self, x_hat: ArrayLike, p: ArrayLike, fail: int = 0,
-        fail_status: str = "injected_failure",
+        fail_status: str = "injected_failure", affine: ArrayLike | None = None,
     ) -> _StepTuple:
         """``(status, fallback, hard_status, u_pred, x_pred, y_pred, cost, x_target,
         u_target, iterations, solve_time_s, w, w_in_W, certificate, last_solve, injected)``,
         absolute units; ``certificate`` is (dynamics, outputs, terminal), ``last_solve``
         (qp_iterations, soft_slack, max_violation, clarabel_qps) or None."""
+    def step_measured(
+        self, y_meas: ArrayLike, p: ArrayLike, fail: int = 0,
+        fail_status: str = "injected_failure",
+    ) -> tuple[Any, ...]:
+        """The observer's update, then ``step`` from its estimate with ``c = B_d d̂``: the
+        tuple of ``step`` followed by ``(x_hat, d_hat, innovation, innovation_ok)``."""
+    def set_observer(
+        self, A: ArrayLike, B: ArrayLike, B_d: ArrayLike, C_m: ArrayLike, C_d: ArrayLike,
+        gain: ArrayLike, bound: ArrayLike, x0: ArrayLike, d0: ArrayLike,
+        y_offset_m: ArrayLike,
+    ) -> None:
+        """Attach the constant-gain observer (model coordinates)."""
+    def observer_estimate(self) -> tuple[_F, _F] | None:
+        """``(x_hat, d_hat)``, model coordinates (None without an observer)."""
+    def set_observer_estimate(
+        self, x_hat: ArrayLike, d_hat: ArrayLike, first: bool = False
+    ) -> None: ...
     def target(self, p: ArrayLike) -> tuple[str, _F, _F]:
         """``(status, x*_s, u*_s)`` for ``p``, model coordinates (cached)."""
     def certify(

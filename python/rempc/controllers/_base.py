@@ -48,6 +48,7 @@ from rempc.controllers._design import (
     design_feedback,
     tightened_offsets,
 )
+from rempc.controllers._observed import _ObserverLink
 from rempc.controllers._result import StepResult, status_usable
 from rempc.errors import ConcurrentStepError, DimensionError, InvalidArgumentError
 
@@ -123,7 +124,7 @@ class HorizonController:
                  lipschitz: float | None = None, backend: str = "auto",
                  soft_penalty: float = 1e4, tol: float = 1e-8, max_iter: int = 50,
                  time_limit_s: float | None = None, Q: Any = None, R: Any = None,
-                 qp_method: str = "active_set") -> None:
+                 qp_method: str = "active_set", observer: Any = None) -> None:
         """Design the controller offline (feedback, tightened sets, solvers); the parameters
         are documented on the class."""
         from rempc.cost import CallableCost, ResidualCost
@@ -142,7 +143,7 @@ class HorizonController:
         self._init_kwargs = dict(feedback=feedback, N_np=N_np, eps=eps, lipschitz=lipschitz,
                                  backend=backend, soft_penalty=soft_penalty, tol=tol,
                                  max_iter=max_iter, time_limit_s=time_limit_s, Q=Q, R=R,
-                                 qp_method=qp_method)
+                                 qp_method=qp_method, observer=observer)
         self._stepping = threading.Lock()
         N = _validate.integer("N", N, minimum=2)
         N_np = _validate.optional(_validate.integer, "N_np", N_np, minimum=1)
@@ -204,6 +205,11 @@ class HorizonController:
         self.check_plans = False
         self._native_solver = self._solver
         self._native = self._make_native_step()
+        self.observer = None
+        self._obs: _ObserverLink | None = None
+        if observer is not None:
+            self._obs = _ObserverLink(self, observer)
+            self.observer = observer
         self.reset()
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
@@ -297,6 +303,9 @@ class HorizonController:
         self._target_prev: np.ndarray | None = None
         if self._native is not None:
             self._native.reset()
+        link = getattr(self, "_obs", None)
+        if link is not None:
+            link.reset()
         self._solver.reset_warm_start()
 
     @property
@@ -499,8 +508,13 @@ class HorizonController:
     def _step_native(self, x_hat: Any, p: Any, t_step: float) -> StepResult:
         if not (type(p) is np.ndarray and p.ndim == 1):
             p = self._p(p)
+        return self._native_result(
+            self._native.step(x_hat, p, self.fail_next, self.fail_status), t_step)
+
+    def _native_result(self, out: tuple[Any, ...], t_step: float) -> StepResult:
+        """The :class:`StepResult` of a native step's tuple."""
         (status, fallback, hard_status, U, X, Y, cost, xs, us, iterations, solve_time, w, w_ok,
-         cert, last, injected) = self._native.step(x_hat, p, self.fail_next, self.fail_status)
+         cert, last, injected) = out
         if injected:
             self.fail_next -= injected
         hard_status = hard_status or ""
@@ -609,6 +623,72 @@ class HorizonController:
             extra={} if sol is None else {k: getattr(sol, k) for k in _EXTRA})
         return res
 
+    def step_measured(self, y_meas: Any, p: Any = ()) -> StepResult:
+        """One step from a measurement: the observer's update, then the step from its estimate.
+
+        The observer (given to the constructor) is updated with the input applied last and
+        ``y_meas``; the step then runs from its ``x̂`` with the known affine term
+        ``c = B_d d̂`` in the predictions, the target and the artificial steady state
+        (``x_s = A x_s + B u_s + B_d d̂``), all in one native call for a steady-state
+        observer (docs/method.md §9). The result's ``w`` is the residual
+        ``x̂_k − (A x̂_{k−1} + B u_{k−1} + B_d d̂_{k−1})`` that W must cover.
+
+        Parameters
+        ----------
+        y_meas : array_like, shape (p,)
+            The measured outputs in absolute units, ``C_m x_abs (+ C_d d)``.
+        p : array_like, shape (n_params,)
+            Economic parameters.
+
+        Returns
+        -------
+        StepResult
+            With ``x_hat`` (absolute), ``d_hat``, ``innovation`` and ``innovation_ok``; a
+            measurement jump beyond the observer's innovation bound is
+            ``innovation_ok=False`` (the step still runs on the updated estimate), never an
+            exception.
+
+        Raises
+        ------
+        DimensionError
+            ``y_meas`` of the wrong size or not finite, ``p`` malformed.
+        InvalidArgumentError
+            The controller has no observer.
+        ConcurrentStepError
+            Another step of this controller is running in another thread.
+
+        Examples
+        --------
+        >>> import numpy as np, rempc
+        >>> from rempc.controllers import CtTempc
+        >>> from rempc.estimation import OffsetFreeObserver
+        >>> Y = rempc.Polytope.box([-1.0, -1.0], [1.0, 1.0])
+        >>> model = rempc.LinearModel([[0.9]], [[0.5]], [[1.0], [0.0]], [[0.0], [1.0]], Y,
+        ...                           rempc.Zonotope.box([-0.01], [0.01]), dt=0.1)
+        >>> cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0], 0.0,
+        ...                                                          param=0)], 1)
+        >>> obs = OffsetFreeObserver([[0.9]], [[0.5]], [[1.0]], "input", Q_w=[[1e-4]],
+        ...                          Q_d=[[1e-3]], R_v=[[1e-4]])
+        >>> ctrl = CtTempc(model, cost, N=5, feedback="deadbeat", observer=obs)
+        >>> x = 0.0
+        >>> for _ in range(60):               # the plant has an unknown input offset 0.05
+        ...     res = ctrl.step_measured([x], [0.5])
+        ...     x = 0.9 * x + 0.5 * (float(res.u[0]) + 0.05)
+        >>> round(x, 3), round(float(res.d_hat[0]), 3)
+        (0.5, 0.05)
+        """
+        if self._obs is None:
+            raise InvalidArgumentError(f"{type(self).__name__}.step_measured: the controller "
+                                       "has no observer (pass observer= to the constructor)")
+        if not self._stepping.acquire(blocking=False):
+            raise ConcurrentStepError(
+                f"{type(self).__name__}.step_measured: called while another step of the same "
+                "controller is running in another thread; use one controller per thread")
+        try:
+            return self._obs.step(y_meas, p)
+        finally:
+            self._stepping.release()
+
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(N={self.N}, backend={self.backend!r}, "
                 f"N_np={None if self.feedback is None else self.feedback.N_np}, "
@@ -693,6 +773,11 @@ qp_method : {{"active_set", "clarabel"}}
     dual active-set method, handing a QP to clarabel only when that fails (and always
     for the soft problem); ``"clarabel"`` uses clarabel's interior point on the sparse
     problem for every QP. Both reach the same optimum; the first is several times faster.
+observer : rempc.KalmanFilter or rempc.OffsetFreeObserver, optional
+    Drives :meth:`step_measured`: the observer's model must be the controller's (``A``,
+    ``B`` in model coordinates; measured outputs ``C_m`` of ``x_abs``). Its ``d̂`` enters the
+    predictions, the target and the artificial steady state as ``c = B_d d̂``
+    (docs/method.md §9). Needs the native backend.
 
 Raises
 ------
@@ -700,7 +785,8 @@ DimensionError
     A cost or weight of the wrong dimension.
 InvalidArgumentError
     ``model`` or ``cost`` of the wrong type, ``N < 2``, an unknown ``backend``,
-    ``feedback`` or ``qp_method``, or ``N_np >= N − 1``.
+    ``feedback`` or ``qp_method``, ``N_np >= N − 1``, or an observer whose model is not the
+    controller's (a wrong shape is a ``DimensionError``).
 EmptySetError
     A tightened output set or ``Y^s`` is empty (names the stage and facet).
 TypeError

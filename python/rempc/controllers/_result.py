@@ -68,7 +68,8 @@ class StepResult:
     solve_time_s : float
         Wall time of the solver call(s).
     w : ndarray or None
-        Recovered disturbance ``x̂_k − A x̂_{k−1} − B u_{k−1}`` (None at the first step).
+        Recovered disturbance ``x̂_k − A x̂_{k−1} − B u_{k−1} − c_{k−1}`` (``c`` the known
+        affine term, ``B_d d̂`` of a step from a measurement, else 0; None at the first step).
     w_in_W : bool or None
         Whether ``w`` lies in ``W`` (None at the first step).
     hard_status : str
@@ -85,6 +86,14 @@ class StepResult:
         Human-readable summary.
     step_time_s : float
         Wall time of the whole ``step`` call (target, solve, certificates).
+    x_hat, d_hat : ndarray or None
+        A step from a measurement (``step_measured``): the observer's state estimate
+        (absolute units) and disturbance estimate the step used; None otherwise.
+    innovation : ndarray or None
+        The observer's innovation ``y_m − C_m x̂⁻ − C_d d̂⁻`` (model coordinates).
+    innovation_ok : bool or None
+        Whether every innovation was within the observer's bound (False: a measurement
+        jump or a sensor fault, reported here and never raised).
     """
 
     u: np.ndarray
@@ -106,6 +115,10 @@ class StepResult:
     message: str = ""
     step_time_s: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
+    x_hat: np.ndarray | None = None
+    d_hat: np.ndarray | None = None
+    innovation: np.ndarray | None = None
+    innovation_ok: bool | None = None
 
     def __getitem__(self, key: str) -> Any:
         return getattr(self, key)

@@ -8,8 +8,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use rempc_core::mpc::{
-    DisturbanceTest, HorizonStep, Injection, MpcSolver, MpcSpec, OffsetCost, QpMethod, SolveStatus,
-    SqpSettings, StageCost, SteadyTargetSolver, StepSpec, StepStatus, Terminal,
+    DisturbanceTest, HorizonStep, Injection, MpcSolver, MpcSpec, ObserverSpec, OffsetCost,
+    QpMethod, SolveStatus, SqpSettings, StageCost, SteadyObserver, SteadyTargetSolver, StepOutcome,
+    StepSpec, StepStatus, Terminal,
 };
 use rempc_core::sets::SetRef;
 
@@ -137,6 +138,12 @@ impl PyMpcSolver {
         Ok(PyMpcSolution::from(sol))
     }
 
+    /// Set the known affine term ``c`` (n,) of ``x⁺ = A x + B u + c`` (zero until set).
+    fn set_affine(&mut self, c: &Bound<'_, PyAny>) -> PyResult<()> {
+        let c = vector_arg(c, "affine", "(n,)")?;
+        core(self.inner.set_affine(&c))
+    }
+
     /// Forget the previous solution: the next solve starts cold.
     fn reset_warm_start(&mut self) {
         self.inner.reset_warm_start();
@@ -204,6 +211,12 @@ impl PySteadyTargetSolver {
         let inner = &mut self.inner;
         let sol = core(py.detach(|| inner.solve(&h, &p, z.as_ref())))?;
         Ok(PyTargetSolution::from(sol))
+    }
+
+    /// Set the known affine term ``c`` (n,) of ``x = A x + B u + c`` (zero until set).
+    fn set_affine(&mut self, c: &Bound<'_, PyAny>) -> PyResult<()> {
+        let c = vector_arg(c, "affine", "(n,)")?;
+        core(self.inner.set_affine(&c))
     }
 }
 
@@ -282,7 +295,9 @@ impl PyHorizonStep {
     /// triple; ``last_solve`` (qp_iterations, soft_slack, max_violation, clarabel_qps) of
     /// the last solver call or None; ``hard_status`` None when nothing was solved). The next
     /// ``fail`` solver calls report ``fail_status`` without solving (the test seam).
-    #[pyo3(signature = (x_hat, p, fail=0, fail_status="injected_failure"))]
+    /// ``affine`` (n,) is the known term ``c`` of ``x⁺ = A x + B u + c`` (default: the
+    /// solver's, zero unless set).
+    #[pyo3(signature = (x_hat, p, fail=0, fail_status="injected_failure", affine=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -290,8 +305,38 @@ impl PyHorizonStep {
         p: &Bound<'py, PyAny>,
         fail: usize,
         fail_status: &str,
+        affine: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<StepTuple<'py>> {
         let x_hat = vector_arg(x_hat, "x_hat", "(n,)")?;
+        let p = vector_arg(p, "p", "(n_params,)")?;
+        let c = crate::convert::opt_vector_arg(affine, "affine", "(n,)")?;
+        let inject = Injection {
+            count: fail,
+            status: fail_status.parse::<SolveStatus>().ok(),
+        };
+        let mut solver = self.solver.borrow_mut(py);
+        let mut target = self.target.borrow_mut(py);
+        let (s, t, inner) = (&mut solver.inner, &mut target.inner, &mut self.inner);
+        let o = core(py.detach(|| match &c {
+            Some(c) => inner.step_affine(s, t, &x_hat, &p, c, inject),
+            None => inner.step(s, t, &x_hat, &p, inject),
+        }))?;
+        step_tuple(py, &o, fail_status)
+    }
+
+    /// One step from a measurement (absolute units): the observer's update, then the step
+    /// from its estimate with ``c = B_d d̂``. Returns the tuple of ``step`` followed by
+    /// ``(x_hat, d_hat, innovation, innovation_ok)`` (model coordinates).
+    #[pyo3(signature = (y_meas, p, fail=0, fail_status="injected_failure"))]
+    fn step_measured<'py>(
+        &mut self,
+        py: Python<'py>,
+        y_meas: &Bound<'py, PyAny>,
+        p: &Bound<'py, PyAny>,
+        fail: usize,
+        fail_status: &str,
+    ) -> PyResult<StepTuple<'py>> {
+        let y = vector_arg(y_meas, "y_meas", "(p,)")?;
         let p = vector_arg(p, "p", "(n_params,)")?;
         let inject = Injection {
             count: fail,
@@ -300,35 +345,82 @@ impl PyHorizonStep {
         let mut solver = self.solver.borrow_mut(py);
         let mut target = self.target.borrow_mut(py);
         let (s, t, inner) = (&mut solver.inner, &mut target.inner, &mut self.inner);
-        let o = core(py.detach(|| inner.step(s, t, &x_hat, &p, inject)))?;
-        let c = o.certificate;
-        let w: Option<Bound<'py, PyArray1<f64>>> = o.w.as_ref().map(|w| vector_out(py, w));
-        let items: [Bound<'py, PyAny>; 16] = [
-            status_word(o.status, fail_status)
-                .into_pyobject(py)?
-                .into_any(),
-            o.fallback.as_str().into_pyobject(py)?.into_any(),
-            o.hard_status
-                .map(|h| status_word(h, fail_status))
-                .into_pyobject(py)?
-                .into_any(),
-            matrix_out(py, &o.u).into_any(),
-            matrix_out(py, &o.x).into_any(),
-            matrix_out(py, &o.y).into_any(),
-            o.cost.into_pyobject(py)?.into_any(),
-            vector_out(py, &o.x_target).into_any(),
-            vector_out(py, &o.u_target).into_any(),
-            o.iterations.into_pyobject(py)?.into_any(),
-            o.solve_time_s.into_pyobject(py)?.into_any(),
-            w.into_pyobject(py)?.into_any(),
-            o.w_in_w.into_pyobject(py)?.into_any(),
-            (c.dynamics, c.outputs, c.terminal)
-                .into_pyobject(py)?
-                .into_any(),
-            o.last_solve.into_pyobject(py)?.into_any(),
-            o.injected.into_pyobject(py)?.into_any(),
+        let o = core(py.detach(|| inner.step_measured(s, t, &y, &p, inject)))?;
+        let head = step_tuple(py, &o, fail_status)?;
+        let obs = o
+            .observer
+            .as_ref()
+            .expect("step_measured reports the observer");
+        let tail: [Bound<'py, PyAny>; 4] = [
+            vector_out(py, &obs.x_hat).into_any(),
+            vector_out(py, &obs.d_hat).into_any(),
+            vector_out(py, &obs.innovation).into_any(),
+            obs.innovation_ok.into_pyobject(py)?.to_owned().into_any(),
         ];
-        PyTuple::new(py, items)
+        let all: Vec<Bound<'py, PyAny>> = head.iter().chain(tail).collect();
+        PyTuple::new(py, all)
+    }
+
+    /// Attach the constant-gain observer (model coordinates): ``gain`` ``[L_x; L_d]``
+    /// (n + n_d, p), ``bound`` the innovation bounds (p,), ``y_offset_m`` = ``C_m x_offset``.
+    #[pyo3(signature = (A, B, B_d, C_m, C_d, gain, bound, x0, d0, y_offset_m))]
+    #[allow(non_snake_case, clippy::too_many_arguments)]
+    fn set_observer(
+        &mut self,
+        py: Python<'_>,
+        A: &Bound<'_, PyAny>,
+        B: &Bound<'_, PyAny>,
+        B_d: &Bound<'_, PyAny>,
+        C_m: &Bound<'_, PyAny>,
+        C_d: &Bound<'_, PyAny>,
+        gain: &Bound<'_, PyAny>,
+        bound: &Bound<'_, PyAny>,
+        x0: &Bound<'_, PyAny>,
+        d0: &Bound<'_, PyAny>,
+        y_offset_m: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let obs = core(SteadyObserver::new(ObserverSpec {
+            a: matrix_arg(A, "A", "(n, n)")?,
+            b: matrix_arg(B, "B", "(n, m)")?,
+            b_d: matrix_arg(B_d, "B_d", "(n, n_d)")?,
+            c_m: matrix_arg(C_m, "C_m", "(p, n)")?,
+            c_d: matrix_arg(C_d, "C_d", "(p, n_d)")?,
+            gain: matrix_arg(gain, "gain", "(n + n_d, p)")?,
+            bound: vector_arg(bound, "bound", "(p,)")?,
+            x0: vector_arg(x0, "x0", "(n,)")?,
+            d0: vector_arg(d0, "d0", "(n_d,)")?,
+        }))?;
+        let yo = vector_arg(y_offset_m, "y_offset_m", "(p,)")?;
+        let solver = self.solver.borrow(py);
+        core(self.inner.set_observer(&solver.inner, obs, yo))
+    }
+
+    /// The observer's estimate ``(x_hat, d_hat)`` (model coordinates), None without one.
+    #[allow(clippy::type_complexity)]
+    fn observer_estimate<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> Option<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        self.inner
+            .observer()
+            .map(|o| (vector_out(py, o.x()), vector_out(py, o.d())))
+    }
+
+    /// Replace the observer's estimate (model coordinates); ``first``: the next update only
+    /// corrects.
+    #[pyo3(signature = (x_hat, d_hat, first=false))]
+    fn set_observer_estimate(
+        &mut self,
+        x_hat: &Bound<'_, PyAny>,
+        d_hat: &Bound<'_, PyAny>,
+        first: bool,
+    ) -> PyResult<()> {
+        let x = vector_arg(x_hat, "x_hat", "(n,)")?;
+        let d = vector_arg(d_hat, "d_hat", "(n_d,)")?;
+        match self.inner.observer_mut() {
+            Some(o) => core(o.set_estimate(&x, &d, first)),
+            None => core(Err(rempc_core::Error::invalid("observer", "none attached"))),
+        }
     }
 
     /// The target ``(status, x*_s, u*_s)`` for ``p`` in model coordinates (cached; status
@@ -418,6 +510,42 @@ impl PyHorizonStep {
         let plan: Option<DMatrix<f64>> = opt_matrix_arg(plan, "plan", "(N, m)")?;
         core(self.inner.set_state(x, u, plan))
     }
+}
+
+/// The tuple of ``HorizonStep.step`` from an outcome.
+fn step_tuple<'py>(
+    py: Python<'py>,
+    o: &StepOutcome,
+    fail_status: &str,
+) -> PyResult<StepTuple<'py>> {
+    let c = o.certificate;
+    let w: Option<Bound<'py, PyArray1<f64>>> = o.w.as_ref().map(|w| vector_out(py, w));
+    let items: [Bound<'py, PyAny>; 16] = [
+        status_word(o.status, fail_status)
+            .into_pyobject(py)?
+            .into_any(),
+        o.fallback.as_str().into_pyobject(py)?.into_any(),
+        o.hard_status
+            .map(|h| status_word(h, fail_status))
+            .into_pyobject(py)?
+            .into_any(),
+        matrix_out(py, &o.u).into_any(),
+        matrix_out(py, &o.x).into_any(),
+        matrix_out(py, &o.y).into_any(),
+        o.cost.into_pyobject(py)?.into_any(),
+        vector_out(py, &o.x_target).into_any(),
+        vector_out(py, &o.u_target).into_any(),
+        o.iterations.into_pyobject(py)?.into_any(),
+        o.solve_time_s.into_pyobject(py)?.into_any(),
+        w.into_pyobject(py)?.into_any(),
+        o.w_in_w.into_pyobject(py)?.into_any(),
+        (c.dynamics, c.outputs, c.terminal)
+            .into_pyobject(py)?
+            .into_any(),
+        o.last_solve.into_pyobject(py)?.into_any(),
+        o.injected.into_pyobject(py)?.into_any(),
+    ];
+    PyTuple::new(py, items)
 }
 
 /// Add the solver classes to `rempc._core`.

@@ -98,6 +98,7 @@ impl MpcSolver {
             offsets: Offsets {
                 stage: DMatrix::zeros(horizon, dims.nf),
                 steady: DVector::zeros(dims.nf),
+                affine: DVector::zeros(dims.n),
             },
             offsets_set: dims.nf == 0,
             spec,
@@ -125,6 +126,25 @@ impl MpcSolver {
         self.hard.set_scaling(&xs, &us, &self.settings)?;
         self.soft.set_scaling(&xs, &us, &self.settings)?;
         Ok(())
+    }
+
+    /// Set the known affine term `c` of the prediction model `x⁺ = A x + B u + c` (`n`;
+    /// zero until set): on the offset-free controllers `c = B_d d̂`, the disturbance
+    /// estimate held constant over the horizon (docs/method.md §9). It enters only the
+    /// right-hand side: the dynamics rows and, for a steady terminal, `(A − I) x_N +
+    /// B u_{N−1} = −c`.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for a wrong length, [`Error::NonFinite`] for NaN/∞.
+    pub fn set_affine(&mut self, c: &DVector<f64>) -> Result<()> {
+        check::vector("affine", c.as_slice(), self.spec.a.nrows())?;
+        self.offsets.affine.copy_from(c);
+        Ok(())
+    }
+
+    /// The affine term `c` last set (zero by default).
+    pub fn affine(&self) -> &DVector<f64> {
+        &self.offsets.affine
     }
 
     /// Typical magnitudes of each state and input: the largest bound an output row that
@@ -468,7 +488,7 @@ impl MpcSolver {
         let yb = &mut self.scratch_rows;
         for j in 0..nn {
             for i in 0..n {
-                let mut r = x[(j + 1, i)];
+                let mut r = x[(j + 1, i)] - self.offsets.affine[i];
                 for k in 0..n {
                     r -= s.a[(i, k)] * x[(j, k)];
                 }
@@ -494,7 +514,7 @@ impl MpcSolver {
             }
             Terminal::SteadyState => {
                 for i in 0..n {
-                    let mut r = -x[(nn, i)];
+                    let mut r = self.offsets.affine[i] - x[(nn, i)];
                     for k in 0..n {
                         r += s.a[(i, k)] * x[(nn, k)];
                     }

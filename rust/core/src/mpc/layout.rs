@@ -68,10 +68,12 @@ pub(super) struct Rows {
     pub(super) offset: usize,
 }
 
-/// The tightened output offsets: `Y_0 … Y_{N−1}` (`N × nf`) and `Y^s` (`nf`).
+/// The tightened output offsets: `Y_0 … Y_{N−1}` (`N × nf`) and `Y^s` (`nf`), and the
+/// known affine term `c` of the dynamics `x⁺ = A x + B u + c` (`n`; zero unless set).
 pub(super) struct Offsets {
     pub(super) stage: DMatrix<f64>,
     pub(super) steady: DVector<f64>,
+    pub(super) affine: DVector<f64>,
 }
 
 /// What one step's right-hand side depends on: `x̂` and the steady target.
@@ -270,7 +272,8 @@ fn stage_weights(
 }
 
 impl Rows {
-    /// The right-hand side `b` of one step: `A x̂` (dynamics), `x*_s` (Fixed terminal),
+    /// The right-hand side `b` of one step: `A x̂ + c` at stage 0 and `c` at the others
+    /// (dynamics), `−c` (SteadyState terminal), `x*_s` (Fixed terminal),
     /// the stage offsets less `H C x̂` at stage 0, `h_s`, and `±Q_V x*_s`, `±R_V u*_s`.
     pub(super) fn fill_b(
         &self,
@@ -295,6 +298,16 @@ impl Rows {
                 s += spec.a[(i, k)] * x0[k];
             }
             b[i] = s;
+        }
+        for j in 0..nn {
+            for i in 0..n {
+                b[j * n + i] += off.affine[i];
+            }
+        }
+        if spec.terminal == Terminal::SteadyState {
+            for i in 0..n {
+                b[self.term_eq + i] = -off.affine[i];
+            }
         }
         if spec.terminal == Terminal::Fixed {
             b[self.term_eq..self.term_eq + n].copy_from_slice(x_target.as_slice());

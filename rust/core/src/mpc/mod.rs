@@ -14,6 +14,7 @@
 //! | `jacobi.rs` | the allocation-free eigensolver of the stage Hessians |
 //! | `horizon.rs` | [`MpcSolver`] |
 //! | `step.rs` | [`HorizonStep`]: a controller's whole step (w ∈ W, target, solves, certificate, fallback) in one call |
+//! | `observer.rs` | [`SteadyObserver`]: the constant-gain offset-free observer update of a step from measurements |
 //! | `target.rs` | [`SteadyTargetSolver`] |
 //!
 //! # The horizon problem (docs/method.md §4)
@@ -24,12 +25,15 @@
 //! output-constraint slacks of the soft problem. Constraints:
 //!
 //! ```text
-//!   x_{j+1} = A x_j + B u_j                      j = 0 … N−1
+//!   x_{j+1} = A x_j + B u_j + c                  j = 0 … N−1
 //!   H (C x_j + D u_j) ≤ h_j (+ s_j when soft)    j = 0 … N−1
-//!   SteadyState:  (A − I) x_N + B u_{N−1} = 0,  H (C x_N + D u_{N−1}) ≤ h_s (+ s_N when soft)
+//!   SteadyState:  (A − I) x_N + B u_{N−1} = −c, H (C x_N + D u_{N−1}) ≤ h_s (+ s_N when soft)
 //!   Fixed:        x_N = x*_s
 //!   offset:       −t_x ≤ Q_V (x_N − x*_s) ≤ t_x,   −t_u ≤ R_V (u_{N−1} − u*_s) ≤ t_u
 //! ```
+//!
+//! `c` is a known affine term, zero unless set ([`MpcSolver::set_affine`]; `B_d d̂` on an
+//! offset-free controller, docs/method.md §9); it enters only the right-hand side.
 //!
 //! The objective is `Σ_j ℓ_j(ζ_j) + 1ᵀt_x + 1ᵀt_u + ρ 1ᵀs`, with `ζ_j` an affine function of
 //! `v`: `ζ_j = z_j` (Economic), `ζ_j = z_j − z_a + z*_s` (EconomicShifted, `z_a = (x_N, u_{N−1})`),
@@ -87,6 +91,7 @@ mod assembly;
 mod horizon;
 mod jacobi;
 mod layout;
+mod observer;
 mod settings;
 mod solution;
 mod spec;
@@ -95,12 +100,13 @@ mod step;
 mod target;
 
 pub use horizon::MpcSolver;
+pub use observer::{ObserverSpec, ObserverUpdate, SteadyObserver};
 pub use settings::{QpMethod, SqpSettings};
 pub use solution::{map_clarabel_status, MpcSolution, SolveStatus, TargetSolution};
 pub use spec::{MpcSpec, OffsetCost, StageCost, Terminal};
 pub use step::{
-    Certificate, DisturbanceTest, Fallback, HorizonStep, Injection, StepMemory, StepOutcome,
-    StepSpec, StepStatus, PLAN_TOL, W_MEMBERSHIP_TOL,
+    Certificate, DisturbanceTest, Fallback, HorizonStep, Injection, ObserverReport, StepMemory,
+    StepOutcome, StepSpec, StepStatus, PLAN_TOL, W_MEMBERSHIP_TOL,
 };
 pub use target::SteadyTargetSolver;
 

@@ -17,6 +17,15 @@
 //! 5. otherwise the candidate `û_j = u⁰_{j+1} + M_j w` (last input repeated), or with no
 //!    previous plan the held input.
 //!
+//! With a known affine term `c` in the prediction model (`x⁺ = A x + B u + c`, set on the
+//! solvers; on an offset-free controller `c = B_d d̂`, docs/method.md §9) the recovered
+//! disturbance is the residual `x̂_k − A x̂_{k−1} − B u_{k−1} − c_{k−1}`, the certificate and
+//! the simulated fallbacks carry `c`, the targets are cached per `(p, c)`, and the candidate
+//! adds the correction of a change `δ = c_k − c_{k−1}`: `(Σ_{i<j} M_i) δ` at stage `j`, which
+//! keeps its dynamics and its terminal steady state exact under the new `c`.
+//! [`HorizonStep::step_measured`] runs the observer update ([`SteadyObserver`]) first and
+//! steps from its estimate.
+//!
 //! Nothing here is an error but bad input (shapes, non-finite data): every solver outcome is
 //! a field of the [`StepOutcome`].
 
@@ -29,6 +38,7 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DVector};
 
 use super::horizon::MpcSolver;
+use super::observer::SteadyObserver;
 use super::solution::{MpcSolution, SolveStatus};
 use super::spec::Terminal;
 use super::target::SteadyTargetSolver;
@@ -269,6 +279,22 @@ pub struct StepOutcome {
     pub last_solve: Option<(usize, f64, f64, usize)>,
     /// Injected failures consumed by this step.
     pub injected: usize,
+    /// The observer's update, for a step from a measurement ([`HorizonStep::step_measured`]).
+    pub observer: Option<ObserverReport>,
+}
+
+/// What the observer did in a step from a measurement (model coordinates).
+#[derive(Clone, Debug)]
+pub struct ObserverReport {
+    /// The state estimate `x̂` the step used.
+    pub x_hat: DVector<f64>,
+    /// The disturbance estimate `d̂` (its `B_d d̂` is the step's affine term).
+    pub d_hat: DVector<f64>,
+    /// The innovation `y_m − C_m x̂⁻ − C_d d̂⁻`.
+    pub innovation: DVector<f64>,
+    /// Whether every innovation lies within the observer's bound (a measurement jump or a
+    /// sensor fault otherwise; the step still runs on the updated estimate).
+    pub innovation_ok: bool,
 }
 
 /// What a [`HorizonStep`] remembers: `(x̂_{k−1}, u_{k−1}, plan)`, model coordinates.
@@ -278,11 +304,12 @@ pub type StepMemory<'a> = (
     Option<&'a DMatrix<f64>>,
 );
 
-/// A cached target, with the parameters it was solved for.
+/// A cached target, with the parameters (and, when nonzero, the affine term) it was solved
+/// for: `key = [p; c]`.
 #[derive(Clone, Debug)]
 struct Target {
     status: SolveStatus,
-    p: DVector<f64>,
+    key: DVector<f64>,
     x: DVector<f64>,
     u: DVector<f64>,
 }
@@ -301,6 +328,11 @@ pub struct HorizonStep {
     targets: HashMap<Vec<u64>, Target>,
     target_prev: Option<DVector<f64>>,
     empty_p: DVector<f64>,
+    /// The affine term of this step and of the previous one (zero unless set).
+    affine: DVector<f64>,
+    affine_prev: DVector<f64>,
+    observer: Option<SteadyObserver>,
+    y_buf: DVector<f64>,
 }
 
 impl HorizonStep {
@@ -335,7 +367,53 @@ impl HorizonStep {
             targets: HashMap::new(),
             target_prev: None,
             empty_p: DVector::zeros(0),
+            affine: DVector::zeros(n),
+            affine_prev: DVector::zeros(n),
+            observer: None,
+            y_buf: DVector::zeros(0),
         })
+    }
+
+    /// Attach an observer: [`HorizonStep::step_measured`] then steps from measurements.
+    /// `y_offset_m` (p) is `C_m x_offset`, what a measurement in absolute units carries.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] when the observer's `(n, m)` are not the solver's;
+    /// [`Error::InvalidArgument`] when its `(A, B)` differ from the solver's model (relative
+    /// `1e-9`).
+    pub fn set_observer(
+        &mut self,
+        solver: &MpcSolver,
+        observer: SteadyObserver,
+        y_offset_m: DVector<f64>,
+    ) -> Result<()> {
+        let (n, m, _, p) = observer.dims();
+        check::dimension("observer: states", n, self.n)?;
+        check::dimension("observer: inputs", m, self.m)?;
+        check::vector("y_offset_m", y_offset_m.as_slice(), p)?;
+        let s = solver.spec();
+        let (oa, ob) = observer.model();
+        let scale = 1.0 + s.a.amax().max(s.b.amax());
+        if (oa - &s.a).amax() > 1e-9 * scale || (ob - &s.b).amax() > 1e-9 * scale {
+            return Err(Error::invalid(
+                "observer",
+                "its model (A, B) is not the controller's: the observer must predict with the \
+                 controller's model, in model coordinates",
+            ));
+        }
+        self.observer = Some(observer);
+        self.y_buf = y_offset_m;
+        Ok(())
+    }
+
+    /// The attached observer.
+    pub fn observer(&self) -> Option<&SteadyObserver> {
+        self.observer.as_ref()
+    }
+
+    /// The attached observer, mutable (to reset or set its estimate).
+    pub fn observer_mut(&mut self) -> Option<&mut SteadyObserver> {
+        self.observer.as_mut()
     }
 
     /// Forget the previous step (state, input, plan; the targets stay cached).
@@ -343,6 +421,9 @@ impl HorizonStep {
         self.x_prev = None;
         self.u_prev = None;
         self.plan = None;
+        if let Some(o) = self.observer.as_mut() {
+            o.reset();
+        }
     }
 
     /// The last applied plan (N × m, model coordinates).
@@ -394,19 +475,30 @@ impl HorizonStep {
         steady_offsets: &DVector<f64>,
         p: &DVector<f64>,
     ) -> Result<(StepStatus, DVector<f64>, DVector<f64>)> {
-        let key: Vec<u64> = p.iter().map(|x| x.to_bits()).collect();
+        let c = target.affine();
+        let with_c = c.iter().any(|&v| v != 0.0);
+        let key: Vec<u64> = if with_c {
+            p.iter().chain(c.iter()).map(|x| x.to_bits()).collect()
+        } else {
+            p.iter().map(|x| x.to_bits()).collect()
+        };
         if let Some(t) = self.targets.get(&key) {
             return Ok((StepStatus::Solver(t.status), t.x.clone(), t.u.clone()));
         }
         check::finite("p", p.as_slice())?;
+        let kvec = if with_c {
+            DVector::from_iterator(p.len() + c.len(), p.iter().chain(c.iter()).copied())
+        } else {
+            p.clone()
+        };
         // start from the cached target of the nearest p (‖·‖∞), else the last one solved: after
         // a reference jump the last target can be far (genset, jumps of up to 20 kW: 25
         // Gauss–Newton iterations from the last target, 18 from the nearest, 19 cold)
         let nearest = self
             .targets
             .values()
-            .filter(|t| t.p.len() == p.len())
-            .min_by(|a, b| (&a.p - p).amax().total_cmp(&(&b.p - p).amax()))
+            .filter(|t| t.key.len() == kvec.len())
+            .min_by(|a, b| (&a.key - &kvec).amax().total_cmp(&(&b.key - &kvec).amax()))
             .map(|t| {
                 let mut z = DVector::zeros(self.n + self.m);
                 z.rows_mut(0, self.n).copy_from(&t.x);
@@ -428,7 +520,7 @@ impl HorizonStep {
                     key,
                     Target {
                         status: SolveStatus::Solved,
-                        p: p.clone(),
+                        key: kvec,
                         x: sol.x.clone(),
                         u: sol.u.clone(),
                     },
@@ -451,6 +543,7 @@ impl HorizonStep {
     ) -> Certificate {
         let s = solver.spec();
         let (stage, steady) = solver.offsets();
+        let c = solver.affine();
         let (n, m, nn) = (s.a.nrows(), s.b.ncols(), u.nrows());
         let (l, nf) = (s.c.nrows(), s.normals.nrows());
         let scale = 1.0 + x.amax();
@@ -474,7 +567,7 @@ impl HorizonStep {
         let step_residual = |xr: usize, xn: usize, ur: usize| -> f64 {
             let mut worst: f64 = 0.0;
             for i in 0..n {
-                let mut r = x[(xn, i)];
+                let mut r = x[(xn, i)] - c[i];
                 for k in 0..n {
                     r -= s.a[(i, k)] * x[(xr, k)];
                 }
@@ -514,7 +607,8 @@ impl HorizonStep {
         cert
     }
 
-    /// One step from the estimate `x_hat` (absolute units) and the parameters `p`.
+    /// One step from the estimate `x_hat` (absolute units) and the parameters `p`, with the
+    /// affine term the solver holds ([`MpcSolver::set_affine`]; zero unless set).
     ///
     /// # Errors
     /// Only for bad input: `x_hat` not of length n, `p` not of the cost's length, non-finite
@@ -527,14 +621,92 @@ impl HorizonStep {
         p: &DVector<f64>,
         inject: Injection,
     ) -> Result<StepOutcome> {
+        self.affine.copy_from(solver.affine());
+        self.step_inner(solver, target, x_hat, p, inject)
+    }
+
+    /// One step with the known affine term `c` of the prediction (`x⁺ = A x + B u + c`,
+    /// model coordinates), set on both solvers first.
+    ///
+    /// # Errors
+    /// As [`HorizonStep::step`], and for a `c` of the wrong length or non-finite.
+    pub fn step_affine(
+        &mut self,
+        solver: &mut MpcSolver,
+        target: &mut SteadyTargetSolver,
+        x_hat: &DVector<f64>,
+        p: &DVector<f64>,
+        c: &DVector<f64>,
+        inject: Injection,
+    ) -> Result<StepOutcome> {
+        check::vector("affine", c.as_slice(), self.n)?;
+        self.affine.copy_from(c);
+        self.step_inner(solver, target, x_hat, p, inject)
+    }
+
+    /// One step from a measurement `y_meas` (absolute units, `C_m x_abs (+ C_d d)`): the
+    /// observer's update with the input applied last, then [`HorizonStep::step_affine`] from
+    /// its `x̂` with `c = B_d d̂`. The outcome's `observer` says what the observer did; an
+    /// innovation beyond its bound is reported there, not an error.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] without an observer; [`Error::DimensionMismatch`] /
+    /// [`Error::NonFinite`] for a `y_meas` of the wrong length or with NaN/∞ entries (the
+    /// estimate is then left unchanged), and as [`HorizonStep::step`].
+    pub fn step_measured(
+        &mut self,
+        solver: &mut MpcSolver,
+        target: &mut SteadyTargetSolver,
+        y_meas: &DVector<f64>,
+        p: &DVector<f64>,
+        inject: Injection,
+    ) -> Result<StepOutcome> {
+        check::finite("p", p.as_slice())?;
+        let Some(obs) = self.observer.as_mut() else {
+            return Err(Error::invalid(
+                "observer",
+                "step_measured needs an observer (set_observer)",
+            ));
+        };
+        let (_, _, _, np) = obs.dims();
+        check::vector("y_meas", y_meas.as_slice(), np)?;
+        let y = y_meas - &self.y_buf;
+        let upd = obs.update(self.u_prev.as_ref(), &y)?;
+        obs.affine_into(&mut self.affine);
+        let report = ObserverReport {
+            x_hat: obs.x().clone(),
+            d_hat: obs.d().clone(),
+            innovation: obs.innovation().clone(),
+            innovation_ok: upd.innovation_ok,
+        };
+        let x_hat = obs.x() + &self.spec.x_offset;
+        let mut out = self.step_inner(solver, target, &x_hat, p, inject)?;
+        out.observer = Some(report);
+        Ok(out)
+    }
+
+    fn step_inner(
+        &mut self,
+        solver: &mut MpcSolver,
+        target: &mut SteadyTargetSolver,
+        x_hat: &DVector<f64>,
+        p: &DVector<f64>,
+        inject: Injection,
+    ) -> Result<StepOutcome> {
         let (n, m) = (self.n, self.m);
         check::vector("x_hat", x_hat.as_slice(), n)?;
         check::finite("p", p.as_slice())?;
+        if solver.affine() != &self.affine {
+            solver.set_affine(&self.affine)?;
+        }
+        if target.affine() != &self.affine {
+            target.set_affine(&self.affine)?;
+        }
         let x = x_hat - &self.spec.x_offset;
         let (w, w_in_w) = match (&self.x_prev, &self.u_prev) {
             (Some(xp), Some(up)) => {
                 let s = solver.spec();
-                let w = &x - &s.a * xp - &s.b * up;
+                let w = &x - &s.a * xp - &s.b * up - &self.affine_prev;
                 let inside = self.spec.w_test.contains(&w, xp);
                 (Some(w), Some(inside))
             }
@@ -587,6 +759,7 @@ impl HorizonStep {
         };
         self.u_prev = Some(DVector::from_fn(m, |k, _| u_plan[(0, k)]));
         self.x_prev = Some(x);
+        self.affine_prev.copy_from(&self.affine);
         self.plan = Some(u_plan.clone());
         let sp = &self.spec;
         let abs_rows = |mut a: DMatrix<f64>, off: &DVector<f64>| {
@@ -612,11 +785,13 @@ impl HorizonStep {
             certificate: cert,
             last_solve: run.last,
             injected: run.injected,
+            observer: None,
         })
     }
 
-    /// Theorem 1's candidate `û_j = u⁰_{j+1} + M_j w` (`j < min(N_np, N − 1)`), the last
-    /// input repeated (None without a previous plan).
+    /// Theorem 1's candidate `û_j = u⁰_{j+1} + M_j w + (Σ_{i<j} M_i) δ` (`M_j = 0` for
+    /// `j ≥ N_np`; `δ = c_k − c_{k−1}` the change of the affine term, docs/method.md §9), the
+    /// last input repeated before the correction (None without a previous plan).
     fn candidate(&self, w: Option<&DVector<f64>>) -> Option<DMatrix<f64>> {
         let plan = self.plan.as_ref()?;
         let nn = self.horizon;
@@ -626,6 +801,18 @@ impl HorizonStep {
                 let c = mj * w;
                 for k in 0..self.m {
                     u[(j, k)] += c[k];
+                }
+            }
+        }
+        let delta = &self.affine - &self.affine_prev;
+        if delta.iter().any(|&v| v != 0.0) {
+            let mut acc = DVector::zeros(self.m);
+            for j in 0..nn {
+                for k in 0..self.m {
+                    u[(j, k)] += acc[k];
+                }
+                if let Some(mj) = self.spec.feedback.get(j) {
+                    acc.gemv(1.0, mj, &delta, 1.0);
                 }
             }
         }
@@ -734,7 +921,7 @@ fn simulate(
     for j in 0..nn {
         let xj = x.row(j).transpose();
         let uj = u.row(j).transpose();
-        let next = &s.a * &xj + &s.b * &uj;
+        let next = &s.a * &xj + &s.b * &uj + solver.affine();
         x.row_mut(j + 1).copy_from(&next.transpose());
         let yj = &s.c * &xj + &s.d * &uj;
         y.row_mut(j).copy_from(&yj.transpose());

@@ -16,7 +16,8 @@ use crate::error::Result;
 use crate::tolerances::FEATURE_RANK_TOL;
 
 /// The economic steady-state target (docs/method.md §3):
-/// `min l(x, u, p)` s.t. `x = Ax + Bu`, `H(Cx + Du) ≤ h_s`. Same Gauss–Newton SQP.
+/// `min l(x, u, p)` s.t. `x = Ax + Bu + c`, `H(Cx + Du) ≤ h_s`. Same Gauss–Newton SQP; the
+/// known affine term `c` is zero unless set ([`SteadyTargetSolver::set_affine`]).
 ///
 /// # Tie-break (on by default, [`SteadyTargetSolver::set_tie_break`])
 ///
@@ -45,6 +46,8 @@ pub struct SteadyTargetSolver {
     /// The tie-break QP (None when `L` has full rank: the optimum is then isolated).
     tie: Option<TieBreak>,
     tie_on: bool,
+    /// The known affine term `c` of `x = A x + B u + c` (zero unless set).
+    affine: DVector<f64>,
 }
 
 /// The tie-break QP of [`SteadyTargetSolver`] and what it needs per solve.
@@ -109,7 +112,25 @@ impl SteadyTargetSolver {
             n_params,
             tie,
             tie_on: true,
+            affine: DVector::zeros(n),
         })
+    }
+
+    /// Set the known affine term `c` of the steady-state condition `x = A x + B u + c`
+    /// (zero until set; docs/method.md §9: `c = B_d d̂` for an offset-free controller).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`](crate::Error::DimensionMismatch) for a wrong length,
+    /// [`Error::NonFinite`](crate::Error::NonFinite) for NaN/∞.
+    pub fn set_affine(&mut self, c: &DVector<f64>) -> Result<()> {
+        check::vector("affine", c.as_slice(), self.n)?;
+        self.affine.copy_from(c);
+        Ok(())
+    }
+
+    /// The affine term `c` last set.
+    pub fn affine(&self) -> &DVector<f64> {
+        &self.affine
     }
 
     /// Turn the tie-break on the flat set of minimisers on or off (default on; see the type's
@@ -131,6 +152,9 @@ impl SteadyTargetSolver {
         tb.ws.set_scaling(&sc, &settings).ok()?;
         tb.ws.set_qp_tol(&settings, settings.qp_tol);
         tb.ws.b.iter_mut().for_each(|x| *x = 0.0);
+        for i in 0..n {
+            tb.ws.b[i] = -self.affine[i];
+        }
         for i in 0..r {
             tb.ws.b[n + i] = (0..n + m).map(|j| tb.l[(i, j)] * z_star[j]).sum();
         }
@@ -158,7 +182,9 @@ impl SteadyTargetSolver {
         if let Some(z) = z_init {
             check::vector("z_init", z.as_slice(), n + m)?;
         }
-        self.ws.b.iter_mut().for_each(|x| *x = 0.0);
+        for i in 0..n {
+            self.ws.b[i] = -self.affine[i];
+        }
         self.ws.b[n..].copy_from_slice(steady_offsets.as_slice());
         let (qp_status, start_feasible) = self.start(z_init);
         let (status, iterations) = if qp_status != SolveStatus::Solved {
