@@ -24,7 +24,7 @@ def _sections(name: str) -> set[int]:
 
 
 def test_method_and_genset_have_their_fixed_sections():
-    assert _sections("method") == set(range(1, 9))
+    assert _sections("method") == set(range(1, 10))
     assert _sections("genset") == set(range(1, 7))
 
 

@@ -623,6 +623,22 @@ class HorizonController:
             extra={} if sol is None else {k: getattr(sol, k) for k in _EXTRA})
         return res
 
+    def set_estimate(self, x_hat: Any, d_hat: Any = None) -> None:
+        """Start the observer from ``x_hat`` (absolute units) and ``d_hat`` (default its
+        initial one); the next :meth:`step_measured` only corrects it with its measurement.
+
+        Raises
+        ------
+        InvalidArgumentError
+            The controller has no observer.
+        DimensionError
+            A vector of the wrong size or not finite.
+        """
+        if self._obs is None:
+            raise InvalidArgumentError(f"{type(self).__name__}.set_estimate: the controller "
+                                       "has no observer")
+        self._obs.set_estimate(x_hat, d_hat)
+
     def step_measured(self, y_meas: Any, p: Any = ()) -> StepResult:
         """One step from a measurement: the observer's update, then the step from its estimate.
 

@@ -74,6 +74,7 @@ class _ObserverLink:
         self.B_d = np.asarray(parts["B_d"], float)
         self.C_m = np.asarray(parts["C_m"], float)
         self.y_off = self.C_m @ np.asarray(model.x_offset, float)
+        self._d0 = np.asarray(parts["d0"], float)
         kf = parts["kf"]
         self.native = bool(kf.steady_state)
         self._zero = np.zeros(n)
@@ -89,6 +90,22 @@ class _ObserverLink:
         """Back to the observer's initial estimate (the native one is reset by the step)."""
         if not self.native:
             self.observer.reset()
+
+    def set_estimate(self, x_hat: Any, d_hat: Any) -> None:
+        """Start from ``x_hat`` (absolute) and ``d_hat`` (None: the initial one)."""
+        from rempc import _validate
+        from rempc.estimation import OffsetFreeObserver
+
+        model = self.ctrl.model
+        x = _validate.vector("x_hat", x_hat, model.n) - np.asarray(model.x_offset, float)
+        n_d = self.B_d.shape[1]
+        d = (self._d0 if d_hat is None else _validate.vector("d_hat", d_hat, n_d))
+        if self.native:
+            self.ctrl._native.set_observer_estimate(x, d, True)
+        elif isinstance(self.observer, OffsetFreeObserver):
+            self.observer.reset(x, d)
+        else:
+            self.observer.reset(x)
 
     def step(self, y_meas: Any, p: Any) -> StepResult:
         """One measured step (the controller's lock is held by the caller)."""

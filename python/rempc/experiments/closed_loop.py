@@ -73,7 +73,9 @@ class ClosedLoopResult:
         The controller's solve time per step.
     w : ndarray, shape (K − 1, 3)
         One-step prediction errors of the reduced linear model in the reduced coordinates:
-        ``y_{k+1} − (x_op + A (y_k − x_op) + B (u_k − u_op))``.
+        ``y_{k+1} − (x_op + A (y_k − x_op) + B (u_k − u_op))``; for a run from measurements
+        through an observer, the controller's residual ``x̂_{k+1} − (A x̂_k + B u_k +
+        B_d d̂_k)`` on the physical states (docs/method.md §9).
     margins : ndarray, shape (K, 12)
         Constraint margins on the plant (negative = violated), in the units of each constraint
         normalised by the width of its range (``CONSTRAINT_NAMES``).
@@ -246,6 +248,7 @@ def simulate_closed_loop(
     seed: int | None = 0,
     name: str | None = None,
     progress: bool = False,
+    measured: bool | None = None,
 ) -> ClosedLoopResult:
     """Run ``controller`` against the full genset over the request ``p_ref``.
 
@@ -277,6 +280,13 @@ def simulate_closed_loop(
         Label stored in the result (default the controller's class name).
     progress : bool
         Show a tqdm progress bar.
+    measured : bool, optional
+        Step from the measurements through the controller's observer
+        (``step_measured``; default: when the controller has one). The observer starts at
+        the first measurement with the input applied before, and ``w`` is then the
+        controller's residual ``x̂⁺ − (A x̂ + B u + B_d d̂)`` on the physical states
+        (docs/method.md §9) instead of the measured one-step error; ``info`` then holds
+        the observer's ``"estimation_error"`` ``x − x̂`` (K, 3) on the reduced state.
 
     Returns
     -------
@@ -310,8 +320,12 @@ def simulate_closed_loop(
     else:
         x = np.asarray(x0, float).copy()
         u_prev = None if u_prev0 is None else np.asarray(u_prev0, float).copy()
+    if measured is None:
+        measured = getattr(controller, "observer", None) is not None
     controller.reset()
     K = p_ref.size
+    w_res = np.full((K, model.n_physical), np.nan)
+    eps = np.full((K, model.n_physical), np.nan)
     xs = np.empty((K + 1, 5))
     xs[0] = x
     Y = np.empty((K, 3))
@@ -337,7 +351,15 @@ def simulate_closed_loop(
         Y[k] = y
         up = u_prev if u_prev is not None else np.asarray(reduced.u_op, float)
         x_hat = model.augment_state(y, up) if augmented else y
-        res = controller.step(x_hat, [p_ref[k]])
+        if measured:
+            if k == 0:
+                controller.set_estimate(x_hat)
+            res = controller.step_measured(y, [p_ref[k]])
+            if res.w is not None:
+                w_res[k] = np.asarray(res.w)[:model.n_physical]
+            eps[k] = reduced.project(x) - np.asarray(res.x_hat)[:model.n_physical]
+        else:
+            res = controller.step(x_hat, [p_ref[k]])
         u = np.asarray(res.u, float)
         U[k] = u
         status.append(str(res.status))
@@ -364,9 +386,12 @@ def simulate_closed_loop(
     A, B = np.asarray(reduced.A), np.asarray(reduced.B)
     xo, uo = np.asarray(reduced.x_op), np.asarray(reduced.u_op)
     w = Y[1:K] - (xo + (Y[:K - 1] - xo) @ A.T + (U[:K - 1] - uo) @ B.T)
+    if measured:
+        w = w_res[1:K]
     return ClosedLoopResult(
         name=name or type(controller).__name__, dt=dt, t=np.arange(K) * dt, p_ref=p_ref[:K],
         x=xs[:K + 1] if failed_at is None else xs[:K], y_meas=Y[:K], u=U[:K], power_kw=power[:K],
         lam=lam[:K], mdot_f=mf[:K], stage_cost=cost, status=status, fallback=fallback,
         solve_time_s=solve[:K], w=w, margins=margins[:K], w_in_W=w_ok[:K],
-        hard_infeasible=hard_inf[:K], failed_at=failed_at)
+        hard_infeasible=hard_inf[:K], failed_at=failed_at,
+        info={"estimation_error": eps[:K]} if measured else {})

@@ -580,6 +580,7 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     bar: Any = None
     n_ident = s.ident_rounds * s.ident_runs
     n_runs = len(kinds) * len(seeds) + 1 + 2 * len(s.fig2_horizons)
+    n_runs += n_ident + len(seeds)   # the offset-free comparison (at most)
     if progress:
         from tqdm.auto import tqdm
 
@@ -620,6 +621,14 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
                            on_done=tick)
     setup = genset_setup(s.op_kw, s.psi)
     results = _results(s, seeds, runs, ident, setup)
+    # beyond the paper: CT-TEMPC with the offset-free observer (docs/method.md §9)
+    from rempc.experiments import offset_free
+
+    results["offset_free"], of_logs = offset_free.compare_offset_free(
+        s, runs, (w_lo, w_hi), seeds, executor=executor, workers=workers, scheduler=scheduler,
+        on_done=tick)
+    results["solve_time_ms"].update(results["offset_free"].pop("solve_time_ms"))
+    offset_free.figure(out / "fig6.png", results["offset_free"], of_logs, runs, ident.samples)
     results["ct_empc_nominal_steady_error_kw"] = {
         str(n): lg["summary"]["steady_state_error_kw"]
         for n, lg in zip(s.fig2_horizons, nominal, strict=True)}

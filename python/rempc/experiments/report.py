@@ -305,4 +305,7 @@ def render(r: dict[str, Any], full_run_verdicts: Path = FULL_RUN_VERDICTS) -> st
               "(CT-TEMPC-H, CT-TEMPC, TEMPC), `fig4.png` (CT-TMPC tuned on the model and on the "
               "plant vs CT-TEMPC), `fig5.png` (why CT-EMPC-D is infeasible after a request "
               "change).", ""]
+    from rempc.experiments.offset_free import report_lines
+
+    lines += report_lines(r)
     return "\n".join(lines)
