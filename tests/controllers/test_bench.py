@@ -29,3 +29,14 @@ def test_tracking_qp_matches_the_controller(helpers, seed):
         assert max(ctrl.certify(X, U, xs).values()) <= 1e-6
         assert abs(j_qp - j) <= 1e-6 * max(1.0, abs(j))
         ctrl.reset()
+
+
+def test_the_measured_step_bench_times_all_three_paths():
+    from rempc.bench.genset import genset
+    from rempc.bench.mpc import measured
+
+    model, cost = genset()
+    rows = measured(model, cost, np.array([40.0] * 4 + [45.0] * 4), seed=0)
+    assert [r["name"].split(" ")[0] for r in rows] == ["step_measured", "observer", "ctrl.step"]
+    for r in rows:
+        assert 0.0 < r["step"]["median"] <= r["step"]["max"]

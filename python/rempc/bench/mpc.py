@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["main", "run", "tracking_qp"]
+__all__ = ["main", "measured", "run", "tracking_qp"]
 
 
 def _stats(t: list[float]) -> dict[str, float]:
@@ -365,6 +365,62 @@ def scaling(model: Any, cost: Any, reference: np.ndarray, seed: int,
              "clarabel_steps": clarabel[N]} for N in horizons]
 
 
+def measured(model: Any, cost: Any, reference: np.ndarray, seed: int) -> list[dict[str, Any]]:
+    """CT-TEMPC (N = 10) from measurements, timed around the Python call: ``step_measured``
+    with the observer update in the native step, against the same observer updated in Python
+    before the native step (a second round trip), and the state step ``ctrl.step`` of the
+    same controller without an observer. Closed loop on the model with a constant unknown
+    state disturbance and draws from W, measuring the physical states; the three loops are
+    interleaved step by step."""
+    from rempc.controllers import CtTempc
+    from rempc.estimation import OffsetFreeObserver
+
+    n, npx = model.n, model.n_physical
+    C_m = np.zeros((npx, n))
+    C_m[:, :npx] = np.eye(npx)
+    B_d = np.zeros((n, npx))
+    B_d[:npx] = np.eye(npx)
+    scale = np.maximum(np.abs(model.x_offset[:npx]), 1.0)
+    Q_w = np.zeros((n, n))
+    Q_w[:npx, :npx] = np.diag((1e-3 * scale) ** 2)
+
+    def observer() -> Any:
+        return OffsetFreeObserver(model.A, model.B, C_m, (B_d, np.zeros((npx, npx))), Q_w=Q_w,
+                                  Q_d=np.diag((1e-4 * scale) ** 2),
+                                  R_v=np.diag((1e-4 * scale) ** 2))
+
+    kw: dict[str, Any] = dict(N=10, QV=10.0, RV=10.0, feedback="optimal")
+    native = CtTempc(model, cost, observer=observer(), **kw)
+    python = CtTempc(model, cost, observer=observer(), **kw)
+    python._obs.native = False           # the observer update in Python, then the native step
+    state = CtTempc(model, cost, **kw)
+    rng = np.random.default_rng(seed)
+    G = np.asarray(model.W.generators).reshape(n, -1)
+    half = np.abs(G).sum(axis=1)
+    d = np.zeros(n)
+    d[:npx] = 0.2 * half[:npx]
+    xs0 = state.target_model(reference[:1])[1] + model.x_offset
+    x = {"native": xs0.copy(), "python": xs0.copy(), "state": xs0.copy()}
+    for c in (native, python):
+        c.set_estimate(xs0)
+    ctrls = {"native": native, "python": python, "state": state}
+    t: dict[str, list[float]] = {k: [] for k in ctrls}
+    for k, p in enumerate(reference):
+        w = half * rng.uniform(-1.0, 1.0, n)
+        for key, c in ctrls.items():
+            t0 = time.perf_counter()
+            res = (c.step(x[key], [p]) if key == "state"
+                   else c.step_measured(x[key][:npx], [p]))
+            dt = time.perf_counter() - t0
+            if k > 0:
+                t[key].append(dt)
+            x[key] = model.next_state(x[key], res.u, w + d)
+    names = {"native": "step_measured (observer update in the native step)",
+             "python": "observer update in Python + native step",
+             "state": "ctrl.step from the state (no observer)"}
+    return [{"name": names[k], "step": _stats(v)} for k, v in t.items()]
+
+
 def run(*, steps: int = 1200, seed: int = 0, quick: bool = False,
         markdown: str | None = None, scaling_steps: int = 300) -> int:
     """Run the benchmark and print (and optionally write) the tables."""
@@ -431,6 +487,16 @@ def run(*, steps: int = 1200, seed: int = 0, quick: bool = False,
         lines.append(f"| {r['N']} | {r['step']['median']:.3f} | {r['step']['p99']:.3f} | "
                      f"{r['solve']['median']:.3f} | {r['solve']['p99']:.3f} | "
                      f"{r['clarabel_steps']} |")
+    rows_m = measured(model, cost, ref_s, seed)
+    base = rows_m[0]["step"]["median"]
+    lines += ["", f"CT-TEMPC N=10 from measured outputs ({scaling_steps} closed-loop steps, "
+              "a constant unknown disturbance, the three loops interleaved step by step), "
+              "timed around the Python call:", "",
+              "| step | median ms | p90 ms | p99 ms | median ratio |", "|---|---|---|---|---|"]
+    for r in rows_m:
+        s_ = r["step"]
+        lines.append(f"| {r['name']} | {s_['median']:.3f} | {s_['p90']:.3f} | "
+                     f"{s_['p99']:.3f} | {s_['median'] / base:.2f}x |")
     text = "\n".join(lines)
     print(text)
     if markdown:
