@@ -78,3 +78,27 @@ def test_the_observer_matches_the_controller_model():
     assert math.isclose(ctrl.b_tau, float(setup.model.B[0, 1]))
     with pytest.raises(Exception, match="b_tau"):
         offset_free.CorrectedRequest(ctrl.controller, 0.0)
+
+
+def test_the_residual_mode_records_the_controllers_residual():
+    """W's samples in residual mode are x̂_{k+1} − (A x̂_k + B u_k + B_d d̂_k)."""
+    from rempc.experiments.closed_loop import simulate_closed_loop
+    from rempc.experiments.paper import initial_state
+    from rempc.experiments.reference import random_power_reference
+
+    setup = genset_setup(SMOKE.op_kw, SMOKE.psi)
+    ctrl = offset_free.make_offset_free_controller(setup, *PAPER_W, settings=SMOKE)
+    p = random_power_reference(3.0, seed=4, start_kw=20.0)
+    x0, u0 = initial_state(setup, float(p[0]))
+    res = simulate_closed_loop(ctrl, setup.genset, setup.reduced, p, psi=SMOKE.psi, x0=x0,
+                               u_prev0=u0, seed=1)
+    m = ctrl.model
+    X = res.info["x_hat"] - m.x_offset
+    D = res.info["d_hat"]
+    U = res.u - m.u_offset
+    B_d = ctrl.observer.B_d
+    resid = X[1:] - (X[:-1] @ m.A.T + U[:-1] @ m.B.T + D[:-1] @ B_d.T)
+    np.testing.assert_allclose(res.w, resid[:, :m.n_physical], rtol=1e-9, atol=1e-9)
+    assert res.w.shape == (len(p) - 1, 3)
+    # and the estimation error is the plant's reduced state less the estimate
+    assert np.all(np.isfinite(res.info["estimation_error"]))

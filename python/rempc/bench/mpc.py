@@ -392,7 +392,8 @@ def measured(model: Any, cost: Any, reference: np.ndarray, seed: int) -> list[di
     kw: dict[str, Any] = dict(N=10, QV=10.0, RV=10.0, feedback="optimal")
     native = CtTempc(model, cost, observer=observer(), **kw)
     python = CtTempc(model, cost, observer=observer(), **kw)
-    python._obs.native = False           # the observer update in Python, then the native step
+    if python._obs is not None:          # the observer update in Python, then the native step
+        python._obs.native = False
     state = CtTempc(model, cost, **kw)
     rng = np.random.default_rng(seed)
     G = np.asarray(model.W.generators).reshape(n, -1)

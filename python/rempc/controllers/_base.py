@@ -789,7 +789,7 @@ qp_method : {{"active_set", "clarabel"}}
     dual active-set method, handing a QP to clarabel only when that fails (and always
     for the soft problem); ``"clarabel"`` uses clarabel's interior point on the sparse
     problem for every QP. Both reach the same optimum; the first is several times faster.
-observer : rempc.KalmanFilter or rempc.OffsetFreeObserver, optional
+observer : rempc.estimation.KalmanFilter or rempc.estimation.OffsetFreeObserver, optional
     Drives :meth:`step_measured`: the observer's model must be the controller's (``A``,
     ``B`` in model coordinates; measured outputs ``C_m`` of ``x_abs``). Its ``d̂`` enters the
     predictions, the target and the artificial steady state as ``c = B_d d̂``

@@ -3,9 +3,10 @@
 :class:`_ObserverLink` checks the observer against the controller's model once and then runs
 each :meth:`HorizonController.step_measured`:
 
-- a steady-state observer (:class:`rempc.KalmanFilter` or :class:`rempc.OffsetFreeObserver`
-  with ``steady_state=True``) is handed to the native step (``_core.HorizonStep``): the
-  observer update, ``c = B_d d̂`` and the whole controller step are one native call;
+- a steady-state observer (:class:`rempc.estimation.KalmanFilter` or
+  :class:`rempc.estimation.OffsetFreeObserver` with ``steady_state=True``) is handed to the
+  native step (``_core.HorizonStep``): the observer update, ``c = B_d d̂`` and the whole
+  controller step are one native call;
 - a time-varying one is updated in Python, and the native step is called with ``c``.
 
 Coordinates: the observer's model is the controller's in *model coordinates* (deviations
@@ -43,8 +44,9 @@ def _parts(observer: Any) -> dict[str, Any]:
         return dict(A=observer.A, B=observer.B, B_d=np.zeros((n, 0)), C_m=observer.C_m,
                     C_d=np.zeros((p, 0)), kf=observer, x0=observer._x0, d0=np.zeros(0),
                     n_d=0)
-    raise InvalidArgumentError(f"observer: expected a rempc.KalmanFilter or "
-                               f"rempc.OffsetFreeObserver, got {type(observer).__name__}")
+    raise InvalidArgumentError("observer: expected a rempc.estimation.KalmanFilter or "
+                               "rempc.estimation.OffsetFreeObserver, got "
+                               f"{type(observer).__name__}")
 
 
 class _ObserverLink:

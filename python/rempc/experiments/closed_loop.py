@@ -286,7 +286,8 @@ def simulate_closed_loop(
         the first measurement with the input applied before, and ``w`` is then the
         controller's residual ``x̂⁺ − (A x̂ + B u + B_d d̂)`` on the physical states
         (docs/method.md §9) instead of the measured one-step error; ``info`` then holds
-        the observer's ``"estimation_error"`` ``x − x̂`` (K, 3) on the reduced state.
+        the observer's ``"estimation_error"`` ``x − x̂`` (K, 3) on the reduced state and its
+        estimates ``"x_hat"`` (K, n; absolute) and ``"d_hat"`` (K, n_d).
 
     Returns
     -------
@@ -326,6 +327,7 @@ def simulate_closed_loop(
     K = p_ref.size
     w_res = np.full((K, model.n_physical), np.nan)
     eps = np.full((K, model.n_physical), np.nan)
+    est: list[tuple[np.ndarray, np.ndarray]] = []
     xs = np.empty((K + 1, 5))
     xs[0] = x
     Y = np.empty((K, 3))
@@ -358,6 +360,7 @@ def simulate_closed_loop(
             if res.w is not None:
                 w_res[k] = np.asarray(res.w)[:model.n_physical]
             eps[k] = reduced.project(x) - np.asarray(res.x_hat)[:model.n_physical]
+            est.append((np.asarray(res.x_hat), np.asarray(res.d_hat)))
         else:
             res = controller.step(x_hat, [p_ref[k]])
         u = np.asarray(res.u, float)
@@ -394,4 +397,5 @@ def simulate_closed_loop(
         lam=lam[:K], mdot_f=mf[:K], stage_cost=cost, status=status, fallback=fallback,
         solve_time_s=solve[:K], w=w, margins=margins[:K], w_in_W=w_ok[:K],
         hard_infeasible=hard_inf[:K], failed_at=failed_at,
-        info={"estimation_error": eps[:K]} if measured else {})
+        info={"estimation_error": eps[:K], "x_hat": np.array([e[0] for e in est]),
+              "d_hat": np.array([e[1] for e in est])} if measured else {})

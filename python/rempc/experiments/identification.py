@@ -10,6 +10,13 @@
 Because percentiles are used the guarantee becomes practical, not absolute: the fraction of
 steps with ``w_k ∉ W`` (the *coverage miss*) is reported for every round.
 
+**Residual mode** (docs/method.md §9): for a controller driven by an offset-free observer the
+samples are its residual ``x̂_{k+1} − (A x̂_k + B u_k + B_d d̂_k)`` instead of the measured
+one-step error (``simulate_closed_loop(..., measured=True)`` logs it as ``w``), stacked with
+the estimation error ``x − x̂`` so that the same rounds give W and the box E the output set is
+shrunk by: :func:`rempc.experiments.offset_free.identify_residual_w`. The iteration here is the
+same; only what ``run_errors`` returns differs.
+
 Campaigns run through any :class:`concurrent.futures.Executor` (a process pool by default), or
 on a Dask cluster when a scheduler address is given (``dask.distributed``), so that a user who
 outgrows one machine points the same call at a cluster.

@@ -3,7 +3,7 @@
 The paper's CT-TEMPC takes the measured state as its estimate and has no disturbance model,
 so the reduced model's steady bias (docs/genset.md §6) shows twice: as a steady power error and
 as a one-sided W. Here the same CT-TEMPC steps from the measured outputs
-``[ω_e, ω_t, x_vgt]`` through an :class:`rempc.OffsetFreeObserver` with a constant state
+``[ω_e, ω_t, x_vgt]`` through an :class:`rempc.estimation.OffsetFreeObserver` with a constant state
 disturbance on the three physical states (``B_d = [I; 0]`` on the slew-augmented model,
 ``C_d = 0``), and is compared with the paper's CT-TEMPC on the same references and the same
 sensor noise:
@@ -45,11 +45,14 @@ __all__ = ["genset_observer", "CorrectedRequest", "make_offset_free_controller",
            "report_lines", "OBSERVER_Q_W", "OBSERVER_Q_D"]
 
 #: Process-noise standard deviations of the observer on ``[ω_e, ω_t, x_vgt]`` per step
-#: (rad/s, rad/s, %): the scale of the model's one-step error left once its bias is in d̂.
-OBSERVER_Q_W = (0.02, 15.0, 0.005)
+#: (rad/s, rad/s, %). The engine-speed value sets the trade of the comparison: a smaller one
+#: trusts the model more, so the residual W narrows and the estimation-error box E widens
+#: (full runs: 0.02 → W 4.77 rpm wide, E 7.9 rpm; 0.01 → 3.97, 12.8; 0.005 → 3.46, 14.8,
+#: every one with lower cost than the paper's CT-TEMPC and no violation).
+OBSERVER_Q_W = (0.005, 15.0, 0.005)
 #: Random-walk standard deviations of the disturbance estimate per step (same units): how
 #: fast d̂ may follow the bias as the operating point moves.
-OBSERVER_Q_D = (0.002, 3.0, 0.001)
+OBSERVER_Q_D = (0.001, 3.0, 0.001)
 
 
 def genset_observer(model: Any, noise_std: Any = None, q_w: Any = OBSERVER_Q_W,
@@ -68,7 +71,7 @@ def genset_observer(model: Any, noise_std: Any = None, q_w: Any = OBSERVER_Q_W,
 
     Returns
     -------
-    rempc.OffsetFreeObserver
+    rempc.estimation.OffsetFreeObserver
         Measuring the three physical states, with a constant state disturbance on each
         (``B_d = [I; 0]``, ``C_d = 0``); the previous-input block is predicted exactly.
     """
@@ -188,7 +191,7 @@ def run_offset_free(settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, seed: i
     return {"summary": res.summary(), "kind": "CT-TEMPC offset-free", "seed": seed,
             "t": res.t, "p_ref": res.p_ref, "power_kw": res.power_kw,
             "omega_e_rpm": res.x[:len(res.t), 0] / RPM, "w": res.w, "u": res.u,
-            "eps": res.info["estimation_error"],
+            "eps": res.info["estimation_error"], "violation_steps": res.violation_steps,
             "fallback": res.fallback, "w_in_W": res.w_in_W,
             "hard_infeasible": res.hard_infeasible, "solve_time_s": res.solve_time_s,
             "stage_cost": res.stage_cost}
@@ -287,7 +290,7 @@ def compare_offset_free(settings: Any, paper_runs: dict[str, dict[str, Any]],
     def mean(key: str, who: str) -> float:
         return float(np.mean([r[who][key] for r in rows.values()]))
 
-    out = {
+    out: dict[str, Any] = {
         "w_paper": {"lo_rpm_rpm_pct": lo_p / sc, "hi_rpm_rpm_pct": hi_p / sc},
         "w_offset_free": {"lo_rpm_rpm_pct": w_lo / sc, "hi_rpm_rpm_pct": w_hi / sc,
                           "coverage_miss": ident.coverage_miss, "converged": ident.converged,
@@ -318,9 +321,38 @@ def compare_offset_free(settings: Any, paper_runs: dict[str, dict[str, Any]],
         "observer": {"q_w": OBSERVER_Q_W, "q_d": OBSERVER_Q_D, "disturbance": "state",
                      "request": "corrected by the estimated torque error"},
     }
+    # the violating steps at which the estimation error had left its box E
+    outside_e = 0
+    for sd_ in seeds:
+        lg = logs[label(sd_)]
+        eps = np.asarray(lg["eps"], float)[np.asarray(lg["violation_steps"], int)]
+        outside_e += int(np.sum(np.any((eps < e_lo) | (eps > e_hi), axis=1)))
+    out["violation_steps_with_error_outside_E"] = outside_e
+    out["engine_speed_floor_rpm"] = _speed_floors(s, (lo_p, hi_p), (w_lo, w_hi), (e_lo, e_hi))
     out["aims"] = _aims(out)
     logs["_identification"] = {"samples": ident.samples[:, :3], "w_lo": w_lo, "w_hi": w_hi}
     return out, logs
+
+
+def _speed_floors(s: Any, w_paper: tuple[np.ndarray, np.ndarray],
+                  w_of: tuple[np.ndarray, np.ndarray], e_of: tuple[np.ndarray, np.ndarray]
+                  ) -> dict[str, float]:
+    """The engine-speed floor (rpm) of ``Y^s`` of each controller: what the tightening by W
+    (and, for the offset-free one, the shrinking by C E) costs on the bound the fuel optimum
+    sits on (1500 rpm)."""
+    from rempc.experiments.paper import genset_setup, make_controller
+
+    setup = genset_setup(s.op_kw, s.psi)
+    out = {}
+    for who, ctrl in (("paper", make_controller("CT-TEMPC", setup, *w_paper, settings=s)),
+                      ("offset_free", make_offset_free_controller(
+                          setup, *w_of, settings=s, e_lo=e_of[0], e_hi=e_of[1]))):
+        m = ctrl.model
+        H = np.asarray(ctrl.normals)
+        i = int(np.flatnonzero(np.all(np.isclose(H, -np.eye(H.shape[1])[0]), axis=1))[0])
+        out[who] = float((-ctrl.steady_offsets[i] + m.y_offset[0]) / RPM)
+    out["bound"] = float(setup.genset.limits.omega_e[0] / RPM)
+    return out
 
 
 def _row(summary: dict[str, Any]) -> dict[str, Any]:
@@ -432,10 +464,16 @@ def report_lines(r: dict[str, Any]) -> list[str]:
         lines.append(f"| {name} | " + " | ".join(
             f"{_fmt(a)} … {_fmt(b)}" for a, b in zip(w["lo_rpm_rpm_pct"], w["hi_rpm_rpm_pct"],
                                                     strict=True)) + " |")
+    floor = of.get("engine_speed_floor_rpm") or {}
     lines += ["", f"Engine-speed width {_fmt(width['paper'])} → {_fmt(width['offset_free'])} "
               f"rpm (ratio {_fmt(width['ratio'])}); residual steps outside its W "
               f"{_fmt(wo.get('coverage_miss'))}, converged: {_fmt(wo.get('converged'))} after "
-              f"{wo.get('rounds')} rounds.", "",
+              f"{wo.get('rounds')} rounds. What the constraints pay on the bound the fuel "
+              f"optimum sits on ({_fmt(floor.get('bound'), '.5g')} rpm): the steady engine-speed "
+              f"floor of `Y^s` is {_fmt(floor.get('paper'), '.5g')} rpm for the paper's "
+              f"CT-TEMPC and {_fmt(floor.get('offset_free'), '.5g')} rpm for the offset-free "
+              "one, whose narrower W is bought with the estimation-error box E (an observer "
+              "that trusts its model has a smoother residual and a larger x − x̂).", "",
               "| seed | steady error kW (paper / offset-free) | cumulative cost (paper / "
               "offset-free, ratio) | violation steps | w ∉ W steps | hard infeasible | solve "
               "ms median (p99) |", "|---|---|---|---|---|---|---|"]
@@ -467,10 +505,27 @@ def report_lines(r: dict[str, Any]) -> list[str]:
         a_ = aims[key]
         lines.append(f"| {aim} | {fmt.format(v=_fmt(a_['value']))} | "
                      f"{'yes' if a_['met'] else 'no'} |")
+    why = {
+        "steady_error_le_0.05_kw": "the disturbance estimate is still settling at the end of "
+                                   "some 5 s levels (it follows the bias of a moving operating "
+                                   "point with a lag), and filtered sensor noise reaches the "
+                                   "power through the inputs",
+        "w_speed_width_le_half": "the residual's tails are the transients after request "
+                                 "changes, where the model error changes faster than the "
+                                 "disturbance estimate follows",
+        "lower_cumulative_cost_every_seed": "the larger engine-speed floor (the box E) costs "
+                                            "fuel on references that stay at low power",
+        "zero_violations": f"at {of.get('violation_steps_with_error_outside_E')} of them "
+                           "the estimation error x − x̂ had left its percentile box E: as for "
+                           "W, a 0.1/99.9 percentile box makes the guarantee practical, and a "
+                           "short identification samples its tail poorly",
+    }
+    missed = [f"- {text[k][0]}: missed ({text[k][1].format(v=_fmt(aims[k]['value']))}); "
+              f"{why[k]}." for k in text if not aims[k]["met"]]
     lines += ["", "The request of the offset-free controller is corrected by the estimated "
               "torque error (the paper's cost writes the power with the linearised torque row, "
-              "which the plant's torque lies below); `rempc.experiments.offset_free` says why. "
-              "Where an aim is missed, the gap is the row above: the residual still carries the "
-              "model error of transients (the disturbance estimate follows a moving operating "
-              "point with a lag) and the filtered sensor noise.", ""]
+              "which the plant's torque lies below); `rempc.experiments.offset_free` says why.",
+              ""]
+    if missed:
+        lines += ["Aims missed, by how much and why:", "", *missed, ""]
     return lines

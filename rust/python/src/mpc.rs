@@ -310,10 +310,7 @@ impl PyHorizonStep {
         let x_hat = vector_arg(x_hat, "x_hat", "(n,)")?;
         let p = vector_arg(p, "p", "(n_params,)")?;
         let c = crate::convert::opt_vector_arg(affine, "affine", "(n,)")?;
-        let inject = Injection {
-            count: fail,
-            status: fail_status.parse::<SolveStatus>().ok(),
-        };
+        let inject = injection(fail, fail_status);
         let mut solver = self.solver.borrow_mut(py);
         let mut target = self.target.borrow_mut(py);
         let (s, t, inner) = (&mut solver.inner, &mut target.inner, &mut self.inner);
@@ -338,10 +335,7 @@ impl PyHorizonStep {
     ) -> PyResult<StepTuple<'py>> {
         let y = vector_arg(y_meas, "y_meas", "(p,)")?;
         let p = vector_arg(p, "p", "(n_params,)")?;
-        let inject = Injection {
-            count: fail,
-            status: fail_status.parse::<SolveStatus>().ok(),
-        };
+        let inject = injection(fail, fail_status);
         let mut solver = self.solver.borrow_mut(py);
         let mut target = self.target.borrow_mut(py);
         let (s, t, inner) = (&mut solver.inner, &mut target.inner, &mut self.inner);
@@ -509,6 +503,14 @@ impl PyHorizonStep {
         let u = crate::convert::opt_vector_arg(u_prev, "u_prev", "(m,)")?;
         let plan: Option<DMatrix<f64>> = opt_matrix_arg(plan, "plan", "(N, m)")?;
         core(self.inner.set_state(x, u, plan))
+    }
+}
+
+/// The test seam: the next `fail` solver calls read as `fail_status`.
+fn injection(fail: usize, fail_status: &str) -> Injection {
+    Injection {
+        count: fail,
+        status: fail_status.parse::<SolveStatus>().ok(),
     }
 }
 
