@@ -648,6 +648,7 @@ class HorizonController:
         (``x_s = A x_s + B u_s + B_d d̂``), all in one native call for a steady-state
         observer (docs/method.md §9). The result's ``w`` is the residual
         ``x̂_k − (A x̂_{k−1} + B u_{k−1} + B_d d̂_{k−1})`` that W must cover.
+        A later state step :meth:`step` keeps the affine term of the last measured step.
 
         Parameters
         ----------
