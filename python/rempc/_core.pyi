@@ -313,6 +313,8 @@ class MpcSolver:
         u_target: ArrayLike,
         soft: bool = False,
     ) -> MpcSolution: ...
+    def set_affine(self, c: ArrayLike) -> None:
+        """The known affine term ``c`` of ``x⁺ = A x + B u + c`` (zero until set)."""
     def reset_warm_start(self) -> None: ...
     @property
     def N(self) -> int: ...
@@ -336,6 +338,8 @@ class SteadyTargetSolver:
     def solve(
         self, steady_offsets: ArrayLike, p: ArrayLike, z_init: ArrayLike | None = None
     ) -> TargetSolution: ...
+    def set_affine(self, c: ArrayLike) -> None:
+        """The known affine term ``c`` of ``x = A x + B u + c`` (zero until set)."""
 
 __all__ += ["HorizonStep", "StepOutcome"]
 
@@ -376,6 +380,14 @@ class StepOutcome:
     def last_solve(self) -> tuple[int, float, float, int] | None: ...
     @property
     def injected(self) -> int: ...
+    @property
+    def x_hat(self) -> _F | None: ...
+    @property
+    def d_hat(self) -> _F | None: ...
+    @property
+    def innovation(self) -> _F | None: ...
+    @property
+    def innovation_ok(self) -> bool | None: ...
     def __len__(self) -> int: ...
     def __iter__(self) -> Iterator[Any]: ...
 
@@ -400,9 +412,27 @@ class HorizonStep:
     ) -> HorizonStep: ...
     def step(
         self, x_hat: ArrayLike, p: ArrayLike, fail: int = 0,
+        fail_status: str = "injected_failure", affine: ArrayLike | None = None,
+    ) -> StepOutcome:
+        """The step's :class:`StepOutcome` (absolute units); ``affine`` is the known term
+        ``c`` of ``x⁺ = A x + B u + c``."""
+    def step_measured(
+        self, y_meas: ArrayLike, p: ArrayLike, fail: int = 0,
         fail_status: str = "injected_failure",
     ) -> StepOutcome:
-        """The step's :class:`StepOutcome` (absolute units)."""
+        """The observer's update, then ``step`` from its estimate with ``c = B_d d̂``; the
+        outcome's ``x_hat``, ``d_hat``, ``innovation``, ``innovation_ok`` are set."""
+    def set_observer(
+        self, A: ArrayLike, B: ArrayLike, B_d: ArrayLike, C_m: ArrayLike, C_d: ArrayLike,
+        gain: ArrayLike, bound: ArrayLike, x0: ArrayLike, d0: ArrayLike,
+        y_offset_m: ArrayLike,
+    ) -> None:
+        """Attach the constant-gain observer (model coordinates)."""
+    def observer_estimate(self) -> tuple[_F, _F] | None:
+        """``(x_hat, d_hat)``, model coordinates (None without an observer)."""
+    def set_observer_estimate(
+        self, x_hat: ArrayLike, d_hat: ArrayLike, first: bool = False
+    ) -> None: ...
     def target(self, p: ArrayLike) -> tuple[str, _F, _F]:
         """``(status, x*_s, u*_s)`` for ``p``, model coordinates (cached)."""
     def certify(

@@ -7,8 +7,9 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
 use rempc_core::mpc::{
-    DisturbanceTest, HorizonStep, Injection, MpcSolver, MpcSpec, OffsetCost, QpMethod, SolveStatus,
-    SqpSettings, StageCost, SteadyTargetSolver, StepSpec, StepStatus, Terminal,
+    DisturbanceTest, HorizonStep, Injection, MpcSolver, MpcSpec, ObserverSpec, OffsetCost,
+    QpMethod, SolveStatus, SqpSettings, StageCost, SteadyObserver, SteadyTargetSolver, StepSpec,
+    StepStatus, Terminal,
 };
 use rempc_core::sets::SetRef;
 
@@ -136,6 +137,12 @@ impl PyMpcSolver {
         Ok(PyMpcSolution::from(sol))
     }
 
+    /// Set the known affine term ``c`` (n,) of ``x⁺ = A x + B u + c`` (zero until set).
+    fn set_affine(&mut self, c: &Bound<'_, PyAny>) -> PyResult<()> {
+        let c = vector_arg(c, "affine", "(n,)")?;
+        core(self.inner.set_affine(&c))
+    }
+
     /// Forget the previous solution: the next solve starts cold.
     fn reset_warm_start(&mut self) {
         self.inner.reset_warm_start();
@@ -204,6 +211,12 @@ impl PySteadyTargetSolver {
         let sol = core(py.detach(|| inner.solve(&h, &p, z.as_ref())))?;
         Ok(PyTargetSolution::from(sol))
     }
+
+    /// Set the known affine term ``c`` (n,) of ``x = A x + B u + c`` (zero until set).
+    fn set_affine(&mut self, c: &Bound<'_, PyAny>) -> PyResult<()> {
+        let c = vector_arg(c, "affine", "(n,)")?;
+        core(self.inner.set_affine(&c))
+    }
 }
 
 /// A controller's whole step in one call (w ∈ W, target, hard and soft solves, the
@@ -268,7 +281,9 @@ impl PyHorizonStep {
     /// ``(status, fallback, hard_status, u_pred, x_pred, y_pred, cost, x_target, u_target,
     /// iterations, solve_time_s, w, w_in_W, certificate, last_solve, injected)``. The next
     /// ``fail`` solver calls report ``fail_status`` without solving (the test seam).
-    #[pyo3(signature = (x_hat, p, fail=0, fail_status="injected_failure"))]
+    /// ``affine`` (n,) is the known term ``c`` of ``x⁺ = A x + B u + c`` (default: the
+    /// solver's, zero unless set).
+    #[pyo3(signature = (x_hat, p, fail=0, fail_status="injected_failure", affine=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -276,18 +291,107 @@ impl PyHorizonStep {
         p: &Bound<'py, PyAny>,
         fail: usize,
         fail_status: &str,
+        affine: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<PyStepOutcome> {
         let x_hat = vector_arg(x_hat, "x_hat", "(n,)")?;
         let p = vector_arg(p, "p", "(n_params,)")?;
-        let inject = Injection {
-            count: fail,
-            status: fail_status.parse::<SolveStatus>().ok(),
-        };
+        let c = crate::convert::opt_vector_arg(affine, "affine", "(n,)")?;
+        let inject = injection(fail, fail_status);
         let mut solver = self.solver.borrow_mut(py);
         let mut target = self.target.borrow_mut(py);
         let (s, t, inner) = (&mut solver.inner, &mut target.inner, &mut self.inner);
-        let o = core(py.detach(|| inner.step(s, t, &x_hat, &p, inject)))?;
+        let o = core(py.detach(|| match &c {
+            Some(c) => inner.step_affine(s, t, &x_hat, &p, c, inject),
+            None => inner.step(s, t, &x_hat, &p, inject),
+        }))?;
         Ok(PyStepOutcome::new(o, fail_status))
+    }
+
+    /// One step from a measurement (absolute units): the observer's update, then the step
+    /// from its estimate with ``c = B_d d̂``. Returns the ``StepOutcome`` of ``step`` with
+    /// its ``x_hat``, ``d_hat``, ``innovation``, ``innovation_ok`` set (model coordinates).
+    #[pyo3(signature = (y_meas, p, fail=0, fail_status="injected_failure"))]
+    fn step_measured<'py>(
+        &mut self,
+        py: Python<'py>,
+        y_meas: &Bound<'py, PyAny>,
+        p: &Bound<'py, PyAny>,
+        fail: usize,
+        fail_status: &str,
+    ) -> PyResult<PyStepOutcome> {
+        let y = vector_arg(y_meas, "y_meas", "(p,)")?;
+        let p = vector_arg(p, "p", "(n_params,)")?;
+        let inject = injection(fail, fail_status);
+        let mut solver = self.solver.borrow_mut(py);
+        let mut target = self.target.borrow_mut(py);
+        let (s, t, inner) = (&mut solver.inner, &mut target.inner, &mut self.inner);
+        let o = core(py.detach(|| inner.step_measured(s, t, &y, &p, inject)))?;
+        if o.observer.is_none() {
+            return core(Err(rempc_core::Error::invalid("observer", "none attached")));
+        }
+        Ok(PyStepOutcome::new(o, fail_status))
+    }
+
+    /// Attach the constant-gain observer (model coordinates): ``gain`` ``[L_x; L_d]``
+    /// (n + n_d, p), ``bound`` the innovation bounds (p,), ``y_offset_m`` = ``C_m x_offset``.
+    #[pyo3(signature = (A, B, B_d, C_m, C_d, gain, bound, x0, d0, y_offset_m))]
+    #[allow(non_snake_case, clippy::too_many_arguments)]
+    fn set_observer(
+        &mut self,
+        py: Python<'_>,
+        A: &Bound<'_, PyAny>,
+        B: &Bound<'_, PyAny>,
+        B_d: &Bound<'_, PyAny>,
+        C_m: &Bound<'_, PyAny>,
+        C_d: &Bound<'_, PyAny>,
+        gain: &Bound<'_, PyAny>,
+        bound: &Bound<'_, PyAny>,
+        x0: &Bound<'_, PyAny>,
+        d0: &Bound<'_, PyAny>,
+        y_offset_m: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let obs = core(SteadyObserver::new(ObserverSpec {
+            a: matrix_arg(A, "A", "(n, n)")?,
+            b: matrix_arg(B, "B", "(n, m)")?,
+            b_d: matrix_arg(B_d, "B_d", "(n, n_d)")?,
+            c_m: matrix_arg(C_m, "C_m", "(p, n)")?,
+            c_d: matrix_arg(C_d, "C_d", "(p, n_d)")?,
+            gain: matrix_arg(gain, "gain", "(n + n_d, p)")?,
+            bound: vector_arg(bound, "bound", "(p,)")?,
+            x0: vector_arg(x0, "x0", "(n,)")?,
+            d0: vector_arg(d0, "d0", "(n_d,)")?,
+        }))?;
+        let yo = vector_arg(y_offset_m, "y_offset_m", "(p,)")?;
+        let solver = self.solver.borrow(py);
+        core(self.inner.set_observer(&solver.inner, obs, yo))
+    }
+
+    /// The observer's estimate ``(x_hat, d_hat)`` (model coordinates), None without one.
+    #[allow(clippy::type_complexity)]
+    fn observer_estimate<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> Option<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        self.inner
+            .observer()
+            .map(|o| (vector_out(py, o.x()), vector_out(py, o.d())))
+    }
+
+    /// Replace the observer's estimate (model coordinates); ``first``: the next update only
+    /// corrects.
+    #[pyo3(signature = (x_hat, d_hat, first=false))]
+    fn set_observer_estimate(
+        &mut self,
+        x_hat: &Bound<'_, PyAny>,
+        d_hat: &Bound<'_, PyAny>,
+        first: bool,
+    ) -> PyResult<()> {
+        let x = vector_arg(x_hat, "x_hat", "(n,)")?;
+        let d = vector_arg(d_hat, "d_hat", "(n_d,)")?;
+        match self.inner.observer_mut() {
+            Some(o) => core(o.set_estimate(&x, &d, first)),
+            None => core(Err(rempc_core::Error::invalid("observer", "none attached"))),
+        }
     }
 
     /// The target ``(status, x*_s, u*_s)`` for ``p`` in model coordinates (cached; status
@@ -376,6 +480,14 @@ impl PyHorizonStep {
         let u = crate::convert::opt_vector_arg(u_prev, "u_prev", "(m,)")?;
         let plan: Option<DMatrix<f64>> = opt_matrix_arg(plan, "plan", "(N, m)")?;
         core(self.inner.set_state(x, u, plan))
+    }
+}
+
+/// The test seam: the next `fail` solver calls read as `fail_status`.
+fn injection(fail: usize, fail_status: &str) -> Injection {
+    Injection {
+        count: fail,
+        status: fail_status.parse::<SolveStatus>().ok(),
     }
 }
 

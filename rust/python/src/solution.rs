@@ -401,6 +401,40 @@ impl PyStepOutcome {
         self.inner.injected
     }
 
+    /// The observer's state estimate after its update, model coordinates (``step_measured``
+    /// only; None otherwise).
+    #[getter]
+    fn x_hat<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner
+            .observer
+            .as_ref()
+            .map(|o| vector_out(py, &o.x_hat))
+    }
+
+    /// The observer's disturbance estimate d̂ (``step_measured`` only; None otherwise).
+    #[getter]
+    fn d_hat<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner
+            .observer
+            .as_ref()
+            .map(|o| vector_out(py, &o.d_hat))
+    }
+
+    /// The measurement's innovation ``y − ŷ`` (``step_measured`` only; None otherwise).
+    #[getter]
+    fn innovation<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner
+            .observer
+            .as_ref()
+            .map(|o| vector_out(py, &o.innovation))
+    }
+
+    /// Whether the innovation stayed inside the observer's bound (``step_measured`` only).
+    #[getter]
+    fn innovation_ok(&self) -> Option<bool> {
+        self.inner.observer.as_ref().map(|o| o.innovation_ok)
+    }
+
     fn __len__(&self) -> usize {
         16
     }
