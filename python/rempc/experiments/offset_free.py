@@ -227,12 +227,14 @@ def identify_residual_w(settings: Any, *, executor: Any = None,
     and with it the estimation-error box E: the result's boxes and samples stack
     ``[W; E]`` (6 components)."""
     from rempc.experiments.identification import identify_disturbance_set
+    from rempc.experiments.paper import IDENT_CONFIDENCE
 
     s = settings.resolved()
     w0 = np.concatenate([np.asarray(s.w0_hi, float), np.asarray(E0_HI, float)])
     return identify_disturbance_set(
         _ResidualTask(asdict(s)), -w0, w0, runs_per_round=s.ident_runs,
-        max_rounds=s.ident_rounds, seed=s.seed + 100, executor=executor, workers=workers,
+        max_rounds=s.ident_rounds, confidence=IDENT_CONFIDENCE, seed=s.seed + 100,
+        executor=executor, workers=workers,
         scheduler=scheduler, on_run_done=on_run_done)
 
 
@@ -294,6 +296,7 @@ def compare_offset_free(settings: Any, paper_runs: dict[str, dict[str, Any]],
         "w_paper": {"lo_rpm_rpm_pct": lo_p / sc, "hi_rpm_rpm_pct": hi_p / sc},
         "w_offset_free": {"lo_rpm_rpm_pct": w_lo / sc, "hi_rpm_rpm_pct": w_hi / sc,
                           "coverage_miss": ident.coverage_miss, "converged": ident.converged,
+                          "converged_by": ident.converged_by,
                           "rounds": len(ident.rounds)},
         "estimation_error_box": {"lo_rpm_rpm_pct": e_lo / sc, "hi_rpm_rpm_pct": e_hi / sc},
         "engine_speed_width_rpm": {"paper": width_p, "offset_free": width_o,
@@ -465,9 +468,10 @@ def report_lines(r: dict[str, Any]) -> list[str]:
             f"{_fmt(a)} … {_fmt(b)}" for a, b in zip(w["lo_rpm_rpm_pct"], w["hi_rpm_rpm_pct"],
                                                     strict=True)) + " |")
     floor = of.get("engine_speed_floor_rpm") or {}
+    by = " (inside the confidence intervals)" if wo.get("converged_by") == "confidence" else ""
     lines += ["", f"Engine-speed width {_fmt(width['paper'])} → {_fmt(width['offset_free'])} "
               f"rpm (ratio {_fmt(width['ratio'])}); residual steps outside its W "
-              f"{_fmt(wo.get('coverage_miss'))}, converged: {_fmt(wo.get('converged'))} after "
+              f"{_fmt(wo.get('coverage_miss'))}, converged: {_fmt(wo.get('converged'))}{by} after "
               f"{wo.get('rounds')} rounds. What the constraints pay on the bound the fuel "
               f"optimum sits on ({_fmt(floor.get('bound'), '.5g')} rpm): the steady engine-speed "
               f"floor of `Y^s` is {_fmt(floor.get('paper'), '.5g')} rpm for the paper's "
