@@ -21,6 +21,7 @@ import numpy as np
 
 from rempc.engine import RPM
 from rempc.errors import DomainError, InvalidArgumentError
+from rempc.experiments.reference import request_changes
 
 __all__ = ["ClosedLoopResult", "simulate_closed_loop", "DEFAULT_NOISE_STD", "plant_violations"]
 
@@ -166,7 +167,7 @@ class ClosedLoopResult:
         """:meth:`steady_state_error_kw` of any power trace (kW) against its request."""
         k_settle = round(settle_s / dt)
         p_ref, power_kw = np.asarray(p_ref), np.asarray(power_kw)
-        changes = [*(np.flatnonzero(np.diff(p_ref) != 0.0) + 1), len(p_ref)]
+        changes = [*request_changes(p_ref), len(p_ref)]
         errs = []
         start = 0
         for end in changes:

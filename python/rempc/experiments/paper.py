@@ -28,6 +28,7 @@ import numpy as np
 
 from rempc.engine import RPM
 from rempc.errors import InvalidArgumentError
+from rempc.experiments.reference import request_changes
 
 __all__ = ["PaperSettings", "GensetSetup", "genset_setup", "make_controller", "run_one",
            "reproduce", "CONTROLLER_KINDS", "BASELINE_KINDS", "initial_state",
@@ -411,7 +412,7 @@ def _ident_task(w_lo: np.ndarray, w_hi: np.ndarray, seed: int,
     # w_k is the error of the prediction from step k to k + 1 (k = 0 … K − 2)
     p = np.asarray(log["p_ref"])
     k_hold = round(TRANSIENT_S / (log["t"][1] - log["t"][0])) if len(p) > 1 else 1
-    changes = np.flatnonzero(np.diff(p) != 0.0) + 1
+    changes = request_changes(p)
     since = np.full(len(p), 10 ** 9)
     for c in changes:
         since[c:] = np.minimum(since[c:], np.arange(len(p) - c))
@@ -469,7 +470,7 @@ def _steps_after_changes(log: dict[str, Any], within_s: float = 2.0) -> list[int
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.1
     k_win = round(within_s / dt)
     out = []
-    for c in np.flatnonzero(np.diff(p) != 0.0) + 1:
+    for c in request_changes(p):
         out += [int(k) for k in range(c, min(c + k_win, len(p))) if inf[k]]
     return out
 
@@ -494,7 +495,7 @@ def _d_picture(setup: GensetSetup, w_lo: np.ndarray, w_hi: np.ndarray, s: PaperS
     ctrl = make_controller("CT-EMPC-D", setup, w_lo, w_hi, settings=s)
     model = ctrl.model
     p = np.asarray(log["p_ref"])
-    changes = [int(c) for c in np.flatnonzero(np.diff(p) != 0.0) + 1]
+    changes = [int(c) for c in request_changes(p)]
     if not changes:
         return {}
     inf = np.asarray(log["hard_infeasible"], bool)

@@ -9,12 +9,13 @@ respect both limits, so every value is reachable and no clipping piles probabili
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from rempc.errors import InvalidArgumentError
 
-__all__ = ["random_power_reference", "step_reference"]
+__all__ = ["random_power_reference", "request_changes", "step_reference"]
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -134,3 +135,15 @@ def step_reference(duration_s: float, *, dt: float = 0.1, before_kw: float = 20.
     out = np.full(n, float(before_kw))
     out[k:] = float(after_kw)
     return out
+
+
+def request_changes(p_ref: Any) -> np.ndarray:
+    """The steps at which a power request changes: every ``k`` with ``p_ref[k] != p_ref[k − 1]``.
+
+    Examples
+    --------
+    >>> request_changes([20.0, 20.0, 35.0, 35.0, 20.0]).tolist()
+    [2, 4]
+    """
+    p = np.asarray(p_ref, dtype=float).ravel()
+    return np.flatnonzero(np.diff(p) != 0.0) + 1
