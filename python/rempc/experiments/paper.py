@@ -368,6 +368,7 @@ def run_nominal(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, 
     from rempc.engine import affine_row
     from rempc.experiments.closed_loop import ClosedLoopResult
     from rempc.experiments.reference import step_reference
+    from rempc.tuning import closed_loop_cost
 
     s = _settings_from_dict(settings_dict)
     setup = genset_setup(s.op_kw, s.psi)
@@ -376,21 +377,15 @@ def run_nominal(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, 
     p = step_reference(s.fig2_duration_s, before_kw=20.0, after_kw=57.0, at_s=10.0)
     a_t, c_t = affine_row(setup.reduced, "tau_eng")
     status, xs, _ = ctrl.target_model([float(p[0])])
-    x = (xs if status == "solved" else np.zeros(m.n)) + m.x_offset
-    ctrl.reset()
-    power = np.empty(len(p))
-    fb = []
-    for k in range(len(p)):
-        res = ctrl.step(x, [float(p[k])])
-        fb.append(res.fallback)
-        z = np.concatenate([x[:m.n_physical], res.u])
-        power[k] = z[0] * float(a_t @ z + c_t) / 1000.0
-        x = m.next_state(x, res.u)
+    x0 = (xs if status == "solved" else np.zeros(m.n)) + m.x_offset
+    _, info = closed_loop_cost(ctrl, p, x0=x0)
+    z = np.hstack([info["x"][:-1, :m.n_physical], info["u"]])
+    power = z[:, 0] * (z @ a_t + c_t) / 1000.0
     dt = float(setup.reduced.dt)
     t = np.arange(len(p)) * dt
     err = ClosedLoopResult.steady_state_error_of(t, p, power, dt)
     return {"summary": {"name": name, "steps": len(p), "steady_state_error_kw": err,
-                        "fallback_steps": int(sum(f != "none" for f in fb))},
+                        "fallback_steps": int(info["fallbacks"])},
             "kind": f"{kind} (nominal)", "t": t, "p_ref": p, "power_kw": power}
 
 
