@@ -122,3 +122,20 @@ def test_same_seed_same_results_whatever_the_executor(runs):
         ja.pop(key)
         jb.pop(key)
     assert ja == jb
+
+
+def test_a_dask_cluster_of_separate_processes_gives_the_same_results(runs, tmp_path):
+    """``reproduce(scheduler=...)`` on a real scheduler: every run pickled to worker processes
+    (the path a user with a cluster takes), the same results.json as the serial run."""
+    distributed = pytest.importorskip("dask.distributed")
+    _, _, b, _ = runs
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0") as cluster:
+        reproduce(tmp_path, settings=SMOKE, scheduler=cluster.scheduler_address,
+                  progress=False)
+    jb = json.loads((b / "results.json").read_text())
+    jc = json.loads((tmp_path / "results.json").read_text())
+    for key in TIMING:
+        jb.pop(key)
+        jc.pop(key)
+    assert jc == jb
