@@ -43,10 +43,11 @@ if python3 -m pip install -q --disable-pip-version-check "pycddlib>=3" "pypoman>
 else
   echo "test.sh: pycddlib/pypoman did not install; the cdd backend was not tested"
 fi
-# ... and the benchmark harness's own checks, which compare rempc's QPs with clarabel's
-# Python package (the bench extra's; a wheel, a few seconds).
-if python3 -m pip install -q --disable-pip-version-check "clarabel>=0.9"; then
-  python3 -m pytest -q tests/bench
+# ... and the tests whose oracles are the bench extra's alternatives (clarabel's Python
+# package for the benchmark harness's QPs, python-control for dlqe and StateSpace import;
+# wheels, a few seconds).
+if python3 -m pip install -q --disable-pip-version-check "clarabel>=0.9" "control>=0.10"; then
+  python3 -m pytest -q tests/bench tests/test_model.py tests/test_estimation.py
 else
-  echo "test.sh: clarabel did not install; the benchmark harness's QP checks were not run"
+  echo "test.sh: clarabel/control did not install; their cross-checks were not run"
 fi
