@@ -20,10 +20,17 @@ from rempc.engine import Genset, afr_polytope, constraints, plots, reduce
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", type=Path, default=Path("genset-demo-out"),
-                    help="folder for the PNG files, created if needed (default %(default)s)")
-    ap.add_argument("--quick", action="store_true",
-                    help="fewer operating points and coarser maps (a few seconds)")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=Path("genset-demo-out"),
+        help="folder for the PNG files, created if needed (default %(default)s)",
+    )
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="fewer operating points and coarser maps (a few seconds)",
+    )
     args = ap.parse_args()
     try:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -32,15 +39,21 @@ def main() -> None:
 
     g = Genset()
     powers = (20.0, 57.0) if args.quick else (20.0, 30.0, 40.0, 50.0, 57.0)
-    print(" P kW   N rpm  VGT %  t_d ms  tau Nm  p_im/p_em bar  n_t krpm  lambda  mdot_f g/s"
-          "  BSFC g/kWh")
+    print(
+        " P kW   N rpm  VGT %  t_d ms  tau Nm  p_im/p_em bar  n_t krpm  lambda  mdot_f g/s"
+        "  BSFC g/kWh"
+    )
     for p in powers:
         ss = g.steady_state(p)
-        print(f"{p:5.0f} {ss.speed_rpm:7.0f} {ss.x[4]:6.1f} {ss.u[0]:7.3f} {ss.u[1]:7.1f}"
-              f"   {ss.x[1] / 1e5:5.2f}/{ss.x[2] / 1e5:4.2f}   {ss.turbo_krpm:8.1f} {ss.lam:7.3f}"
-              f" {ss.mdot_f * 1e3:10.3f} {ss.bsfc:10.1f}")
-        print("      time constants:",
-              ", ".join(f"{s} {t:.4g} s" for t, s in g.time_constants(ss.x, ss.u)))
+        print(
+            f"{p:5.0f} {ss.speed_rpm:7.0f} {ss.x[4]:6.1f} {ss.u[0]:7.3f} {ss.u[1]:7.1f}"
+            f"   {ss.x[1] / 1e5:5.2f}/{ss.x[2] / 1e5:4.2f}   {ss.turbo_krpm:8.1f} {ss.lam:7.3f}"
+            f" {ss.mdot_f * 1e3:10.3f} {ss.bsfc:10.1f}"
+        )
+        print(
+            "      time constants:",
+            ", ".join(f"{s} {t:.4g} s" for t, s in g.time_constants(ss.x, ss.u)),
+        )
 
     ss = g.steady_state(20.0)
     g.step(ss.x, ss.u)  # build the stepper once
@@ -55,8 +68,10 @@ def main() -> None:
     np.set_printoptions(precision=4)
     print("A =\n", rm.A, "\nB =\n", rm.B)
     poly = afr_polytope(g, check_grid=(11, 9, 7)) if args.quick else afr_polytope(g)
-    print(f"smoke polytope: {poly.H.shape[0]} planes, kept {poly.kept_fraction:.3f},"
-          f" min lambda {poly.min_lambda:.4f}")
+    print(
+        f"smoke polytope: {poly.H.shape[0]} planes, kept {poly.kept_fraction:.3f},"
+        f" min lambda {poly.min_lambda:.4f}"
+    )
     oc = constraints(rm, poly)
     print("Y rows:", *oc.row_names, sep="\n  ")
 

@@ -41,8 +41,13 @@ B_D = np.array([[94.0, -0.162, -0.033], [2797.0, -1.39, 12.2], [0.0, 0.0, 0.632]
 #: Output map: y = [ω_e, ω_t, t_δ, τ_load, u_vgt].
 C_Y = np.vstack([np.eye(2, 3), np.zeros((3, 3))])
 D_Y = np.vstack([np.zeros((2, 3)), np.eye(3)])
-OUTPUTS = ["engine speed [rpm]", "turbo speed [krpm]", "injection t_δ [ms]",
-           "load torque [Nm]", "VGT demand [%]"]
+OUTPUTS = [
+    "engine speed [rpm]",
+    "turbo speed [krpm]",
+    "injection t_δ [ms]",
+    "load torque [Nm]",
+    "VGT demand [%]",
+]
 #: Conversion from the output's SI/model unit to the unit printed.
 TO_DISPLAY = np.array([1 / RPM, 1e-3 / RPM, 1.0, 1.0, 1.0])
 Y_LO = np.array([1500 * RPM, 50e3 * RPM, 0.35, 0.0, 65.0])
@@ -73,8 +78,9 @@ def engine_sets() -> tuple[rempc.Polytope, rempc.Zonotope]:
     return rempc.Polytope.box(Y_LO, Y_HI), rempc.Zonotope.box(-W_HALF, W_HALF)
 
 
-def tightened_engine_constraints(method: str = "optimal", N_np: int | None = None,
-                                 N: int = N_HORIZON, eps: float = EPS) -> rempc.Tightening:
+def tightened_engine_constraints(
+    method: str = "optimal", N_np: int | None = None, N: int = N_HORIZON, eps: float = EPS
+) -> rempc.Tightening:
     """Whole-horizon tightening of the engine's constraints for one feedback choice.
 
     Parameters
@@ -100,8 +106,9 @@ def tightened_engine_constraints(method: str = "optimal", N_np: int | None = Non
     if method == "deadbeat":
         F = rempc.nilpotent_feedback(A_D, B_D, "deadbeat", N_np=N_np)
     else:
-        F = rempc.nilpotent_feedback(A_D, B_D, "optimal", C=C_Y, D=D_Y, Y=Y, W=W,
-                                     N_np=3 if N_np is None else N_np)
+        F = rempc.nilpotent_feedback(
+            A_D, B_D, "optimal", C=C_Y, D=D_Y, Y=Y, W=W, N_np=3 if N_np is None else N_np
+        )
     return rempc.tighten(Y, W, C_Y, D_Y, F, N, eps=eps)
 
 
@@ -115,15 +122,19 @@ def report() -> None:
     np.set_printoptions(precision=4, suppress=True)
     Y, _W = engine_sets()
     print("rempc demo: constraint tightening for the diesel-genset example")
-    print(f"  W = ±[{W_HALF[0] / RPM:g} rpm, {W_HALF[1] / RPM:g} rpm, {W_HALF[2]:g} %]"
-          f" on [ω_e, ω_t, x_vgt];  horizon N = {N_HORIZON}, ε = {EPS:g}\n")
+    print(
+        f"  W = ±[{W_HALF[0] / RPM:g} rpm, {W_HALF[1] / RPM:g} rpm, {W_HALF[2]:g} %]"
+        f" on [ω_e, ω_t, x_vgt];  horizon N = {N_HORIZON}, ε = {EPS:g}\n"
+    )
     lo, hi = _bounds(Y)
     print(f"  {'constraint':22s} {'Y lower':>10s} {'Y upper':>10s}")
     for name, a, b in zip(OUTPUTS, lo, hi, strict=True):
         print(f"  {name:22s} {a:10.4g} {b:10.4g}")
-    for label, method, n_np in [("deadbeat K = -B⁻¹A", "deadbeat", None),
-                                ("LP-optimal, N_np = 2", "optimal", 2),
-                                ("LP-optimal, N_np = 3", "optimal", 3)]:
+    for label, method, n_np in [
+        ("deadbeat K = -B⁻¹A", "deadbeat", None),
+        ("LP-optimal, N_np = 2", "optimal", 2),
+        ("LP-optimal, N_np = 3", "optimal", 3),
+    ]:
         print(f"\n== {label}")
         try:
             T = tightened_engine_constraints(method, n_np)
@@ -139,17 +150,26 @@ def report() -> None:
             rows = np.flatnonzero(np.abs(H[:, i]) > 0.5)  # the two box facets of output i
             tight = float(total[rows].max()) * TO_DISPLAY[i]
             print(f"   {name:22s} {tight:11.4g} {slo[i]:10.4g} {shi[i]:10.4g}")
-        print(f"   Y^s non-empty: {not Ys.is_empty()}; stages tightened: "
-              f"{int(np.sum(np.any(np.diff(T.offsets, axis=0) != 0, axis=1)))}")
+        print(
+            f"   Y^s non-empty: {not Ys.is_empty()}; stages tightened: "
+            f"{int(np.sum(np.any(np.diff(T.offsets, axis=0) != 0, axis=1)))}"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Print the table and write it into ``--out``."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true",
-                    help="accepted as by the other examples (this demo takes a second anyway)")
-    ap.add_argument("--out", type=Path, default=Path("tightening-demo-out"),
-                    help="folder for tightening.txt, created if needed (default %(default)s)")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="accepted as by the other examples (this demo takes a second anyway)",
+    )
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=Path("tightening-demo-out"),
+        help="folder for tightening.txt, created if needed (default %(default)s)",
+    )
     out = ap.parse_args(argv).out
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):

@@ -21,8 +21,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The README's command (``-w`` added to collect the wheel here).
-BUILD = [sys.executable, "-m", "pip", "wheel", ".", "--no-deps", "-q",
-         "--config-settings=build-args=--compatibility pypi"]
+BUILD = [
+    sys.executable,
+    "-m",
+    "pip",
+    "wheel",
+    ".",
+    "--no-deps",
+    "-q",
+    "--config-settings=build-args=--compatibility pypi",
+]
 WHEEL = re.compile(r"^rempc-(?P<version>[^-]+)-cp310-abi3-(?P<platform>[^-]+)\.whl$")
 
 
@@ -43,8 +51,12 @@ def main() -> int:
         if m is None or not m["platform"].startswith("manylinux_"):
             print(f"check_wheel: {name} is not a cp310-abi3-manylinux wheel")
             return 1
-        show = subprocess.run([sys.executable, "-m", "auditwheel", "show", str(wheels[0])],
-                              capture_output=True, text=True, check=True).stdout
+        show = subprocess.run(
+            [sys.executable, "-m", "auditwheel", "show", str(wheels[0])],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
         found = re.search(r'platform\s+tag:\s*"([^"]+)"', " ".join(show.split()))
         tags = set(m["platform"].split("."))
         if found is None or found.group(1) not in tags:

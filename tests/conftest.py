@@ -15,8 +15,9 @@ _HIDDEN = ("cdd", "pypoman")
 class _HideExtras(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
         if name.split(".")[0] in _HIDDEN:
-            raise ModuleNotFoundError(f"No module named {name!r} (hidden by "
-                                      f"REMPC_WITHOUT_EXTRAS)", name=name)
+            raise ModuleNotFoundError(
+                f"No module named {name!r} (hidden by REMPC_WITHOUT_EXTRAS)", name=name
+            )
         return None
 
 
@@ -30,8 +31,13 @@ if os.environ.get("REMPC_WITHOUT_EXTRAS") == "1":
 # every re-run see the same cases; HYPOTHESIS_PROFILE=explore draws fresh ones locally.
 from hypothesis import HealthCheck, settings  # noqa: E402
 
-settings.register_profile("ci", derandomize=True, database=None, deadline=None,
-                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile(
+    "ci",
+    derandomize=True,
+    database=None,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 settings.register_profile("explore", derandomize=False, deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
@@ -66,8 +72,13 @@ def check_pontryagin(H, h_outer, h_inner, V, rng, n_random=16):
     H, h_outer, h_inner, V = (np.asarray(a, float) for a in (H, h_outer, h_inner, V))
     n = H.shape[1]
     norms = np.linalg.norm(H, axis=1)
-    res = linprog(np.r_[np.zeros(n), -1.0], A_ub=np.hstack([H, norms[:, None]]), b_ub=h_inner,
-                  bounds=[(None, None)] * n + [(0, None)], method="highs")
+    res = linprog(
+        np.r_[np.zeros(n), -1.0],
+        A_ub=np.hstack([H, norms[:, None]]),
+        b_ub=h_inner,
+        bounds=[(None, None)] * n + [(0, None)],
+        method="highs",
+    )
     assert res.status == 0 and res.x[-1] > 0, "inner set empty or flat"
     c = res.x[:n]
     scale = 1.0 + np.abs(h_outer).max() + np.abs(V @ H.T).max() + np.abs(H @ c).max()
@@ -132,7 +143,8 @@ def reachable_distributions(root: str = "rempc", drop: frozenset[str] = frozense
             if name == canonicalize_name(root) and dep in drop:
                 continue
             if req.marker is not None and not any(
-                    req.marker.evaluate({"extra": e}) for e in (extras or {""})):
+                req.marker.evaluate({"extra": e}) for e in (extras or {""})
+            ):
                 continue
             todo.append((dep, frozenset(req.extras)))
     return set(seen)
@@ -153,13 +165,20 @@ def declared_only(tmp_path: Path) -> SimpleNamespace:
     (default :func:`reachable_distributions`), cwd ``tmp_path``; ``.reachable``:
     :func:`reachable_distributions`."""
 
-    def run(mode: str, *args: str, dists: set[str] | None = None,
-            timeout: float = 600) -> subprocess.CompletedProcess:
+    def run(
+        mode: str, *args: str, dists: set[str] | None = None, timeout: float = 600
+    ) -> subprocess.CompletedProcess:
         allowed = tmp_path / "allowed.json"
-        allowed.write_text(json.dumps(allowed_modules(
-            reachable_distributions() if dists is None else dists)))
-        return subprocess.run([sys.executable, str(CHILD), str(allowed), mode, *args],
-                              cwd=tmp_path, capture_output=True, text=True, timeout=timeout)
+        allowed.write_text(
+            json.dumps(allowed_modules(reachable_distributions() if dists is None else dists))
+        )
+        return subprocess.run(
+            [sys.executable, str(CHILD), str(allowed), mode, *args],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
 
     return SimpleNamespace(run=run, reachable=reachable_distributions)
 
@@ -175,10 +194,12 @@ import _fixtures.controllers as _controllers  # noqa: E402
 @pytest.fixture
 def helpers():
     """The controller builders of ``_fixtures.controllers``, as a namespace."""
-    return SimpleNamespace(random_instance=_controllers.random_instance,
-                           theorem1_case=_controllers.theorem1_case,
-                           draw_w=_controllers.draw_w,
-                           native_available=_controllers.native_available)
+    return SimpleNamespace(
+        random_instance=_controllers.random_instance,
+        theorem1_case=_controllers.theorem1_case,
+        draw_w=_controllers.draw_w,
+        native_available=_controllers.native_available,
+    )
 
 
 @pytest.fixture
@@ -186,4 +207,3 @@ def native():
     """Skip unless the native MPC solver is built."""
     if not _controllers.native_available():
         pytest.skip("the native MpcSolver is not built in this checkout")
-

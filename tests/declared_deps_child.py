@@ -49,7 +49,8 @@ class DeclaredOnly(importlib.abc.MetaPathFinder):
         if top in self.allowed or (top == fullname and _in_stdlib(top)):
             return None  # let the normal finders resolve it
         raise ModuleNotFoundError(
-            f"No module named {top!r} among rempc's declared dependencies", name=top)
+            f"No module named {top!r} among rempc's declared dependencies", name=top
+        )
 
 
 def main() -> int:
@@ -74,8 +75,13 @@ def main() -> int:
     from rempc.cli import main as cli_main
 
     paper.PaperSettings = functools.partial(  # type: ignore[misc]
-        paper.PaperSettings, ident_rounds=1, ident_runs=1, ident_duration_s=3.0,
-        run_duration_s=3.0, fig2_duration_s=3.0)
+        paper.PaperSettings,
+        ident_rounds=1,
+        ident_runs=1,
+        ident_duration_s=3.0,
+        run_duration_s=3.0,
+        fig2_duration_s=3.0,
+    )
     code = cli_main(["reproduce", "--out", out, "--workers", "1"])
     import rempc
 

@@ -25,6 +25,7 @@ def _console_script() -> list[str]:
 @pytest.fixture
 def no_run(monkeypatch):
     """Fail the test if the reproduction would start."""
+
     def boom(*args, **kwargs):
         raise AssertionError("the reproduction started despite a bad argument")
 
@@ -54,7 +55,7 @@ def test_bad_arguments_are_refused_before_any_run(tmp_path, capsys, no_run):
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and err.startswith("rempc reproduce: error: "), err
         assert message in err, (message, err)
-        assert not out_default.exists()   # nothing was created for a refused command
+        assert not out_default.exists()  # nothing was created for a refused command
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root may write into a read-only folder")
@@ -72,11 +73,18 @@ def test_an_unwritable_out_is_refused(tmp_path, capsys, no_run):
 def test_the_console_script_fails_cleanly(tmp_path):
     a_file = tmp_path / "results.txt"
     a_file.write_text("x")
-    for args, message in [(["--out", str(a_file)], "exists and is not a directory"),
-                          (["--out", "/proc/x"], "/proc/x: cannot be created"),
-                          (["--workers", "many"], "argument --workers: invalid int value")]:
-        proc = subprocess.run([*_console_script(), "reproduce", *args], capture_output=True,
-                              text=True, timeout=120, cwd=tmp_path)
+    for args, message in [
+        (["--out", str(a_file)], "exists and is not a directory"),
+        (["--out", "/proc/x"], "/proc/x: cannot be created"),
+        (["--workers", "many"], "argument --workers: invalid int value"),
+    ]:
+        proc = subprocess.run(
+            [*_console_script(), "reproduce", *args],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            cwd=tmp_path,
+        )
         assert proc.returncode == 2, (args, proc.stderr)
         assert proc.stdout == ""
         lines = proc.stderr.splitlines()
@@ -98,5 +106,5 @@ def test_a_good_out_is_created_and_left_for_the_run(tmp_path, monkeypatch):
     target = tmp_path / "new" / "folder"
     with pytest.raises(Done):
         main(["reproduce", "--out", str(target), "--workers", "1", "--seed", "3"])
-    assert target.is_dir() and not any(target.iterdir())   # the write probe left nothing
+    assert target.is_dir() and not any(target.iterdir())  # the write probe left nothing
     assert seen["out"] == str(target)

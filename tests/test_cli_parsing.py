@@ -25,35 +25,65 @@ def recorded(monkeypatch):
         return SimpleNamespace(results={"fake": True})
 
     monkeypatch.setattr(paper, "reproduce", fake_reproduce)
-    monkeypatch.setattr(report, "claims", lambda r: [
-        {"claim": "c1", "paper": "28 %", "ours": "27 %", "verdict": "agrees"}])
+    monkeypatch.setattr(
+        report,
+        "claims",
+        lambda r: [{"claim": "c1", "paper": "28 %", "ours": "27 %", "verdict": "agrees"}],
+    )
     return calls
 
 
 def test_defaults(recorded, capsys):
     assert cli.main(["reproduce"]) == 0
-    (args, kw), = recorded
+    ((args, kw),) = recorded
     assert args == ("reproduce-out",)
-    assert kw == {"quick": True, "seed": 0, "workers": None, "scheduler": None,
-                  "progress": True}
+    assert kw == {"quick": True, "seed": 0, "workers": None, "scheduler": None, "progress": True}
     out = capsys.readouterr().out
     assert "wrote reproduce-out/" in out and "- c1: paper 28 %; ours 27 % -> agrees" in out
 
 
 def test_every_option_reaches_reproduce(recorded, tmp_path):
-    assert cli.main(["reproduce", "--full", "--out", str(tmp_path), "--seed", "7",
-                     "--workers", "3", "--scheduler", "tcp://127.0.0.1:8786",
-                     "--no-progress"]) == 0
-    (args, kw), = recorded
+    assert (
+        cli.main(
+            [
+                "reproduce",
+                "--full",
+                "--out",
+                str(tmp_path),
+                "--seed",
+                "7",
+                "--workers",
+                "3",
+                "--scheduler",
+                "tcp://127.0.0.1:8786",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    ((args, kw),) = recorded
     assert args == (str(tmp_path),)
-    assert kw == {"quick": False, "seed": 7, "workers": 3,
-                  "scheduler": "tcp://127.0.0.1:8786", "progress": False}
+    assert kw == {
+        "quick": False,
+        "seed": 7,
+        "workers": 3,
+        "scheduler": "tcp://127.0.0.1:8786",
+        "progress": False,
+    }
 
 
-@pytest.mark.parametrize("argv", [
-    [], ["frobnicate"], ["reproduce", "--quick", "--full"], ["reproduce", "--seed", "abc"],
-    ["reproduce", "--workers", "1.5"], ["reproduce", "--out"], ["reproduce", "--bogus"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        [],
+        ["frobnicate"],
+        ["reproduce", "--quick", "--full"],
+        ["reproduce", "--seed", "abc"],
+        ["reproduce", "--workers", "1.5"],
+        ["reproduce", "--out"],
+        ["reproduce", "--bogus"],
+    ],
+)
 def test_bad_command_lines_exit_2_without_running(recorded, argv, capsys):
     with pytest.raises(SystemExit) as info:
         cli.main(argv)
@@ -64,8 +94,12 @@ def test_bad_command_lines_exit_2_without_running(recorded, argv, capsys):
 
 
 def test_help_exits_0():
-    proc = subprocess.run([sys.executable, "-m", "rempc.cli", "reproduce", "--help"],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rempc.cli", "reproduce", "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0
     assert "--quick" in proc.stdout and "--scheduler" in proc.stdout
 

@@ -91,9 +91,17 @@ def test_mpc_solver_round_trip() -> None:
     np.testing.assert_allclose(g["A"] @ t.x + g["B"] @ t.u, t.x, atol=1e-7)
     N = 10
     solver = _core.MpcSolver(
-        g["A"], g["B"], g["C"], g["D"], g["H"], N,
-        stage_cost="economic_shifted", terminal="steady", economic=cost,
-        QV=np.diag([0.5, 1e-3, 0.1]), RV=np.diag([10.0, 0.05, 0.1]),
+        g["A"],
+        g["B"],
+        g["C"],
+        g["D"],
+        g["H"],
+        N,
+        stage_cost="economic_shifted",
+        terminal="steady",
+        economic=cost,
+        QV=np.diag([0.5, 1e-3, 0.1]),
+        RV=np.diag([10.0, 0.05, 0.1]),
     )
     assert solver.N == N
     solver.set_offsets(np.tile(g["h"], (N, 1)), g["h"])
@@ -104,15 +112,21 @@ def test_mpc_solver_round_trip() -> None:
     assert res.u.shape == (N, 3) and res.x.shape == (N + 1, 3) and res.y.shape == (N, 5)
     np.testing.assert_allclose(res.x[0], x0)
     for j in range(N):
-        np.testing.assert_allclose(
-            res.x[j + 1], g["A"] @ res.x[j] + g["B"] @ res.u[j], atol=1e-6
-        )
+        np.testing.assert_allclose(res.x[j + 1], g["A"] @ res.x[j] + g["B"] @ res.u[j], atol=1e-6)
         assert np.all(g["H"] @ res.y[j] <= g["h"] + 1e-6)
     assert res.max_violation < 1e-6 and res.soft_slack == 0.0
     assert res.iterations >= 1 and res.qp_iterations >= 1 and res.solve_time_s > 0
     tracking = _core.MpcSolver(
-        g["A"], g["B"], g["C"], g["D"], g["H"], N, stage_cost="tracking", terminal="steady",
-        Q=np.diag([1e-2, 1e-6, 1e-2]), R=np.diag([10.0, 1e-4, 1e-2]),
+        g["A"],
+        g["B"],
+        g["C"],
+        g["D"],
+        g["H"],
+        N,
+        stage_cost="tracking",
+        terminal="steady",
+        Q=np.diag([1e-2, 1e-6, 1e-2]),
+        R=np.diag([10.0, 1e-4, 1e-2]),
     )
     tracking.set_offsets(np.tile(g["h"], (N, 1)), g["h"])
     tr = tracking.solve(x0, np.zeros(0), t.x, t.u)
@@ -129,19 +143,57 @@ def test_mpc_solver_bad_input() -> None:
     g = _genset()
     cost = _genset_cost()
     with pytest.raises(rempc.DimensionError):
-        _core.MpcSolver(g["A"][:2], g["B"], g["C"], g["D"], g["H"], 5,
-                        stage_cost="economic", terminal="free", economic=cost)
+        _core.MpcSolver(
+            g["A"][:2],
+            g["B"],
+            g["C"],
+            g["D"],
+            g["H"],
+            5,
+            stage_cost="economic",
+            terminal="free",
+            economic=cost,
+        )
     with pytest.raises(rempc.InvalidArgumentError):
-        _core.MpcSolver(g["A"], g["B"], g["C"], g["D"], g["H"], 5,
-                        stage_cost="nonsense", terminal="free", economic=cost)
+        _core.MpcSolver(
+            g["A"],
+            g["B"],
+            g["C"],
+            g["D"],
+            g["H"],
+            5,
+            stage_cost="nonsense",
+            terminal="free",
+            economic=cost,
+        )
     with pytest.raises(rempc.InvalidArgumentError):
-        _core.MpcSolver(g["A"], g["B"], g["C"], g["D"], g["H"], 5,
-                        stage_cost="economic", terminal="free")  # no economic cost
+        _core.MpcSolver(
+            g["A"], g["B"], g["C"], g["D"], g["H"], 5, stage_cost="economic", terminal="free"
+        )  # no economic cost
     with pytest.raises(rempc.InvalidArgumentError, match="qp_method"):
-        _core.MpcSolver(g["A"], g["B"], g["C"], g["D"], g["H"], 5, stage_cost="economic",
-                        terminal="free", economic=cost, qp_method="simplex")
-    solver = _core.MpcSolver(g["A"], g["B"], g["C"], g["D"], g["H"], 5,
-                             stage_cost="economic", terminal="free", economic=cost)
+        _core.MpcSolver(
+            g["A"],
+            g["B"],
+            g["C"],
+            g["D"],
+            g["H"],
+            5,
+            stage_cost="economic",
+            terminal="free",
+            economic=cost,
+            qp_method="simplex",
+        )
+    solver = _core.MpcSolver(
+        g["A"],
+        g["B"],
+        g["C"],
+        g["D"],
+        g["H"],
+        5,
+        stage_cost="economic",
+        terminal="free",
+        economic=cost,
+    )
     with pytest.raises(rempc.DimensionError):
         solver.set_offsets(np.tile(g["h"], (4, 1)), g["h"])
     solver.set_offsets(np.tile(g["h"], (5, 1)), g["h"])
@@ -157,28 +209,50 @@ def test_mpc_solver_bad_input() -> None:
 def test_solution_types_are_built_and_validated() -> None:
     """The result classes the CasADi backend builds: typed, frozen, validated."""
     u, x, y = np.zeros((3, 2)), np.ones((4, 1)), np.zeros((3, 5))
-    sol = _core.MpcSolution(status="solved", u=u, x=x, y=y, cost=1.5, iterations=7,
-                            max_violation=0.0)
+    sol = _core.MpcSolution(
+        status="solved", u=u, x=x, y=y, cost=1.5, iterations=7, max_violation=0.0
+    )
     assert (sol.status, sol.cost, sol.iterations, sol.qp_iterations) == ("solved", 1.5, 7, 0)
     assert sol.u.shape == (3, 2) and sol.x.shape == (4, 1) and sol.y.shape == (3, 5)
     assert sol.solve_time_s == 0.0 and sol.soft_slack == 0.0 and "solved" in repr(sol)
     with pytest.raises(AttributeError):
         sol.cost = 2.0
     with pytest.raises(rempc.InvalidArgumentError, match="status"):
-        _core.MpcSolution(status="optimal", u=u, x=x, y=y, cost=0.0, iterations=0,
-                          max_violation=0.0)
+        _core.MpcSolution(
+            status="optimal", u=u, x=x, y=y, cost=0.0, iterations=0, max_violation=0.0
+        )
     with pytest.raises(rempc.DimensionError, match="x"):
-        _core.MpcSolution(status="solved", u=u, x=x[:3], y=y, cost=0.0, iterations=0,
-                          max_violation=0.0)
-    t = _core.TargetSolution(status="infeasible", x=[1.0, 2.0], u=[3.0], cost=0.5,
-                             iterations=2)
+        _core.MpcSolution(
+            status="solved", u=u, x=x[:3], y=y, cost=0.0, iterations=0, max_violation=0.0
+        )
+    t = _core.TargetSolution(status="infeasible", x=[1.0, 2.0], u=[3.0], cost=0.5, iterations=2)
     assert (t.status, t.x.tolist(), t.u.tolist(), t.cost, t.iterations) == (
-        "infeasible", [1.0, 2.0], [3.0], 0.5, 2)
+        "infeasible",
+        [1.0, 2.0],
+        [3.0],
+        0.5,
+        2,
+    )
 
 
-_STEP_FIELDS = ("status", "fallback", "hard_status", "u_pred", "x_pred", "y_pred", "cost",
-                "x_target", "u_target", "iterations", "solve_time_s", "w", "w_in_W",
-                "certificate", "last_solve", "injected")
+_STEP_FIELDS = (
+    "status",
+    "fallback",
+    "hard_status",
+    "u_pred",
+    "x_pred",
+    "y_pred",
+    "cost",
+    "x_target",
+    "u_target",
+    "iterations",
+    "solve_time_s",
+    "w",
+    "w_in_W",
+    "certificate",
+    "last_solve",
+    "injected",
+)
 
 
 def test_horizon_step_returns_a_typed_outcome(helpers, native) -> None:
@@ -191,7 +265,7 @@ def test_horizon_step_returns_a_typed_outcome(helpers, native) -> None:
     hs = ctrl._native
     assert isinstance(hs, _core.HorizonStep)
     x = np.zeros(model.n)
-    for k in range(2):   # the second step has a recovered w
+    for k in range(2):  # the second step has a recovered w
         out = hs.step(x, np.array([0.5]))
         assert type(out) is _core.StepOutcome and len(out) == len(_STEP_FIELDS)
         for name, item in zip(_STEP_FIELDS, out, strict=True):

@@ -20,8 +20,10 @@ def test_product_expansion_is_exact():
 
 def test_compose_affine_and_derivatives():
     rng = np.random.default_rng(1)
-    res = [QuadraticResidual(rng.normal(size=(3, 3)), rng.normal(size=3), 0.5, param=0),
-           QuadraticResidual.affine(rng.normal(size=3), 1.0, weight=0.3)]
+    res = [
+        QuadraticResidual(rng.normal(size=(3, 3)), rng.normal(size=3), 0.5, param=0),
+        QuadraticResidual.affine(rng.normal(size=3), 1.0, weight=0.3),
+    ]
     cost = ResidualCost(res, n_params=1)
     S, s0 = rng.normal(size=(3, 5)), rng.normal(size=3)
     comp = cost.compose_affine(S, s0)
@@ -32,12 +34,20 @@ def test_compose_affine_and_derivatives():
         # Jacobian against central differences
         J = comp.jacobian(zeta, p)
         h = 1e-6
-        Jfd = np.column_stack([(comp.residuals(zeta + h * e, p) - comp.residuals(zeta - h * e, p))
-                               / (2 * h) for e in np.eye(5)])
+        Jfd = np.column_stack(
+            [
+                (comp.residuals(zeta + h * e, p) - comp.residuals(zeta - h * e, p)) / (2 * h)
+                for e in np.eye(5)
+            ]
+        )
         assert np.allclose(J, Jfd, atol=1e-6)
         g = comp.gradient(zeta, p)
-        gfd = np.array([(comp.value(zeta + h * e, p) - comp.value(zeta - h * e, p)) / (2 * h)
-                        for e in np.eye(5)])
+        gfd = np.array(
+            [
+                (comp.value(zeta + h * e, p) - comp.value(zeta - h * e, p)) / (2 * h)
+                for e in np.eye(5)
+            ]
+        )
         assert np.allclose(g, gfd, rtol=1e-5, atol=1e-6)
 
 
@@ -49,8 +59,10 @@ def test_validation():
     with pytest.raises(InvalidArgumentError, match="param"):
         ResidualCost([QuadraticResidual.affine([1.0], 0.0, param=2)], n_params=1)
     with pytest.raises(DimensionError):
-        ResidualCost([QuadraticResidual.affine([1.0], 0.0),
-                      QuadraticResidual.affine([1.0, 2.0], 0.0)], n_params=0)
+        ResidualCost(
+            [QuadraticResidual.affine([1.0], 0.0), QuadraticResidual.affine([1.0, 2.0], 0.0)],
+            n_params=0,
+        )
 
 
 def test_native_evaluation_agrees():
@@ -59,8 +71,10 @@ def test_native_evaluation_agrees():
     if not hasattr(_core, "ResidualCost"):
         pytest.skip("native cost not built")
     rng = np.random.default_rng(2)
-    res = [QuadraticResidual.product(rng.normal(size=4), 0.1, rng.normal(size=4), 2.0, param=0),
-           QuadraticResidual.affine(rng.normal(size=4), -0.4, weight=0.2)]
+    res = [
+        QuadraticResidual.product(rng.normal(size=4), 0.1, rng.normal(size=4), 2.0, param=0),
+        QuadraticResidual.affine(rng.normal(size=4), -0.4, weight=0.2),
+    ]
     cost = ResidualCost(res, n_params=1)
     nat = cost.native()
     for _ in range(10):
@@ -74,8 +88,9 @@ def test_callable_cost_matches_quadratic_family():
     rng = np.random.default_rng(3)
     a = rng.normal(size=3)
     quad = ResidualCost([QuadraticResidual.affine(a, 0.5, param=0)], n_params=1)
-    call = rempc.CallableCost(lambda z, p: np.array([a @ z + 0.5 - p[0]]),
-                              lambda z, p: a.reshape(1, 3), dim=3, n_params=1)
+    call = rempc.CallableCost(
+        lambda z, p: np.array([a @ z + 0.5 - p[0]]), lambda z, p: a.reshape(1, 3), dim=3, n_params=1
+    )
     z, p = rng.normal(size=3), np.array([0.2])
     assert np.isclose(call.value(z, p), quad.value(z, p))
     assert np.allclose(call.jacobian(z, p), quad.jacobian(z, p))

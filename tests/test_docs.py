@@ -14,14 +14,23 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 # a cited document: a path-like word ending in .md (links and plain mentions alike)
 MD_REF = re.compile(r"(?<![\w/.-])([\w./-]*[\w-]+\.md)\b")
 #: files the docs and code name as outputs of a command, not as documents to read
-OUTPUTS = {"REPORT.md",   # written by `rempc reproduce`
-           "bench.md"}    # written by tests/bench/test_sets.py into a temporary folder
+OUTPUTS = {
+    "REPORT.md",  # written by `rempc reproduce`
+    "bench.md",
+}  # written by tests/bench/test_sets.py into a temporary folder
 #: source, build and script files, whose comments and docstrings cite documents too
-SOURCES = [*(ROOT / "python").rglob("*.py"), *(ROOT / "python").rglob("*.pyi"),
-           *(ROOT / "rust").rglob("*.rs"), *(ROOT / "rust").rglob("Cargo.toml"),
-           *(ROOT / "tests").rglob("*.py"), *(ROOT / "examples").glob("*.py"),
-           *(ROOT / "scripts").glob("*"), ROOT / ".ci" / "run", ROOT / "pyproject.toml",
-           ROOT / "Cargo.toml"]
+SOURCES = [
+    *(ROOT / "python").rglob("*.py"),
+    *(ROOT / "python").rglob("*.pyi"),
+    *(ROOT / "rust").rglob("*.rs"),
+    *(ROOT / "rust").rglob("Cargo.toml"),
+    *(ROOT / "tests").rglob("*.py"),
+    *(ROOT / "examples").glob("*.py"),
+    *(ROOT / "scripts").glob("*"),
+    ROOT / ".ci" / "run",
+    ROOT / "pyproject.toml",
+    ROOT / "Cargo.toml",
+]
 SECTION_REF = re.compile(r"\b(method|genset)\.md\]?(?:\([^)]*\))?\s*§\s*(\d+)")
 
 
@@ -58,8 +67,13 @@ def test_every_document_cited_in_code_is_in_the_repository():
 
 
 def test_every_section_citation_exists():
-    files = [*DOCS, *(ROOT / "python").rglob("*.py"), *(ROOT / "rust").rglob("*.rs"),
-             *(ROOT / "examples").glob("*.py"), *(ROOT / "tests").rglob("*.py")]
+    files = [
+        *DOCS,
+        *(ROOT / "python").rglob("*.py"),
+        *(ROOT / "rust").rglob("*.rs"),
+        *(ROOT / "examples").glob("*.py"),
+        *(ROOT / "tests").rglob("*.py"),
+    ]
     sections = {"method": _sections("method"), "genset": _sections("genset")}
     bad = []
     for f in files:

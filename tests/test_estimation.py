@@ -13,7 +13,7 @@ from rempc.estimation import KalmanFilter, OffsetFreeObserver, disturbance_model
 def _random_system(seed, n=4, m=2, p=2):
     rng = np.random.default_rng(seed)
     A = rng.normal(size=(n, n))
-    A *= 1.05 / max(abs(np.linalg.eigvals(A)))           # slightly unstable: a real test
+    A *= 1.05 / max(abs(np.linalg.eigvals(A)))  # slightly unstable: a real test
     B = rng.normal(size=(n, m))
     C = rng.normal(size=(p, n))
     G = rng.normal(size=(n, n))
@@ -40,7 +40,7 @@ def test_steady_gain_solves_the_riccati_equation(seed):
     np.testing.assert_allclose(kf.P_steady, P, rtol=1e-8, atol=1e-10)
     L = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
     np.testing.assert_allclose(kf.gain, L, rtol=1e-8, atol=1e-10)
-    assert max(abs(np.linalg.eigvals(A - kf.predictor_gain @ C))) < 1.0   # a stable estimator
+    assert max(abs(np.linalg.eigvals(A - kf.predictor_gain @ C))) < 1.0  # a stable estimator
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -78,11 +78,10 @@ def test_offset_free_estimate_removes_a_constant_unknown_disturbance(kind):
     A = np.array([[0.9, 0.1], [0.0, 0.8]])
     B = np.array([[0.0], [1.0]])
     C = np.array([[1.0, 0.0]])
-    obs = OffsetFreeObserver(A, B, C, kind, Q_w=1e-6 * np.eye(2), Q_d=[[1e-4]],
-                             R_v=[[1e-6]])
+    obs = OffsetFreeObserver(A, B, C, kind, Q_w=1e-6 * np.eye(2), Q_d=[[1e-4]], R_v=[[1e-6]])
     x = np.zeros(2)
     u = np.array([0.2])
-    true_d = np.array([0.0, 0.05])        # enters the state, not where the model puts it
+    true_d = np.array([0.0, 0.05])  # enters the state, not where the model puts it
     for _ in range(400):
         x = A @ x + B @ u + true_d
         est = obs.update(u, C @ x)
@@ -94,13 +93,14 @@ def test_offset_free_estimate_removes_a_constant_unknown_disturbance(kind):
 
 
 def test_a_measurement_jump_is_reported_not_raised():
-    obs = OffsetFreeObserver([[0.9]], [[1.0]], [[1.0]], "input", Q_w=[[1e-4]], Q_d=[[1e-4]],
-                             R_v=[[1e-4]])
+    obs = OffsetFreeObserver(
+        [[0.9]], [[1.0]], [[1.0]], "input", Q_w=[[1e-4]], Q_d=[[1e-4]], R_v=[[1e-4]]
+    )
     x = 0.0
     for _ in range(50):
         x = 0.9 * x + 0.1
         assert obs.update([0.1], [x]).innovation_ok
-    est = obs.update([0.1], [x + 5.0])           # a sensor glitch of 500 sigma
+    est = obs.update([0.1], [x + 5.0])  # a sensor glitch of 500 sigma
     assert not est.innovation_ok and np.all(np.isfinite(est.x))
 
 
@@ -110,8 +110,15 @@ def test_detectability_is_checked_and_named():
         KalmanFilter(A, np.eye(2), [[0.0, 1.0]], np.eye(2), [[1.0]])
     # two output disturbances but one measurement
     with pytest.raises(rempc.InvalidArgumentError, match="at most one"):
-        OffsetFreeObserver(np.eye(2) * 0.5, np.eye(2), [[1.0, 0.0]],
-                           (np.eye(2), np.zeros((1, 2))), np.eye(2), np.eye(2), [[1.0]])
+        OffsetFreeObserver(
+            np.eye(2) * 0.5,
+            np.eye(2),
+            [[1.0, 0.0]],
+            (np.eye(2), np.zeros((1, 2))),
+            np.eye(2),
+            np.eye(2),
+            [[1.0]],
+        )
     # an output offset on an integrator cannot be told from the integrator's own state
     A = np.array([[1.0]])
     with pytest.raises(rempc.InvalidArgumentError, match="rank"):

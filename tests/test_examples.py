@@ -13,8 +13,9 @@ EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.py"
 
 
 def _has_quick_mode(script: Path) -> bool:
-    proc = subprocess.run([sys.executable, str(script), "--help"], capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, str(script), "--help"], capture_output=True, text=True, timeout=120
+    )
     return proc.returncode == 0 and "--quick" in proc.stdout and "--out" in proc.stdout
 
 

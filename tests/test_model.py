@@ -18,19 +18,23 @@ def _parts():
     return A, B, C, D, Y
 
 
-@pytest.mark.parametrize("which, bad, needle", [
-    ("A", np.ones((2, 3)), "A: expected a square"),
-    ("B", np.ones((3, 2)), "B: expected shape (2, ?)"),
-    ("C", np.ones((4, 3)), "C: expected shape (?, 2)"),
-    ("D", np.ones((4, 3)), "D: expected shape (4, 2)"),
-    ("A", np.array([[1.0, np.nan], [0.0, 1.0]]), "A: expected finite"),
-])
+@pytest.mark.parametrize(
+    "which, bad, needle",
+    [
+        ("A", np.ones((2, 3)), "A: expected a square"),
+        ("B", np.ones((3, 2)), "B: expected shape (2, ?)"),
+        ("C", np.ones((4, 3)), "C: expected shape (?, 2)"),
+        ("D", np.ones((4, 3)), "D: expected shape (4, 2)"),
+        ("A", np.array([[1.0, np.nan], [0.0, 1.0]]), "A: expected finite"),
+    ],
+)
 def test_shape_errors_name_the_argument(which, bad, needle):
     A, B, C, D, Y = _parts()
     args = dict(A=A, B=B, C=C, D=D)
     args[which] = bad
-    with pytest.raises(DimensionError, match=needle.replace("(", r"\(").replace(")", r"\)")
-                       .replace("?", r"\?")):
+    with pytest.raises(
+        DimensionError, match=needle.replace("(", r"\(").replace(")", r"\)").replace("?", r"\?")
+    ):
         LinearModel(args["A"], args["B"], args["C"], args["D"], Y, dt=0.1)
 
 
@@ -54,8 +58,9 @@ def test_zero_disturbance_is_nominal():
     A, B, C, D, Y = _parts()
     assert LinearModel(A, B, C, D, Y, None, dt=0.1).is_nominal
     assert LinearModel(A, B, C, D, Y, rempc.Zonotope.box([0.0, 0.0], [0.0, 0.0]), dt=0.1).is_nominal
-    assert not LinearModel(A, B, C, D, Y, rempc.Zonotope.box([-1e-3, 0.0], [1e-3, 0.0]),
-                           dt=0.1).is_nominal
+    assert not LinearModel(
+        A, B, C, D, Y, rempc.Zonotope.box([-1e-3, 0.0], [1e-3, 0.0]), dt=0.1
+    ).is_nominal
 
 
 def test_absolute_units_through_offsets():
@@ -64,13 +69,14 @@ def test_absolute_units_through_offsets():
     yo = C @ xo + D @ uo
     mdl = LinearModel(A, B, C, D, Y, dt=0.1, x_offset=xo, u_offset=uo, y_offset=yo)
     x, u = np.array([10.5, 19.0]), np.array([1.5, 2.5])
-    assert np.allclose(mdl.output(x, u), C @ x + D @ u)          # linear outputs: exact
+    assert np.allclose(mdl.output(x, u), C @ x + D @ u)  # linear outputs: exact
     assert np.allclose(mdl.next_state(x, u), A @ (x - xo) + B @ (u - uo) + xo)
     # Y in model coordinates: y_abs in Y  <=>  y_dev in Y_model
     Ym = mdl.Y_model
     ydev = C @ (x - xo) + D @ (u - uo)
     assert np.all(np.asarray(Ym.H) @ ydev <= np.asarray(Ym.h) + 1e-12) == bool(
-        np.all(np.asarray(Y.H) @ mdl.output(x, u) <= np.asarray(Y.h) + 1e-12))
+        np.all(np.asarray(Y.H) @ mdl.output(x, u) <= np.asarray(Y.h) + 1e-12)
+    )
 
 
 def test_augment_slew_structure():

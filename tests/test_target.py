@@ -14,10 +14,18 @@ def scipy_target(model, cost, H, hs, p, z0):
     n = model.n
     S, s0 = model.cost_selection()
     cm = cost.compose_affine(S, s0)
-    cons = [{"type": "eq", "fun": lambda z: z[:n] - model.A @ z[:n] - model.B @ z[n:]},
-            {"type": "ineq", "fun": lambda z: hs - H @ (model.C @ z[:n] + model.D @ z[n:])}]
-    r = minimize(lambda z: cm.value(z, p), z0, jac=lambda z: cm.gradient(z, p),
-                 constraints=cons, method="SLSQP", options={"ftol": 1e-14, "maxiter": 500})
+    cons = [
+        {"type": "eq", "fun": lambda z: z[:n] - model.A @ z[:n] - model.B @ z[n:]},
+        {"type": "ineq", "fun": lambda z: hs - H @ (model.C @ z[:n] + model.D @ z[n:])},
+    ]
+    r = minimize(
+        lambda z: cm.value(z, p),
+        z0,
+        jac=lambda z: cm.gradient(z, p),
+        constraints=cons,
+        method="SLSQP",
+        options={"ftol": 1e-14, "maxiter": 500},
+    )
     assert r.success
     return r.x, r.fun
 
@@ -30,8 +38,9 @@ def test_target_matches_scipy(helpers, seed, backend):
     for p in ([1.0], [-2.0], [4.0]):
         status, xs, us = ctrl.target_model(p)
         assert status == "solved"
-        _, f = scipy_target(model, cost, ctrl.normals, ctrl.steady_offsets, p,
-                            np.zeros(model.n + model.m))
+        _, f = scipy_target(
+            model, cost, ctrl.normals, ctrl.steady_offsets, p, np.zeros(model.n + model.m)
+        )
         mine = ctrl._cost_model.value(np.concatenate([xs, us]), p)
         assert mine <= f + 1e-7 * max(1.0, abs(f))
         assert abs(mine - f) <= 1e-6 * max(1.0, abs(f))
@@ -45,7 +54,7 @@ def test_steady_target_function_on_the_genset():
     for P in (20.0, 40.0, 57.0):
         t = rempc.steady_target(model, cost, [P], feedback="optimal")
         assert t.status == "solved"
-        omega, tau = t.x[0], t.u[1]                 # steady: τ_eng = τ_load
-        assert abs(omega * tau / 1000 - P) < 0.5    # power delivered (fuel trades a little)
+        omega, tau = t.x[0], t.u[1]  # steady: τ_eng = τ_load
+        assert abs(omega * tau / 1000 - P) < 0.5  # power delivered (fuel trades a little)
         assert np.all(np.asarray(model.Y.H) @ t.y <= np.asarray(model.Y.h) + 1e-6)
-        assert np.allclose(t.x[3:], t.u)            # augmented block holds u_prev = u
+        assert np.allclose(t.x[3:], t.u)  # augmented block holds u_prev = u

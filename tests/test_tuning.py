@@ -23,8 +23,9 @@ from rempc.tuning import (
 @pytest.mark.parametrize("kind", PARAMETRISATIONS)
 def test_parameters_round_trip_and_give_positive_definite_weights(kind):
     rng = np.random.default_rng(0)
-    cw = CholeskyWeights(n=5, m=2, n_physical=3, x_range=[2.0, 30.0, 0.5], u_range=[1.0, 7.0],
-                         kind=kind)
+    cw = CholeskyWeights(
+        n=5, m=2, n_physical=3, x_range=[2.0, 30.0, 0.5], u_range=[1.0, 7.0], kind=kind
+    )
     assert cw.size == {"physical": 6 + 3, "full": 15 + 3, "scales": 3 + 2}[kind]
     assert len(cw.names()) == len(cw.bounds()) == cw.size
     for _ in range(5):
@@ -33,7 +34,7 @@ def test_parameters_round_trip_and_give_positive_definite_weights(kind):
         assert np.allclose(Q, Q.T) and np.allclose(R, R.T)
         assert np.linalg.eigvalsh(Q).min() > 0 and np.linalg.eigvalsh(R).min() > 0
         assert np.allclose(cw.params(Q, R), theta, atol=1e-8)
-        if kind != "full":   # the previous-input block carries only the floor
+        if kind != "full":  # the previous-input block carries only the floor
             assert np.allclose(Q[3:, :], 1e-9 * np.eye(5)[3:, :])
 
 
@@ -68,9 +69,13 @@ def _small_case():
     D = np.array([[0.0], [0.0], [1.0]])
     Y = rempc.Polytope.box(-np.ones(3), np.ones(3))
     model = rempc.LinearModel(A, B, C, D, Y, dt=0.1)
-    cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0, 0.0], 0.0, param=0),
-                               rempc.QuadraticResidual.affine([0.0, 0.0, 1.0], 0.0, weight=3.0)],
-                              n_params=1)
+    cost = rempc.ResidualCost(
+        [
+            rempc.QuadraticResidual.affine([1.0, 0.0, 0.0], 0.0, param=0),
+            rempc.QuadraticResidual.affine([0.0, 0.0, 1.0], 0.0, weight=3.0),
+        ],
+        n_params=1,
+    )
     return model, cost, np.repeat([0.5, -0.5, 0.8], 8)
 
 
@@ -80,16 +85,27 @@ def test_tuning_converges_on_a_small_case_and_records_its_history(tmp_path):
     results = {}
     for method in ("Powell", "Nelder-Mead"):
         results[method] = res = tune_tracking_weights(
-            model, cost, reference, N=6, QV=20.0, RV=20.0, parametrisation="scales",
-            method=method, xtol=1e-2, ftol=1e-3, max_evaluations=2000, path=path)
+            model,
+            cost,
+            reference,
+            N=6,
+            QV=20.0,
+            RV=20.0,
+            parametrisation="scales",
+            method=method,
+            xtol=1e-2,
+            ftol=1e-3,
+            max_evaluations=2000,
+            path=path,
+        )
         assert res.converged is True, res.message
         assert res.n_evaluations < 2000 and res.plant == "linear model"
-        assert res.cost < 0.5 * res.initial_cost          # the Bryson start is far off here
+        assert res.cost < 0.5 * res.initial_cost  # the Bryson start is far off here
         hist = res.history["cost"]
         assert len(hist) == res.n_evaluations and hist[0] == res.initial_cost
         assert min(hist) == res.cost
         best = res.history["best_cost"]
-        assert res.n_iterations - 1 <= len(best) <= res.n_iterations   # NM: last one unreported
+        assert res.n_iterations - 1 <= len(best) <= res.n_iterations  # NM: last one unreported
         assert np.all(np.diff(best) <= 0)
         assert TuningResult.load(path) == res
     # two different searches find the same optimal cost
@@ -111,10 +127,28 @@ def test_tuning_converges_on_a_small_case_and_records_its_history(tmp_path):
 
 def test_a_staged_search_starts_each_stage_from_the_last_and_reports_each():
     model, cost, reference = _small_case()
-    one = tune_tracking_weights(model, cost, reference, N=6, QV=20.0, RV=20.0,
-                                parametrisation="scales", xtol=1e-2, ftol=1e-3)
-    two = tune_tracking_weights(model, cost, reference, N=6, QV=20.0, RV=20.0,
-                                parametrisation=("scales", "physical"), xtol=1e-2, ftol=1e-3)
+    one = tune_tracking_weights(
+        model,
+        cost,
+        reference,
+        N=6,
+        QV=20.0,
+        RV=20.0,
+        parametrisation="scales",
+        xtol=1e-2,
+        ftol=1e-3,
+    )
+    two = tune_tracking_weights(
+        model,
+        cost,
+        reference,
+        N=6,
+        QV=20.0,
+        RV=20.0,
+        parametrisation=("scales", "physical"),
+        xtol=1e-2,
+        ftol=1e-3,
+    )
     st = two.history["stages"]
     assert [s["kind"] for s in st] == ["scales", "physical"] and two.converged is True
     assert sum(s["evaluations"] for s in st) + 1 == two.n_evaluations
@@ -129,8 +163,9 @@ def test_a_staged_search_starts_each_stage_from_the_last_and_reports_each():
 
 def test_an_evaluation_cap_is_reported_as_not_converged():
     model, cost, reference = _small_case()
-    res = tune_tracking_weights(model, cost, reference, N=6, QV=20.0, RV=20.0,
-                                parametrisation="physical", max_evaluations=6)
+    res = tune_tracking_weights(
+        model, cost, reference, N=6, QV=20.0, RV=20.0, parametrisation="physical", max_evaluations=6
+    )
     assert res.converged is False and "evaluations" in res.message
     assert res.cost <= res.initial_cost
 
@@ -144,10 +179,19 @@ def test_another_plant_is_used_and_recorded():
         return closed_loop_cost(ctrl, ref)[0] if len(calls) % 2 else float("nan")
 
     plant.name = "odd plant"  # type: ignore[attr-defined]
-    res = tune_tracking_weights(model, cost, reference, N=6, QV=20.0, RV=20.0,
-                                parametrisation="scales", plant=plant, max_evaluations=10)
+    res = tune_tracking_weights(
+        model,
+        cost,
+        reference,
+        N=6,
+        QV=20.0,
+        RV=20.0,
+        parametrisation="scales",
+        plant=plant,
+        max_evaluations=10,
+    )
     assert res.plant == "odd plant" and len(calls) == res.n_evaluations
-    assert max(res.history["cost"]) == 1e12      # a failed closed loop is a finite penalty
+    assert max(res.history["cost"]) == 1e12  # a failed closed loop is a finite penalty
 
 
 def test_tuning_rejects_bad_options():
@@ -160,17 +204,36 @@ def test_tuning_rejects_bad_options():
 
 # ---------------------------------------------------------------- the record
 def test_record_round_trips_and_old_records_load(tmp_path):
-    res = TuningResult(Q=[[1.0]], R=[[2.0]], cost=1.0, initial_cost=2.0, method="Powell",
-                       n_evaluations=3, elapsed_s=0.1, settings={"N": 5}, converged=True,
-                       message="ok", n_iterations=1, tolerance={"ftol": 1e-4},
-                       plant="linear model", history={"cost": [2.0, 1.5, 1.0],
-                                                      "best_cost": [1.0]})
+    res = TuningResult(
+        Q=[[1.0]],
+        R=[[2.0]],
+        cost=1.0,
+        initial_cost=2.0,
+        method="Powell",
+        n_evaluations=3,
+        elapsed_s=0.1,
+        settings={"N": 5},
+        converged=True,
+        message="ok",
+        n_iterations=1,
+        tolerance={"ftol": 1e-4},
+        plant="linear model",
+        history={"cost": [2.0, 1.5, 1.0], "best_cost": [1.0]},
+    )
     path = tmp_path / "not" / "there" / "weights.json"
     res.save(path)
     assert TuningResult.load(path) == res
     # a record from before the convergence fields
-    old = {"Q": [[1.0]], "R": [[2.0]], "cost": 1.0, "initial_cost": 2.0,
-           "method": "Nelder-Mead", "n_evaluations": 3, "elapsed_s": 0.1, "settings": {}}
+    old = {
+        "Q": [[1.0]],
+        "R": [[2.0]],
+        "cost": 1.0,
+        "initial_cost": 2.0,
+        "method": "Nelder-Mead",
+        "n_evaluations": 3,
+        "elapsed_s": 0.1,
+        "settings": {},
+    }
     (tmp_path / "old.json").write_text(json.dumps(old))
     loaded = TuningResult.load(tmp_path / "old.json")
     assert loaded.converged is None and loaded.history == {}

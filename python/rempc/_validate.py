@@ -18,8 +18,16 @@ import numpy as np
 
 from rempc.errors import ArgumentTypeError, DimensionError, InvalidArgumentError
 
-__all__ = ["ArgumentTypeError", "real_array", "matrix", "vector", "integer", "real", "choice",
-           "optional"]
+__all__ = [
+    "ArgumentTypeError",
+    "real_array",
+    "matrix",
+    "vector",
+    "integer",
+    "real",
+    "choice",
+    "optional",
+]
 
 #: The largest horizon (or other count) a Python entry point accepts; the native core also
 #: refuses any size whose workspace exceeds its stated memory limit.
@@ -29,20 +37,24 @@ MAX_COUNT = 10**7
 def real_array(name: str, value: Any) -> np.ndarray:
     """``value`` as a float array; complex, non-numeric and ragged values are errors."""
     if value is None or isinstance(value, (str, bytes)):
-        raise DimensionError(f"{name}: expected a real number array, got "
-                             f"{type(value).__name__} {value!r}")
+        raise DimensionError(
+            f"{name}: expected a real number array, got {type(value).__name__} {value!r}"
+        )
     try:
         raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:          # ragged nesting
-        raise DimensionError(f"{name}: expected a real number array, got a ragged "
-                             f"{type(value).__name__} ({exc})") from exc
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise DimensionError(
+            f"{name}: expected a real number array, got a ragged {type(value).__name__} ({exc})"
+        ) from exc
     if raw.dtype.kind == "c":
         raise DimensionError(f"{name}: expected real numbers, got complex values")
     # bool, int, uint and float dtypes only (as the native conversion): object arrays (mixed
     # lists such as [1.0, None]), strings and dates are refused, never guessed at
     if raw.dtype.kind not in "biuf":
-        raise DimensionError(f"{name}: expected a real number array, got dtype {raw.dtype} "
-                             f"(from {type(value).__name__})")
+        raise DimensionError(
+            f"{name}: expected a real number array, got dtype {raw.dtype} "
+            f"(from {type(value).__name__})"
+        )
     return raw.astype(float)
 
 
@@ -82,24 +94,36 @@ def integer(name: str, value: Any, *, minimum: int = 0, maximum: int = MAX_COUNT
     """``value`` as an ``int`` in ``[minimum, maximum]``: a Python or numpy integer (not a
     bool, not a float such as ``1.5`` or ``2.0``)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise ArgumentTypeError(f"{name}: expected an integer in [{minimum}, {maximum}], "
-                                   f"got {type(value).__name__} {value!r}")
+        raise ArgumentTypeError(
+            f"{name}: expected an integer in [{minimum}, {maximum}], "
+            f"got {type(value).__name__} {value!r}"
+        )
     v = int(value)
     if not minimum <= v <= maximum:
-        raise InvalidArgumentError(f"{name}: expected an integer in [{minimum}, {maximum}], "
-                                   f"got {v}")
+        raise InvalidArgumentError(
+            f"{name}: expected an integer in [{minimum}, {maximum}], got {v}"
+        )
     return v
 
 
-def real(name: str, value: Any, *, minimum: float = -np.inf, maximum: float = np.inf,
-         strict_minimum: bool = False) -> float:
+def real(
+    name: str,
+    value: Any,
+    *,
+    minimum: float = -np.inf,
+    maximum: float = np.inf,
+    strict_minimum: bool = False,
+) -> float:
     """``value`` as a finite ``float`` in ``[minimum, maximum]`` (``(minimum, maximum]`` with
     ``strict_minimum``): a real Python or numpy number, not a bool, string or complex."""
     bound = f"{'(' if strict_minimum else '['}{minimum}, {maximum}]"
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                     np.floating)):
-        raise ArgumentTypeError(f"{name}: expected a finite real number in {bound}, got "
-                                   f"{type(value).__name__} {value!r}")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise ArgumentTypeError(
+            f"{name}: expected a finite real number in {bound}, got "
+            f"{type(value).__name__} {value!r}"
+        )
     v = float(value)
     low_ok = v > minimum if strict_minimum else v >= minimum
     if not (np.isfinite(v) and low_ok and v <= maximum):
@@ -110,11 +134,14 @@ def real(name: str, value: Any, *, minimum: float = -np.inf, maximum: float = np
 def choice(name: str, value: Any, options: tuple[str, ...]) -> str:
     """``value``, one of the strings ``options``."""
     if not isinstance(value, str):
-        raise ArgumentTypeError(f"{name}: expected one of {', '.join(map(repr, options))}, "
-                                f"got {type(value).__name__} {value!r}")
+        raise ArgumentTypeError(
+            f"{name}: expected one of {', '.join(map(repr, options))}, "
+            f"got {type(value).__name__} {value!r}"
+        )
     if value not in options:
-        raise InvalidArgumentError(f"{name}: expected one of {', '.join(map(repr, options))}, "
-                                   f"got {value!r}")
+        raise InvalidArgumentError(
+            f"{name}: expected one of {', '.join(map(repr, options))}, got {value!r}"
+        )
     return value
 
 

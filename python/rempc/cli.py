@@ -38,20 +38,33 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("reproduce", help="reproduce the paper's §V: Figures 1-4, results, report")
     mode = r.add_mutually_exclusive_group()
-    mode.add_argument("--quick", dest="quick", action="store_true", default=True,
-                      help="shortened runs, about a minute (default)")
-    mode.add_argument("--full", dest="quick", action="store_false",
-                      help="the paper's run lengths")
-    r.add_argument("--out", default="reproduce-out",
-                   help="output folder, created if needed (default %(default)s)")
+    mode.add_argument(
+        "--quick",
+        dest="quick",
+        action="store_true",
+        default=True,
+        help="shortened runs, about a minute (default)",
+    )
+    mode.add_argument("--full", dest="quick", action="store_false", help="the paper's run lengths")
+    r.add_argument(
+        "--out",
+        default="reproduce-out",
+        help="output folder, created if needed (default %(default)s)",
+    )
     r.add_argument("--seed", type=int, default=0, help="base seed, >= 0 (default %(default)s)")
-    r.add_argument("--workers", type=int, default=None,
-                   help="processes for independent runs, >= 1 (default: CPUs, at most 4)")
-    r.add_argument("--scheduler", default=None,
-                   help="dask.distributed scheduler address (host:port or tcp://host:port), to "
-                        "run on a cluster; needs the 'cluster' extra")
-    r.add_argument("--no-progress", dest="progress", action="store_false",
-                   help="no progress bars")
+    r.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes for independent runs, >= 1 (default: CPUs, at most 4)",
+    )
+    r.add_argument(
+        "--scheduler",
+        default=None,
+        help="dask.distributed scheduler address (host:port or tcp://host:port), to "
+        "run on a cluster; needs the 'cluster' extra",
+    )
+    r.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
     return p
 
 
@@ -80,13 +93,16 @@ def _check_reproduce(args: argparse.Namespace) -> None:
     if args.scheduler is not None:
         address = args.scheduler.strip()
         if not address or any(c.isspace() for c in address):
-            raise _UsageError(f"--scheduler {args.scheduler!r}: expected an address such as "
-                              f"tcp://10.0.0.5:8786")
+            raise _UsageError(
+                f"--scheduler {args.scheduler!r}: expected an address such as tcp://10.0.0.5:8786"
+            )
         try:
             import dask.distributed  # noqa: F401
         except ImportError:
-            raise _UsageError(f"--scheduler {address}: dask.distributed is not installed "
-                              f"(pip install 'rempc[cluster]')") from None
+            raise _UsageError(
+                f"--scheduler {address}: dask.distributed is not installed "
+                f"(pip install 'rempc[cluster]')"
+            ) from None
     _check_out(args.out)
 
 
@@ -122,8 +138,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         from rempc.experiments.paper import reproduce
         from rempc.experiments.report import claims
 
-        res = reproduce(args.out, quick=args.quick, seed=args.seed, workers=args.workers,
-                        scheduler=args.scheduler, progress=args.progress)
+        res = reproduce(
+            args.out,
+            quick=args.quick,
+            seed=args.seed,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=args.progress,
+        )
         out = os.fspath(args.out)
         print(f"wrote {out}/fig1.png … fig5.png, results.json, REPORT.md")
         for c in claims(res.results):

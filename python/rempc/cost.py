@@ -62,28 +62,34 @@ class ResidualCost:
     def __init__(self, residuals: Sequence[QuadraticResidual], n_params: int) -> None:
         n_params = _validate.integer("n_params", n_params)
         if isinstance(residuals, (str, bytes)) or not hasattr(residuals, "__iter__"):
-            raise _validate.ArgumentTypeError(f"residuals: expected a sequence of "
-                                              f"QuadraticResidual, got "
-                                              f"{type(residuals).__name__}")
+            raise _validate.ArgumentTypeError(
+                f"residuals: expected a sequence of "
+                f"QuadraticResidual, got "
+                f"{type(residuals).__name__}"
+            )
         try:
             res = list(residuals)
-        except TypeError as exc:                    # e.g. a 0-d array
-            raise _validate.ArgumentTypeError(f"residuals: expected a sequence of "
-                                              f"QuadraticResidual, got "
-                                              f"{type(residuals).__name__}") from exc
+        except TypeError as exc:  # e.g. a 0-d array
+            raise _validate.ArgumentTypeError(
+                f"residuals: expected a sequence of "
+                f"QuadraticResidual, got "
+                f"{type(residuals).__name__}"
+            ) from exc
         if not res:
             raise InvalidArgumentError("residuals: expected at least one residual")
         for r in res:
             if not isinstance(r, QuadraticResidual):
                 raise InvalidArgumentError(
-                    f"residuals: expected QuadraticResidual, got {type(r).__name__}")
+                    f"residuals: expected QuadraticResidual, got {type(r).__name__}"
+                )
         nz = res[0].dim
         for i, r in enumerate(res):
             if r.dim != nz:
                 raise DimensionError(f"residuals[{i}]: expected dimension {nz}, got {r.dim}")
             if r.param is not None and r.param >= n_params:
                 raise InvalidArgumentError(
-                    f"residuals[{i}]: param {r.param} out of range for n_params={n_params}")
+                    f"residuals[{i}]: param {r.param} out of range for n_params={n_params}"
+                )
         self._res = tuple(res)
         self._n_params = n_params
         self._native: Any = None
@@ -188,24 +194,38 @@ class CallableCost:
     to tens of milliseconds per step).
     """
 
-    def __init__(self, residual: Callable[..., Any], jacobian: Callable[..., Any] | None,
-                 dim: int, n_params: int, weights: Any = None) -> None:
+    def __init__(
+        self,
+        residual: Callable[..., Any],
+        jacobian: Callable[..., Any] | None,
+        dim: int,
+        n_params: int,
+        weights: Any = None,
+    ) -> None:
         self._symbolic_ok = False
         self.residual_fn = residual
         self.jacobian_fn = jacobian
         if not callable(residual):
-            raise _validate.ArgumentTypeError(f"residual: expected a callable, got "
-                                              f"{type(residual).__name__}")
+            raise _validate.ArgumentTypeError(
+                f"residual: expected a callable, got {type(residual).__name__}"
+            )
         if jacobian is not None and not callable(jacobian):
-            raise _validate.ArgumentTypeError(f"jacobian: expected a callable or None, got "
-                                              f"{type(jacobian).__name__}")
+            raise _validate.ArgumentTypeError(
+                f"jacobian: expected a callable or None, got {type(jacobian).__name__}"
+            )
         self._dim = _validate.integer("dim", dim, minimum=1)
         self._n_params = _validate.integer("n_params", n_params)
-        r0 = np.atleast_1d(np.asarray(self._call(residual, np.zeros(self._dim),
-                                                 np.zeros(self._n_params)), dtype=float))
+        r0 = np.atleast_1d(
+            np.asarray(
+                self._call(residual, np.zeros(self._dim), np.zeros(self._n_params)), dtype=float
+            )
+        )
         self._n_res = r0.shape[0]
-        self._w = (np.ones(self._n_res) if weights is None
-                   else _validate.vector("weights", weights, self._n_res))
+        self._w = (
+            np.ones(self._n_res)
+            if weights is None
+            else _validate.vector("weights", weights, self._n_res)
+        )
         if jacobian is None and not _is_casadi_function(residual):
             raise InvalidArgumentError("jacobian: required for a plain Python residual callable")
 
@@ -249,7 +269,8 @@ class CallableCost:
             J = ca.Function("J", [zs, ps], [ca.jacobian(self.residual_fn(zs, ps), zs)])
             return np.asarray(J(z_, p_).full())
         return np.asarray(self._call(self.jacobian_fn, z_, p_), dtype=float).reshape(
-            self._n_res, self._dim)
+            self._n_res, self._dim
+        )
 
     def value(self, z: Any, p: Any = ()) -> float:
         """``Σ w_i r_i²``."""
@@ -278,10 +299,15 @@ class CallableCost:
 
         out = CallableCost.__new__(CallableCost)
         out.residual_fn, out.jacobian_fn = res, jac
-        out._dim, out._n_params, out._n_res, out._w = S_.shape[1], self._n_params, \
-            self._n_res, self._w
+        out._dim, out._n_params, out._n_res, out._w = (
+            S_.shape[1],
+            self._n_params,
+            self._n_res,
+            self._w,
+        )
         out._symbolic_ok = _is_casadi_function(self.residual_fn) or getattr(
-            self, "_symbolic_ok", False)
+            self, "_symbolic_ok", False
+        )
         return out
 
     def casadi(self, z: Any, p: Any) -> Any:
@@ -334,8 +360,11 @@ def _callback(cost: CallableCost) -> Any:
             return ca.Sparsity.dense([cost.dim, cost.n_params, len(cost)][i], 1)
 
         def get_sparsity_out(self, i: int) -> Any:
-            return (ca.Sparsity.dense(len(cost), cost.dim) if i == 0
-                    else ca.Sparsity.dense(len(cost), cost.n_params))
+            return (
+                ca.Sparsity.dense(len(cost), cost.dim)
+                if i == 0
+                else ca.Sparsity.dense(len(cost), cost.n_params)
+            )
 
         def eval(self, arg: Any) -> Any:
             z = np.asarray(arg[0]).reshape(-1)

@@ -73,8 +73,13 @@ class EmptySetError(RempcError, ValueError):
         Farkas multipliers ``y >= 0`` with ``y @ H == 0`` and ``y @ h < 0``.
     """
 
-    def __init__(self, message: str, stage: int | None = None, facet: int | None = None,
-                 certificate: list[float] | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        stage: int | None = None,
+        facet: int | None = None,
+        certificate: list[float] | None = None,
+    ) -> None:
         super().__init__(message)
         self.stage = stage
         self.facet = facet

@@ -55,8 +55,9 @@ def _psd(name: str, M: np.ndarray, definite: bool) -> np.ndarray:
     floor = 1e-12 * max(1.0, float(np.abs(ev).max()))
     if ev.min() < -floor or (definite and ev.min() <= floor):
         kind = "positive definite" if definite else "positive semidefinite"
-        raise InvalidArgumentError(f"{name}: expected a {kind} matrix (smallest eigenvalue "
-                                   f"{ev.min():.3g})")
+        raise InvalidArgumentError(
+            f"{name}: expected a {kind} matrix (smallest eigenvalue {ev.min():.3g})"
+        )
     return 0.5 * (M + M.T)
 
 
@@ -140,9 +141,19 @@ class KalmanFilter:
     ((2,), True)
     """
 
-    def __init__(self, A: Any, B: Any, C_m: Any, Q_w: Any, R_v: Any, *,
-                 steady_state: bool = True, x0: Any = None, P0: Any = None,
-                 innovation_bound: float = 6.0) -> None:
+    def __init__(
+        self,
+        A: Any,
+        B: Any,
+        C_m: Any,
+        Q_w: Any,
+        R_v: Any,
+        *,
+        steady_state: bool = True,
+        x0: Any = None,
+        P0: Any = None,
+        innovation_bound: float = 6.0,
+    ) -> None:
         self.A = _mat("A", A, (None, None))
         n = self.A.shape[0]
         if self.A.shape != (n, n):
@@ -153,14 +164,16 @@ class KalmanFilter:
         self.Q_w = _psd("Q_w", _mat("Q_w", Q_w, (n, n)), definite=False)
         self.R_v = _psd("R_v", _mat("R_v", R_v, (p, p)), definite=True)
         if not (np.isfinite(innovation_bound) and innovation_bound > 0):
-            raise InvalidArgumentError(f"innovation_bound: expected a positive number, got "
-                                       f"{innovation_bound}")
+            raise InvalidArgumentError(
+                f"innovation_bound: expected a positive number, got {innovation_bound}"
+            )
         self.innovation_bound = float(innovation_bound)
         bad = _detectable(self.A, self.C_m)
         if bad:
             raise InvalidArgumentError(
                 f"(A, C_m): not detectable; the measured outputs do not see the modes "
-                f"{[complex(round(b.real, 6), round(b.imag, 6)) for b in bad]} (|λ| ≥ 1)")
+                f"{[complex(round(b.real, 6), round(b.imag, 6)) for b in bad]} (|λ| ≥ 1)"
+            )
         self.P_steady = self._dare()
         self.steady_state = bool(steady_state)
         self.n, self.m, self.p = n, self.B.shape[1], p
@@ -174,8 +187,9 @@ class KalmanFilter:
         try:
             P = solve_discrete_are(self.A.T, self.C_m.T, self.Q_w, self.R_v)
         except (ValueError, np.linalg.LinAlgError) as exc:
-            raise InvalidArgumentError(f"(A, C_m, Q_w, R_v): the Riccati equation has no "
-                                       f"stabilising solution ({exc})") from exc
+            raise InvalidArgumentError(
+                f"(A, C_m, Q_w, R_v): the Riccati equation has no stabilising solution ({exc})"
+            ) from exc
         return 0.5 * (P + P.T)
 
     def _gain(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -330,9 +344,21 @@ class OffsetFreeObserver:
     0.3
     """
 
-    def __init__(self, A: Any, B: Any, C_m: Any, disturbance: Any, Q_w: Any, Q_d: Any,
-                 R_v: Any, *, steady_state: bool = True, x0: Any = None, d0: Any = None,
-                 innovation_bound: float = 6.0) -> None:
+    def __init__(
+        self,
+        A: Any,
+        B: Any,
+        C_m: Any,
+        disturbance: Any,
+        Q_w: Any,
+        Q_d: Any,
+        R_v: Any,
+        *,
+        steady_state: bool = True,
+        x0: Any = None,
+        d0: Any = None,
+        innovation_bound: float = 6.0,
+    ) -> None:
         A_ = _mat("A", A, (None, None))
         n = A_.shape[0]
         if A_.shape != (n, n):
@@ -346,27 +372,31 @@ class OffsetFreeObserver:
             try:
                 Bd_in, Cd_in = disturbance
             except (TypeError, ValueError) as exc:
-                raise InvalidArgumentError("disturbance: expected 'input', 'output', 'state' "
-                                           "or a pair (B_d, C_d)") from exc
+                raise InvalidArgumentError(
+                    "disturbance: expected 'input', 'output', 'state' or a pair (B_d, C_d)"
+                ) from exc
             B_d = _mat("B_d", Bd_in, (n, None))
             C_d = _mat("C_d", Cd_in, (p, B_d.shape[1]))
         n_d = B_d.shape[1]
         if n_d > p:
             raise InvalidArgumentError(
                 f"disturbance: {n_d} disturbances but {p} measured outputs; at most one "
-                "disturbance per measured output can be estimated (rank condition)")
+                "disturbance per measured output can be estimated (rank condition)"
+            )
         bad = _detectable(A_, C_)
         if bad:
             raise InvalidArgumentError(
                 f"(A, C_m): not detectable (modes {bad} are not seen by the measured outputs), "
-                "so no augmented observer can be detectable")
+                "so no augmented observer can be detectable"
+            )
         M = np.block([[A_ - np.eye(n), B_d], [C_, C_d]])
         rank = int(np.linalg.matrix_rank(M))
         if rank < n + n_d:
             raise InvalidArgumentError(
                 f"(B_d, C_d): rank [[A - I, B_d], [C_m, C_d]] = {rank} < n + n_d = {n + n_d}: "
                 "the measurements cannot tell these disturbances from the state at steady "
-                "state (the augmented system is not detectable)")
+                "state (the augmented system is not detectable)"
+            )
         self.A, self.B, self.C_m, self.B_d, self.C_d = A_, B_, C_, B_d, C_d
         self.n, self.n_d, self.p, self.m = n, n_d, p, B_.shape[1]
         Aa = np.block([[A_, B_d], [np.zeros((n_d, n)), np.eye(n_d)]])
@@ -375,10 +405,22 @@ class OffsetFreeObserver:
         Qa = np.zeros((n + n_d, n + n_d))
         Qa[:n, :n] = _mat("Q_w", Q_w, (n, n))
         Qa[n:, n:] = _mat("Q_d", Q_d, (n_d, n_d))
-        xa0 = np.concatenate([np.zeros(n) if x0 is None else _vec("x0", x0, n),
-                              np.zeros(n_d) if d0 is None else _vec("d0", d0, n_d)])
-        self._kf = KalmanFilter(Aa, Ba, Ca, Qa, R_v, steady_state=steady_state, x0=xa0,
-                                innovation_bound=innovation_bound)
+        xa0 = np.concatenate(
+            [
+                np.zeros(n) if x0 is None else _vec("x0", x0, n),
+                np.zeros(n_d) if d0 is None else _vec("d0", d0, n_d),
+            ]
+        )
+        self._kf = KalmanFilter(
+            Aa,
+            Ba,
+            Ca,
+            Qa,
+            R_v,
+            steady_state=steady_state,
+            x0=xa0,
+            innovation_bound=innovation_bound,
+        )
 
     @property
     def gain(self) -> np.ndarray:
@@ -388,12 +430,12 @@ class OffsetFreeObserver:
     @property
     def x(self) -> np.ndarray:
         """The current state estimate."""
-        return self._kf.x[:self.n]
+        return self._kf.x[: self.n]
 
     @property
     def d(self) -> np.ndarray:
         """The current disturbance estimate."""
-        return self._kf.x[self.n:]
+        return self._kf.x[self.n :]
 
     def reset(self, x0: Any = None, d0: Any = None) -> None:
         """Restart the estimate (default the constructor's initial values)."""
@@ -402,9 +444,9 @@ class OffsetFreeObserver:
             return
         xa = self._kf._x0.copy()
         if x0 is not None:
-            xa[:self.n] = _vec("x0", x0, self.n)
+            xa[: self.n] = _vec("x0", x0, self.n)
         if d0 is not None:
-            xa[self.n:] = _vec("d0", d0, self.n_d)
+            xa[self.n :] = _vec("d0", d0, self.n_d)
         self._kf.reset(xa)
 
     def update(self, u: Any, y_m: Any) -> Estimate:
@@ -416,7 +458,7 @@ class OffsetFreeObserver:
             ``x`` and ``d`` split.
         """
         est = self._kf.update(u, y_m)
-        return Estimate(est.x[:self.n], est.x[self.n:], est.innovation, est.innovation_ok)
+        return Estimate(est.x[: self.n], est.x[self.n :], est.innovation, est.innovation_ok)
 
     def steady_target_rhs(self) -> np.ndarray:
         """``B_d d̂``: the known affine term of the prediction ``x⁺ = A x + B u + B_d d̂``."""

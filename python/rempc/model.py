@@ -63,10 +63,12 @@ def _as_polytope(Y: Any, l: int) -> Any:
         Y = Polytope(np.asarray(Y[0], dtype=float), np.asarray(Y[1], dtype=float))
     if not isinstance(Y, Polytope):
         raise InvalidArgumentError(
-            f"Y: expected a rempc.Polytope (or an (H, h) pair), got {type(Y).__name__}")
+            f"Y: expected a rempc.Polytope (or an (H, h) pair), got {type(Y).__name__}"
+        )
     if Y.dim != l:
-        raise DimensionError(f"Y: expected a polytope in R^{l} (one row per output), "
-                             f"got dimension {Y.dim}")
+        raise DimensionError(
+            f"Y: expected a polytope in R^{l} (one row per output), got dimension {Y.dim}"
+        )
     return Y
 
 
@@ -79,13 +81,19 @@ def _lift_disturbance(W: Any, extra: int) -> Any:
         return W
     if isinstance(W, Zonotope):
         G = np.asarray(W.generators, dtype=float).reshape(W.dim, -1)
-        return Zonotope(np.concatenate([np.asarray(W.center), np.zeros(extra)]),
-                        np.vstack([G, np.zeros((extra, G.shape[1]))]))
+        return Zonotope(
+            np.concatenate([np.asarray(W.center), np.zeros(extra)]),
+            np.vstack([G, np.zeros((extra, G.shape[1]))]),
+        )
     HW, hW = np.asarray(W.H), np.asarray(W.h)
     n = HW.shape[1]
-    HWa = np.block([[HW, np.zeros((HW.shape[0], extra))],
-                    [np.zeros((extra, n)), np.eye(extra)],
-                    [np.zeros((extra, n)), -np.eye(extra)]])
+    HWa = np.block(
+        [
+            [HW, np.zeros((HW.shape[0], extra))],
+            [np.zeros((extra, n)), np.eye(extra)],
+            [np.zeros((extra, n)), -np.eye(extra)],
+        ]
+    )
     return Polytope(HWa, np.concatenate([hW, np.zeros(2 * extra)]))
 
 
@@ -110,7 +118,8 @@ def _as_disturbance(W: Any, n: int) -> Any:
             return None
         return W
     raise InvalidArgumentError(
-        f"W: expected a rempc.Zonotope, a rempc.Polytope or None, got {type(W).__name__}")
+        f"W: expected a rempc.Zonotope, a rempc.Polytope or None, got {type(W).__name__}"
+    )
 
 
 class LinearModel:
@@ -156,10 +165,23 @@ class LinearModel:
     3
     """
 
-    def __init__(self, A: Any, B: Any, C: Any, D: Any, Y: Any, W: Any = None, dt: float = 1.0,
-                 *, x_names: Sequence[str] | None = None, u_names: Sequence[str] | None = None,
-                 y_names: Sequence[str] | None = None, x_offset: Any = None,
-                 u_offset: Any = None, y_offset: Any = None) -> None:
+    def __init__(
+        self,
+        A: Any,
+        B: Any,
+        C: Any,
+        D: Any,
+        Y: Any,
+        W: Any = None,
+        dt: float = 1.0,
+        *,
+        x_names: Sequence[str] | None = None,
+        u_names: Sequence[str] | None = None,
+        y_names: Sequence[str] | None = None,
+        x_offset: Any = None,
+        u_offset: Any = None,
+        y_offset: Any = None,
+    ) -> None:
         self._A = _matrix("A", A, (None, None))
         n = self._A.shape[0]
         if self._A.shape != (n, n):
@@ -182,8 +204,15 @@ class LinearModel:
         self._y_offset = _vector("y_offset", y_offset, l)
         # Slew augmentation bookkeeping: the economic cost sees only the first n_physical states.
         self._n_physical = n
-        for arr in (self._A, self._B, self._C, self._D, self._x_offset, self._u_offset,
-                    self._y_offset):
+        for arr in (
+            self._A,
+            self._B,
+            self._C,
+            self._D,
+            self._x_offset,
+            self._u_offset,
+            self._y_offset,
+        ):
             arr.setflags(write=False)
 
     # ------------------------------------------------------------------ properties
@@ -245,8 +274,11 @@ class LinearModel:
 
     def output(self, x_abs: Any, u_abs: Any) -> np.ndarray:
         """Absolute output ``C x + D u + y_offset`` for absolute ``x``, ``u``."""
-        return (self._C @ self.to_model_state(x_abs) + self._D @ self.to_model_input(u_abs)
-                + self._y_offset)
+        return (
+            self._C @ self.to_model_state(x_abs)
+            + self._D @ self.to_model_input(u_abs)
+            + self._y_offset
+        )
 
     def next_state(self, x_abs: Any, u_abs: Any, w: Any = None) -> np.ndarray:
         """Absolute successor state ``A x + B u + w`` (w a deviation, default 0)."""
@@ -262,8 +294,9 @@ class LinearModel:
         """
         if self.n != self._n_physical + self.m:
             raise InvalidArgumentError("augment_state: the model is not slew-augmented")
-        return np.concatenate([_vector("x", x_abs, self._n_physical),
-                               _vector("u_prev", u_prev_abs, self.m)])
+        return np.concatenate(
+            [_vector("x", x_abs, self._n_physical), _vector("u_prev", u_prev_abs, self.m)]
+        )
 
     def cost_selection(self) -> tuple[np.ndarray, np.ndarray]:
         """The affine map ``(S, s0)`` from model ``z = [x; u]`` to the cost's absolute
@@ -278,10 +311,21 @@ class LinearModel:
     # ------------------------------------------------------------------ constructors
     def replace(self, **changes: Any) -> LinearModel:
         """A copy with some constructor arguments replaced (e.g. ``W=None``)."""
-        args = dict(A=self._A, B=self._B, C=self._C, D=self._D, Y=self._Y, W=self._W,
-                    dt=self._dt, x_names=self._x_names, u_names=self._u_names,
-                    y_names=self._y_names, x_offset=self._x_offset, u_offset=self._u_offset,
-                    y_offset=self._y_offset)
+        args = dict(
+            A=self._A,
+            B=self._B,
+            C=self._C,
+            D=self._D,
+            Y=self._Y,
+            W=self._W,
+            dt=self._dt,
+            x_names=self._x_names,
+            u_names=self._u_names,
+            y_names=self._y_names,
+            x_offset=self._x_offset,
+            u_offset=self._u_offset,
+            y_offset=self._y_offset,
+        )
         n_phys = changes.pop("_n_physical", self._n_physical)
         args.update(changes)
         out = LinearModel(**args)
@@ -337,13 +381,25 @@ class LinearModel:
         dt = getattr(sys, "dt", None)
         if dt is None or dt is True or isinstance(dt, bool) or not dt or dt <= 0:
             raise InvalidArgumentError(
-                f"sys: expected a discrete StateSpace with a numeric dt > 0, got dt={dt!r}")
-        for key, attr in (("x_names", "state_labels"), ("u_names", "input_labels"),
-                          ("y_names", "output_labels")):
+                f"sys: expected a discrete StateSpace with a numeric dt > 0, got dt={dt!r}"
+            )
+        for key, attr in (
+            ("x_names", "state_labels"),
+            ("u_names", "input_labels"),
+            ("y_names", "output_labels"),
+        ):
             if key not in kwargs and getattr(sys, attr, None) is not None:
                 kwargs[key] = list(getattr(sys, attr))
-        return cls(np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C), np.asarray(sys.D),
-                   Y, W, float(dt), **kwargs)
+        return cls(
+            np.asarray(sys.A),
+            np.asarray(sys.B),
+            np.asarray(sys.C),
+            np.asarray(sys.D),
+            Y,
+            W,
+            float(dt),
+            **kwargs,
+        )
 
     def augment_slew(self, rows: Sequence[int | str], limits: Any) -> LinearModel:
         """Add slew-rate constraints ``|u_i,k - u_i,k-1| <= limit_i`` (docs/method.md §6).
@@ -411,18 +467,26 @@ class LinearModel:
         nf = H.shape[0]
         Hs = np.zeros((nf + 2 * k, l + k))
         Hs[:nf, :l] = H
-        Hs[nf:nf + k, l:] = np.eye(k)
-        Hs[nf + k:, l:] = -np.eye(k)
+        Hs[nf : nf + k, l:] = np.eye(k)
+        Hs[nf + k :, l:] = -np.eye(k)
         Y = Polytope(Hs, np.concatenate([h, hi, -lo]))
         return self.replace(
-            A=A, B=B, C=C, D=D, Y=Y, W=_lift_disturbance(self._W, m),
+            A=A,
+            B=B,
+            C=C,
+            D=D,
+            Y=Y,
+            W=_lift_disturbance(self._W, m),
             x_names=self._x_names + tuple(f"{u}_prev" for u in self._u_names),
             y_names=self._y_names + tuple(f"d_{self._u_names[i]}" for i in idx),
             x_offset=np.concatenate([self._x_offset, self._u_offset]),
             y_offset=np.concatenate([self._y_offset, np.zeros(k)]),
-            _n_physical=self._n_physical)
+            _n_physical=self._n_physical,
+        )
 
     def __repr__(self) -> str:
         w = "nominal" if self._W is None else type(self._W).__name__
-        return (f"LinearModel(n={self.n}, m={self.m}, l={self.l}, dt={self._dt}, "
-                f"n_facets={self._Y.n_facets}, W={w})")
+        return (
+            f"LinearModel(n={self.n}, m={self.m}, l={self.l}, dt={self._dt}, "
+            f"n_facets={self._Y.n_facets}, W={w})"
+        )

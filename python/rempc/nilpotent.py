@@ -39,10 +39,18 @@ def _pad(F: NilpotentFeedback, A: Any, B: Any, N_np: int) -> NilpotentFeedback:
     return NilpotentFeedback(A, B, L, M)
 
 
-def nilpotent_feedback(A: Any, B: Any, method: str = "deadbeat", *, C: Any = None,
-                       D: Any = None, Y: Polytope | None = None,
-                       W: Polytope | Zonotope | None = None, N_np: int | None = None,
-                       weights: Any = None) -> NilpotentFeedback:
+def nilpotent_feedback(
+    A: Any,
+    B: Any,
+    method: str = "deadbeat",
+    *,
+    C: Any = None,
+    D: Any = None,
+    Y: Polytope | None = None,
+    W: Polytope | Zonotope | None = None,
+    N_np: int | None = None,
+    weights: Any = None,
+) -> NilpotentFeedback:
     """Nilpotent disturbance-feedback gains for the pair (A, B).
 
     Parameters
@@ -98,14 +106,16 @@ def nilpotent_feedback(A: Any, B: Any, method: str = "deadbeat", *, C: Any = Non
         if any(v is not None for v in (C, D, Y, W, weights)):
             raise InvalidArgumentError(
                 "method: 'deadbeat' takes only A, B and N_np (C, D, Y, W, weights are for "
-                "'optimal')")
+                "'optimal')"
+            )
         F = _core.deadbeat_feedback(A, B)
         if N_np is None or N_np == F.N_np:
             return F
         if N_np < F.N_np:
             raise InvalidArgumentError(
                 f"N_np: the deadbeat gain needs {F.N_np} steps, more than N_np = {N_np}; "
-                "use method='optimal' for a shorter sequence if one exists")
+                "use method='optimal' for a shorter sequence if one exists"
+            )
         return _pad(F, A, B, N_np)
     if method == "optimal":
         if C is None or Y is None or W is None:
@@ -113,8 +123,9 @@ def nilpotent_feedback(A: Any, B: Any, method: str = "deadbeat", *, C: Any = Non
             raise InvalidArgumentError(f"method 'optimal' needs {', '.join(missing)}")
         n = np.shape(A)[0] if np.ndim(A) == 2 else 0
         if D is None:
-            D = np.zeros((np.shape(C)[0] if np.ndim(C) == 2 else 0,
-                          np.shape(B)[1] if np.ndim(B) == 2 else 0))
+            D = np.zeros(
+                (np.shape(C)[0] if np.ndim(C) == 2 else 0, np.shape(B)[1] if np.ndim(B) == 2 else 0)
+            )
         if N_np is None:
             N_np = n
         if not isinstance(N_np, (int, np.integer)) or isinstance(N_np, bool) or N_np < 1:

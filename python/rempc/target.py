@@ -44,9 +44,19 @@ class SteadyTarget:
     iterations: int
 
 
-def steady_target(model: Any, cost: Any, p: Any, *, feedback: Any = "optimal",
-                  N_np: int | None = None, eps: float = 1e-6, steady_offsets: Any = None,
-                  tighten: bool = True, backend: str = "auto", z_init: Any = None) -> SteadyTarget:
+def steady_target(
+    model: Any,
+    cost: Any,
+    p: Any,
+    *,
+    feedback: Any = "optimal",
+    N_np: int | None = None,
+    eps: float = 1e-6,
+    steady_offsets: Any = None,
+    tighten: bool = True,
+    backend: str = "auto",
+    z_init: Any = None,
+) -> SteadyTarget:
     """The economic target ``(x*_s(p), u*_s(p))`` of a model and cost.
 
     Parameters
@@ -102,14 +112,19 @@ def steady_target(model: Any, cost: Any, p: Any, *, feedback: Any = "optimal",
         H = np.asarray(model.Y_model.H, float)
         hs = np.asarray(steady_offsets, float)
     if backend == "auto":
-        backend = "native" if (_native_available() and isinstance(cost, ResidualCost)) \
-            else "casadi"
+        backend = "native" if (_native_available() and isinstance(cost, ResidualCost)) else "casadi"
     solver: Any
     if backend == "native":
         from rempc import _core
 
-        solver = _core.SteadyTargetSolver(np.array(model.A), np.array(model.B),
-                                          np.array(model.C), np.array(model.D), H, cm.native())
+        solver = _core.SteadyTargetSolver(
+            np.array(model.A),
+            np.array(model.B),
+            np.array(model.C),
+            np.array(model.D),
+            H,
+            cm.native(),
+        )
     else:
         from rempc.backends.casadi import CasadiTargetSolver
 
@@ -123,5 +138,6 @@ def steady_target(model: Any, cost: Any, p: Any, *, feedback: Any = "optimal",
         raise SolverError(f"steady_target: the target solve failed with status {status!r}")
     x, u = np.asarray(res.x, float), np.asarray(res.u, float)
     y = model.C @ x + model.D @ u + model.y_offset
-    return SteadyTarget(x + model.x_offset, u + model.u_offset, y, float(res.cost), status,
-                        int(res.iterations))
+    return SteadyTarget(
+        x + model.x_offset, u + model.u_offset, y, float(res.cost), status, int(res.iterations)
+    )

@@ -129,18 +129,22 @@ class CholeskyWeights:
         n, m = int(self.n), int(self.m)
         npx = n if self.n_physical is None else int(self.n_physical)
         if n < 1 or m < 1 or not 1 <= npx <= n:
-            raise InvalidArgumentError(f"n, m, n_physical: expected n >= n_physical >= 1 and "
-                                       f"m >= 1, got {n}, {m}, {npx}")
+            raise InvalidArgumentError(
+                f"n, m, n_physical: expected n >= n_physical >= 1 and m >= 1, got {n}, {m}, {npx}"
+            )
         if self.kind not in PARAMETRISATIONS:
-            raise InvalidArgumentError(f"kind: expected one of {PARAMETRISATIONS}, got "
-                                       f"{self.kind!r}")
+            raise InvalidArgumentError(
+                f"kind: expected one of {PARAMETRISATIONS}, got {self.kind!r}"
+            )
         xr = _positive_ranges("x_range", self.x_range, npx)
         ur = _positive_ranges("u_range", self.u_range, m)
         if self.kind == "full" and n > npx:
             extra = n - npx
             if extra % m:
-                raise InvalidArgumentError(f"kind: 'full' needs the {extra} non-physical "
-                                           f"states to be whole copies of the {m} inputs")
+                raise InvalidArgumentError(
+                    f"kind: 'full' needs the {extra} non-physical "
+                    f"states to be whole copies of the {m} inputs"
+                )
             xr = np.concatenate([xr, np.tile(ur, extra // m)])
         object.__setattr__(self, "n", n)
         object.__setattr__(self, "m", m)
@@ -161,8 +165,7 @@ class CholeskyWeights:
             br = br * np.outer(ur, ur)
         for name, b in (("Q_base", bq), ("R_base", br)):
             if not (np.allclose(b, b.T) and np.linalg.eigvalsh(b).min() > 0):
-                raise InvalidArgumentError(f"{name}: expected symmetric positive definite "
-                                           f"weights")
+                raise InvalidArgumentError(f"{name}: expected symmetric positive definite weights")
         object.__setattr__(self, "_bases", (bq, br))
 
     # ---- layout
@@ -213,7 +216,7 @@ class CholeskyWeights:
         Qp = self._block_weight(theta[:kq], self._q_dim, bq) / np.outer(xr, xr)
         R = self._block_weight(theta[kq:], self.m, br) / np.outer(ur, ur)
         Q = _FLOOR * np.eye(self.n)
-        Q[:self._q_dim, :self._q_dim] = Qp
+        Q[: self._q_dim, : self._q_dim] = Qp
         return Q, R
 
     def params(self, Q: Any, R: Any) -> np.ndarray:
@@ -233,8 +236,10 @@ class CholeskyWeights:
         Q = np.asarray(Q, float)
         R = np.asarray(R, float)
         if Q.shape != (self.n, self.n) or R.shape != (self.m, self.m):
-            raise DimensionError(f"Q, R: expected ({self.n}, {self.n}) and ({self.m}, "
-                                 f"{self.m}), got {Q.shape} and {R.shape}")
+            raise DimensionError(
+                f"Q, R: expected ({self.n}, {self.n}) and ({self.m}, "
+                f"{self.m}), got {Q.shape} and {R.shape}"
+            )
         q = self._q_dim
         xr, ur = np.asarray(self.x_range), np.asarray(self.u_range)
         Qn = Q[:q, :q] * np.outer(xr, xr)
@@ -245,8 +250,9 @@ class CholeskyWeights:
                 raise np.linalg.LinAlgError
             return np.concatenate([self._block_params(Qn, bq), self._block_params(Rn, br)])
         except np.linalg.LinAlgError:
-            raise InvalidArgumentError("Q, R: expected symmetric positive definite weights on "
-                                       "the parametrised blocks") from None
+            raise InvalidArgumentError(
+                "Q, R: expected symmetric positive definite weights on the parametrised blocks"
+            ) from None
 
     def bounds(self, scale_bound: float = 8.0, shape_bound: float = 50.0) -> list[tuple]:
         """Box bounds per parameter: ``|d_i| <= scale_bound`` (a diagonal factor within
@@ -265,8 +271,7 @@ class CholeskyWeights:
         for tag, k in (("Q", self._q_dim), ("R", self.m)):
             out += [f"d_{tag}[{i}]" for i in range(k)]
             if self.kind != "scales":
-                out += [f"l_{tag}[{i},{j}]" for i, j in zip(*np.tril_indices(k, -1),
-                                                           strict=True)]
+                out += [f"l_{tag}[{i},{j}]" for i, j in zip(*np.tril_indices(k, -1), strict=True)]
         return out
 
 
@@ -310,8 +315,10 @@ def closed_loop_cost(ctrl: Any, reference: Any, x0: Any = None) -> tuple[float, 
     if x0 is None:
         status, xs, _ = ctrl.target_model(ref[0])
         if status != "solved":
-            raise InfeasibleError(f"x0: no admissible steady target for reference[0] = "
-                                  f"{ref[0]} (status {status!r}); pass x0 explicitly")
+            raise InfeasibleError(
+                f"x0: no admissible steady target for reference[0] = "
+                f"{ref[0]} (status {status!r}); pass x0 explicitly"
+            )
         x = xs + model.x_offset
     else:
         x = np.asarray(x0, float)
@@ -410,8 +417,9 @@ class TuningResult:
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown or not {"Q", "R"} <= set(data):
-            raise InvalidArgumentError(f"path: {path} is not a recorded tuning (unknown keys "
-                                       f"{sorted(unknown)}, or no Q/R)")
+            raise InvalidArgumentError(
+                f"path: {path} is not a recorded tuning (unknown keys {sorted(unknown)}, or no Q/R)"
+            )
         return cls(**data)
 
 
@@ -421,17 +429,33 @@ def _plant_name(plant: Any) -> str:
     return str(getattr(plant, "name", type(plant).__name__))
 
 
-def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
-                          QV: Any = None, RV: Any = None, feedback: Any = "optimal",
-                          x0: Any = None, Q0: Any = None, R0: Any = None,
-                          x_range: Any = None, u_range: Any = None,
-                          parametrisation: Any = "physical", method: str = "Powell",
-                          xtol: float = 1e-3, ftol: float = 1e-4,
-                          max_evaluations: int = 4000, initial_step: float = 0.5,
-                          plant: Callable[[Any, Any], float] | None = None,
-                          callback: Callable[[dict], None] | None = None,
-                          path: str | Path | None = None, record: dict | None = None,
-                          backend: str = "auto", **ctrl_kwargs: Any) -> TuningResult:
+def tune_tracking_weights(
+    model: Any,
+    cost: Any,
+    reference: Any,
+    *,
+    N: int = 10,
+    QV: Any = None,
+    RV: Any = None,
+    feedback: Any = "optimal",
+    x0: Any = None,
+    Q0: Any = None,
+    R0: Any = None,
+    x_range: Any = None,
+    u_range: Any = None,
+    parametrisation: Any = "physical",
+    method: str = "Powell",
+    xtol: float = 1e-3,
+    ftol: float = 1e-4,
+    max_evaluations: int = 4000,
+    initial_step: float = 0.5,
+    plant: Callable[[Any, Any], float] | None = None,
+    callback: Callable[[dict], None] | None = None,
+    path: str | Path | None = None,
+    record: dict | None = None,
+    backend: str = "auto",
+    **ctrl_kwargs: Any,
+) -> TuningResult:
     """Tune CT-TMPC's Q, R on a closed-loop simulation (docs/method.md §4).
 
     The optimiser stops on its tolerance; ``max_evaluations`` is only a safety bound, and
@@ -524,15 +548,27 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
         raise InvalidArgumentError(f"max_evaluations: expected >= 2, got {max_evaluations}")
     kinds = [parametrisation] if isinstance(parametrisation, str) else list(parametrisation)
     if not kinds or any(k not in PARAMETRISATIONS for k in kinds):
-        raise InvalidArgumentError(f"parametrisation: expected one of {PARAMETRISATIONS} or a "
-                                   f"sequence of them, got {parametrisation!r}")
+        raise InvalidArgumentError(
+            f"parametrisation: expected one of {PARAMETRISATIONS} or a "
+            f"sequence of them, got {parametrisation!r}"
+        )
     n, m = model.n, model.m
     bryson = CholeskyWeights(n, m, model.n_physical, x_range, u_range, "physical")
     Qb, Rb = bryson.weights(np.zeros(bryson.size))
     Q_start = Qb if Q0 is None else np.asarray(Q0, float)
     R_start = Rb if R0 is None else np.asarray(R0, float)
-    ctrl = CtTmpc(model, cost, N=N, QV=QV, RV=RV, feedback=feedback, backend=backend,
-                  Q=Q_start, R=R_start, **ctrl_kwargs)
+    ctrl = CtTmpc(
+        model,
+        cost,
+        N=N,
+        QV=QV,
+        RV=RV,
+        feedback=feedback,
+        backend=backend,
+        Q=Q_start,
+        R=R_start,
+        **ctrl_kwargs,
+    )
     hist: list[float] = []
     best_hist: list[float] = []
     stages: list[dict[str, Any]] = []
@@ -557,17 +593,25 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
     theta_start = theta_best = np.zeros(0)
     for si, kind in enumerate(kinds):
         Qs, Rs = best["Q"], best["R"]
-        cw = CholeskyWeights(n, m, model.n_physical, x_range, u_range, kind,
-                             Q_base=Qs if kind == "scales" else None,
-                             R_base=Rs if kind == "scales" else None)
+        cw = CholeskyWeights(
+            n,
+            m,
+            model.n_physical,
+            x_range,
+            u_range,
+            kind,
+            Q_base=Qs if kind == "scales" else None,
+            R_base=Rs if kind == "scales" else None,
+        )
         bounds = cw.bounds()
         lo, hi = np.array(bounds).T
         theta0 = np.clip(cw.params(Qs, Rs), lo, hi)
         n_eval0, n_iter0, stage_initial = len(hist), len(best_hist), best["cost"]
         stage_best: dict[str, Any] = {"cost": np.inf, "theta": theta0}
 
-        def objective(theta: np.ndarray, cw: CholeskyWeights = cw,
-                      sb: dict[str, Any] = stage_best) -> float:
+        def objective(
+            theta: np.ndarray, cw: CholeskyWeights = cw, sb: dict[str, Any] = stage_best
+        ) -> float:
             total = evaluate(*cw.weights(theta))
             if total < sb["cost"]:
                 sb.update(cost=total, theta=np.array(theta))
@@ -576,63 +620,106 @@ def tune_tracking_weights(model: Any, cost: Any, reference: Any, *, N: int = 10,
         def on_iteration(_xk: np.ndarray, stage: int = si) -> None:
             best_hist.append(float(best["cost"]))
             if callback is not None:
-                callback({"stage": stage, "kind": kinds[stage], "iteration": len(best_hist),
-                          "evaluations": len(hist), "best_cost": float(best["cost"]),
-                          "initial_cost": hist[0], "elapsed_s": time.perf_counter() - t0})
+                callback(
+                    {
+                        "stage": stage,
+                        "kind": kinds[stage],
+                        "iteration": len(best_hist),
+                        "evaluations": len(hist),
+                        "best_cost": float(best["cost"]),
+                        "initial_cost": hist[0],
+                        "elapsed_s": time.perf_counter() - t0,
+                    }
+                )
 
         budget = int(max_evaluations) - len(hist)
         if method == "Nelder-Mead":
             fatol = ftol * max(abs(stage_initial), 1e-12)
-            simplex = np.vstack([theta0, np.clip(theta0 + initial_step * np.eye(cw.size),
-                                                 lo, hi)])
-            opts: dict[str, Any] = {"xatol": xtol, "fatol": fatol, "maxfev": max(budget, 1),
-                                    "maxiter": max(budget, 1), "initial_simplex": simplex,
-                                    "adaptive": True}
-            tol_rec = {"xtol": xtol, "ftol": ftol,
-                       "rule": "every simplex vertex within xtol of the best in every "
-                               "parameter and within ftol * |cost at the stage's start| in "
-                               "objective"}
+            simplex = np.vstack([theta0, np.clip(theta0 + initial_step * np.eye(cw.size), lo, hi)])
+            opts: dict[str, Any] = {
+                "xatol": xtol,
+                "fatol": fatol,
+                "maxfev": max(budget, 1),
+                "maxiter": max(budget, 1),
+                "initial_simplex": simplex,
+                "adaptive": True,
+            }
+            tol_rec = {
+                "xtol": xtol,
+                "ftol": ftol,
+                "rule": "every simplex vertex within xtol of the best in every "
+                "parameter and within ftol * |cost at the stage's start| in "
+                "objective",
+            }
         else:
             # with box bounds each line search is a bounded Brent search over the whole
             # feasible segment of its line, to an absolute step of xtol (scipy passes
             # xatol = tol / 100 with tol = 100 * xtol); unit directions make that step a
             # parameter tolerance
-            opts = {"xtol": xtol, "ftol": ftol, "maxfev": max(budget, 1),
-                    "direc": np.eye(cw.size)}
-            tol_rec = {"xtol": xtol, "ftol": ftol,
-                       "rule": "a sweep of bounded line searches (each over the whole "
-                               "feasible segment, to a parameter step of xtol) lowering the "
-                               "objective by less than ftol * (|J_before| + |J_after|) / 2"}
+            opts = {"xtol": xtol, "ftol": ftol, "maxfev": max(budget, 1), "direc": np.eye(cw.size)}
+            tol_rec = {
+                "xtol": xtol,
+                "ftol": ftol,
+                "rule": "a sweep of bounded line searches (each over the whole "
+                "feasible segment, to a parameter step of xtol) lowering the "
+                "objective by less than ftol * (|J_before| + |J_after|) / 2",
+            }
         if budget > 0:
-            out = minimize(objective, theta0, method=method, options=opts,
-                           callback=on_iteration, bounds=bounds)
+            out = minimize(
+                objective, theta0, method=method, options=opts, callback=on_iteration, bounds=bounds
+            )
             ok, msg, nit = bool(out.success), str(out.message), int(out.nit)
         else:
             ok, msg, nit = False, "Maximum number of function evaluations has been exceeded.", 0
-        stages.append({"kind": kind, "parameters": cw.size, "converged": ok, "message": msg,
-                       "iterations": nit, "evaluations": len(hist) - n_eval0,
-                       "iteration_reports": len(best_hist) - n_iter0,
-                       "initial_cost": float(stage_initial), "cost": float(best["cost"])})
+        stages.append(
+            {
+                "kind": kind,
+                "parameters": cw.size,
+                "converged": ok,
+                "message": msg,
+                "iterations": nit,
+                "evaluations": len(hist) - n_eval0,
+                "iteration_reports": len(best_hist) - n_iter0,
+                "initial_cost": float(stage_initial),
+                "cost": float(best["cost"]),
+            }
+        )
         theta_start, theta_best = theta0, stage_best["theta"]
     elapsed = time.perf_counter() - t0
     Q, R = best["Q"], best["R"]
-    settings = {"N": int(N), "reference_length": len(reference),
-                "max_evaluations": int(max_evaluations), "initial_step": initial_step,
-                "backend": ctrl.backend}
+    settings = {
+        "N": int(N),
+        "reference_length": len(reference),
+        "max_evaluations": int(max_evaluations),
+        "initial_step": initial_step,
+        "backend": ctrl.backend,
+    }
     settings.update(record or {})
     result = TuningResult(
-        Q=np.asarray(Q).tolist(), R=np.asarray(R).tolist(), cost=float(best["cost"]),
-        initial_cost=float(initial), method=method, n_evaluations=len(hist),
-        elapsed_s=elapsed, settings=settings,
+        Q=np.asarray(Q).tolist(),
+        R=np.asarray(R).tolist(),
+        cost=float(best["cost"]),
+        initial_cost=float(initial),
+        method=method,
+        n_evaluations=len(hist),
+        elapsed_s=elapsed,
+        settings=settings,
         converged=all(st["converged"] for st in stages),
         message="; ".join(f"{st['kind']}: {st['message']}" for st in stages),
-        n_iterations=sum(st["iterations"] for st in stages), tolerance=tol_rec,
+        n_iterations=sum(st["iterations"] for st in stages),
+        tolerance=tol_rec,
         plant=_plant_name(plant),
-        parametrisation={"kind": kinds[-1], "stages": kinds,
-                         "x_range": np.asarray(cw.x_range).tolist(),
-                         "u_range": np.asarray(cw.u_range).tolist(), "names": cw.names(),
-                         "theta0": theta_start.tolist(), "theta": theta_best.tolist()},
-        history={"cost": hist, "best_cost": best_hist, "stages": stages})
+        parametrisation={
+            "kind": kinds[-1],
+            "stages": kinds,
+            "x_range": np.asarray(cw.x_range).tolist(),
+            "u_range": np.asarray(cw.u_range).tolist(),
+            "names": cw.names(),
+            "theta0": theta_start.tolist(),
+            "theta": theta_best.tolist(),
+        },
+        history={"cost": hist, "best_cost": best_hist, "stages": stages},
+    )
     if path is not None:
         result.save(path)
     return result

@@ -26,14 +26,16 @@ def random_instance(seed: int, *, W: bool = True):
     B = rng.normal(size=(n, m))
     C = np.vstack([np.eye(n), np.zeros((m, n))])
     D = np.vstack([np.zeros((n, m)), np.eye(m)])
-    Y = rempc.Polytope.box(np.concatenate([-5 * np.ones(n), -np.ones(m)]),
-                           np.concatenate([5 * np.ones(n), np.ones(m)]))
+    Y = rempc.Polytope.box(
+        np.concatenate([-5 * np.ones(n), -np.ones(m)]), np.concatenate([5 * np.ones(n), np.ones(m)])
+    )
     Wset = rempc.Zonotope.box(-0.01 * np.ones(n), 0.01 * np.ones(n)) if W else None
     model = rempc.LinearModel(A, B, C, D, Y, Wset, dt=0.1)
     a = rng.normal(size=n + m)
     res = [rempc.QuadraticResidual.affine(a, 0.3, param=0)]
-    res += [rempc.QuadraticResidual.affine(np.eye(n + m)[i], 0.0, weight=0.05)
-            for i in range(n + m)]
+    res += [
+        rempc.QuadraticResidual.affine(np.eye(n + m)[i], 0.0, weight=0.05) for i in range(n + m)
+    ]
     cost = rempc.ResidualCost(res, n_params=1)
     return model, cost
 
@@ -50,9 +52,13 @@ def theorem1_case(W_half: float = 0.02, nominal: bool = False):
     Y = rempc.Polytope.box(-np.ones(3), np.ones(3))
     W = None if nominal else rempc.Zonotope.box(-W_half * np.ones(2), W_half * np.ones(2))
     model = rempc.LinearModel(A, B, C, D, Y, W, dt=0.1)
-    cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0, 0.0], 0.0, param=0),
-                               rempc.QuadraticResidual.affine([0.0, 0.0, 1.0], 0.0, weight=0.01)],
-                              n_params=1)
+    cost = rempc.ResidualCost(
+        [
+            rempc.QuadraticResidual.affine([1.0, 0.0, 0.0], 0.0, param=0),
+            rempc.QuadraticResidual.affine([0.0, 0.0, 1.0], 0.0, weight=0.01),
+        ],
+        n_params=1,
+    )
     return model, cost
 
 

@@ -22,8 +22,8 @@ DT = 0.1
 J_E = 0.6  # engine inertia, kg m^2 (docs/genset.md §3)
 
 #: Operating point of the stand-in: 40 kW at 2000 rpm (docs/genset.md §3 table).
-X_OP = np.array([2000.0 * RPM, 98e3 * RPM, 70.0])     # ω_e, ω_t (rad/s), x_vgt (%)
-U_OP = np.array([0.58, 191.0, 70.0])                   # t_δ (ms), τ_load (Nm), u_vgt (%)
+X_OP = np.array([2000.0 * RPM, 98e3 * RPM, 70.0])  # ω_e, ω_t (rad/s), x_vgt (%)
+U_OP = np.array([0.58, 191.0, 70.0])  # t_δ (ms), τ_load (Nm), u_vgt (%)
 
 A_D = np.array([[0.949, 3.5e-4, -0.054], [15.9, 0.789, 19.6], [0.0, 0.0, 0.368]])
 B_D = np.array([[94.0, -0.162, -0.033], [2797.0, -1.39, 12.2], [0.0, 0.0, 0.632]])
@@ -41,7 +41,7 @@ def spec_genset_model(*, disturbance: bool = True, slew: bool = True, scale_w: f
     g = J_E / DT
     tau_x = g * (A_D[0] - np.array([1.0, 0.0, 0.0]))
     tau_u = g * B_D[0] + np.array([0.0, 1.0, 0.0])
-    tau_0 = U_OP[1]                                  # steady state: τ_eng = τ_load
+    tau_0 = U_OP[1]  # steady state: τ_eng = τ_load
     # ṁ_f = 1e-4 (t_δ − t_0) ω_e / π  kg/s (docs/genset.md §2 with c_inj = 100 mg/ms, n_cyl = 4)
     mf0 = 1e-4 * (U_OP[0] - 0.2) * X_OP[0] / math.pi
     mf_x = np.array([1e-4 * (U_OP[0] - 0.2) / math.pi, 0.0, 0.0])
@@ -54,10 +54,20 @@ def spec_genset_model(*, disturbance: bool = True, slew: bool = True, scale_w: f
     Y = rempc.Polytope.box(lo, hi)
     W = w_box(scale_w) if disturbance else None
     model = rempc.LinearModel(
-        A_D, B_D, C, D, Y, W, DT, x_names=["omega_e", "omega_t", "x_vgt"],
+        A_D,
+        B_D,
+        C,
+        D,
+        Y,
+        W,
+        DT,
+        x_names=["omega_e", "omega_t", "x_vgt"],
         u_names=["t_delta", "tau_load", "u_vgt"],
         y_names=["omega_e", "omega_t", "t_delta", "tau_load", "u_vgt", "tau_eng", "mdot_f"],
-        x_offset=X_OP, u_offset=U_OP, y_offset=y_off)
+        x_offset=X_OP,
+        u_offset=U_OP,
+        y_offset=y_off,
+    )
     if slew:
         model = model.augment_slew(["u_vgt"], [5.0])
     return model

@@ -18,10 +18,22 @@ RTOL = 1e-6
 def casadi_for(ctrl):
     m = ctrl.model
     ref = CasadiMpcSolver(
-        m.A, m.B, m.C, m.D, ctrl.normals, ctrl.N, stage_cost=ctrl._stage_cost,
-        terminal=ctrl._terminal, economic=None if ctrl._stage_cost == "tracking" else
-        ctrl._cost_model, Q=ctrl.Q, R=ctrl.R, QV=ctrl.QV, RV=ctrl.RV, tol=1e-11)
-    ref.set_offsets(ctrl.offsets[:ctrl.N], ctrl.steady_offsets)
+        m.A,
+        m.B,
+        m.C,
+        m.D,
+        ctrl.normals,
+        ctrl.N,
+        stage_cost=ctrl._stage_cost,
+        terminal=ctrl._terminal,
+        economic=None if ctrl._stage_cost == "tracking" else ctrl._cost_model,
+        Q=ctrl.Q,
+        R=ctrl.R,
+        QV=ctrl.QV,
+        RV=ctrl.RV,
+        tol=1e-11,
+    )
+    ref.set_offsets(ctrl.offsets[: ctrl.N], ctrl.steady_offsets)
     return ref
 
 
@@ -31,8 +43,9 @@ def compare(ctrl, x_abs, p):
     m = ctrl.model
     res = ctrl.step(x_abs, p)
     _, xs, us = ctrl.target_model(p)
-    ref = casadi_for(ctrl).solve(m.to_model_state(x_abs), [] if ctrl._stage_cost ==
-                                    "tracking" else p, xs, us)
+    ref = casadi_for(ctrl).solve(
+        m.to_model_state(x_abs), [] if ctrl._stage_cost == "tracking" else p, xs, us
+    )
     if res.hard_infeasible or res.fallback != "none":
         # no certified hard plan natively (infeasible, or an SQP that could not certify one
         # on a problem infeasible by ~1e-6): IPOPT must not have one either

@@ -15,12 +15,18 @@ import rempc
 @pytest.mark.benchmark
 def test_bench_sets_quick_runs(tmp_path):
     env = dict(os.environ)
-    env["PYTHONPATH"] = str(Path(rempc.__file__).parents[1]) + os.pathsep + env.get(
-        "PYTHONPATH", "")
+    env["PYTHONPATH"] = (
+        str(Path(rempc.__file__).parents[1]) + os.pathsep + env.get("PYTHONPATH", "")
+    )
     out = tmp_path / "bench.md"
-    proc = subprocess.run([sys.executable, "-m", "rempc.bench", "sets", "--quick",
-                           "--markdown", str(out)], capture_output=True, text=True, env=env,
-                          timeout=600, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rempc.bench", "sets", "--quick", "--markdown", str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     text = out.read_text(encoding="utf-8")
     for op in ("support", "minimal H-rep", "Chebyshev", "vertices", "tighten"):

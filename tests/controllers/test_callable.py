@@ -15,7 +15,7 @@ def test_callable_cost_matches_residual_cost(helpers):
     a1, a2 = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
 
     def res(z, p):
-        return np.array([a1 @ z - p[0], 0.1 * (a2 @ z)])     # 0.1² = weight 0.01
+        return np.array([a1 @ z - p[0], 0.1 * (a2 @ z)])  # 0.1² = weight 0.01
 
     def jac(z, p):
         return np.vstack([a1, 0.1 * a2])
@@ -29,7 +29,7 @@ def test_callable_cost_matches_residual_cost(helpers):
     for cost in (quad, call, sym):
         ctrl = CtTempc(model, cost, N=6, QV=20.0, RV=20.0, feedback="deadbeat")
         if cost is not quad:
-            assert ctrl.backend == "casadi"      # callables always take the CasADi path
+            assert ctrl.backend == "casadi"  # callables always take the CasADi path
         r = ctrl.step(x, [2.0])
         assert r.status == "solved" and r.fallback == "none"
         plans.append(r)

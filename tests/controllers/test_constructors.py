@@ -28,7 +28,7 @@ def test_help_shows_the_constructor_and_its_parameters(cls):
     assert "Initialize self" not in text
     sig = inspect.signature(cls)
     assert list(sig.parameters)[:5] == ["model", "cost", "N", "QV", "RV"]
-    assert f"{cls.__name__}(model" in text        # the class's own signature line
+    assert f"{cls.__name__}(model" in text  # the class's own signature line
     # the class's own summary first, then a Parameters section covering the whole signature
     assert cls.__doc__.startswith(inspect.cleandoc(cls.__dict__["__doc__"]).split("\n")[0])
     assert _documented_parameters(cls.__doc__) == set(sig.parameters)
@@ -47,8 +47,11 @@ def test_each_class_documents_its_own_defaults():
 @pytest.mark.parametrize("cls", [*CONTROLLERS, HorizonController], ids=lambda c: c.__name__)
 def test_unknown_keyword_names_the_class_called(cls, helpers):
     model, cost = helpers.random_instance(0)
-    with pytest.raises(TypeError, match=rf"^{cls.__name__}\.__init__\(\) got an unexpected "
-                                        r"keyword argument 'horizon'"):
+    with pytest.raises(
+        TypeError,
+        match=rf"^{cls.__name__}\.__init__\(\) got an unexpected "
+        r"keyword argument 'horizon'",
+    ):
         cls(model, cost, horizon=5)
     with pytest.raises(TypeError, match=rf"^{cls.__name__}\.__init__\(\) missing 1 required"):
         cls(model)

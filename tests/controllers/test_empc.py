@@ -42,8 +42,10 @@ def test_ct_empc_d_reports_infeasibility(backend):
     res = ctrl.step(x, [0.9])
     assert res.hard_infeasible and res.fallback in ("soft", "candidate")
     # the same request is feasible for CT-EMPC (no terminal equality)
-    assert CtEmpc(model, cost, N=5, feedback="deadbeat", backend=backend).step(
-        x, [0.9]).status == "solved"
+    assert (
+        CtEmpc(model, cost, N=5, feedback="deadbeat", backend=backend).step(x, [0.9]).status
+        == "solved"
+    )
 
 
 def test_ct_empc_steady_state_error_shrinks_with_N():
@@ -51,10 +53,15 @@ def test_ct_empc_steady_state_error_shrinks_with_N():
     # future, so the closed loop settles short of the economic target.
     Y = rempc.Polytope.box([-5.0, -5.0], [5.0, 5.0])
     model = rempc.LinearModel([[0.9]], [[0.1]], [[1.0], [0.0]], [[0.0], [1.0]], Y, dt=0.1)
-    cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0], 0.0, param=0),
-                               rempc.QuadraticResidual.affine([0.0, 1.0], 0.0, weight=0.5)], 1)
+    cost = rempc.ResidualCost(
+        [
+            rempc.QuadraticResidual.affine([1.0, 0.0], 0.0, param=0),
+            rempc.QuadraticResidual.affine([0.0, 1.0], 0.0, weight=0.5),
+        ],
+        1,
+    )
     xs = rempc.steady_target(model, cost, [1.0]).x[0]
-    assert np.isclose(xs, 1.0 / 1.5, atol=1e-6)     # min (x-1)^2 + 0.5 x^2 with u = x
+    assert np.isclose(xs, 1.0 / 1.5, atol=1e-6)  # min (x-1)^2 + 0.5 x^2 with u = x
     errors = []
     for N in (3, 6, 12, 24):
         ctrl = CtEmpc(model, cost, N=N)

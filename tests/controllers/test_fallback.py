@@ -19,8 +19,9 @@ def _draw(rng):
 @pytest.fixture(params=["auto", "casadi"])
 def ctrl_model(request, helpers):
     model, cost = helpers.theorem1_case(HALF)
-    return CtTempc(model, cost, N=6, QV=20.0, RV=20.0, feedback="deadbeat",
-                   backend=request.param), model
+    return CtTempc(
+        model, cost, N=6, QV=20.0, RV=20.0, feedback="deadbeat", backend=request.param
+    ), model
 
 
 def test_injected_failures_run_on_the_candidate(ctrl_model):
@@ -31,7 +32,7 @@ def test_injected_failures_run_on_the_candidate(ctrl_model):
     log = []
     for k in range(60):
         if k == 20:
-            ctrl.fail_next = 8            # eight consecutive solver failures mid-run
+            ctrl.fail_next = 8  # eight consecutive solver failures mid-run
         prev_plan = ctrl.plan
         res = ctrl.step(x, [2.0])
         log.append((res.status, res.fallback))
@@ -41,13 +42,13 @@ def test_injected_failures_run_on_the_candidate(ctrl_model):
             # the applied input is the shifted plan corrected by M_0 w (Theorem 1's candidate)
             expected = prev_plan[1] + ctrl.feedback.M[0] @ res.w + model.u_offset
             assert np.allclose(res.u, expected, atol=1e-12)
-            assert res.max_violation <= 1e-7          # the candidate is certified feasible
+            assert res.max_violation <= 1e-7  # the candidate is certified feasible
         else:
             assert res.status == "solved" and res.fallback == "none"
         y = model.output(x, res.u)
-        assert np.max(H @ y - h) <= 1e-7              # no constraint violated on the plant
+        assert np.max(H @ y - h) <= 1e-7  # no constraint violated on the plant
         x = model.next_state(x, res.u, _draw(rng))
-    assert log[28] == ("solved", "none")              # the solver takes over again
+    assert log[28] == ("solved", "none")  # the solver takes over again
 
 
 def test_solver_exception_is_an_outcome(ctrl_model):
@@ -82,12 +83,12 @@ def test_w_outside_W_keeps_the_hard_problem_while_it_is_feasible(ctrl_model):
     ctrl, model = ctrl_model
     x = _settled(ctrl, model)
     u = ctrl.step(x, [2.0]).u
-    x = model.next_state(x, u, np.array([0.0, -0.3]))   # 15x the bound of W, still feasible
+    x = model.next_state(x, u, np.array([0.0, -0.3]))  # 15x the bound of W, still feasible
     res = ctrl.step(x, [2.0])
     assert res.w_in_W is False and "outside W" in res.message
     assert not res.hard_infeasible and res.hard_status == "solved"
     assert res.fallback == "none" and res.status == "solved" and res.success
-    assert res.max_violation <= 1e-7                    # the hard plan is certified
+    assert res.max_violation <= 1e-7  # the hard plan is certified
 
 
 def test_soft_problem_only_when_the_hard_problem_is_infeasible(ctrl_model):
@@ -95,7 +96,7 @@ def test_soft_problem_only_when_the_hard_problem_is_infeasible(ctrl_model):
     H, h = np.asarray(model.Y.H), np.asarray(model.Y.h)
     x = _settled(ctrl, model)
     u = ctrl.step(x, [2.0]).u
-    x = model.next_state(x, u, np.array([0.4, 0.0]))    # x1 beyond its bound: no hard plan
+    x = model.next_state(x, u, np.array([0.4, 0.0]))  # x1 beyond its bound: no hard plan
     assert np.max(H @ model.output(x, u) - h) > 0.0
     res = ctrl.step(x, [2.0])
     assert res.w_in_W is False and res.hard_infeasible and res.hard_status == "infeasible"
@@ -119,7 +120,7 @@ def test_a_failed_hard_solve_runs_on_the_candidate_not_the_soft_problem(ctrl_mod
     x = _settled(ctrl, model)
     u = ctrl.step(x, [2.0]).u
     x = model.next_state(x, u, np.array([0.0, -0.3]))
-    ctrl.fail_next = 1                                  # a numerical failure, not infeasibility
+    ctrl.fail_next = 1  # a numerical failure, not infeasibility
     res = ctrl.step(x, [2.0])
     assert res.w_in_W is False and not res.hard_infeasible
     assert (res.status, res.fallback) == ("injected_failure", "candidate")
@@ -151,11 +152,18 @@ def test_zonotope_membership_closed_form_agrees_with_lp(k):
         v = G @ rng.uniform(-1.3, 1.3, size=k) if rng.random() < 0.7 else rng.normal(size=3)
         c = np.r_[np.zeros(k), 1.0]
         A_ub = np.block([[np.eye(k), -np.ones((k, 1))], [-np.eye(k), -np.ones((k, 1))]])
-        r = linprog(c, A_ub=A_ub, b_ub=np.zeros(2 * k), A_eq=np.hstack([G, np.zeros((3, 1))]),
-                    b_eq=v, bounds=[(None, None)] * k + [(0, None)], method="highs")
+        r = linprog(
+            c,
+            A_ub=A_ub,
+            b_ub=np.zeros(2 * k),
+            A_eq=np.hstack([G, np.zeros((3, 1))]),
+            b_eq=v,
+            bounds=[(None, None)] * k + [(0, None)],
+            method="highs",
+        )
         inside = r.status == 0 and r.x[-1] <= 1.0
         if r.status == 0 and abs(r.x[-1] - 1.0) < 1e-6:
-            continue                                   # on the boundary: either answer is fine
+            continue  # on the boundary: either answer is fine
         assert _in_zonotope(v, G, 1e-9) == inside
 
 
@@ -191,9 +199,15 @@ class _Tamper:
         self.calls += 1
         u, xx = np.array(sol.u), np.array(sol.x)
         u[0] += self._push
-        return MpcSolution(status=self._status or str(sol.status), u=u, x=xx,
-                           y=np.array(sol.y), cost=sol.cost, iterations=sol.iterations,
-                           max_violation=sol.max_violation)
+        return MpcSolution(
+            status=self._status or str(sol.status),
+            u=u,
+            x=xx,
+            y=np.array(sol.y),
+            cost=sol.cost,
+            iterations=sol.iterations,
+            max_violation=sol.max_violation,
+        )
 
 
 def _two_steps(ctrl, model, tamper):
@@ -209,12 +223,12 @@ def test_a_plan_failing_the_certificate_is_rejected_for_the_candidate(helpers, n
     model, cost = helpers.theorem1_case(HALF)
     ctrl = CtTempc(model, cost, N=6, QV=20.0, RV=20.0, feedback="deadbeat", backend="native")
     first, res = _two_steps(ctrl, model, lambda s: _Tamper(s, push=5.0))
-    assert ctrl._solver.calls == 1                      # the hard solve ran and was refused
+    assert ctrl._solver.calls == 1  # the hard solve ran and was refused
     assert (res.status, res.fallback) == ("invalid_plan", "candidate")
     assert not res.success and res.w_in_W
     expected = first.u_pred[1] + ctrl.feedback.M[0] @ res.w
-    assert np.allclose(res.u, expected, atol=1e-12)     # Theorem 1's candidate, not the plan
-    assert res.max_violation <= 1e-7                    # the candidate is certified
+    assert np.allclose(res.u, expected, atol=1e-12)  # Theorem 1's candidate, not the plan
+    assert res.max_violation <= 1e-7  # the candidate is certified
 
 
 def test_a_numerical_error_of_the_solver_runs_on_the_candidate(helpers, native):
@@ -222,5 +236,5 @@ def test_a_numerical_error_of_the_solver_runs_on_the_candidate(helpers, native):
     ctrl = CtTempc(model, cost, N=6, QV=20.0, RV=20.0, feedback="deadbeat", backend="native")
     first, res = _two_steps(ctrl, model, lambda s: _Tamper(s, status="numerical_error"))
     assert (res.status, res.fallback) == ("numerical_error", "candidate")
-    assert not res.hard_infeasible                       # a failure, not infeasibility
+    assert not res.hard_infeasible  # a failure, not infeasibility
     assert np.allclose(res.u, first.u_pred[1] + ctrl.feedback.M[0] @ res.w, atol=1e-12)

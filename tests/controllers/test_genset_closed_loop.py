@@ -30,10 +30,14 @@ def closed_loop(ctrl, model, reference, seed):
         res = ctrl.step(x, [P])
         outcomes[(res.status, res.fallback)] += 1
         outcomes["hard_infeasible"] += res.hard_infeasible
-        worst = max(worst, float(np.max((H @ model.output(x, res.u) - h)
-                                        / np.maximum(1.0, np.abs(h)))))
-        w = half * np.where(rng.random(model.n) < 0.5, rng.choice([-1.0, 1.0], model.n),
-                            rng.uniform(-1.0, 1.0, model.n))
+        worst = max(
+            worst, float(np.max((H @ model.output(x, res.u) - h) / np.maximum(1.0, np.abs(h))))
+        )
+        w = half * np.where(
+            rng.random(model.n) < 0.5,
+            rng.choice([-1.0, 1.0], model.n),
+            rng.uniform(-1.0, 1.0, model.n),
+        )
         x = model.next_state(x, res.u, w)
     return worst, outcomes
 
@@ -52,8 +56,9 @@ def test_genset_ct_tempc_feasible_tempc_not(genset_pair, native):
     (worst, outcomes), (worst_t, outcomes_t) = _run(genset_pair, 150, seed=3)
     # never infeasible: every step applies the solver's own certified plan (a plan at the SQP
     # iteration limit is applied only if certified feasible, which is all Theorem 1 needs)
-    assert set(outcomes) <= {("solved", "none"), ("max_iterations", "none"),
-                             "hard_infeasible"}, outcomes
+    assert set(outcomes) <= {("solved", "none"), ("max_iterations", "none"), "hard_infeasible"}, (
+        outcomes
+    )
     assert outcomes["hard_infeasible"] == 0
     assert worst <= 1e-7
     assert worst_t > 1e-3 and outcomes_t["hard_infeasible"] > 0
@@ -64,8 +69,9 @@ def test_genset_ct_tempc_feasible_long_run(genset_pair, native):
     (worst, outcomes), _ = _run(genset_pair, 1500, seed=4)
     # never infeasible: every step applies the solver's own certified plan (a plan at the SQP
     # iteration limit is applied only if certified feasible, which is all Theorem 1 needs)
-    assert set(outcomes) <= {("solved", "none"), ("max_iterations", "none"),
-                             "hard_infeasible"}, outcomes
+    assert set(outcomes) <= {("solved", "none"), ("max_iterations", "none"), "hard_infeasible"}, (
+        outcomes
+    )
     assert outcomes["hard_infeasible"] == 0
     assert worst <= 1e-7
 
@@ -86,8 +92,10 @@ def test_active_set_and_clarabel_qp_methods_agree(genset_pair, native, cls):
     kw: dict = dict(N=10, QV=10.0, RV=10.0)
     if cls == "CtTmpc":
         cls = CtTmpc
-        kw.update(Q=np.diag(1.0 / np.maximum(np.abs(model.x_offset), 1.0) ** 2),
-                  R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2))
+        kw.update(
+            Q=np.diag(1.0 / np.maximum(np.abs(model.x_offset), 1.0) ** 2),
+            R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2),
+        )
     fast = cls(model, cost, qp_method="active_set", **kw)
     ipm = cls(model, cost, qp_method="clarabel", **kw)
     reference = random_power_reference(6.0, dt=model.dt, seed=3)

@@ -35,21 +35,28 @@ def hold_run():
     log = []
     for P in reference:
         res = ctrl.step(x, [P])
-        log.append((P, res.status, res.fallback, res.iterations, res.extra["qp_iterations"],
-                    res.extra["clarabel_qps"]))
-        w = np.concatenate([c + G @ rng.uniform(-1.0, 1.0, G.shape[1]),
-                            np.zeros(model.n - 3)])
+        log.append(
+            (
+                P,
+                res.status,
+                res.fallback,
+                res.iterations,
+                res.extra["qp_iterations"],
+                res.extra["clarabel_qps"],
+            )
+        )
+        w = np.concatenate([c + G @ rng.uniform(-1.0, 1.0, G.shape[1]), np.zeros(model.n - 3)])
         x = model.next_state(x, res.u, w)
     return log
 
 
 def test_the_49_kw_hold_stays_on_the_active_set_path(hold_run, native):
     hold = hold_run[350:400]
-    assert all(abs(P - 49.07) < 0.01 for P, *_ in hold)          # the stretch of the issue
+    assert all(abs(P - 49.07) < 0.01 for P, *_ in hold)  # the stretch of the issue
     assert all((s, f) == ("solved", "none") for _, s, f, *_ in hold)
-    assert max(it for *_, it, _, _ in hold) <= 4                  # SQP iterations per step
-    assert max(q for *_, q, _ in hold) <= 15                      # QP iterations per step
-    assert sum(c for *_, c in hold) == 0                          # no QP handed to clarabel
+    assert max(it for *_, it, _, _ in hold) <= 4  # SQP iterations per step
+    assert max(q for *_, q, _ in hold) <= 15  # QP iterations per step
+    assert sum(c for *_, c in hold) == 0  # no QP handed to clarabel
 
 
 def test_clarabel_only_on_the_cold_first_step(hold_run, native):

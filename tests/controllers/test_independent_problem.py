@@ -33,8 +33,10 @@ def _economic(cost, z, p):
 def _offsets(model, L, M, N, eps):
     H, h = np.asarray(model.Y.H), np.asarray(model.Y.h)
     G = np.asarray(model.W.generators).reshape(model.n, -1)
-    pts = np.asarray(model.W.center) + np.array(
-        list(itertools.product([-1.0, 1.0], repeat=G.shape[1]))) @ G.T
+    pts = (
+        np.asarray(model.W.center)
+        + np.array(list(itertools.product([-1.0, 1.0], repeat=G.shape[1]))) @ G.T
+    )
     out = [h]
     for j in range(N):
         if j < len(M):
@@ -47,9 +49,18 @@ def _offsets(model, L, M, N, eps):
 
 def _solve(f, g, lbg, ubg, w, w0):
     nlp = {"x": ca.vertcat(*w), "f": f, "g": ca.vertcat(*g)}
-    s = ca.nlpsol("s", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": 0,
-                                      "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-12,
-                                      "ipopt.sb": "yes"})
+    s = ca.nlpsol(
+        "s",
+        "ipopt",
+        nlp,
+        {
+            "ipopt.print_level": 0,
+            "print_time": 0,
+            "ipopt.tol": 1e-12,
+            "ipopt.constr_viol_tol": 1e-12,
+            "ipopt.sb": "yes",
+        },
+    )
     sol = s(x0=w0, lbg=lbg, ubg=ubg)
     assert s.stats()["success"], s.stats()["return_status"]
     return float(sol["f"]), np.asarray(sol["x"]).ravel()
@@ -58,8 +69,10 @@ def _solve(f, g, lbg, ubg, w, w0):
 def _target(model, cost, H, hs, p):
     n, m = model.n, model.m
     x, u = ca.SX.sym("x", n), ca.SX.sym("u", m)
-    g = [x - ca.DM(model.A) @ x - ca.DM(model.B) @ u,
-         ca.DM(H) @ (ca.DM(model.C) @ x + ca.DM(model.D) @ u)]
+    g = [
+        x - ca.DM(model.A) @ x - ca.DM(model.B) @ u,
+        ca.DM(H) @ (ca.DM(model.C) @ x + ca.DM(model.D) @ u),
+    ]
     lbg = np.r_[np.zeros(n), -np.inf * np.ones(len(hs))]
     ubg = np.r_[np.zeros(n), hs]
     _, sol = _solve(_economic(cost, ca.vertcat(x, u), p), g, lbg, ubg, [x, u], np.zeros(n + m))
@@ -86,7 +99,7 @@ def _horizon(kind, model, cost, H, off, hs, N, x0, p, xs, us, QV):
         ubg += [0.0] * n + list(hs)
         for j in range(N):
             f += _economic(cost, ca.vertcat(X[j] - xa + xs, U[j] - ua + us), p)
-        t = ca.SX.sym("t", n + m)                         # the 1-norm by slacks
+        t = ca.SX.sym("t", n + m)  # the 1-norm by slacks
         w.append(t)
         dev = QV * ca.vertcat(xa - xs, ua - us)
         g += [t - dev, t + dev]
@@ -104,8 +117,9 @@ def _horizon(kind, model, cost, H, off, hs, N, x0, p, xs, us, QV):
     return _solve(f, g, lbg, ubg, w, w0), f, ca.vertcat(*w)
 
 
-@pytest.mark.parametrize(("cls", "kind"), [(CtTempc, "steady"), (CtEmpcD, "fixed"),
-                                           (CtEmpc, "none")])
+@pytest.mark.parametrize(
+    ("cls", "kind"), [(CtTempc, "steady"), (CtEmpcD, "fixed"), (CtEmpc, "none")]
+)
 @pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("backend", ["native", "casadi"])
 def test_step_solves_the_independent_problem(helpers, cls, kind, seed, backend):
@@ -135,7 +149,7 @@ def test_step_solves_the_independent_problem(helpers, cls, kind, seed, backend):
             w += list(np.abs(QV * np.r_[x - xs, U[-1] - us]))
         return float(objective(np.array(w)))
 
-    j_ref = value(w_ref[:N * model.m].reshape(N, model.m))
+    j_ref = value(w_ref[: N * model.m].reshape(N, model.m))
     j_native = value(res.u_pred)
     assert abs(j_native - j_ref) <= RTOL * max(abs(j_ref), 1e-8), (j_native, j_ref)
     # and the native plan satisfies this file's constraints

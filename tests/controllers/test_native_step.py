@@ -16,7 +16,7 @@ CONTROLLERS = [CtTempc, Tempc, CtEmpc, CtEmpcD, CtTmpc]
 def _pair(cls, model, cost, **kw):
     native = cls(model, cost, N=6, **kw)
     python = cls(model, cost, N=6, **kw)
-    python._native_solver = None          # the Python step on the same native solver type
+    python._native_solver = None  # the Python step on the same native solver type
     assert native._on_native() and not python._on_native()
     native.check_plans = True
     return native, python
@@ -34,7 +34,7 @@ def _run(native, python, model, steps, seed, *, fail_at=(), push=None):
         out.append((a, b))
         w = half * rng.uniform(-1.0, 1.0, model.n)
         if push is not None and k == push:
-            w = np.r_[0.4, np.zeros(model.n - 1)]          # out of Y: the hard problem fails
+            w = np.r_[0.4, np.zeros(model.n - 1)]  # out of Y: the hard problem fails
         x = model.next_state(x, a.u, w)
     return out
 
@@ -47,8 +47,12 @@ def test_native_step_is_the_python_step(cls, helpers, native):
         kw.update(QV=20.0, RV=20.0)
     nat, py = _pair(cls, model, cost, **kw)
     for a, b in _run(nat, py, model, 40, seed=1, fail_at=(12,), push=30):
-        assert (a.status, a.fallback, a.hard_status, a.w_in_W) == \
-            (b.status, b.fallback, b.hard_status, b.w_in_W)
+        assert (a.status, a.fallback, a.hard_status, a.w_in_W) == (
+            b.status,
+            b.fallback,
+            b.hard_status,
+            b.w_in_W,
+        )
         np.testing.assert_allclose(a.u_pred, b.u_pred, rtol=0, atol=1e-9)
         np.testing.assert_allclose(a.x_pred, b.x_pred, rtol=0, atol=1e-9)
         np.testing.assert_allclose(a.y_pred, b.y_pred, rtol=0, atol=1e-9)
@@ -58,9 +62,11 @@ def test_native_step_is_the_python_step(cls, helpers, native):
         # the core's certificate is the numpy one
         for key, val in a.extra["numpy_certificate"].items():
             assert a.extra["certificate"][key] == pytest.approx(val, rel=1e-9, abs=1e-13)
-    fallbacks = {a.fallback for a, _ in _run(*_pair(cls, model, cost, **kw), model, 40, 1,
-                                             fail_at=(12,), push=30)}
-    assert "candidate" in fallbacks                     # the injected failures were exercised
+    fallbacks = {
+        a.fallback
+        for a, _ in _run(*_pair(cls, model, cost, **kw), model, 40, 1, fail_at=(12,), push=30)
+    }
+    assert "candidate" in fallbacks  # the injected failures were exercised
 
 
 def test_native_step_membership_of_a_polytope_w(helpers, native):
@@ -86,4 +92,4 @@ def test_native_step_bad_input_is_a_dimension_error(helpers, native):
         ctrl.step(np.zeros(2), [2.0, 1.0])
     with pytest.raises(rempc.DimensionError):
         ctrl.step(np.array([np.nan, 0.0]), [2.0])
-    assert ctrl.step(np.zeros(2), 2.0).status == "solved"     # a scalar p is accepted
+    assert ctrl.step(np.zeros(2), 2.0).status == "solved"  # a scalar p is accepted

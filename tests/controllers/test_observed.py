@@ -15,8 +15,8 @@ from rempc.estimation import KalmanFilter, OffsetFreeObserver
 A = np.array([[0.9, 0.2], [0.0, 0.8]])
 B = np.array([[0.0], [1.0]])
 C_M = np.eye(2)
-D_TRUE = np.array([0.04, -0.03])       # the plant's constant unknown state disturbance
-W_BOX = 0.01                           # the plant's bounded disturbance, |w_i| ≤ 0.01
+D_TRUE = np.array([0.04, -0.03])  # the plant's constant unknown state disturbance
+W_BOX = 0.01  # the plant's bounded disturbance, |w_i| ≤ 0.01
 X1_MAX = 1.0
 
 
@@ -31,14 +31,27 @@ def _model(w_half: float) -> rempc.LinearModel:
 
 def _cost() -> rempc.ResidualCost:
     # (x1 − p)²: its steady optimum is x1 = p wherever that is admissible
-    return rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0, 0.0], 0.0, param=0)],
-                              1)
+    return rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0, 0.0], 0.0, param=0)], 1)
 
 
-def _observer(Q_d: float = 1e-3, d0: np.ndarray | None = None, R_v: float = 1e-8,
-              Q_w: float = 1e-4, **kw: object) -> OffsetFreeObserver:
-    return OffsetFreeObserver(A, B, C_M, "state", Q_w=Q_w * np.eye(2), Q_d=Q_d * np.eye(2),
-                              R_v=R_v * np.eye(2), d0=d0, **kw)
+def _observer(
+    Q_d: float = 1e-3,
+    d0: np.ndarray | None = None,
+    R_v: float = 1e-8,
+    Q_w: float = 1e-4,
+    **kw: object,
+) -> OffsetFreeObserver:
+    return OffsetFreeObserver(
+        A,
+        B,
+        C_M,
+        "state",
+        Q_w=Q_w * np.eye(2),
+        Q_d=Q_d * np.eye(2),
+        R_v=R_v * np.eye(2),
+        d0=d0,
+        **kw,
+    )
 
 
 def _vertex(rng: np.random.Generator) -> np.ndarray:
@@ -55,7 +68,7 @@ def test_offset_free_convergence_with_constraints_held_on_ws_vertices():
     xp = np.zeros(2)
     worst = -np.inf
     for k in range(160):
-        p = [1.5] if k < 80 else [0.5]            # first against the bound, then inside
+        p = [1.5] if k < 80 else [0.5]  # first against the bound, then inside
         w = _vertex(rng) if k < 80 else np.zeros(2)
         res = ctrl.step_measured(x, p)
         assert res.fallback in ("none", "soft", "candidate")
@@ -80,7 +93,7 @@ def test_every_controller_steps_from_measurements(cls):
         x = A @ x + B @ res.u + D_TRUE
     assert res.d_hat is not None and res.x_hat is not None
     np.testing.assert_allclose(res.d_hat, D_TRUE, atol=1e-4)
-    if cls is not CtEmpc:        # CT-EMPC keeps an offset at a short horizon (docs §4)
+    if cls is not CtEmpc:  # CT-EMPC keeps an offset at a short horizon (docs §4)
         assert abs(x[0] - 0.5) <= 1e-4, cls.__name__
 
 
@@ -125,27 +138,37 @@ def test_theorem1_with_a_constant_disturbance_estimate():
     certificate and the plant keeps x1 ≤ 1."""
     rng = np.random.default_rng(7)
     # R_v ≪ Q_w: x̂ is the measured state (to 1e-10), so the residual is the plant's w
-    ctrl = CtTempc(_model(W_BOX), _cost(), N=8, feedback="deadbeat",
-                   observer=_observer(Q_d=0.0, d0=D_TRUE, R_v=1e-10, Q_w=1.0))
+    ctrl = CtTempc(
+        _model(W_BOX),
+        _cost(),
+        N=8,
+        feedback="deadbeat",
+        observer=_observer(Q_d=0.0, d0=D_TRUE, R_v=1e-10, Q_w=1.0),
+    )
     x = np.zeros(2)
     for k in range(60):
-        p = [1.5]                                 # the target on the tightened bound
+        p = [1.5]  # the target on the tightened bound
         if k >= 5:
-            ctrl.fail_next = 1                    # apply the candidate from here on
+            ctrl.fail_next = 1  # apply the candidate from here on
         res = ctrl.step_measured(x, p)
         if k >= 5:
             assert res.fallback == "candidate"
             assert res.max_violation <= 1e-6, (k, res.max_violation)
         else:
             assert res.fallback == "none"
-        np.testing.assert_allclose(res.d_hat, D_TRUE, rtol=0, atol=1e-12)   # L_d ≈ 1e-16
+        np.testing.assert_allclose(res.d_hat, D_TRUE, rtol=0, atol=1e-12)  # L_d ≈ 1e-16
         if res.w is not None:
             assert res.w_in_W, (k, res.w)
         x = A @ x + B @ res.u + D_TRUE + _vertex(rng)
         assert x[0] <= X1_MAX + 1e-9
     # the same with d̂ away from the truth: the residual leaves W (the condition is real)
-    off = CtTempc(_model(W_BOX), _cost(), N=8, feedback="deadbeat",
-                  observer=_observer(Q_d=0.0, d0=np.zeros(2)))
+    off = CtTempc(
+        _model(W_BOX),
+        _cost(),
+        N=8,
+        feedback="deadbeat",
+        observer=_observer(Q_d=0.0, d0=np.zeros(2)),
+    )
     x = np.zeros(2)
     outside = 0
     for _ in range(20):
@@ -177,8 +200,9 @@ def test_bad_measurements_and_mismatched_observers_are_typed_errors():
     plain = CtTempc(_model(0.02), _cost(), N=6)
     with pytest.raises(rempc.InvalidArgumentError, match="no observer"):
         plain.step_measured([0.0, 0.0], [0.5])
-    other = OffsetFreeObserver(0.5 * A, B, C_M, "state", Q_w=1e-4 * np.eye(2),
-                               Q_d=1e-3 * np.eye(2), R_v=1e-4 * np.eye(2))
+    other = OffsetFreeObserver(
+        0.5 * A, B, C_M, "state", Q_w=1e-4 * np.eye(2), Q_d=1e-3 * np.eye(2), R_v=1e-4 * np.eye(2)
+    )
     with pytest.raises(rempc.InvalidArgumentError, match="not the controller's"):
         CtTempc(_model(0.02), _cost(), N=6, observer=other)
     small = KalmanFilter([[0.9]], [[1.0]], [[1.0]], Q_w=[[1e-4]], R_v=[[1e-4]])

@@ -49,12 +49,18 @@ def _objects(helpers):
     Y = rempc.Polytope.box([-1.0, -1.0], [1.0, 1.0])
     C, D = np.array([[1.0], [0.0]]), np.array([[0.0], [1.0]])
     model, cost = helpers.random_instance(5)
-    return [Y, rempc.Zonotope.box([-1.0], [2.0]), F,
-            rempc.nilpotent_feedback(model.A, model.B, "optimal", C=model.C, D=model.D,
-                                     Y=model.Y_model, W=model.W),
-            rempc.tighten(Y, rempc.Zonotope.box([-0.1], [0.1]), C, D, F, N=3, eps=0.01),
-            rempc.QuadraticResidual.affine([1.0, 2.0], 0.5, param=0, weight=0.3),
-            cost, model]
+    return [
+        Y,
+        rempc.Zonotope.box([-1.0], [2.0]),
+        F,
+        rempc.nilpotent_feedback(
+            model.A, model.B, "optimal", C=model.C, D=model.D, Y=model.Y_model, W=model.W
+        ),
+        rempc.tighten(Y, rempc.Zonotope.box([-0.1], [0.1]), C, D, F, N=3, eps=0.01),
+        rempc.QuadraticResidual.affine([1.0, 2.0], 0.5, param=0, weight=0.3),
+        cost,
+        model,
+    ]
 
 
 def test_public_objects_round_trip_to_equal_data(helpers):
@@ -91,7 +97,7 @@ def test_controller_round_trips_as_a_reset_copy(helpers, cls):
     model, cost = helpers.random_instance(7)
     ctrl = cls(model, cost, N=5)
     x0 = 0.1 * np.ones(model.n)
-    _run(ctrl, x0, 3, 0)                        # a warm controller is pickled
+    _run(ctrl, x0, 3, 0)  # a warm controller is pickled
     ctrl.fail_next = 1
     back = pickle.loads(pickle.dumps(ctrl))
     assert type(back) is cls and back.fail_next == 1 and back.plan is None
@@ -129,7 +135,7 @@ def test_two_controllers_in_two_threads_equal_sequential_runs(helpers):
     for t in threads:
         t.join()
     assert not errors
-    assert got == seq                          # bitwise: the bytes of every input
+    assert got == seq  # bitwise: the bytes of every input
 
 
 def test_native_solve_releases_the_gil(helpers, native):
@@ -152,10 +158,10 @@ def test_native_solve_releases_the_gil(helpers, native):
     old = sys.getswitchinterval()
     t.start()
     try:
-        ctrl._solver.solve(*args)                 # let the thread start
+        ctrl._solver.solve(*args)  # let the thread start
         sys.setswitchinterval(0.2)
         advanced = 0
-        for _ in range(20):         # a loaded machine may not schedule the thread every time
+        for _ in range(20):  # a loaded machine may not schedule the thread every time
             c0 = counter[0]
             ctrl._solver.reset_warm_start()
             ctrl._solver.solve(*args)
@@ -171,13 +177,13 @@ def test_concurrent_steps_of_one_controller_raise(helpers):
     model, cost = helpers.random_instance(11)
     ctrl = CtTempc(model, cost, N=8)
     x0 = 0.2 * np.ones(model.n)
-    ctrl._stepping.acquire()                   # as if another thread were inside step
+    ctrl._stepping.acquire()  # as if another thread were inside step
     try:
         with pytest.raises(rempc.ConcurrentStepError, match="another thread"):
             ctrl.step(x0, [0.2])
     finally:
         ctrl._stepping.release()
-    ctrl.step(x0, [0.2])                       # free again
+    ctrl.step(x0, [0.2])  # free again
     # and for real: many threads hammering one controller either step or raise the error
     outcomes: list[str] = []
 

@@ -23,9 +23,12 @@ def check_tightening(ctrl, pontryagin):
         np.testing.assert_array_equal(ctrl.offsets, np.tile(m.Y_model.h, (ctrl.N + 1, 1)))
     else:
         W = pontryagin.zonotope_vertices(m.W.center, m.W.generators)
-        V = [W @ (m.C @ ctrl.feedback.L[j] + m.D @ ctrl.feedback.M[j]).T
-             if j < ctrl.feedback.N_np else np.zeros((1, H.shape[1]))
-             for j in range(ctrl.N)]
+        V = [
+            W @ (m.C @ ctrl.feedback.L[j] + m.D @ ctrl.feedback.M[j]).T
+            if j < ctrl.feedback.N_np
+            else np.zeros((1, H.shape[1]))
+            for j in range(ctrl.N)
+        ]
         for j in range(ctrl.N):
             pontryagin.check(H, ctrl.offsets[j], ctrl.offsets[j + 1], V[j], rng)
     l_out = H.shape[1]
@@ -44,7 +47,7 @@ def check_plan(ctrl, res, x_hat):
     assert np.allclose(Y + m.y_offset, res.y_pred, atol=1e-9)
     H = ctrl.normals
     off, steady = ctrl.offsets, ctrl.steady_offsets
-    viol = (Y @ H.T - off[:ctrl.N]) / np.maximum(1, np.abs(off[:ctrl.N]))
+    viol = (Y @ H.T - off[: ctrl.N]) / np.maximum(1, np.abs(off[: ctrl.N]))
     assert viol.max() <= TOL
     xs, _ = (v - o for v, o in zip(res.target, (m.x_offset, m.u_offset), strict=True))
     if ctrl._terminal == "steady":
@@ -88,7 +91,18 @@ def test_fast_certificate_equals_reference_implementation(helpers):
             X, U = rng.normal(size=(6, model.n)), rng.normal(size=(5, model.m))
             xs = rng.normal(size=model.n)
             a = ctrl.certify(X, U, xs)
-            b = plan_report(model.A, model.B, model.C, model.D, ctrl.normals,
-                            ctrl.offsets[:5], ctrl.steady_offsets, X, U, ctrl._terminal, xs)
+            b = plan_report(
+                model.A,
+                model.B,
+                model.C,
+                model.D,
+                ctrl.normals,
+                ctrl.offsets[:5],
+                ctrl.steady_offsets,
+                X,
+                U,
+                ctrl._terminal,
+                xs,
+            )
             assert a.keys() == b.keys()
             assert all(np.isclose(a[k], b[k], rtol=1e-12, atol=1e-15) for k in a)

@@ -67,8 +67,9 @@ def test_optimal_steady_states_satisfy_the_output_set(genset, optimal, reduced, 
     assert oc.satisfied(dx, du, du, tol=1e-7)
 
 
-def test_high_power_has_an_admissible_steady_state_at_almost_optimal_fuel(genset, optimal,
-                                                                          reduced, afr):
+def test_high_power_has_an_admissible_steady_state_at_almost_optimal_fuel(
+    genset, optimal, reduced, afr
+):
     """At 57 kW the fuel-optimal plant point sits on λ = 1.4, which an inner polytope can cut
     off; a steady state inside the output set must still deliver the power for at most 0.5 %
     more fuel."""

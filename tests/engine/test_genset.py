@@ -96,8 +96,13 @@ def test_step_matches_radau_at_tight_tolerance(genset, optimal):
     scale = np.array([100.0, 1e5, 1e5, 1e4, 10.0])
     for _ in range(5):
         ref = solve_ivp(
-            lambda t, xx: genset.rhs(xx, u), (0.0, 0.1), x, method="Radau", jac=jac,
-            rtol=1e-11, atol=1e-9 * scale,
+            lambda t, xx: genset.rhs(xx, u),
+            (0.0, 0.1),
+            x,
+            method="Radau",
+            jac=jac,
+            rtol=1e-11,
+            atol=1e-9 * scale,
         )
         x_ref = ref.y[:, -1]
         x_rk = genset.step(x, u, 0.1)

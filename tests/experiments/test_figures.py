@@ -18,9 +18,13 @@ def _log(name, t_end=10.0, err=0.1, seed=0):
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, t_end, 0.1)
     p = np.where(t < 5.0, 20.0, 40.0)
-    return {"summary": {"name": name}, "t": t, "p_ref": p,
-            "power_kw": p + err * rng.normal(size=t.size),
-            "omega_e_rpm": 1510.0 + 5.0 * rng.normal(size=t.size)}
+    return {
+        "summary": {"name": name},
+        "t": t,
+        "p_ref": p,
+        "power_kw": p + err * rng.normal(size=t.size),
+        "omega_e_rpm": 1510.0 + 5.0 * rng.normal(size=t.size),
+    }
 
 
 def _lines(ax):
@@ -49,7 +53,7 @@ def test_fig3_greys_tempc_after_it_fails_and_keeps_every_trace_visible():
         # the trace underneath is wider and dashed, so the one on top cannot hide it
         assert h.get_linewidth() > c.get_linewidth() and h.get_linestyle() != "-"
         tempc = next(ln for ln in _lines(top) if ln.get_label() == "TEMPC")
-        assert max(tempc.get_xdata()) == pytest.approx(3.0)        # stops at the failure
+        assert max(tempc.get_xdata()) == pytest.approx(3.0)  # stops at the failure
         grey = [ln for ln in _lines(top) if "after it failed" in ln.get_label()]
         assert grey and min(grey[0].get_xdata()) == pytest.approx(3.0)
         # error axis: at least ±2 kW although the errors are 0.1 kW
@@ -67,8 +71,9 @@ def test_fig1_splits_steady_and_transient_and_marks_noise():
     w = rng.normal(size=(400, 3)) * np.array([RPM, 100 * RPM, 0.01])
     tr = np.zeros(400, bool)
     tr[:50] = True
-    ident = SimpleNamespace(samples=w, transient=tr, w_lo=w.min(0), w_hi=w.max(0),
-                            coverage_miss=0.0)
+    ident = SimpleNamespace(
+        samples=w, transient=tr, w_lo=w.min(0), w_hi=w.max(0), coverage_miss=0.0
+    )
     fig = figures.fig1(None, ident, noise_std=np.array([0.5 * RPM, 50 * RPM, 0.005]))
     try:
         labels = [t.get_text() for t in fig.legends[0].get_texts()]
@@ -77,8 +82,11 @@ def test_fig1_splits_steady_and_transient_and_marks_noise():
         for ax in fig.axes:
             assert "per step" in ax.get_xlabel()
             # the stacked histogram: the steady and transient bars add up to every sample
-            heights = sum(p.get_height() for p in ax.patches if p.get_height() > 0
-                          and p.get_width() < 1e3 and p.get_alpha() is None)
+            heights = sum(
+                p.get_height()
+                for p in ax.patches
+                if p.get_height() > 0 and p.get_width() < 1e3 and p.get_alpha() is None
+            )
             assert heights == pytest.approx(400)
     finally:
         matplotlib.pyplot.close(fig)
@@ -86,8 +94,14 @@ def test_fig1_splits_steady_and_transient_and_marks_noise():
 
 def test_fig2_flags_fallback_dominated_horizons_and_draws_the_nominal_errors():
     logs = [_log(f"CT-EMPC N={n}") for n in (5, 10)]
-    fig = figures.fig2(None, logs, (5, 10), {"5": 1.0, "10": 0.5}, {"5": 0.5, "10": 0.0},
-                       nominal_errors={"5": 0.01, "10": 0.01})
+    fig = figures.fig2(
+        None,
+        logs,
+        (5, 10),
+        {"5": 1.0, "10": 0.5},
+        {"5": 0.5, "10": 0.0},
+        nominal_errors={"5": 0.01, "10": 0.01},
+    )
     try:
         _check_axes(fig)
         labels = [ln.get_label() for ln in fig.axes[1].get_lines()]
@@ -98,11 +112,18 @@ def test_fig2_flags_fallback_dominated_horizons_and_draws_the_nominal_errors():
 
 
 def test_fig5_draws_the_reachable_slice_and_the_visited_states():
-    pic = {"slice_rpm_krpm": np.array([[1500.0, 60.0], [1600.0, 60.0], [1600.0, 90.0]]),
-           "visited_rpm_krpm": np.array([[1700.0, 50.0], [1650.0, 55.0], [1550.0, 65.0]]),
-           "visited_infeasible": np.array([True, True, False]), "visited_start": 0,
-           "change_step": 0, "target_rpm_krpm": np.array([1580.0, 70.0]), "from_kw": 20.0,
-           "to_kw": 40.0, "change_time_s": 5.0, "infeasible_after": 2}
+    pic = {
+        "slice_rpm_krpm": np.array([[1500.0, 60.0], [1600.0, 60.0], [1600.0, 90.0]]),
+        "visited_rpm_krpm": np.array([[1700.0, 50.0], [1650.0, 55.0], [1550.0, 65.0]]),
+        "visited_infeasible": np.array([True, True, False]),
+        "visited_start": 0,
+        "change_step": 0,
+        "target_rpm_krpm": np.array([1580.0, 70.0]),
+        "from_kw": 20.0,
+        "to_kw": 40.0,
+        "change_time_s": 5.0,
+        "infeasible_after": 2,
+    }
     fig = figures.fig5(None, pic)
     try:
         _check_axes(fig)

@@ -14,8 +14,15 @@ from rempc.experiments import offset_free
 from rempc.experiments.paper import PaperSettings, _jsonable, genset_setup, run_one
 
 # one identification round of two 8 s runs, 20 s comparisons on two references
-SMOKE = PaperSettings(quick=True, seed=3, ident_rounds=1, ident_runs=2, ident_duration_s=8.0,
-                      run_duration_s=20.0, n_seeds=2).resolved()
+SMOKE = PaperSettings(
+    quick=True,
+    seed=3,
+    ident_rounds=1,
+    ident_runs=2,
+    ident_duration_s=8.0,
+    run_duration_s=20.0,
+    n_seeds=2,
+).resolved()
 SEEDS = [4, 5]
 #: A W of the paper's identification (the recorded full run's box, rad/s, rad/s, %).
 PAPER_W = (np.array([-0.717, -345.5, -0.018]), np.array([0.0882, 136.5, 0.0159]))
@@ -42,8 +49,12 @@ def test_the_offset_free_controller_removes_the_steady_power_error(comparison):
     assert res["engine_speed_width_rpm"]["ratio"] < 1.0
     log = logs["CT-TEMPC offset-free"]
     assert np.all(np.isfinite(log["w"]))
-    assert set(res["aims"]) == {"steady_error_le_0.05_kw", "w_speed_width_le_half",
-                                "lower_cumulative_cost_every_seed", "zero_violations"}
+    assert set(res["aims"]) == {
+        "steady_error_le_0.05_kw",
+        "w_speed_width_le_half",
+        "lower_cumulative_cost_every_seed",
+        "zero_violations",
+    }
 
 
 def test_results_are_json_and_the_report_states_every_aim(comparison):
@@ -63,7 +74,7 @@ def test_the_figure_draws_both_ws_and_both_controllers(comparison, tmp_path):
     samples = np.vstack([runs[k]["w"] for k in runs])
     fig = offset_free.figure(None, res, logs, runs, samples)
     ax1, ax2, ax3 = fig.axes[:3]
-    assert len(ax1.lines) == 4                      # two boxes, two bounds each
+    assert len(ax1.lines) == 4  # two boxes, two bounds each
     labels = [ln.get_label() for ln in ax2.lines]
     assert "CT-TEMPC (the paper's)" in labels and "CT-TEMPC, offset-free observer" in labels
     assert len(ax3.patches) == 2 * len(SEEDS)
@@ -90,15 +101,16 @@ def test_the_residual_mode_records_the_controllers_residual():
     ctrl = offset_free.make_offset_free_controller(setup, *PAPER_W, settings=SMOKE)
     p = random_power_reference(3.0, seed=4, start_kw=20.0)
     x0, u0 = initial_state(setup, float(p[0]))
-    res = simulate_closed_loop(ctrl, setup.genset, setup.reduced, p, psi=SMOKE.psi, x0=x0,
-                               u_prev0=u0, seed=1)
+    res = simulate_closed_loop(
+        ctrl, setup.genset, setup.reduced, p, psi=SMOKE.psi, x0=x0, u_prev0=u0, seed=1
+    )
     m = ctrl.model
     X = res.info["x_hat"] - m.x_offset
     D = res.info["d_hat"]
     U = res.u - m.u_offset
     B_d = ctrl.observer.B_d
     resid = X[1:] - (X[:-1] @ m.A.T + U[:-1] @ m.B.T + D[:-1] @ B_d.T)
-    np.testing.assert_allclose(res.w, resid[:, :m.n_physical], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(res.w, resid[:, : m.n_physical], rtol=1e-9, atol=1e-9)
     assert res.w.shape == (len(p) - 1, 3)
     # and the estimation error is the plant's reduced state less the estimate
     assert np.all(np.isfinite(res.info["estimation_error"]))

@@ -25,7 +25,7 @@ def test_packaged_records_converged_and_carry_their_history():
         assert len(rec.history["cost"]) == rec.n_evaluations
         assert min(rec.history["cost"]) == rec.cost <= rec.initial_cost
         assert rec.settings["reference"]["duration_s"] == 150.0
-        assert rec.settings["seed"] == rec.settings["reference"]["seed"]   # paper.py skips it
+        assert rec.settings["seed"] == rec.settings["reference"]["seed"]  # paper.py skips it
     assert recorded_tuning("linear").plant == "linear model"
     assert recorded_tuning("nonlinear").plant == "nonlinear genset"
 
@@ -43,16 +43,24 @@ def test_packaged_weights_reproduce_their_recorded_cost(plant):
     rec = recorded_tuning(plant)
     st = rec.settings
     s = PaperSettings()
-    assert (st["op_kw"], st["psi"], st["N"], tuple(st["qv"]), st["rv"]) == \
-        (s.op_kw, s.psi, s.N, s.qv, s.rv)
+    assert (st["op_kw"], st["psi"], st["N"], tuple(st["qv"]), st["rv"]) == (
+        s.op_kw,
+        s.psi,
+        s.N,
+        s.qv,
+        s.rv,
+    )
     setup = genset_setup(s.op_kw, s.psi)
     model = with_disturbance_box(setup.model, st["w_lo"], st["w_hi"])
     qv = np.zeros(model.n)
     qv[:3] = s.qv
     Q, R = rec.weights()
     ctrl = CtTmpc(model, setup.cost, N=s.N, QV=np.diag(qv), RV=s.rv * np.eye(model.m), Q=Q, R=R)
-    ref = random_power_reference(st["reference"]["duration_s"], seed=st["reference"]["seed"],
-                                 start_kw=st["reference"]["start_kw"])
+    ref = random_power_reference(
+        st["reference"]["duration_s"],
+        seed=st["reference"]["seed"],
+        start_kw=st["reference"]["start_kw"],
+    )
     if plant == "linear":
         total, _ = closed_loop_cost(ctrl, ref)
     else:
@@ -64,33 +72,42 @@ def test_packaged_weights_reproduce_their_recorded_cost(plant):
 
 # ---------------------------------------------------------------- the script
 def _script():
-    spec = importlib.util.spec_from_file_location("tune_ct_tmpc",
-                                                  ROOT / "examples" / "tune_ct_tmpc.py")
+    spec = importlib.util.spec_from_file_location(
+        "tune_ct_tmpc", ROOT / "examples" / "tune_ct_tmpc.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)  # type: ignore[union-attr]
     return mod
 
 
 def _fingerprints():
-    return {p.name: (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
-            if p.exists() else None for p in PACKAGED_FILES.values()}
+    return {
+        p.name: (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+        if p.exists()
+        else None
+        for p in PACKAGED_FILES.values()
+    }
 
 
 def test_script_writes_only_where_it_is_told(tmp_path, capsys):
     script = _script()
     before = _fingerprints()
     short = ["--quick", "--duration", "1", "--max-evaluations", "8"]
-    with pytest.raises(SystemExit) as exc:          # no --out: refused, nothing written
+    with pytest.raises(SystemExit) as exc:  # no --out: refused, nothing written
         script.main(short)
     assert exc.value.code == 2
-    for p in PACKAGED_FILES.values():               # --out on a packaged file: refused
+    for p in PACKAGED_FILES.values():  # --out on a packaged file: refused
         with pytest.raises(SystemExit):
             script.main([*short, "--out", str(p)])
         with pytest.raises(SystemExit):
             script.main([*short, "--out", str(p.parent)])
     assert script.main([*short, "--out", str(tmp_path / "w.json")]) == 0
-    assert script.main([*short, "--plant", "nonlinear", "--max-evaluations", "3",
-                        "--out", str(tmp_path)]) == 0
+    assert (
+        script.main(
+            [*short, "--plant", "nonlinear", "--max-evaluations", "3", "--out", str(tmp_path)]
+        )
+        == 0
+    )
     assert _fingerprints() == before
     out = capsys.readouterr().out
     assert "iter" in out and "wrote" in out
@@ -99,7 +116,10 @@ def test_script_writes_only_where_it_is_told(tmp_path, capsys):
     assert lin.plant == "linear model" and plant.plant == "nonlinear genset"
     for rec in (lin, plant):
         assert isinstance(rec.converged, bool) and len(rec.history["cost"]) == rec.n_evaluations
-        assert rec.settings["reference"] == {"kind": "random_power_reference", "seed": 42,
-                                             "duration_s": 1.0, "start_kw": 20.0}
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ct_tmpc_weights_plant.json",
-                                                          "w.json"]
+        assert rec.settings["reference"] == {
+            "kind": "random_power_reference",
+            "seed": 42,
+            "duration_s": 1.0,
+            "start_kw": 20.0,
+        }
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ct_tmpc_weights_plant.json", "w.json"]

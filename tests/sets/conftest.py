@@ -41,8 +41,13 @@ class Reference:
         norms = np.linalg.norm(H, axis=1)
         c = np.zeros(n + 1)
         c[-1] = -1.0
-        res = linprog(c, A_ub=np.hstack([H, norms[:, None]]), b_ub=h,
-                      bounds=[(None, None)] * n + [(0, None)], method="highs")
+        res = linprog(
+            c,
+            A_ub=np.hstack([H, norms[:, None]]),
+            b_ub=h,
+            bounds=[(None, None)] * n + [(0, None)],
+            method="highs",
+        )
         assert res.status == 0, res.message
         return res.x[:n], float(res.x[-1])
 

@@ -12,8 +12,20 @@ import rempc
 
 ALLOWED = (rempc.RempcError, TypeError)
 
-_dtypes = st.sampled_from([np.float64, np.float32, np.int64, np.int8, np.bool_, np.complex128,
-                           np.uint16, object, "U3", "datetime64[s]"])
+_dtypes = st.sampled_from(
+    [
+        np.float64,
+        np.float32,
+        np.int64,
+        np.int8,
+        np.bool_,
+        np.complex128,
+        np.uint16,
+        object,
+        "U3",
+        "datetime64[s]",
+    ]
+)
 _values = st.sampled_from([0.0, 1.0, -2.5, np.nan, np.inf, -np.inf, 1e308, 1e-308, 3.0])
 
 
@@ -23,8 +35,24 @@ def garbage(draw):
     if kind == 0:
         return None
     if kind == 1:
-        return draw(st.sampled_from(["abc", b"xy", {"a": 1}, object(), 3, 2.5, (), [], [[]],
-                                     [[1.0, 2.0], [3.0]], [1, "a"], slice(1)]))
+        return draw(
+            st.sampled_from(
+                [
+                    "abc",
+                    b"xy",
+                    {"a": 1},
+                    object(),
+                    3,
+                    2.5,
+                    (),
+                    [],
+                    [[]],
+                    [[1.0, 2.0], [3.0]],
+                    [1, "a"],
+                    slice(1),
+                ]
+            )
+        )
     shape = tuple(draw(st.lists(st.integers(0, 4), min_size=0, max_size=3)))
     size = int(np.prod(shape)) if shape else 1
     vals = draw(st.lists(_values, min_size=size, max_size=size))
@@ -34,8 +62,11 @@ def garbage(draw):
     dtype = draw(_dtypes)
     try:
         with np.errstate(all="ignore"):
-            arr = arr.astype(dtype) if dtype != "datetime64[s]" else arr.astype(np.int64).astype(
-                dtype)
+            arr = (
+                arr.astype(dtype)
+                if dtype != "datetime64[s]"
+                else arr.astype(np.int64).astype(dtype)
+            )
     except (ValueError, TypeError, OverflowError):
         pass
     if kind == 4 and arr.ndim >= 1:
@@ -74,8 +105,18 @@ def test_constructors_survive_garbage(a, b):
 @settings(max_examples=150, deadline=None)
 @given(garbage(), garbage())
 def test_methods_survive_garbage(a, b):
-    for f in (_P.support, _P.contains, _P.image, _P.translate, _P.pontryagin_difference,
-              _P.intersect, _P.contains_set, _Z.support, _Z.map, _Z.minkowski_sum):
+    for f in (
+        _P.support,
+        _P.contains,
+        _P.image,
+        _P.translate,
+        _P.pontryagin_difference,
+        _P.intersect,
+        _P.contains_set,
+        _Z.support,
+        _Z.map,
+        _Z.minkowski_sum,
+    ):
         _call(f, a)
     _call(_P.preimage, a, b)
     _call(_P.support, a, True)
@@ -126,11 +167,11 @@ def test_non_contiguous_and_other_dtypes_are_converted(rng):
     hh = np.zeros(24)
     hh[::2] = h
     variants = [
-        (big[::2, ::2], hh[::2]),                       # strided views
-        (np.asfortranarray(H), h),                      # column-major
-        (H[::-1][::-1], h[::-1][::-1]),                 # double reversal (still a view)
+        (big[::2, ::2], hh[::2]),  # strided views
+        (np.asfortranarray(H), h),  # column-major
+        (H[::-1][::-1], h[::-1][::-1]),  # double reversal (still a view)
         (np.ascontiguousarray(H[::-1])[::-1], np.ascontiguousarray(h[::-1])[::-1]),  # negative
-        (H.tolist(), h.tolist()),                       # lists
+        (H.tolist(), h.tolist()),  # lists
     ]
     dirs = rng.standard_normal((5, 3))
     for Hv, hv in variants:

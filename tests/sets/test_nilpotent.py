@@ -124,8 +124,15 @@ def _scipy_optimal(A, B, C, D, Y, W, N, w):
                     row[s] -= 1.0
                     Aub.append(row)
                     bub.append(-sign * constHEG[f, g])
-    res = linprog(cost, A_ub=np.array(Aub), b_ub=np.array(bub), A_eq=np.vstack(Aeq),
-                  b_eq=np.concatenate(beq), bounds=[(None, None)] * nv, method="highs")
+    res = linprog(
+        cost,
+        A_ub=np.array(Aub),
+        b_ub=np.array(bub),
+        A_eq=np.vstack(Aeq),
+        b_eq=np.concatenate(beq),
+        bounds=[(None, None)] * nv,
+        method="highs",
+    )
     assert res.status == 0, res.message
     return res.fun
 

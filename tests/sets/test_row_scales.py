@@ -19,15 +19,14 @@ def test_the_issue_box_with_a_1e12_row_ratio():
 
 @pytest.mark.parametrize("exponent", [6, 9, 12, 50])
 @pytest.mark.parametrize("seed", range(8))
-def test_mixed_row_scales_agree_with_highs_on_normalised_rows(seed, exponent,
-                                                              random_polytope, ref):
+def test_mixed_row_scales_agree_with_highs_on_normalised_rows(seed, exponent, random_polytope, ref):
     n, m = 2 + seed % 3, 10 + seed
     H, h = random_polytope(seed, n, m)
     rng = np.random.default_rng(seed)
     s = 10.0 ** rng.uniform(-exponent, exponent, size=m)
     P = rempc.Polytope(H * s[:, None], h * s)
     norms = np.linalg.norm(H, axis=1)
-    Hn, hn = H / norms[:, None], h / norms          # the row-normalised data HiGHS sees
+    Hn, hn = H / norms[:, None], h / norms  # the row-normalised data HiGHS sees
     A = rng.normal(size=(8, n))
     got = P.support(A)
     for k in range(8):
@@ -56,5 +55,5 @@ def test_image_with_huge_entries_is_bounded_or_an_overflow_error():
     big = rempc.Polytope.box([-1e300, -1e300], [1e300, 1e300])
     with pytest.raises(rempc.NumericRangeError, match="overflow"):
         big.image([[1e300, 0.0], [0.0, 1e300]])
-    with pytest.raises(OverflowError):                   # the builtin it also is
+    with pytest.raises(OverflowError):  # the builtin it also is
         rempc.Polytope.box([-1e308, -1e308], [1e308, 1e308]).translate([1e308, 0.0])

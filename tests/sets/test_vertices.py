@@ -63,7 +63,8 @@ def test_one_dimensional_closed_form():
     np.testing.assert_array_equal(P.vertices(), [[-1.0], [2.0]])
     Q = rempc.Polytope.from_vertices([[3.0], [-2.0], [0.5]])
     assert Q.bounding_box() == (np.array([-2.0]), np.array([3.0])) or np.allclose(
-        np.concatenate(Q.bounding_box()), [-2.0, 3.0])
+        np.concatenate(Q.bounding_box()), [-2.0, 3.0]
+    )
     pt = rempc.Polytope.box([1.5], [1.5])
     np.testing.assert_array_equal(pt.vertices(), [[1.5]])
 
@@ -123,8 +124,9 @@ def test_plot_draws_projection():
 def test_vertices_scale_invariant_in_1d_and_2d(scale):
     np.testing.assert_allclose(rempc.Polytope.box([0.0], [scale]).vertices(), [[0.0], [scale]])
     V = rempc.Polytope.box([0.0, 0.0], [scale, 2 * scale]).vertices(backend="qhull")
-    np.testing.assert_allclose(V, scale * np.array([[0, 0], [0, 2], [1, 0], [1, 2]]),
-                               rtol=1e-12, atol=1e-15 * scale)
+    np.testing.assert_allclose(
+        V, scale * np.array([[0, 0], [0, 2], [1, 0], [1, 2]]), rtol=1e-12, atol=1e-15 * scale
+    )
     # a flat box (a segment in 2-D) at every scale
     S = rempc.Polytope.box([0.0, scale], [scale, scale]).vertices(backend="qhull")
     np.testing.assert_allclose(S, [[0.0, scale], [scale, scale]], rtol=1e-12, atol=1e-15 * scale)

@@ -49,9 +49,15 @@ IPOPT_STATUS = {
 
 
 def _ipopt_opts(tol: float, max_iter: int, exact: bool, time_limit_s: float | None) -> Any:
-    ip: dict[str, Any] = {"tol": tol, "acceptable_tol": tol * 10, "max_iter": int(max_iter),
-                          "print_level": 0, "sb": "yes", "constr_viol_tol": tol,
-                          "dual_inf_tol": tol}
+    ip: dict[str, Any] = {
+        "tol": tol,
+        "acceptable_tol": tol * 10,
+        "max_iter": int(max_iter),
+        "print_level": 0,
+        "sb": "yes",
+        "constr_viol_tol": tol,
+        "dual_inf_tol": tol,
+    }
     if not exact:
         ip["hessian_approximation"] = "limited-memory"
     if time_limit_s is not None and np.isfinite(time_limit_s):
@@ -69,7 +75,8 @@ def _sym(cost: Any) -> Any:
     from rempc.cost import CallableCost, _is_casadi_function
 
     if isinstance(cost, CallableCost) and not (
-            _is_casadi_function(cost.residual_fn) or getattr(cost, "_symbolic_ok", False)):
+        _is_casadi_function(cost.residual_fn) or getattr(cost, "_symbolic_ok", False)
+    ):
         return ca.MX
     return ca.SX
 
@@ -115,11 +122,28 @@ class CasadiMpcSolver:
     ('solved', True, True)
     """
 
-    def __init__(self, A: Any, B: Any, C: Any, D: Any, normals: Any, N: int, *,
-                 stage_cost: str, terminal: str, economic: Any = None, Q: Any = None,
-                 R: Any = None, QV: Any = None, RV: Any = None, soft_penalty: float = 1e4,
-                 tol: float = 1e-10, max_iter: int = 500, time_limit_s: float | None = None,
-                 warm_start: bool = False) -> None:
+    def __init__(
+        self,
+        A: Any,
+        B: Any,
+        C: Any,
+        D: Any,
+        normals: Any,
+        N: int,
+        *,
+        stage_cost: str,
+        terminal: str,
+        economic: Any = None,
+        Q: Any = None,
+        R: Any = None,
+        QV: Any = None,
+        RV: Any = None,
+        soft_penalty: float = 1e4,
+        tol: float = 1e-10,
+        max_iter: int = 500,
+        time_limit_s: float | None = None,
+        warm_start: bool = False,
+    ) -> None:
         import casadi as ca
 
         self.A, self.B = np.asarray(A, float), np.asarray(B, float)
@@ -128,8 +152,12 @@ class CasadiMpcSolver:
         n, m = self.B.shape
         l = self.C.shape[0]
         nf = self.H.shape[0]
-        if self.A.shape != (n, n) or self.C.shape != (l, n) or self.D.shape != (l, m) \
-                or self.H.shape != (nf, l):
+        if (
+            self.A.shape != (n, n)
+            or self.C.shape != (l, n)
+            or self.D.shape != (l, m)
+            or self.H.shape != (nf, l)
+        ):
             raise DimensionError("CasadiMpcSolver: inconsistent A, B, C, D, normals shapes")
         if stage_cost not in ("economic", "economic_shifted", "tracking"):
             raise InvalidArgumentError(f"stage_cost: unknown {stage_cost!r}")
@@ -157,7 +185,7 @@ class CasadiMpcSolver:
         def build(soft: bool) -> tuple[Any, dict]:
             Nn = self.N
             U = SX.sym("U", m, Nn)
-            X = SX.sym("X", n, Nn)          # x_1 .. x_N
+            X = SX.sym("X", n, Nn)  # x_1 .. x_N
             sx = SX.sym("sx", QV_.shape[0])
             su = SX.sym("su", RV_.shape[0])
             n_sig = (Nn + (1 if terminal == "steady" else 0)) * nf if soft else 0
@@ -172,17 +200,18 @@ class CasadiMpcSolver:
             us = [U[:, j] for j in range(Nn)]
             xa, ua = xs[Nn], us[Nn - 1]
             g, lbg, ubg = [], [], []
-            for j in range(Nn):   # dynamics
-                g.append(xs[j + 1] - (ca.mtimes(ca.DM(self.A), xs[j])
-                                      + ca.mtimes(ca.DM(self.B), us[j])))
+            for j in range(Nn):  # dynamics
+                g.append(
+                    xs[j + 1] - (ca.mtimes(ca.DM(self.A), xs[j]) + ca.mtimes(ca.DM(self.B), us[j]))
+                )
                 lbg += [0.0] * n
                 ubg += [0.0] * n
             k = 0
-            for j in range(Nn):   # output constraints H y_j <= h_j (+ sigma)
+            for j in range(Nn):  # output constraints H y_j <= h_j (+ sigma)
                 yj = ca.mtimes(ca.DM(self.C), xs[j]) + ca.mtimes(ca.DM(self.D), us[j])
                 e = ca.mtimes(ca.DM(self.H), yj) - hst[:, j]
                 if soft:
-                    e = e - sig[k:k + nf]
+                    e = e - sig[k : k + nf]
                     k += nf
                 g.append(e)
                 lbg += [-ca.inf] * nf
@@ -194,7 +223,7 @@ class CasadiMpcSolver:
                 ys = ca.mtimes(ca.DM(self.C), xa) + ca.mtimes(ca.DM(self.D), ua)
                 e = ca.mtimes(ca.DM(self.H), ys) - hs
                 if soft:
-                    e = e - sig[k:k + nf]
+                    e = e - sig[k : k + nf]
                 g.append(e)
                 lbg += [-ca.inf] * nf
                 ubg += [0.0] * nf
@@ -233,10 +262,17 @@ class CasadiMpcSolver:
             lbw[nUX:] = 0.0
             nlp = {"x": w, "p": par, "f": J, "g": ca.vertcat(*g)}
             exact = SX is ca.SX
-            solver = ca.nlpsol("horizon", "ipopt", nlp, _ipopt_opts(tol, max_iter, exact,
-                                                                time_limit_s))
-            meta = {"lbg": np.array(lbg), "ubg": np.array(ubg), "lbw": lbw,
-                    "nw": w.shape[0], "n_sig": n_sig, "fJ": ca.Function("J", [w, par], [J])}
+            solver = ca.nlpsol(
+                "horizon", "ipopt", nlp, _ipopt_opts(tol, max_iter, exact, time_limit_s)
+            )
+            meta = {
+                "lbg": np.array(lbg),
+                "ubg": np.array(ubg),
+                "lbw": lbw,
+                "nw": w.shape[0],
+                "n_sig": n_sig,
+                "fJ": ca.Function("J", [w, par], [J]),
+            }
             return solver, meta
 
         self._build = build
@@ -248,8 +284,10 @@ class CasadiMpcSolver:
         st = np.asarray(stage_offsets, float)
         ss = np.asarray(steady_offsets, float).reshape(-1)
         if st.shape != (self.N, self.nf) or ss.shape != (self.nf,):
-            raise DimensionError(f"offsets: expected ({self.N}, {self.nf}) and ({self.nf},), "
-                                 f"got {st.shape} and {ss.shape}")
+            raise DimensionError(
+                f"offsets: expected ({self.N}, {self.nf}) and ({self.nf},), "
+                f"got {st.shape} and {ss.shape}"
+            )
         self._offsets = (st, ss)
 
     def reset_warm_start(self) -> None:
@@ -269,12 +307,13 @@ class CasadiMpcSolver:
         for j in range(N):
             x = self.A @ x + self.B @ U[j]
             X[j] = x
-        w0[:m * N] = U.reshape(-1)
-        w0[m * N:m * N + n * N] = X.reshape(-1)
+        w0[: m * N] = U.reshape(-1)
+        w0[m * N : m * N + n * N] = X.reshape(-1)
         return w0
 
-    def solve(self, x0: Any, p: Any, x_target: Any, u_target: Any,
-              soft: bool = False) -> _core.MpcSolution:
+    def solve(
+        self, x0: Any, p: Any, x_target: Any, u_target: Any, soft: bool = False
+    ) -> _core.MpcSolution:
         """Solve for the current state; the result type of the native solver."""
         if self._offsets is None:
             raise InvalidArgumentError("solve: call set_offsets first")
@@ -282,14 +321,18 @@ class CasadiMpcSolver:
         p_ = np.asarray(p, float).reshape(-1)
         xt = np.asarray(x_target, float).reshape(-1)
         ut = np.asarray(u_target, float).reshape(-1)
-        if x0_.shape != (self.n,) or p_.shape != (self.n_params,) or xt.shape != (self.n,) \
-                or ut.shape != (self.m,):
+        if (
+            x0_.shape != (self.n,)
+            or p_.shape != (self.n_params,)
+            or xt.shape != (self.n,)
+            or ut.shape != (self.m,)
+        ):
             raise DimensionError("solve: x0, p, x_target, u_target of the wrong size")
         if soft not in self._solvers:
             self._solvers[soft] = self._build(soft)
         solver, meta = self._solvers[soft]
         st, ss = self._offsets
-        par = np.concatenate([x0_, p_, xt, ut, st.reshape(-1), ss])   # vec(hst): stage by stage
+        par = np.concatenate([x0_, p_, xt, ut, st.reshape(-1), ss])  # vec(hst): stage by stage
         w0 = self._initial(x0_, xt, ut, meta["nw"])
         t0 = time.perf_counter()
         sol = solver(x0=w0, p=par, lbg=meta["lbg"], ubg=meta["ubg"], lbx=meta["lbw"])
@@ -297,21 +340,31 @@ class CasadiMpcSolver:
         stats = solver.stats()
         w = np.asarray(sol["x"]).reshape(-1)
         n, m, N = self.n, self.m, self.N
-        U = w[:m * N].reshape(N, m)
-        X = np.vstack([x0_, w[m * N:m * N + n * N].reshape(N, n)])
+        U = w[: m * N].reshape(N, m)
+        X = np.vstack([x0_, w[m * N : m * N + n * N].reshape(N, n)])
         Y = X[:-1] @ self.C.T + U @ self.D.T
         status = _status(stats)
         if status == "solved":
             self._prev = (U, X)
         n_sig = meta["n_sig"]
-        slack = float(np.sum(w[len(w) - n_sig:])) if n_sig else 0.0
+        slack = float(np.sum(w[len(w) - n_sig :])) if n_sig else 0.0
         from rempc.controllers._certify import plan_violation
 
-        viol = plan_violation(self.A, self.B, self.C, self.D, self.H, st, ss, X, U,
-                              self.terminal, xt)
-        return _core.MpcSolution(status=status, u=U, x=X, y=Y, cost=float(sol["f"]),
-                                 iterations=int(stats.get("iter_count", 0)), qp_iterations=0,
-                                 solve_time_s=elapsed, max_violation=viol, soft_slack=slack)
+        viol = plan_violation(
+            self.A, self.B, self.C, self.D, self.H, st, ss, X, U, self.terminal, xt
+        )
+        return _core.MpcSolution(
+            status=status,
+            u=U,
+            x=X,
+            y=Y,
+            cost=float(sol["f"]),
+            iterations=int(stats.get("iter_count", 0)),
+            qp_iterations=0,
+            solve_time_s=elapsed,
+            max_violation=viol,
+            soft_slack=slack,
+        )
 
 
 class CasadiTargetSolver:
@@ -321,8 +374,18 @@ class CasadiTargetSolver:
     native ``SteadyTargetSolver``.
     """
 
-    def __init__(self, A: Any, B: Any, C: Any, D: Any, normals: Any, economic: Any, *,
-                 tol: float = 1e-12, max_iter: int = 500) -> None:
+    def __init__(
+        self,
+        A: Any,
+        B: Any,
+        C: Any,
+        D: Any,
+        normals: Any,
+        economic: Any,
+        *,
+        tol: float = 1e-12,
+        max_iter: int = 500,
+    ) -> None:
         import casadi as ca
 
         A_, B_ = np.asarray(A, float), np.asarray(B, float)
@@ -334,24 +397,35 @@ class CasadiTargetSolver:
         SX = _sym(economic)
         x, u = SX.sym("x", n), SX.sym("u", m)
         p, hs = SX.sym("p", self.n_params), SX.sym("hs", nf)
-        g = ca.vertcat(x - ca.mtimes(ca.DM(A_), x) - ca.mtimes(ca.DM(B_), u),
-                       ca.mtimes(ca.DM(H), ca.mtimes(ca.DM(C_), x) + ca.mtimes(ca.DM(D_), u))
-                       - hs)
-        nlp = {"x": ca.vertcat(x, u), "p": ca.vertcat(p, hs), "f": economic.casadi(
-            ca.vertcat(x, u), p), "g": g}
-        self._solver = ca.nlpsol("target", "ipopt", nlp,
-                                 _ipopt_opts(tol, max_iter, SX is ca.SX, None))
+        g = ca.vertcat(
+            x - ca.mtimes(ca.DM(A_), x) - ca.mtimes(ca.DM(B_), u),
+            ca.mtimes(ca.DM(H), ca.mtimes(ca.DM(C_), x) + ca.mtimes(ca.DM(D_), u)) - hs,
+        )
+        nlp = {
+            "x": ca.vertcat(x, u),
+            "p": ca.vertcat(p, hs),
+            "f": economic.casadi(ca.vertcat(x, u), p),
+            "g": g,
+        }
+        self._solver = ca.nlpsol(
+            "target", "ipopt", nlp, _ipopt_opts(tol, max_iter, SX is ca.SX, None)
+        )
         self._lbg = np.concatenate([np.zeros(n), np.full(nf, -np.inf)])
         self._ubg = np.zeros(n + nf)
 
     def solve(self, steady_offsets: Any, p: Any, z_init: Any = None) -> _core.TargetSolution:
         """The target as the native solver returns it (``status, x, u, cost, iterations``)."""
         z0 = np.zeros(self.n + self.m) if z_init is None else np.asarray(z_init, float)
-        par = np.concatenate([np.asarray(p, float).reshape(-1),
-                              np.asarray(steady_offsets, float).reshape(-1)])
+        par = np.concatenate(
+            [np.asarray(p, float).reshape(-1), np.asarray(steady_offsets, float).reshape(-1)]
+        )
         sol = self._solver(x0=z0, p=par, lbg=self._lbg, ubg=self._ubg)
         stats = self._solver.stats()
         z = np.asarray(sol["x"]).reshape(-1)
-        return _core.TargetSolution(status=_status(stats), x=z[:self.n], u=z[self.n:],
-                                    cost=float(sol["f"]),
-                                    iterations=int(stats.get("iter_count", 0)))
+        return _core.TargetSolution(
+            status=_status(stats),
+            x=z[: self.n],
+            u=z[self.n :],
+            cost=float(sol["f"]),
+            iterations=int(stats.get("iter_count", 0)),
+        )

@@ -10,8 +10,9 @@ import numpy as np
 __all__ = ["random_box", "random_polytope_data"]
 
 
-def random_polytope_data(rng: np.random.Generator, n: int, m: int,
-                         redundant_fraction: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
+def random_polytope_data(
+    rng: np.random.Generator, n: int, m: int, redundant_fraction: float = 0.3
+) -> tuple[np.ndarray, np.ndarray]:
     """A bounded polytope in R^n with m rows: the box [-1, 1]^n and m - 2n random unit normals.
 
     Each random row ``a`` gets the offset ``u * ||a||_1``: ``u`` in [0.55, 0.9] cuts a corner

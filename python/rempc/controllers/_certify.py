@@ -13,9 +13,19 @@ import numpy as np
 __all__ = ["plan_report", "plan_violation"]
 
 
-def plan_report(A: Any, B: Any, C: Any, D: Any, H: Any, stage_offsets: Any,
-                steady_offsets: Any, X: Any, U: Any, terminal: str,
-                x_target: Any = None) -> dict[str, float]:
+def plan_report(
+    A: Any,
+    B: Any,
+    C: Any,
+    D: Any,
+    H: Any,
+    stage_offsets: Any,
+    steady_offsets: Any,
+    X: Any,
+    U: Any,
+    terminal: str,
+    x_target: Any = None,
+) -> dict[str, float]:
     """Worst violation of each constraint family of a plan, relative to its scale.
 
     Parameters

@@ -76,12 +76,15 @@ def _as_feedback(obj: Any) -> Feedback:
     else:
         L, M, src = getattr(obj, "L", None), getattr(obj, "M", None), obj
     if L is None or M is None:
-        raise InvalidArgumentError("feedback: expected 'optimal', 'deadbeat', an object with "
-                                   "attributes L and M, or an (L, M) pair")
+        raise InvalidArgumentError(
+            "feedback: expected 'optimal', 'deadbeat', an object with "
+            "attributes L and M, or an (L, M) pair"
+        )
     L_, M_ = np.asarray(L, float), np.asarray(M, float)
     if L_.ndim != 3 or M_.ndim != 3 or L_.shape[0] != M_.shape[0] + 1:
-        raise InvalidArgumentError(f"feedback: expected L (N_np+1, n, n) and M (N_np, m, n), "
-                                   f"got {L_.shape} and {M_.shape}")
+        raise InvalidArgumentError(
+            f"feedback: expected L (N_np+1, n, n) and M (N_np, m, n), got {L_.shape} and {M_.shape}"
+        )
     return Feedback(L_, M_, src)
 
 
@@ -171,8 +174,9 @@ def offset_gamma(V: Any) -> float:
     return float(1.0 / np.linalg.norm(np.linalg.pinv(V_), 1))
 
 
-def check_offset_weights(QV: Any, RV: Any, feedback: Any, lipschitz: float | None,
-                         stacklevel: int = 3) -> float | None:
+def check_offset_weights(
+    QV: Any, RV: Any, feedback: Any, lipschitz: float | None, stacklevel: int = 3
+) -> float | None:
     """Warn (:class:`OffsetWeightWarning`) when ``offset_gamma`` of Q_V or R_V is ≤ γ_0.
 
     Returns γ_0 (None when no Lipschitz bound is given: nothing to check).
@@ -182,9 +186,12 @@ def check_offset_weights(QV: Any, RV: Any, feedback: Any, lipschitz: float | Non
     g0 = gamma0(feedback, lipschitz)
     gq, gr = offset_gamma(QV), offset_gamma(RV)
     if min(gq, gr) <= g0:
-        warnings.warn(f"offset cost below gamma_0 = {g0:.4g} (Q_V gives {gq:.4g}, R_V gives "
-                      f"{gr:.4g}): input-to-state stability (Theorem 2) is not guaranteed",
-                      OffsetWeightWarning, stacklevel=stacklevel)
+        warnings.warn(
+            f"offset cost below gamma_0 = {g0:.4g} (Q_V gives {gq:.4g}, R_V gives "
+            f"{gr:.4g}): input-to-state stability (Theorem 2) is not guaranteed",
+            OffsetWeightWarning,
+            stacklevel=stacklevel,
+        )
     return g0
 
 
@@ -199,11 +206,20 @@ def design_feedback(model: Any, feedback: Any, N: int, N_np: int | None = None) 
             obj = rempc.nilpotent_feedback(model.A, model.B, method="deadbeat", N_np=N_np)
         elif feedback == "optimal":
             steps = N_np if N_np is not None else min(model.n, max(1, N - 2))
-            obj = rempc.nilpotent_feedback(model.A, model.B, method="optimal", C=model.C,
-                                           D=model.D, Y=model.Y_model, W=model.W, N_np=steps)
+            obj = rempc.nilpotent_feedback(
+                model.A,
+                model.B,
+                method="optimal",
+                C=model.C,
+                D=model.D,
+                Y=model.Y_model,
+                W=model.W,
+                N_np=steps,
+            )
         else:
-            raise InvalidArgumentError(f"feedback: expected 'optimal', 'deadbeat' or an object, "
-                                       f"got {feedback!r}")
+            raise InvalidArgumentError(
+                f"feedback: expected 'optimal', 'deadbeat' or an object, got {feedback!r}"
+            )
         fb = _as_feedback(obj)
     else:
         fb = _as_feedback(feedback)
@@ -213,13 +229,15 @@ def design_feedback(model: Any, feedback: Any, N: int, N_np: int | None = None) 
     if fb.L.shape[1:] != (model.n, model.n) or fb.M.shape[1:] != (model.m, model.n):
         raise InvalidArgumentError("feedback: gains of the wrong size for this model")
     if fb.N_np >= N - 1:
-        raise InvalidArgumentError(f"feedback: N_np = {fb.N_np} must be < N - 1 = {N - 1} "
-                                   f"(Assumption 2)")
+        raise InvalidArgumentError(
+            f"feedback: N_np = {fb.N_np} must be < N - 1 = {N - 1} (Assumption 2)"
+        )
     return fb
 
 
-def tightened_offsets(model: Any, feedback: Feedback | None, N: int, eps: float,
-                      tighten: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def tightened_offsets(
+    model: Any, feedback: Feedback | None, N: int, eps: float, tighten: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(H, offsets (N+1, nf) of Y_0..Y_N, steady (nf,))`` in model coordinates.
 
     Raises
@@ -241,6 +259,7 @@ def tightened_offsets(model: Any, feedback: Feedback | None, N: int, eps: float,
     from rempc import Polytope
 
     if Polytope(H, steady).is_empty():
-        raise EmptySetError("the steady-state output set Y^s = Y ⊖ B_eps is empty",
-                            stage=N, facet=None)
+        raise EmptySetError(
+            "the steady-state output set Y^s = Y ⊖ B_eps is empty", stage=N, facet=None
+        )
     return H, np.tile(h, (N + 1, 1)), steady

@@ -37,16 +37,35 @@ def _parts(observer: Any) -> dict[str, Any]:
     if isinstance(observer, OffsetFreeObserver):
         kf = observer._kf
         n, nd = observer.n, observer.n_d
-        return dict(A=observer.A, B=observer.B, B_d=observer.B_d, C_m=observer.C_m,
-                    C_d=observer.C_d, kf=kf, x0=kf._x0[:n], d0=kf._x0[n:], n_d=nd)
+        return dict(
+            A=observer.A,
+            B=observer.B,
+            B_d=observer.B_d,
+            C_m=observer.C_m,
+            C_d=observer.C_d,
+            kf=kf,
+            x0=kf._x0[:n],
+            d0=kf._x0[n:],
+            n_d=nd,
+        )
     if isinstance(observer, KalmanFilter):
         n, p = observer.n, observer.p
-        return dict(A=observer.A, B=observer.B, B_d=np.zeros((n, 0)), C_m=observer.C_m,
-                    C_d=np.zeros((p, 0)), kf=observer, x0=observer._x0, d0=np.zeros(0),
-                    n_d=0)
-    raise InvalidArgumentError("observer: expected a rempc.estimation.KalmanFilter or "
-                               "rempc.estimation.OffsetFreeObserver, got "
-                               f"{type(observer).__name__}")
+        return dict(
+            A=observer.A,
+            B=observer.B,
+            B_d=np.zeros((n, 0)),
+            C_m=observer.C_m,
+            C_d=np.zeros((p, 0)),
+            kf=observer,
+            x0=observer._x0,
+            d0=np.zeros(0),
+            n_d=0,
+        )
+    raise InvalidArgumentError(
+        "observer: expected a rempc.estimation.KalmanFilter or "
+        "rempc.estimation.OffsetFreeObserver, got "
+        f"{type(observer).__name__}"
+    )
 
 
 class _ObserverLink:
@@ -58,19 +77,24 @@ class _ObserverLink:
         n, m = model.n, model.m
         A, B = np.asarray(parts["A"], float), np.asarray(parts["B"], float)
         if A.shape != (n, n) or B.shape != (n, m):
-            raise DimensionError(f"observer: its model has A {A.shape} and B {B.shape}; the "
-                                 f"controller's has A ({n}, {n}) and B ({n}, {m}) (the "
-                                 "observer must use the controller's model, slew-augmented "
-                                 "included)")
+            raise DimensionError(
+                f"observer: its model has A {A.shape} and B {B.shape}; the "
+                f"controller's has A ({n}, {n}) and B ({n}, {m}) (the "
+                "observer must use the controller's model, slew-augmented "
+                "included)"
+            )
         scale = 1.0 + max(float(np.abs(model.A).max()), float(np.abs(model.B).max()))
-        if (np.abs(A - model.A).max() > 1e-9 * scale
-                or np.abs(B - model.B).max() > 1e-9 * scale):
-            raise InvalidArgumentError("observer: its model (A, B) is not the controller's; "
-                                       "build it from the controller's model (model "
-                                       "coordinates)")
+        if np.abs(A - model.A).max() > 1e-9 * scale or np.abs(B - model.B).max() > 1e-9 * scale:
+            raise InvalidArgumentError(
+                "observer: its model (A, B) is not the controller's; "
+                "build it from the controller's model (model "
+                "coordinates)"
+            )
         if ctrl._native is None:
-            raise InvalidArgumentError("observer: a controller driven by an observer needs "
-                                       "the native backend (backend='native')")
+            raise InvalidArgumentError(
+                "observer: a controller driven by an observer needs "
+                "the native backend (backend='native')"
+            )
         self.ctrl = ctrl
         self.observer = observer
         self.B_d = np.asarray(parts["B_d"], float)
@@ -83,9 +107,18 @@ class _ObserverLink:
         if self.native:
             L, S = kf._gain(kf.P_steady)
             bound = kf.innovation_bound * np.sqrt(np.diag(S))
-            ctrl._native.set_observer(A, B, self.B_d, self.C_m, np.asarray(parts["C_d"], float),
-                                      L, bound, np.asarray(parts["x0"], float),
-                                      np.asarray(parts["d0"], float), self.y_off)
+            ctrl._native.set_observer(
+                A,
+                B,
+                self.B_d,
+                self.C_m,
+                np.asarray(parts["C_d"], float),
+                L,
+                bound,
+                np.asarray(parts["x0"], float),
+                np.asarray(parts["d0"], float),
+                self.y_off,
+            )
         self.reset()
 
     def reset(self) -> None:
@@ -101,7 +134,7 @@ class _ObserverLink:
         model = self.ctrl.model
         x = _validate.vector("x_hat", x_hat, model.n) - np.asarray(model.x_offset, float)
         n_d = self.B_d.shape[1]
-        d = (self._d0 if d_hat is None else _validate.vector("d_hat", d_hat, n_d))
+        d = self._d0 if d_hat is None else _validate.vector("d_hat", d_hat, n_d)
         if self.native:
             self.ctrl._native.set_observer_estimate(x, d, True)
         elif isinstance(self.observer, OffsetFreeObserver):
@@ -128,8 +161,9 @@ class _ObserverLink:
             est = self.observer.update(u_prev, y - self.y_off)
             x_hat, d_hat, innovation, ok = est.x, est.d, est.innovation, est.innovation_ok
             c = self.B_d @ d_hat if d_hat.size else self._zero
-            out = ctrl._native.step(x_hat + ctrl.model.x_offset, p, ctrl.fail_next,
-                                    ctrl.fail_status, affine=c)
+            out = ctrl._native.step(
+                x_hat + ctrl.model.x_offset, p, ctrl.fail_next, ctrl.fail_status, affine=c
+            )
             res = ctrl._native_result(out, t0)
         res.x_hat = np.asarray(x_hat) + ctrl.model.x_offset
         res.d_hat = np.asarray(d_hat)

@@ -16,8 +16,11 @@ __all__ = ["FALLBACKS", "STATUS", "StepResult"]
 #: Solver statuses (native ``MpcSolver`` and the CasADi reference) pass through this table.
 STATUS: dict[str, tuple[str, bool]] = {
     "solved": ("the horizon problem was solved to tolerance", True),
-    "max_iterations": ("the SQP/NLP hit its iteration limit; its plan is applied only if it "
-                       "passes the feasibility certificate", True),
+    "max_iterations": (
+        "the SQP/NLP hit its iteration limit; its plan is applied only if it "
+        "passes the feasibility certificate",
+        True,
+    ),
     "time_limit": ("the solver hit its time limit; plan applied only if certified", True),
     "infeasible": ("the horizon problem is infeasible", False),
     "numerical_error": ("the solver failed numerically", False),
@@ -128,6 +131,8 @@ class StepResult:
         return [f.name for f in fields(self)]
 
     def __repr__(self) -> str:
-        return (f"StepResult(status={self.status!r}, fallback={self.fallback!r}, "
-                f"u={np.array2string(self.u, precision=4)}, cost={self.cost:.6g}, "
-                f"w_in_W={self.w_in_W})")
+        return (
+            f"StepResult(status={self.status!r}, fallback={self.fallback!r}, "
+            f"u={np.array2string(self.u, precision=4)}, cost={self.cost:.6g}, "
+            f"w_in_W={self.w_in_W})"
+        )

@@ -13,8 +13,9 @@ from ._reduce import ReducedModel
 __all__ = ["controller_model"]
 
 
-def controller_model(reduced: ReducedModel, W: Any = None, *, slew: bool = True,
-                     afr: AfrPolytope | None = None) -> Any:
+def controller_model(
+    reduced: ReducedModel, W: Any = None, *, slew: bool = True, afr: AfrPolytope | None = None
+) -> Any:
     """The :class:`rempc.LinearModel` every genset controller uses.
 
     The reduced model's ``A``, ``B`` (deviation coordinates, offsets at its operating point so
@@ -48,14 +49,25 @@ def controller_model(reduced: ReducedModel, W: Any = None, *, slew: bool = True,
     import rempc
 
     if not isinstance(reduced, ReducedModel):
-        raise InvalidArgumentError(f"reduced: expected a rempc.engine.ReducedModel, got "
-                                   f"{type(reduced).__name__}")
+        raise InvalidArgumentError(
+            f"reduced: expected a rempc.engine.ReducedModel, got {type(reduced).__name__}"
+        )
     oc = constraints(reduced, afr, slew=False)
     model = rempc.LinearModel(
-        reduced.A, reduced.B, oc.C, oc.D, rempc.Polytope(oc.H, oc.h_abs), W, reduced.dt,
-        x_names=list(reduced.state_names), u_names=list(reduced.input_names),
-        y_names=list(oc.output_names), x_offset=reduced.x_op, u_offset=reduced.u_op,
-        y_offset=oc.y_op)
+        reduced.A,
+        reduced.B,
+        oc.C,
+        oc.D,
+        rempc.Polytope(oc.H, oc.h_abs),
+        W,
+        reduced.dt,
+        x_names=list(reduced.state_names),
+        u_names=list(reduced.input_names),
+        y_names=list(oc.output_names),
+        x_offset=reduced.x_op,
+        u_offset=reduced.u_op,
+        y_offset=oc.y_op,
+    )
     if slew:
         model = model.augment_slew(["u_vgt"], [reduced.genset.limits.du_vgt])
     return model

@@ -244,8 +244,7 @@ class Genset:
             np.broadcast_shapes(xa.shape[:-1], ua.shape[:-1])
         except ValueError as exc:
             raise DimensionError(
-                f"x batch shape {xa.shape[:-1]} and u batch shape {ua.shape[:-1]} "
-                "do not broadcast"
+                f"x batch shape {xa.shape[:-1]} and u batch shape {ua.shape[:-1]} do not broadcast"
             ) from exc
         check_state_domain(xa, "x")
         check_input_domain(ua, "u")

@@ -34,7 +34,7 @@ def affine_row(model: Any, name: str) -> tuple[np.ndarray, float]:
     InvalidArgumentError
         No signal of that name.
     """
-    if hasattr(model, "affine") and hasattr(model, "output_names"):   # engine ReducedModel
+    if hasattr(model, "affine") and hasattr(model, "output_names"):  # engine ReducedModel
         a, b = model.affine(name, coords="absolute")
         return np.asarray(a, float), float(b)
     npx, m = model.n_physical, model.m
@@ -53,13 +53,21 @@ def affine_row(model: Any, name: str) -> tuple[np.ndarray, float]:
         a = np.zeros(npx + m)
         a[npx + model.u_names.index(name)] = 1.0
         return a, 0.0
-    raise InvalidArgumentError(f"{name!r}: not an output, state or input of the model "
-                               f"(outputs {model.y_names}, states {model.x_names}, "
-                               f"inputs {model.u_names})")
+    raise InvalidArgumentError(
+        f"{name!r}: not an output, state or input of the model "
+        f"(outputs {model.y_names}, states {model.x_names}, "
+        f"inputs {model.u_names})"
+    )
 
 
-def paper_cost(reduced_model: Any, psi: float = 100.0, *, speed: str = "omega_e",
-               torque: str = "tau_eng", fuel: str = "mdot_f") -> ResidualCost:
+def paper_cost(
+    reduced_model: Any,
+    psi: float = 100.0,
+    *,
+    speed: str = "omega_e",
+    torque: str = "tau_eng",
+    fuel: str = "mdot_f",
+) -> ResidualCost:
     """The paper's cost ``(ω_e τ_eng/1000 − P_ref)² + (Ψ ṁ_f)²`` with ``p = [P_ref]`` (kW).
 
     Parameters

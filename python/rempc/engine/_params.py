@@ -281,4 +281,3 @@ _DEFAULT_LIMITS = Limits()
 def default_limits() -> Limits:
     """Return the default :class:`Limits` (Table I of the paper)."""
     return _DEFAULT_LIMITS
-

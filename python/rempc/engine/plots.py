@@ -76,7 +76,9 @@ def steady_state_maps(
     plt = _pyplot()
     fig, axs = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
     for ax, data, title in zip(
-        axs, (bsfc, lam, nt), ("BSFC (g/kWh)", "air-fuel ratio lambda", "turbo speed (krpm)"),
+        axs,
+        (bsfc, lam, nt),
+        ("BSFC (g/kWh)", "air-fuel ratio lambda", "turbo speed (krpm)"),
         strict=True,
     ):
         cs = ax.contourf(N, P, data, levels=14, cmap="viridis")

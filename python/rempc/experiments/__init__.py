@@ -14,9 +14,16 @@ from rempc.experiments.identification import (
 )
 from rempc.experiments.reference import random_power_reference, step_reference
 
-__all__ = ["ClosedLoopResult", "simulate_closed_loop", "IdentificationResult",
-           "identify_disturbance_set", "run_campaign", "random_power_reference", "step_reference",
-           "reproduce"]
+__all__ = [
+    "ClosedLoopResult",
+    "simulate_closed_loop",
+    "IdentificationResult",
+    "identify_disturbance_set",
+    "run_campaign",
+    "random_power_reference",
+    "step_reference",
+    "reproduce",
+]
 
 
 def reproduce(*args, **kwargs):  # type: ignore[no-untyped-def]

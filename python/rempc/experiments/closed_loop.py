@@ -32,9 +32,20 @@ __all__ = ["ClosedLoopResult", "simulate_closed_loop", "DEFAULT_NOISE_STD", "pla
 DEFAULT_NOISE_STD = np.array([0.5 * RPM, 150.0 * RPM, 0.005])
 
 #: Constraint names checked on the plant, in the column order of ``ClosedLoopResult.margins``.
-CONSTRAINT_NAMES = ("omega_e_min", "omega_e_max", "omega_t_min", "omega_t_max", "t_delta_min",
-                    "t_delta_max", "tau_load_min", "tau_load_max", "u_vgt_min", "u_vgt_max",
-                    "du_vgt", "lambda_min")
+CONSTRAINT_NAMES = (
+    "omega_e_min",
+    "omega_e_max",
+    "omega_t_min",
+    "omega_t_max",
+    "t_delta_min",
+    "t_delta_max",
+    "tau_load_min",
+    "tau_load_max",
+    "u_vgt_min",
+    "u_vgt_max",
+    "du_vgt",
+    "lambda_min",
+)
 
 
 @dataclass
@@ -158,12 +169,12 @@ class ClosedLoopResult:
         """Mean absolute power error over the last ``5 − settle_s`` s before each request change
         (and before the end), i.e. after the transient of each 5 s level has settled: the
         paper's "final tracking error" (Fig. 2)."""
-        return self.steady_state_error_of(self.t, self.p_ref, self.power_kw, self.dt,
-                                          settle_s)
+        return self.steady_state_error_of(self.t, self.p_ref, self.power_kw, self.dt, settle_s)
 
     @staticmethod
-    def steady_state_error_of(t: np.ndarray, p_ref: np.ndarray, power_kw: np.ndarray,
-                              dt: float, settle_s: float = 4.0) -> float:
+    def steady_state_error_of(
+        t: np.ndarray, p_ref: np.ndarray, power_kw: np.ndarray, dt: float, settle_s: float = 4.0
+    ) -> float:
         """:meth:`steady_state_error_kw` of any power trace (kW) against its request."""
         k_settle = round(settle_s / dt)
         p_ref, power_kw = np.asarray(p_ref), np.asarray(power_kw)
@@ -185,8 +196,12 @@ class ClosedLoopResult:
             "name": self.name,
             "steps": len(self.t),
             "cumulative_cost": self.cumulative_cost,
-            "violations": {"count": self.n_violations, "worst": worst, "worst_constraint": name,
-                           "first_time_s": self.first_violation_time_s},
+            "violations": {
+                "count": self.n_violations,
+                "worst": worst,
+                "worst_constraint": name,
+                "first_time_s": self.first_violation_time_s,
+            },
             "steady_state_error_kw": self.steady_state_error_kw(),
             "failure_time_s": self.failure_time_s,
             "infeasible_at_start": self.infeasible_at_start,
@@ -195,13 +210,16 @@ class ClosedLoopResult:
             "candidate_steps": int(sum(f == "candidate" for f in self.fallback)),
             "w_outside_steps": int(np.sum(~self.w_in_W)),
             "hard_infeasible_steps": int(np.sum(self.hard_infeasible)),
-            "solve_time_ms": {"median": float(np.median(st)) if st.size else float("nan"),
-                              "p99": float(np.percentile(st, 99)) if st.size else float("nan")},
+            "solve_time_ms": {
+                "median": float(np.median(st)) if st.size else float("nan"),
+                "p99": float(np.percentile(st, 99)) if st.size else float("nan"),
+            },
         }
 
 
-def plant_violations(genset: Any, x: np.ndarray, u: np.ndarray, u_prev: np.ndarray | None,
-                     lam: float) -> np.ndarray:
+def plant_violations(
+    genset: Any, x: np.ndarray, u: np.ndarray, u_prev: np.ndarray | None, lam: float
+) -> np.ndarray:
     """Normalised margins of every constraint of Table I and λ ≥ 1.4 on the plant.
 
     Parameters
@@ -224,8 +242,13 @@ def plant_violations(genset: Any, x: np.ndarray, u: np.ndarray, u_prev: np.ndarr
         ``CONSTRAINT_NAMES``.
     """
     lim = genset.limits
-    pairs = [(x[0], lim.omega_e), (x[3], lim.omega_t), (u[0], lim.t_delta),
-             (u[1], lim.tau_load), (u[2], lim.u_vgt)]
+    pairs = [
+        (x[0], lim.omega_e),
+        (x[3], lim.omega_t),
+        (u[0], lim.t_delta),
+        (u[1], lim.tau_load),
+        (u[2], lim.u_vgt),
+    ]
     out = []
     for v, (lo, hi) in pairs:
         w = hi - lo
@@ -359,8 +382,8 @@ def simulate_closed_loop(
                 controller.set_estimate(x_hat)
             res = controller.step_measured(y, [p_ref[k]])
             if res.w is not None:
-                w_res[k] = np.asarray(res.w)[:model.n_physical]
-            eps[k] = reduced.project(x) - np.asarray(res.x_hat)[:model.n_physical]
+                w_res[k] = np.asarray(res.w)[: model.n_physical]
+            eps[k] = reduced.project(x) - np.asarray(res.x_hat)[: model.n_physical]
             est.append((np.asarray(res.x_hat), np.asarray(res.d_hat)))
         else:
             res = controller.step(x_hat, [p_ref[k]])
@@ -389,14 +412,34 @@ def simulate_closed_loop(
     # one-step prediction errors of the reduced linear model, measured coordinates
     A, B = np.asarray(reduced.A), np.asarray(reduced.B)
     xo, uo = np.asarray(reduced.x_op), np.asarray(reduced.u_op)
-    w = Y[1:K] - (xo + (Y[:K - 1] - xo) @ A.T + (U[:K - 1] - uo) @ B.T)
+    w = Y[1:K] - (xo + (Y[: K - 1] - xo) @ A.T + (U[: K - 1] - uo) @ B.T)
     if measured:
         w = w_res[1:K]
     return ClosedLoopResult(
-        name=name or type(controller).__name__, dt=dt, t=np.arange(K) * dt, p_ref=p_ref[:K],
-        x=xs[:K + 1] if failed_at is None else xs[:K], y_meas=Y[:K], u=U[:K], power_kw=power[:K],
-        lam=lam[:K], mdot_f=mf[:K], stage_cost=cost, status=status, fallback=fallback,
-        solve_time_s=solve[:K], w=w, margins=margins[:K], w_in_W=w_ok[:K],
-        hard_infeasible=hard_inf[:K], failed_at=failed_at,
-        info={"estimation_error": eps[:K], "x_hat": np.array([e[0] for e in est]),
-              "d_hat": np.array([e[1] for e in est])} if measured else {})
+        name=name or type(controller).__name__,
+        dt=dt,
+        t=np.arange(K) * dt,
+        p_ref=p_ref[:K],
+        x=xs[: K + 1] if failed_at is None else xs[:K],
+        y_meas=Y[:K],
+        u=U[:K],
+        power_kw=power[:K],
+        lam=lam[:K],
+        mdot_f=mf[:K],
+        stage_cost=cost,
+        status=status,
+        fallback=fallback,
+        solve_time_s=solve[:K],
+        w=w,
+        margins=margins[:K],
+        w_in_W=w_ok[:K],
+        hard_infeasible=hard_inf[:K],
+        failed_at=failed_at,
+        info={
+            "estimation_error": eps[:K],
+            "x_hat": np.array([e[0] for e in est]),
+            "d_hat": np.array([e[1] for e in est]),
+        }
+        if measured
+        else {},
+    )

@@ -40,7 +40,7 @@ def prediction_matrices(A: np.ndarray, B: np.ndarray, N: int) -> tuple[np.ndarra
     for j in range(N):
         Phi[j + 1] = A @ Phi[j]
         Gam[j + 1] = A @ Gam[j]
-        Gam[j + 1][:, j * m:(j + 1) * m] = B
+        Gam[j + 1][:, j * m : (j + 1) * m] = B
     return Phi, Gam
 
 
@@ -70,13 +70,15 @@ class FeasibleSlice:
         v = self.vertices
         e = np.roll(v, -1, axis=0) - v
         scale = 1.0 + np.abs(v).max()
-        cross = e[None, :, 0] * (p[:, None, 1] - v[None, :, 1]) \
-            - e[None, :, 1] * (p[:, None, 0] - v[None, :, 0])
+        cross = e[None, :, 0] * (p[:, None, 1] - v[None, :, 1]) - e[None, :, 1] * (
+            p[:, None, 0] - v[None, :, 0]
+        )
         return np.all(cross >= -tol * scale * scale, axis=1)
 
 
-def feasible_slice(ctrl: Any, x_fixed: Any, dims: tuple[int, int], target: Any,
-                   n_dirs: int = 48) -> FeasibleSlice:
+def feasible_slice(
+    ctrl: Any, x_fixed: Any, dims: tuple[int, int], target: Any, n_dirs: int = 48
+) -> FeasibleSlice:
     """The slice through ``x_fixed`` of the states from which ``x_N = target`` is reachable.
 
     Parameters
@@ -114,12 +116,14 @@ def feasible_slice(ctrl: Any, x_fixed: Any, dims: tuple[int, int], target: Any,
     x_fixed = np.asarray(x_fixed, float).reshape(-1)
     target = np.asarray(target, float).reshape(-1)
     if x_fixed.shape != (n,) or target.shape != (n,):
-        raise DimensionError(f"x_fixed, target: expected shape ({n},), got {x_fixed.shape}, "
-                             f"{target.shape}")
+        raise DimensionError(
+            f"x_fixed, target: expected shape ({n},), got {x_fixed.shape}, {target.shape}"
+        )
     i, k = (int(d) for d in dims)
     if i == k or not (0 <= i < n and 0 <= k < n):
-        raise InvalidArgumentError(f"dims: expected two distinct coordinates in [0, {n}), "
-                                   f"got {dims}")
+        raise InvalidArgumentError(
+            f"dims: expected two distinct coordinates in [0, {n}), got {dims}"
+        )
     if int(n_dirs) < 3:
         raise InvalidArgumentError(f"n_dirs: expected at least 3, got {n_dirs}")
     Phi, Gam = prediction_matrices(A, B, N)
@@ -135,7 +139,7 @@ def feasible_slice(ctrl: Any, x_fixed: Any, dims: tuple[int, int], target: Any,
     for j in range(N):
         HC, HD = Hn @ C, Hn @ D
         Sj = np.zeros((m, N * m))
-        Sj[:, j * m:(j + 1) * m] = np.eye(m)
+        Sj[:, j * m : (j + 1) * m] = np.eye(m)
         Mx = HC @ Phi[j]
         rows.append(np.hstack([Mx @ E, HC @ Gam[j] + HD @ Sj]))
         rhs.append(h[j] - Mx @ base)
@@ -146,9 +150,16 @@ def feasible_slice(ctrl: Any, x_fixed: Any, dims: tuple[int, int], target: Any,
     for th in np.linspace(0.0, 2.0 * np.pi, int(n_dirs), endpoint=False):
         c = np.zeros(2 + N * m)
         c[:2] = -np.array([np.cos(th), np.sin(th)])
-        res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq,
-                      bounds=[(None, None)] * c.size, method="highs")
-        if res.status == 2:                     # infeasible: the whole slice is empty
+        res = linprog(
+            c,
+            A_ub=A_ub,
+            b_ub=b_ub,
+            A_eq=A_eq,
+            b_eq=b_eq,
+            bounds=[(None, None)] * c.size,
+            method="highs",
+        )
+        if res.status == 2:  # infeasible: the whole slice is empty
             return FeasibleSlice((i, k), np.zeros((0, 2)), True)
         if res.status == 0:
             pts.append(res.x[:2])
@@ -157,6 +168,6 @@ def feasible_slice(ctrl: Any, x_fixed: Any, dims: tuple[int, int], target: Any,
         try:
             hull = ConvexHull(P)
             P = P[hull.vertices]
-        except QhullError:                      # a degenerate (segment) slice
+        except QhullError:  # a degenerate (segment) slice
             pass
     return FeasibleSlice((i, k), P, len(P) == 0)

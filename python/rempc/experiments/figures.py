@@ -77,10 +77,16 @@ def fig1(path: str | Path | None, ident: Any, noise_std: Any = None) -> Any:
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
     for j, ax in enumerate(axes):
         v = w[:, j] * scale[j]
-        bins = np.linspace(min(v.min(), ident.w_lo[j] * scale[j]),
-                           max(v.max(), ident.w_hi[j] * scale[j]), 61)
-        ax.hist([v[~tr], v[tr]], bins=bins, stacked=True, color=["0.45", "C1"],
-                label=["steady", "transient (≤ 2 s after a change)"])
+        bins = np.linspace(
+            min(v.min(), ident.w_lo[j] * scale[j]), max(v.max(), ident.w_hi[j] * scale[j]), 61
+        )
+        ax.hist(
+            [v[~tr], v[tr]],
+            bins=bins,
+            stacked=True,
+            color=["0.45", "C1"],
+            label=["steady", "transient (≤ 2 s after a change)"],
+        )
         if noise_std is not None:
             nb = 3.29 * float(np.asarray(noise_std)[j]) * scale[j]
             ax.axvspan(-nb, nb, color="C0", alpha=0.12, label="noise alone (0.1–99.9 %)")
@@ -92,14 +98,21 @@ def fig1(path: str | Path | None, ident: Any, noise_std: Any = None) -> Any:
     axes[0].set_ylabel("samples")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.suptitle(f"Fig. 1 — prediction errors of the reduced linear model, 0.1/99.9 percentile "
-                 f"box W ({len(w)} samples, {100 * ident.coverage_miss:.2f} % outside W)")
+    fig.suptitle(
+        f"Fig. 1 — prediction errors of the reduced linear model, 0.1/99.9 percentile "
+        f"box W ({len(w)} samples, {100 * ident.coverage_miss:.2f} % outside W)"
+    )
     return _save(fig, path, rect=(0.0, 0.07, 1.0, 1.0))
 
 
-def fig2(path: str | Path | None, logs: Sequence[dict[str, Any]], horizons: Sequence[int],
-         errors: dict[str, float], fallback_fraction: dict[str, float] | None = None,
-         nominal_errors: dict[str, float] | None = None) -> Any:
+def fig2(
+    path: str | Path | None,
+    logs: Sequence[dict[str, Any]],
+    horizons: Sequence[int],
+    errors: dict[str, float],
+    fallback_fraction: dict[str, float] | None = None,
+    nominal_errors: dict[str, float] | None = None,
+) -> Any:
     """CT-EMPC after a 20 → 57 kW step for each horizon, and the final tracking error.
 
     Horizons whose run spent more than 20 % of its steps on a fallback (soft problem or
@@ -111,8 +124,9 @@ def fig2(path: str | Path | None, logs: Sequence[dict[str, Any]], horizons: Sequ
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 3.8), gridspec_kw={"width_ratios": [2, 1]})
     cmap = plt.get_cmap("viridis")
     for i, (log, n) in enumerate(zip(logs, horizons, strict=True)):
-        ax.plot(log["t"], log["power_kw"], color=cmap(i / max(1, len(horizons) - 1)),
-                label=f"N = {n}")
+        ax.plot(
+            log["t"], log["power_kw"], color=cmap(i / max(1, len(horizons) - 1)), label=f"N = {n}"
+        )
     ax.plot(logs[0]["t"], logs[0]["p_ref"], "k--", label="request")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("brake power (kW)")
@@ -122,16 +136,31 @@ def fig2(path: str | Path | None, logs: Sequence[dict[str, Any]], horizons: Sequ
     e = [errors[str(n)] for n in hs]
     hard = [fb.get(str(n), 0.0) <= 0.2 for n in hs]
     ax2.plot(hs, e, "-", color="C0")
-    ax2.plot([h for h, ok in zip(hs, hard, strict=True) if ok],
-             [v for v, ok in zip(e, hard, strict=True) if ok], "o", color="C0",
-             label="hard problem")
+    ax2.plot(
+        [h for h, ok in zip(hs, hard, strict=True) if ok],
+        [v for v, ok in zip(e, hard, strict=True) if ok],
+        "o",
+        color="C0",
+        label="hard problem",
+    )
     if not all(hard):
-        ax2.plot([h for h, ok in zip(hs, hard, strict=True) if not ok],
-                 [v for v, ok in zip(e, hard, strict=True) if not ok], "o", mfc="none",
-                 color="C3", label="> 20 % fallback steps")
+        ax2.plot(
+            [h for h, ok in zip(hs, hard, strict=True) if not ok],
+            [v for v, ok in zip(e, hard, strict=True) if not ok],
+            "o",
+            mfc="none",
+            color="C3",
+            label="> 20 % fallback steps",
+        )
     if nominal_errors:
-        ax2.plot(hs, [nominal_errors[str(n)] for n in hs], "s--", color="0.5", ms=4,
-                 label="linear model as the plant")
+        ax2.plot(
+            hs,
+            [nominal_errors[str(n)] for n in hs],
+            "s--",
+            color="0.5",
+            ms=4,
+            label="linear model as the plant",
+        )
     ax2.set_ylim(0.0, max(_MIN_ERR_KW, 1.15 * max(e)))
     ax2.set_xlabel("horizon N (steps of 0.1 s)")
     ax2.set_ylabel("final tracking error (kW)")
@@ -146,9 +175,14 @@ def _failed_from(log: dict[str, Any], t_fail: float | None) -> int:
     return min(len(log["t"]), int(np.searchsorted(log["t"], t_fail)))
 
 
-def _comparison(path: str | Path | None, logs: Sequence[dict[str, Any]], title: str,
-                failure_time: float | None = None, failed: str | None = None,
-                violation_time: float | None = None) -> Any:
+def _comparison(
+    path: str | Path | None,
+    logs: Sequence[dict[str, Any]],
+    title: str,
+    failure_time: float | None = None,
+    failed: str | None = None,
+    violation_time: float | None = None,
+) -> Any:
     plt = _plt()
     fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
     axes[0].plot(logs[0]["t"], logs[0]["p_ref"], "k:", lw=1.0, label="request", zorder=5)
@@ -157,17 +191,25 @@ def _comparison(path: str | Path | None, logs: Sequence[dict[str, Any]], title: 
         name = log["summary"]["name"]
         st = dict(_STYLE.get(name, {}))
         t = np.asarray(log["t"])
-        signals = (log["power_kw"], np.asarray(log["power_kw"]) - np.asarray(log["p_ref"]),
-                   log["omega_e_rpm"])
+        signals = (
+            log["power_kw"],
+            np.asarray(log["power_kw"]) - np.asarray(log["p_ref"]),
+            log["omega_e_rpm"],
+        )
         k = _failed_from(log, failure_time) if name == failed else len(t)
         for ax, sig in zip(axes, signals, strict=True):
             sig = np.asarray(sig)
-            ax.plot(t[:k + 1], sig[:k + 1], label=name if ax is axes[0] else None, **st)
+            ax.plot(t[: k + 1], sig[: k + 1], label=name if ax is axes[0] else None, **st)
             if k < len(t):
-                ax.plot(t[k:], sig[k:], color="0.75", lw=0.8, zorder=1,
-                        label=f"{name} after it failed (soft problem)" if ax is axes[0]
-                        else None)
-        err_max = max(err_max, float(np.max(np.abs(signals[1][:k + 1]))))
+                ax.plot(
+                    t[k:],
+                    sig[k:],
+                    color="0.75",
+                    lw=0.8,
+                    zorder=1,
+                    label=f"{name} after it failed (soft problem)" if ax is axes[0] else None,
+                )
+        err_max = max(err_max, float(np.max(np.abs(signals[1][: k + 1]))))
     lim = 1500.0, 2500.0
     axes[2].axhline(lim[0], color="k", lw=0.8, ls="--")
     t_end = max(float(np.asarray(lg["t"])[-1]) for lg in logs)
@@ -179,13 +221,22 @@ def _comparison(path: str | Path | None, logs: Sequence[dict[str, Any]], title: 
     axes[1].axhline(0.0, color="k", lw=0.6)
     if failed is not None:
         log = next(lg for lg in logs if lg["summary"]["name"] == failed)
-        for t_ev, mark, lab in ((violation_time, "v", "first violation"),
-                                (failure_time, "X", "loses feasibility")):
+        for t_ev, mark, lab in (
+            (violation_time, "v", "first violation"),
+            (failure_time, "X", "loses feasibility"),
+        ):
             if t_ev is None:
                 continue
             k = min(_failed_from(log, t_ev), len(log["t"]) - 1)
-            axes[2].plot([log["t"][k]], [log["omega_e_rpm"][k]], mark, color="C3", ms=10,
-                         label=f"{failed} {lab} ({t_ev:.1f} s)", zorder=6)
+            axes[2].plot(
+                [log["t"][k]],
+                [log["omega_e_rpm"][k]],
+                mark,
+                color="C3",
+                ms=10,
+                label=f"{failed} {lab} ({t_ev:.1f} s)",
+                zorder=6,
+            )
         axes[2].legend(fontsize=7, loc="upper right")
     axes[0].set_ylabel("brake power (kW)")
     axes[1].set_ylabel("power error (kW)")
@@ -196,12 +247,22 @@ def _comparison(path: str | Path | None, logs: Sequence[dict[str, Any]], title: 
     return _save(fig, path)
 
 
-def fig3(path: str | Path | None, logs: Sequence[dict[str, Any]], failure_time: float | None,
-         violation_time: float | None = None) -> Any:
+def fig3(
+    path: str | Path | None,
+    logs: Sequence[dict[str, Any]],
+    failure_time: float | None,
+    violation_time: float | None = None,
+) -> Any:
     """CT-TEMPC-H, CT-TEMPC and TEMPC on the random reference; TEMPC's first violation and
     loss of feasibility marked, its trace greyed after it fails."""
-    return _comparison(path, logs, "Fig. 3 — economic MPC formulations on a random power request",
-                failure_time=failure_time, failed="TEMPC", violation_time=violation_time)
+    return _comparison(
+        path,
+        logs,
+        "Fig. 3 — economic MPC formulations on a random power request",
+        failure_time=failure_time,
+        failed="TEMPC",
+        violation_time=violation_time,
+    )
 
 
 def fig4(path: str | Path | None, logs: Sequence[dict[str, Any]]) -> Any:
@@ -223,18 +284,29 @@ def fig5(path: str | Path | None, picture: dict[str, Any]) -> Any:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 5))
     if "slice_rpm_krpm" not in picture:
-        ax.text(0.5, 0.5, "no request change with an admissible target in this run",
-                ha="center", transform=ax.transAxes)
+        ax.text(
+            0.5,
+            0.5,
+            "no request change with an admissible target in this run",
+            ha="center",
+            transform=ax.transAxes,
+        )
         return _save(fig, path)
         return
     P = np.asarray(picture["slice_rpm_krpm"])
     if len(P) >= 3:
-        ax.fill(P[:, 0], P[:, 1], color="C0", alpha=0.2,
-                label="x_N = x*_s reachable in N steps (slice)")
+        ax.fill(
+            P[:, 0], P[:, 1], color="C0", alpha=0.2, label="x_N = x*_s reachable in N steps (slice)"
+        )
         ax.plot(np.r_[P[:, 0], P[:1, 0]], np.r_[P[:, 1], P[:1, 1]], color="C0", lw=1)
     else:
-        ax.text(0.02, 0.95, "the slice through the state at the change is empty",
-                transform=ax.transAxes, fontsize=8)
+        ax.text(
+            0.02,
+            0.95,
+            "the slice through the state at the change is empty",
+            transform=ax.transAxes,
+            fontsize=8,
+        )
     V = np.asarray(picture["visited_rpm_krpm"])
     bad = np.asarray(picture["visited_infeasible"], bool)
     ax.plot(V[:, 0], V[:, 1], "-", color="0.5", lw=0.8)
@@ -248,8 +320,10 @@ def fig5(path: str | Path | None, picture: dict[str, Any]) -> Any:
     ax.set_xlabel("engine speed (rpm)")
     ax.set_ylabel("turbo speed (10³ rpm)")
     ax.legend(fontsize=7)
-    ax.set_title(f"Fig. 5 — CT-EMPC-D, N = 10: request {picture['from_kw']:.1f} → "
-                 f"{picture['to_kw']:.1f} kW at {picture['change_time_s']:.1f} s "
-                 f"({picture['infeasible_after']} infeasible steps in the 2 s after)",
-                 fontsize=9)
+    ax.set_title(
+        f"Fig. 5 — CT-EMPC-D, N = 10: request {picture['from_kw']:.1f} → "
+        f"{picture['to_kw']:.1f} kW at {picture['change_time_s']:.1f} s "
+        f"({picture['infeasible_after']} infeasible steps in the 2 s after)",
+        fontsize=9,
+    )
     return _save(fig, path)

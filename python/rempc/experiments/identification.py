@@ -38,12 +38,20 @@ import numpy as np
 
 from rempc.errors import InvalidArgumentError
 
-__all__ = ["IdentificationRound", "IdentificationResult", "identify_disturbance_set",
-           "percentile_box", "percentile_intervals", "coverage_miss", "run_campaign"]
+__all__ = [
+    "IdentificationRound",
+    "IdentificationResult",
+    "identify_disturbance_set",
+    "percentile_box",
+    "percentile_intervals",
+    "coverage_miss",
+    "run_campaign",
+]
 
 
-def percentile_box(w: np.ndarray, lower: float = 0.1, upper: float = 99.9
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def percentile_box(
+    w: np.ndarray, lower: float = 0.1, upper: float = 99.9
+) -> tuple[np.ndarray, np.ndarray]:
     """Per-component percentile bounds of prediction errors.
 
     Parameters
@@ -69,16 +77,17 @@ def percentile_box(w: np.ndarray, lower: float = 0.1, upper: float = 99.9
     if w.ndim != 2 or w.shape[0] < 2 or not np.all(np.isfinite(w)):
         raise InvalidArgumentError(f"w: expected a finite (K >= 2, n) array, got shape {w.shape}")
     if not 0.0 <= lower < upper <= 100.0:
-        raise InvalidArgumentError(f"lower, upper: expected 0 <= lower < upper <= 100, got "
-                                   f"{lower}, {upper}")
+        raise InvalidArgumentError(
+            f"lower, upper: expected 0 <= lower < upper <= 100, got {lower}, {upper}"
+        )
     lo = np.minimum(np.percentile(w, lower, axis=0), 0.0)
     hi = np.maximum(np.percentile(w, upper, axis=0), 0.0)
     return lo, hi
 
 
-def percentile_intervals(w: np.ndarray, lower: float = 0.1, upper: float = 99.9,
-                         confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray,
-                                                            np.ndarray, np.ndarray]:
+def percentile_intervals(
+    w: np.ndarray, lower: float = 0.1, upper: float = 99.9, confidence: float = 0.95
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Distribution-free confidence intervals of each column's ``lower`` and ``upper``
     percentiles (order statistics, :func:`scipy.stats.quantile_test`).
 
@@ -138,8 +147,8 @@ class IdentificationRound:
     next_lo: np.ndarray
     next_hi: np.ndarray
     n_samples: int
-    coverage_miss: float          # fraction of this round's w outside the box it ran with
-    coverage_miss_next: float     # fraction outside the box it produced
+    coverage_miss: float  # fraction of this round's w outside the box it ran with
+    coverage_miss_next: float  # fraction outside the box it produced
     max_rel_change: float
     #: The ``confidence`` intervals of this round's lower and upper percentiles (None when not
     #: asked for), and whether the box the round ran with lies inside them.
@@ -185,10 +194,15 @@ class IdentificationResult:
         return self.rounds[-1].coverage_miss_next if self.rounds else float("nan")
 
 
-def run_campaign(task: Callable[..., Any], args: Sequence[tuple[Any, ...]], *,
-                 executor: Executor | None = None, workers: int | None = None,
-                 scheduler: str | None = None,
-                 on_done: Callable[[], None] | None = None) -> list[Any]:
+def run_campaign(
+    task: Callable[..., Any],
+    args: Sequence[tuple[Any, ...]],
+    *,
+    executor: Executor | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    on_done: Callable[[], None] | None = None,
+) -> list[Any]:
     """Map ``task(*a)`` over ``args`` on an executor, a Dask cluster, or serially.
 
     Parameters
@@ -219,8 +233,9 @@ def run_campaign(task: Callable[..., Any], args: Sequence[tuple[Any, ...]], *,
         try:
             from dask.distributed import Client
         except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise InvalidArgumentError("scheduler: dask.distributed is not installed "
-                                       "(pip install 'rempc[cluster]')") from exc
+            raise InvalidArgumentError(
+                "scheduler: dask.distributed is not installed (pip install 'rempc[cluster]')"
+            ) from exc
         from dask.distributed import as_completed as dask_completed
 
         with Client(scheduler) as client:
@@ -240,8 +255,12 @@ def run_campaign(task: Callable[..., Any], args: Sequence[tuple[Any, ...]], *,
         return _gather(pool, task, args, tick)
 
 
-def _gather(executor: Executor, task: Callable[..., Any], args: Sequence[tuple[Any, ...]],
-            tick: Callable[[], None]) -> list[Any]:
+def _gather(
+    executor: Executor,
+    task: Callable[..., Any],
+    args: Sequence[tuple[Any, ...]],
+    tick: Callable[[], None],
+) -> list[Any]:
     """Submit every task, tick as each completes, return the results in submission order."""
     futures = [executor.submit(task, *a) for a in args]
     for _ in as_completed(futures):
@@ -311,17 +330,24 @@ def identify_disturbance_set(
     """
     lo = np.asarray(w0_lo, dtype=float).ravel()
     hi = np.asarray(w0_hi, dtype=float).ravel()
-    if lo.shape != hi.shape or not np.all(np.isfinite(lo)) or not np.all(np.isfinite(hi)) \
-            or np.any(lo > 0) or np.any(hi < 0):
-        raise InvalidArgumentError("w0_lo, w0_hi: expected finite boxes of equal shape "
-                                   "containing 0")
+    if (
+        lo.shape != hi.shape
+        or not np.all(np.isfinite(lo))
+        or not np.all(np.isfinite(hi))
+        or np.any(lo > 0)
+        or np.any(hi < 0)
+    ):
+        raise InvalidArgumentError(
+            "w0_lo, w0_hi: expected finite boxes of equal shape containing 0"
+        )
     if runs_per_round < 1 or max_rounds < 1:
         raise InvalidArgumentError("runs_per_round, max_rounds: expected positive integers")
     if not (math.isfinite(rtol) and rtol > 0):
         raise InvalidArgumentError(f"rtol: expected a positive tolerance, got {rtol}")
     if confidence is not None and not 0.0 < confidence < 1.0:
-        raise InvalidArgumentError(f"confidence: expected a level in (0, 1) or None, got "
-                                   f"{confidence}")
+        raise InvalidArgumentError(
+            f"confidence: expected a level in (0, 1) or None, got {confidence}"
+        )
     rounds: list[IdentificationRound] = []
     samples = np.empty((0, lo.size))
     transient: np.ndarray | None = None
@@ -334,14 +360,25 @@ def identify_disturbance_set(
         it = tqdm(it, desc="identify W", leave=False)
     for i in it:
         args = [(lo, hi, seed + 1000 * i + r) for r in range(runs_per_round)]
-        parts = run_campaign(run_errors, args, executor=executor, workers=workers,
-                             scheduler=scheduler, on_done=on_run_done)
-        ws = [np.asarray(p["w"] if isinstance(p, dict) else p, float).reshape(-1, lo.size)
-              for p in parts]
+        parts = run_campaign(
+            run_errors,
+            args,
+            executor=executor,
+            workers=workers,
+            scheduler=scheduler,
+            on_done=on_run_done,
+        )
+        ws = [
+            np.asarray(p["w"] if isinstance(p, dict) else p, float).reshape(-1, lo.size)
+            for p in parts
+        ]
         samples = np.vstack(ws)
         tagged = all(isinstance(p, dict) and "transient" in p for p in parts)
-        transient = (np.concatenate([np.asarray(p["transient"], bool).reshape(-1)
-                                     for p in parts]) if tagged else None)
+        transient = (
+            np.concatenate([np.asarray(p["transient"], bool).reshape(-1) for p in parts])
+            if tagged
+            else None
+        )
         if transient is not None and transient.shape != (len(samples),):
             raise InvalidArgumentError("run_errors: 'transient' must tag every sample of 'w'")
         nlo, nhi = percentile_box(samples, *percentiles)
@@ -354,17 +391,37 @@ def identify_disturbance_set(
             # the box is clipped to contain 0 (percentile_box), so are its intervals
             ci_lo = np.stack([np.minimum(a, 0.0), np.minimum(b, 0.0)])
             ci_hi = np.stack([np.maximum(c, 0.0), np.maximum(d, 0.0)])
-            within = bool(np.all((ci_lo[0] <= lo) & (lo <= ci_lo[1]))
-                          and np.all((ci_hi[0] <= hi) & (hi <= ci_hi[1])))
-        rounds.append(IdentificationRound(
-            index=i, w_lo=lo, w_hi=hi, next_lo=nlo, next_hi=nhi, n_samples=len(samples),
-            coverage_miss=coverage_miss(samples, lo, hi),
-            coverage_miss_next=coverage_miss(samples, nlo, nhi), max_rel_change=change,
-            ci_lo=ci_lo, ci_hi=ci_hi, within_ci=within))
+            within = bool(
+                np.all((ci_lo[0] <= lo) & (lo <= ci_lo[1]))
+                and np.all((ci_hi[0] <= hi) & (hi <= ci_hi[1]))
+            )
+        rounds.append(
+            IdentificationRound(
+                index=i,
+                w_lo=lo,
+                w_hi=hi,
+                next_lo=nlo,
+                next_hi=nhi,
+                n_samples=len(samples),
+                coverage_miss=coverage_miss(samples, lo, hi),
+                coverage_miss_next=coverage_miss(samples, nlo, nhi),
+                max_rel_change=change,
+                ci_lo=ci_lo,
+                ci_hi=ci_hi,
+                within_ci=within,
+            )
+        )
         lo, hi = nlo, nhi
         if change <= rtol or within:
             converged = True
             converged_by = "rtol" if change <= rtol else "confidence"
             break
-    return IdentificationResult(w_lo=lo, w_hi=hi, rounds=rounds, converged=converged,
-                                samples=samples, transient=transient, converged_by=converged_by)
+    return IdentificationResult(
+        w_lo=lo,
+        w_hi=hi,
+        rounds=rounds,
+        converged=converged,
+        samples=samples,
+        transient=transient,
+        converged_by=converged_by,
+    )

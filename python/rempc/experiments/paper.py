@@ -30,10 +30,24 @@ from rempc.engine import RPM
 from rempc.errors import InvalidArgumentError
 from rempc.experiments.reference import request_changes
 
-__all__ = ["PaperSettings", "GensetSetup", "genset_setup", "make_controller", "run_one",
-           "reproduce", "CONTROLLER_KINDS", "BASELINE_KINDS", "initial_state",
-           "tracking_weights", "default_tracking_weights", "with_disturbance_box", "TUNING_FILE",
-           "PLANT_TUNING_FILE", "comparison_seeds", "PAPER_W_RPM_RPM_PCT"]
+__all__ = [
+    "PaperSettings",
+    "GensetSetup",
+    "genset_setup",
+    "make_controller",
+    "run_one",
+    "reproduce",
+    "CONTROLLER_KINDS",
+    "BASELINE_KINDS",
+    "initial_state",
+    "tracking_weights",
+    "default_tracking_weights",
+    "with_disturbance_box",
+    "TUNING_FILE",
+    "PLANT_TUNING_FILE",
+    "comparison_seeds",
+    "PAPER_W_RPM_RPM_PCT",
+]
 
 
 #: The controllers of the comparison, by the paper's names.
@@ -104,13 +118,13 @@ class PaperSettings:
     rv: float = 1.0
     qv_h: float = 1000.0
     w0_hi: tuple[float, float, float] = (5.0 * RPM * 6.0, 3000.0 * RPM, 0.05)
-    ident_rounds: int = 0          # 0: 2 (quick) / 8 (full), fewer when converged
-    ident_runs: int = 0            # 0: 2 (quick) / 8 (full)
+    ident_rounds: int = 0  # 0: 2 (quick) / 8 (full), fewer when converged
+    ident_runs: int = 0  # 0: 2 (quick) / 8 (full)
     ident_duration_s: float = 0.0  # 0: 20 s (quick) / 60 s (full)
-    run_duration_s: float = 0.0    # 0: 20 s (quick) / 60 s (full)
-    fig2_duration_s: float = 0.0   # 0: 20 s (quick) / 30 s (full)
+    run_duration_s: float = 0.0  # 0: 20 s (quick) / 60 s (full)
+    fig2_duration_s: float = 0.0  # 0: 20 s (quick) / 30 s (full)
     fig2_horizons: tuple[int, ...] = ()
-    n_seeds: int = 0               # 0: 5
+    n_seeds: int = 0  # 0: 5
 
     def resolved(self) -> PaperSettings:
         """The settings with every 0 ("default") replaced by its quick or full value."""
@@ -122,8 +136,8 @@ class PaperSettings:
             ident_duration_s=self.ident_duration_s or (20.0 if q else 60.0),
             run_duration_s=self.run_duration_s or (20.0 if q else 60.0),
             fig2_duration_s=self.fig2_duration_s or (20.0 if q else 30.0),
-            fig2_horizons=tuple(self.fig2_horizons) or ((5, 10, 16, 25) if q
-                                                        else (5, 7, 10, 13, 16, 20, 25)),
+            fig2_horizons=tuple(self.fig2_horizons)
+            or ((5, 10, 16, 25) if q else (5, 7, 10, 13, 16, 20, 25)),
             n_seeds=self.n_seeds or 5,
         )
 
@@ -162,8 +176,9 @@ def genset_setup(op_kw: float = 38.5, psi: float = 100.0) -> GensetSetup:
         g = Genset()
         rm = reduce(g, float(op_kw))
         model = controller_model(rm, W=None, slew=True)
-        _SETUP_CACHE[key] = GensetSetup(genset=g, reduced=rm, model=model,
-                                        cost=paper_cost(rm, psi=psi))
+        _SETUP_CACHE[key] = GensetSetup(
+            genset=g, reduced=rm, model=model, cost=paper_cost(rm, psi=psi)
+        )
     return _SETUP_CACHE[key]
 
 
@@ -244,8 +259,15 @@ def comparison_seeds(settings: PaperSettings) -> list[int]:
     return out
 
 
-def make_controller(kind: str, setup: GensetSetup, w_lo: Any, w_hi: Any, *,
-                    settings: PaperSettings, N: int | None = None) -> Any:
+def make_controller(
+    kind: str,
+    setup: GensetSetup,
+    w_lo: Any,
+    w_hi: Any,
+    *,
+    settings: PaperSettings,
+    N: int | None = None,
+) -> Any:
     """One of :data:`CONTROLLER_KINDS` on the genset model with the box ``[w_lo, w_hi]``.
 
     Parameters
@@ -275,8 +297,7 @@ def make_controller(kind: str, setup: GensetSetup, w_lo: Any, w_hi: Any, *,
     if kind == "CT-TEMPC":
         return c.CtTempc(model, setup.cost, QV=QV, RV=RV, **common)
     if kind == "CT-TEMPC-H":
-        return c.CtTempcH(model, setup.cost, QV=settings.qv_h * QV, RV=settings.qv_h * RV,
-                          **common)
+        return c.CtTempcH(model, setup.cost, QV=settings.qv_h * QV, RV=settings.qv_h * RV, **common)
     if kind == "TEMPC":
         return c.Tempc(model, setup.cost, QV=QV, RV=RV, **common)
     if kind == "CT-EMPC":
@@ -286,8 +307,9 @@ def make_controller(kind: str, setup: GensetSetup, w_lo: Any, w_hi: Any, *,
     if kind in BASELINE_KINDS:
         Q, R = tracking_weights(model, "model" if kind == "CT-TMPC" else "plant")
         return c.CtTmpc(model, setup.cost, QV=QV, RV=RV, Q=Q, R=R, **common)
-    raise InvalidArgumentError(f"kind: expected one of {CONTROLLER_KINDS + BASELINE_KINDS}, "
-                               f"got {kind!r}")
+    raise InvalidArgumentError(
+        f"kind: expected one of {CONTROLLER_KINDS + BASELINE_KINDS}, got {kind!r}"
+    )
 
 
 def initial_state(setup: GensetSetup, p0_kw: float) -> tuple[np.ndarray, np.ndarray]:
@@ -303,8 +325,16 @@ def initial_state(setup: GensetSetup, p0_kw: float) -> tuple[np.ndarray, np.ndar
     return np.asarray(ss.x, float), np.asarray(ss.u, float)
 
 
-def run_one(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, reference: str,
-            seed: int, N: int | None = None, name: str | None = None) -> dict[str, Any]:
+def run_one(
+    kind: str,
+    settings_dict: dict[str, Any],
+    w_lo: Any,
+    w_hi: Any,
+    reference: str,
+    seed: int,
+    N: int | None = None,
+    name: str | None = None,
+) -> dict[str, Any]:
     """One closed-loop run as a picklable task; returns its log as plain arrays and summary.
 
     Parameters
@@ -343,19 +373,35 @@ def run_one(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, refe
     x0, u0 = initial_state(setup, float(p[0]))
     if name is None:
         name = kind if N is None else f"{kind} N={N}"
-    res = simulate_closed_loop(ctrl, setup.genset, setup.reduced, p, psi=s.psi, x0=x0,
-                               u_prev0=u0, seed=seed + 7, name=name)
-    return {"summary": res.summary(), "kind": kind, "seed": seed, "N": N, "t": res.t,
-            "p_ref": res.p_ref, "power_kw": res.power_kw,
-            "omega_e_rpm": res.x[:len(res.t), 0] / RPM, "lam": res.lam, "w": res.w,
-            "y_meas": res.y_meas, "u": res.u, "status": res.status, "fallback": res.fallback,
-            "w_in_W": res.w_in_W, "hard_infeasible": res.hard_infeasible,
-            "solve_time_s": res.solve_time_s, "stage_cost": res.stage_cost,
-            "u_prev0": u0}
+    res = simulate_closed_loop(
+        ctrl, setup.genset, setup.reduced, p, psi=s.psi, x0=x0, u_prev0=u0, seed=seed + 7, name=name
+    )
+    return {
+        "summary": res.summary(),
+        "kind": kind,
+        "seed": seed,
+        "N": N,
+        "t": res.t,
+        "p_ref": res.p_ref,
+        "power_kw": res.power_kw,
+        "omega_e_rpm": res.x[: len(res.t), 0] / RPM,
+        "lam": res.lam,
+        "w": res.w,
+        "y_meas": res.y_meas,
+        "u": res.u,
+        "status": res.status,
+        "fallback": res.fallback,
+        "w_in_W": res.w_in_W,
+        "hard_infeasible": res.hard_infeasible,
+        "solve_time_s": res.solve_time_s,
+        "stage_cost": res.stage_cost,
+        "u_prev0": u0,
+    }
 
 
-def run_nominal(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, N: int,
-                name: str) -> dict[str, Any]:
+def run_nominal(
+    kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, N: int, name: str
+) -> dict[str, Any]:
     """The Fig. 2 step with the controller's own linear model as the plant (no model error,
     no noise): separates what the horizon does from what the model's bias does.
 
@@ -379,19 +425,29 @@ def run_nominal(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, 
     status, xs, _ = ctrl.target_model([float(p[0])])
     x0 = (xs if status == "solved" else np.zeros(m.n)) + m.x_offset
     _, info = closed_loop_cost(ctrl, p, x0=x0)
-    z = np.hstack([info["x"][:-1, :m.n_physical], info["u"]])
+    z = np.hstack([info["x"][:-1, : m.n_physical], info["u"]])
     power = z[:, 0] * (z @ a_t + c_t) / 1000.0
     dt = float(setup.reduced.dt)
     t = np.arange(len(p)) * dt
     err = ClosedLoopResult.steady_state_error_of(t, p, power, dt)
-    return {"summary": {"name": name, "steps": len(p), "steady_state_error_kw": err,
-                        "fallback_steps": int(info["fallbacks"])},
-            "kind": f"{kind} (nominal)", "t": t, "p_ref": p, "power_kw": power}
+    return {
+        "summary": {
+            "name": name,
+            "steps": len(p),
+            "steady_state_error_kw": err,
+            "fallback_steps": int(info["fallbacks"]),
+        },
+        "kind": f"{kind} (nominal)",
+        "t": t,
+        "p_ref": p,
+        "power_kw": power,
+    }
 
 
 def _settings_from_dict(settings_dict: dict[str, Any]) -> PaperSettings:
-    fields_: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
-                               for k, v in settings_dict.items()}
+    fields_: dict[str, Any] = {
+        k: tuple(v) if isinstance(v, list) else v for k, v in settings_dict.items()
+    }
     return PaperSettings(**fields_)
 
 
@@ -399,8 +455,9 @@ def _settings_from_dict(settings_dict: dict[str, Any]) -> PaperSettings:
 TRANSIENT_S = 2.0
 
 
-def _ident_task(w_lo: np.ndarray, w_hi: np.ndarray, seed: int,
-                settings_dict: dict) -> dict[str, np.ndarray]:
+def _ident_task(
+    w_lo: np.ndarray, w_hi: np.ndarray, seed: int, settings_dict: dict
+) -> dict[str, np.ndarray]:
     s = dict(settings_dict)
     s["run_duration_s"] = s["ident_duration_s"]
     log = run_one("CT-TEMPC", s, w_lo, w_hi, "random", seed)
@@ -408,10 +465,10 @@ def _ident_task(w_lo: np.ndarray, w_hi: np.ndarray, seed: int,
     p = np.asarray(log["p_ref"])
     k_hold = round(TRANSIENT_S / (log["t"][1] - log["t"][0])) if len(p) > 1 else 1
     changes = request_changes(p)
-    since = np.full(len(p), 10 ** 9)
+    since = np.full(len(p), 10**9)
     for c in changes:
         since[c:] = np.minimum(since[c:], np.arange(len(p) - c))
-    transient = since[:len(log["w"])] < k_hold
+    transient = since[: len(log["w"])] < k_hold
     return {"w": log["w"], "transient": transient}
 
 
@@ -453,8 +510,12 @@ def _stats(values: list[float]) -> dict[str, Any]:
     v = [x for x in values if x is not None and math.isfinite(x)]
     if not v:
         return {"mean": None, "min": None, "max": None, "n": 0}
-    return {"mean": float(np.mean(v)), "min": float(np.min(v)), "max": float(np.max(v)),
-            "n": len(v)}
+    return {
+        "mean": float(np.mean(v)),
+        "min": float(np.min(v)),
+        "max": float(np.max(v)),
+        "n": len(v),
+    }
 
 
 def _steps_after_changes(log: dict[str, Any], within_s: float = 2.0) -> list[int]:
@@ -476,12 +537,13 @@ def _noise_floor(setup: GensetSetup) -> np.ndarray:
     from rempc.experiments.closed_loop import DEFAULT_NOISE_STD
 
     A = np.asarray(setup.reduced.A, float)
-    S = np.diag(DEFAULT_NOISE_STD ** 2)
+    S = np.diag(DEFAULT_NOISE_STD**2)
     return np.sqrt(np.diag(S + A @ S @ A.T))
 
 
-def _d_picture(setup: GensetSetup, w_lo: np.ndarray, w_hi: np.ndarray, s: PaperSettings,
-               log: dict[str, Any]) -> dict[str, Any]:
+def _d_picture(
+    setup: GensetSetup, w_lo: np.ndarray, w_hi: np.ndarray, s: PaperSettings, log: dict[str, Any]
+) -> dict[str, Any]:
     """What Fig. 5 draws for a CT-EMPC-D run: at the request change with the most infeasible
     steps after it (or the first change), the slice (ω_e, ω_t) of the states from which the
     new target is reachable in N steps, and the states the run visited around it."""
@@ -495,38 +557,52 @@ def _d_picture(setup: GensetSetup, w_lo: np.ndarray, w_hi: np.ndarray, s: PaperS
         return {}
     inf = np.asarray(log["hard_infeasible"], bool)
     win = 20
-    counts = [int(inf[c:c + win].sum()) for c in changes]
+    counts = [int(inf[c : c + win].sum()) for c in changes]
     c = changes[int(np.argmax(counts))] if max(counts) > 0 else changes[0]
     y, u = np.asarray(log["y_meas"]), np.asarray(log["u"])
     u_prev = np.vstack([np.asarray(log["u_prev0"])[None], u[:-1]])
-    X = np.array([model.to_model_state(model.augment_state(y[k], u_prev[k]))
-                  for k in range(len(y))])
+    X = np.array(
+        [model.to_model_state(model.augment_state(y[k], u_prev[k])) for k in range(len(y))]
+    )
     status, xs, _ = ctrl.target_model([float(p[c])])
-    out: dict[str, Any] = {"change_step": c, "change_time_s": float(log["t"][c]),
-                           "from_kw": float(p[c - 1]), "to_kw": float(p[c]),
-                           "infeasible_after": counts[changes.index(c)],
-                           "target_status": status}
+    out: dict[str, Any] = {
+        "change_step": c,
+        "change_time_s": float(log["t"][c]),
+        "from_kw": float(p[c - 1]),
+        "to_kw": float(p[c]),
+        "infeasible_after": counts[changes.index(c)],
+        "target_status": status,
+    }
     if status != "solved":
         return out
     sl = feasible_slice(ctrl, X[c], (0, 1), xs)
     k1 = min(len(X), c + 3 * win)
     off = model.x_offset[:2]
     sc = np.array([1.0 / RPM, 1e-3 / RPM])
-    out.update({
-        "slice_rpm_krpm": (sl.vertices + off) * sc if not sl.empty else np.zeros((0, 2)),
-        "visited_rpm_krpm": (X[max(0, c - win):k1, :2] + off) * sc,
-        "visited_start": max(0, c - win),
-        "visited_infeasible": inf[max(0, c - win):k1],
-        "target_rpm_krpm": (xs[:2] + off) * sc,
-        "state_at_change_inside": bool(sl.contains(X[c][None, :2])[0]),
-    })
+    out.update(
+        {
+            "slice_rpm_krpm": (sl.vertices + off) * sc if not sl.empty else np.zeros((0, 2)),
+            "visited_rpm_krpm": (X[max(0, c - win) : k1, :2] + off) * sc,
+            "visited_start": max(0, c - win),
+            "visited_infeasible": inf[max(0, c - win) : k1],
+            "target_rpm_krpm": (xs[:2] + off) * sc,
+            "state_at_change_inside": bool(sl.contains(X[c][None, :2])[0]),
+        }
+    )
     return out
 
 
-def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: int = 0,
-              workers: int | None = None, scheduler: str | None = None,
-              executor: Any = None, progress: bool = True,
-              settings: PaperSettings | None = None) -> ReproductionResult:
+def reproduce(
+    out: str | Path = "reproduce-out",
+    *,
+    quick: bool = True,
+    seed: int = 0,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    executor: Any = None,
+    progress: bool = True,
+    settings: PaperSettings | None = None,
+) -> ReproductionResult:
     """Reproduce the paper's §V and write figures, ``results.json`` and ``REPORT.md``.
 
     Parameters
@@ -569,8 +645,13 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     # first seed's runs are Figures 3 and 4), CT-TEMPC-H on the first, Fig. 2's horizons
     # the plant-tuned baseline runs only where its tuning is recorded (never on made-up weights)
     plant_tuned = _PLANT_TUNING_FILE.exists()
-    kinds = ["CT-TEMPC", "CT-TMPC", *(["CT-TMPC-plant"] if plant_tuned else []), "TEMPC",
-             "CT-EMPC-D"]
+    kinds = [
+        "CT-TEMPC",
+        "CT-TMPC",
+        *(["CT-TMPC-plant"] if plant_tuned else []),
+        "TEMPC",
+        "CT-EMPC-D",
+    ]
 
     def label(kind: str, sd_: int) -> str:
         return kind if sd_ == first else f"{kind} seed={sd_}"
@@ -579,7 +660,7 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     bar: Any = None
     n_ident = s.ident_rounds * s.ident_runs
     n_runs = len(kinds) * len(seeds) + 1 + 2 * len(s.fig2_horizons)
-    n_runs += n_ident + len(seeds)   # the offset-free comparison (at most)
+    n_runs += n_ident + len(seeds)  # the offset-free comparison (at most)
     if progress:
         from tqdm.auto import tqdm
 
@@ -596,56 +677,88 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
         bar.set_postfix_str("identifying W")
     w0 = np.asarray(s.w0_hi, float)
     ident = identify_disturbance_set(
-        _IdentTask(sd), -w0, w0, runs_per_round=s.ident_runs, max_rounds=s.ident_rounds,
-        confidence=IDENT_CONFIDENCE, seed=s.seed + 100, executor=executor, workers=workers,
-        scheduler=scheduler, on_run_done=tick)
+        _IdentTask(sd),
+        -w0,
+        w0,
+        runs_per_round=s.ident_runs,
+        max_rounds=s.ident_rounds,
+        confidence=IDENT_CONFIDENCE,
+        seed=s.seed + 100,
+        executor=executor,
+        workers=workers,
+        scheduler=scheduler,
+        on_run_done=tick,
+    )
     w_lo, w_hi = ident.w_lo, ident.w_hi
-    if bar is not None:   # rounds the identification did not need
+    if bar is not None:  # rounds the identification did not need
         bar.total -= n_ident - len(ident.rounds) * s.ident_runs
         bar.set_postfix_str("closed-loop runs")
         bar.refresh()
 
-    tasks: list[tuple] = [(k, sd, w_lo, w_hi, "random", sd_, None, label(k, sd_))
-                          for sd_ in seeds for k in kinds]
+    tasks: list[tuple] = [
+        (k, sd, w_lo, w_hi, "random", sd_, None, label(k, sd_)) for sd_ in seeds for k in kinds
+    ]
     tasks.append(("CT-TEMPC-H", sd, w_lo, w_hi, "random", first, None, "CT-TEMPC-H"))
-    tasks += [("CT-EMPC", sd, w_lo, w_hi, "step", first, n, f"CT-EMPC N={n}")
-              for n in s.fig2_horizons]
-    logs = run_campaign(run_one, tasks, executor=executor, workers=workers,
-                        scheduler=scheduler, on_done=tick)
+    tasks += [
+        ("CT-EMPC", sd, w_lo, w_hi, "step", first, n, f"CT-EMPC N={n}") for n in s.fig2_horizons
+    ]
+    logs = run_campaign(
+        run_one, tasks, executor=executor, workers=workers, scheduler=scheduler, on_done=tick
+    )
     runs: dict[str, dict[str, Any]] = {log["summary"]["name"]: log for log in logs}
-    nominal = run_campaign(run_nominal, [("CT-EMPC", sd, w_lo, w_hi, n,
-                                          f"CT-EMPC N={n} nominal")
-                                         for n in s.fig2_horizons],
-                           executor=executor, workers=workers, scheduler=scheduler,
-                           on_done=tick)
+    nominal = run_campaign(
+        run_nominal,
+        [("CT-EMPC", sd, w_lo, w_hi, n, f"CT-EMPC N={n} nominal") for n in s.fig2_horizons],
+        executor=executor,
+        workers=workers,
+        scheduler=scheduler,
+        on_done=tick,
+    )
     setup = genset_setup(s.op_kw, s.psi)
     results = _results(s, seeds, runs, ident, setup)
     # beyond the paper: CT-TEMPC with the offset-free observer (docs/method.md §9)
     from rempc.experiments import offset_free
 
     results["offset_free"], of_logs = offset_free.compare_offset_free(
-        s, runs, (w_lo, w_hi), seeds, executor=executor, workers=workers, scheduler=scheduler,
-        on_done=tick)
+        s,
+        runs,
+        (w_lo, w_hi),
+        seeds,
+        executor=executor,
+        workers=workers,
+        scheduler=scheduler,
+        on_done=tick,
+    )
     results["solve_time_ms"].update(results["offset_free"].pop("solve_time_ms"))
     offset_free.figure(out / "fig6.png", results["offset_free"], of_logs, runs, ident.samples)
     results["ct_empc_nominal_steady_error_kw"] = {
         str(n): lg["summary"]["steady_state_error_kw"]
-        for n, lg in zip(s.fig2_horizons, nominal, strict=True)}
+        for n, lg in zip(s.fig2_horizons, nominal, strict=True)
+    }
     d_pic = _d_picture(setup, w_lo, w_hi, s, runs["CT-EMPC-D"])
-    results["ct_empc_d_reachability"] = {k: v for k, v in d_pic.items()
-                                         if not isinstance(v, np.ndarray)}
+    results["ct_empc_d_reachability"] = {
+        k: v for k, v in d_pic.items() if not isinstance(v, np.ndarray)
+    }
     if bar is not None:
         bar.set_postfix_str("figures")
     figures.fig1(out / "fig1.png", ident, noise_std=_noise_floor(setup))
-    figures.fig2(out / "fig2.png", [runs[f"CT-EMPC N={n}"] for n in s.fig2_horizons],
-                 s.fig2_horizons, results["ct_empc_steady_error_kw"],
-                 results["ct_empc_fallback_fraction"],
-                 nominal_errors=results["ct_empc_nominal_steady_error_kw"])
-    figures.fig3(out / "fig3.png", [runs[k] for k in ("CT-TEMPC-H", "CT-TEMPC", "TEMPC")],
-                 failure_time=results["tempc_failure_time_s"],
-                 violation_time=results["tempc_first_violation_time_s"])
-    figures.fig4(out / "fig4.png", [runs[k] for k in ("CT-TMPC", "CT-TMPC-plant", "CT-TEMPC")
-                                    if k in runs])
+    figures.fig2(
+        out / "fig2.png",
+        [runs[f"CT-EMPC N={n}"] for n in s.fig2_horizons],
+        s.fig2_horizons,
+        results["ct_empc_steady_error_kw"],
+        results["ct_empc_fallback_fraction"],
+        nominal_errors=results["ct_empc_nominal_steady_error_kw"],
+    )
+    figures.fig3(
+        out / "fig3.png",
+        [runs[k] for k in ("CT-TEMPC-H", "CT-TEMPC", "TEMPC")],
+        failure_time=results["tempc_failure_time_s"],
+        violation_time=results["tempc_first_violation_time_s"],
+    )
+    figures.fig4(
+        out / "fig4.png", [runs[k] for k in ("CT-TMPC", "CT-TMPC-plant", "CT-TEMPC") if k in runs]
+    )
     figures.fig5(out / "fig5.png", d_pic)
     tick("report")
     results["elapsed_s"] = time.perf_counter() - t0
@@ -658,8 +771,13 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     return ReproductionResult(results=results, runs=runs, identification=ident)
 
 
-def _results(s: PaperSettings, seeds: list[int], runs: dict[str, dict[str, Any]], ident: Any,
-             setup: GensetSetup) -> dict[str, Any]:
+def _results(
+    s: PaperSettings,
+    seeds: list[int],
+    runs: dict[str, dict[str, Any]],
+    ident: Any,
+    setup: GensetSetup,
+) -> dict[str, Any]:
     """``results.json`` (before JSON conversion) from the run logs."""
     first = seeds[0]
     w_lo, w_hi = ident.w_lo, ident.w_hi
@@ -669,29 +787,42 @@ def _results(s: PaperSettings, seeds: list[int], runs: dict[str, dict[str, Any]]
 
     summ = {k: v["summary"] for k, v in runs.items()}
     cost = {k: v["cumulative_cost"] for k, v in summ.items()}
-    ratio = {str(sd_): run("CT-TEMPC", sd_)["summary"]["cumulative_cost"]
-             / run("CT-TMPC", sd_)["summary"]["cumulative_cost"] for sd_ in seeds}
-    ratio_p = {str(sd_): run("CT-TEMPC", sd_)["summary"]["cumulative_cost"]
-               / run("CT-TMPC-plant", sd_)["summary"]["cumulative_cost"] for sd_ in seeds
-               if "CT-TMPC-plant" in runs}
+    ratio = {
+        str(sd_): run("CT-TEMPC", sd_)["summary"]["cumulative_cost"]
+        / run("CT-TMPC", sd_)["summary"]["cumulative_cost"]
+        for sd_ in seeds
+    }
+    ratio_p = {
+        str(sd_): run("CT-TEMPC", sd_)["summary"]["cumulative_cost"]
+        / run("CT-TMPC-plant", sd_)["summary"]["cumulative_cost"]
+        for sd_ in seeds
+        if "CT-TMPC-plant" in runs
+    }
     empc = {str(n): runs[f"CT-EMPC N={n}"] for n in s.fig2_horizons}
     empc_err = {n: lg["summary"]["steady_state_error_kw"] for n, lg in empc.items()}
-    empc_fb = {n: lg["summary"]["fallback_steps"] / max(1, lg["summary"]["steps"])
-               for n, lg in empc.items()}
+    empc_fb = {
+        n: lg["summary"]["fallback_steps"] / max(1, lg["summary"]["steps"])
+        for n, lg in empc.items()
+    }
     d_log = runs["CT-EMPC-D"]
     # infeasibility is the hard problem's verdict, not any unsolved step: a step whose SQP
     # stopped at its iteration limit with a certified plan is not infeasible
     d_infeasible = [int(k) for k in np.flatnonzero(d_log["hard_infeasible"])]
-    tempc = {str(sd_): {"first_violation_time_s":
-                        run("TEMPC", sd_)["summary"]["violations"]["first_time_s"],
-                        "failure_time_s": run("TEMPC", sd_)["summary"]["failure_time_s"]}
-             for sd_ in seeds}
-    d_by_seed = {str(sd_): {"hard_infeasible_steps":
-                            run("CT-EMPC-D", sd_)["summary"]["hard_infeasible_steps"],
-                            "after_request_changes": len(_steps_after_changes(
-                                run("CT-EMPC-D", sd_))),
-                            "steps": run("CT-EMPC-D", sd_)["summary"]["steps"]}
-                 for sd_ in seeds}
+    tempc = {
+        str(sd_): {
+            "first_violation_time_s": run("TEMPC", sd_)["summary"]["violations"]["first_time_s"],
+            "failure_time_s": run("TEMPC", sd_)["summary"]["failure_time_s"],
+        }
+        for sd_ in seeds
+    }
+    d_by_seed = {
+        str(sd_): {
+            "hard_infeasible_steps": run("CT-EMPC-D", sd_)["summary"]["hard_infeasible_steps"],
+            "after_request_changes": len(_steps_after_changes(run("CT-EMPC-D", sd_))),
+            "steps": run("CT-EMPC-D", sd_)["summary"]["steps"],
+        }
+        for sd_ in seeds
+    }
     kinds = sorted({v["kind"] for v in runs.values()})
     by_ctrl = {}
     for kind in kinds:
@@ -700,17 +831,18 @@ def _results(s: PaperSettings, seeds: list[int], runs: dict[str, dict[str, Any]]
             "runs": len(logs),
             "steps": int(sum(v["summary"]["steps"] for v in logs)),
             "w_outside_steps": int(sum(v["summary"]["w_outside_steps"] for v in logs)),
-            "hard_infeasible_steps": int(sum(v["summary"]["hard_infeasible_steps"]
-                                             for v in logs)),
+            "hard_infeasible_steps": int(sum(v["summary"]["hard_infeasible_steps"] for v in logs)),
             "soft_steps": int(sum(v["summary"]["soft_steps"] for v in logs)),
             "violation_steps": int(sum(v["summary"]["violations"]["count"] for v in logs)),
         }
     w = np.asarray(ident.samples)
     sc = np.array([RPM, RPM, 1.0])
     tr = ident.transient
-    w_stats: dict[str, Any] = {"median_rpm_rpm_pct": np.median(w, axis=0) / sc,
-                               "p0.1_rpm_rpm_pct": np.percentile(w, 0.1, axis=0) / sc,
-                               "p99.9_rpm_rpm_pct": np.percentile(w, 99.9, axis=0) / sc}
+    w_stats: dict[str, Any] = {
+        "median_rpm_rpm_pct": np.median(w, axis=0) / sc,
+        "p0.1_rpm_rpm_pct": np.percentile(w, 0.1, axis=0) / sc,
+        "p99.9_rpm_rpm_pct": np.percentile(w, 99.9, axis=0) / sc,
+    }
     if tr is not None and tr.any() and (~tr).any():
         w_stats["steady_median_rpm_rpm_pct"] = np.median(w[~tr], axis=0) / sc
         w_stats["transient_median_rpm_rpm_pct"] = np.median(w[tr], axis=0) / sc
@@ -720,9 +852,11 @@ def _results(s: PaperSettings, seeds: list[int], runs: dict[str, dict[str, Any]]
         "cost_ratio_ct_tempc_vs_ct_tmpc": ratio[str(first)],
         "cost_ratio_by_seed": ratio,
         "cost_ratio_summary": _stats(list(ratio.values())),
-        "cost_ratio_vs_plant_tuned_tmpc": {"by_seed": ratio_p,
-                                           **_stats(list(ratio_p.values())),
-                                           "recorded": bool(ratio_p)},
+        "cost_ratio_vs_plant_tuned_tmpc": {
+            "by_seed": ratio_p,
+            **_stats(list(ratio_p.values())),
+            "recorded": bool(ratio_p),
+        },
         "comparison_seeds": seeds,
         "tempc_failure_time_s": summ["TEMPC"]["failure_time_s"],
         "tempc_first_violation_time_s": summ["TEMPC"]["violations"]["first_time_s"],
@@ -732,21 +866,36 @@ def _results(s: PaperSettings, seeds: list[int], runs: dict[str, dict[str, Any]]
         "ct_empc_d_infeasible_n10": bool(d_infeasible),
         "ct_empc_d_infeasible_steps": len(d_infeasible),
         "ct_empc_d_infeasible_after_changes": len(_steps_after_changes(d_log)),
-        "ct_empc_d_first_infeasible_time_s": (float(d_log["t"][d_infeasible[0]])
-                                              if d_infeasible else None),
+        "ct_empc_d_first_infeasible_time_s": (
+            float(d_log["t"][d_infeasible[0]]) if d_infeasible else None
+        ),
         "ct_empc_d_by_seed": d_by_seed,
-        "w_bounds": {"lo": w_lo, "hi": w_hi, "units": ["rad/s", "rad/s", "%"],
-                     "lo_rpm_rpm_pct": w_lo / sc, "hi_rpm_rpm_pct": w_hi / sc,
-                     "paper_rpm_rpm_pct": PAPER_W_RPM_RPM_PCT},
+        "w_bounds": {
+            "lo": w_lo,
+            "hi": w_hi,
+            "units": ["rad/s", "rad/s", "%"],
+            "lo_rpm_rpm_pct": w_lo / sc,
+            "hi_rpm_rpm_pct": w_hi / sc,
+            "paper_rpm_rpm_pct": PAPER_W_RPM_RPM_PCT,
+        },
         "w_samples": w_stats,
-        "w_coverage": {"miss_fraction": ident.coverage_miss,
-                       "rounds": [{"index": r.index, "miss_with_own_W": r.coverage_miss,
-                                   "miss_with_next_W": r.coverage_miss_next,
-                                   "samples": r.n_samples, "max_rel_change": r.max_rel_change,
-                                   "within_confidence_intervals": r.within_ci}
-                                  for r in ident.rounds],
-                       "converged": ident.converged, "converged_by": ident.converged_by,
-                       "confidence": IDENT_CONFIDENCE},
+        "w_coverage": {
+            "miss_fraction": ident.coverage_miss,
+            "rounds": [
+                {
+                    "index": r.index,
+                    "miss_with_own_W": r.coverage_miss,
+                    "miss_with_next_W": r.coverage_miss_next,
+                    "samples": r.n_samples,
+                    "max_rel_change": r.max_rel_change,
+                    "within_confidence_intervals": r.within_ci,
+                }
+                for r in ident.rounds
+            ],
+            "converged": ident.converged,
+            "converged_by": ident.converged_by,
+            "confidence": IDENT_CONFIDENCE,
+        },
         "violations": {k: v["violations"] for k, v in summ.items()},
         "cumulative_cost": cost,
         "steady_state_error_kw": {k: v["steady_state_error_kw"] for k, v in summ.items()},

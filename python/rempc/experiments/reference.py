@@ -82,7 +82,8 @@ def random_power_reference(
     max_step_kw = _check_positive("max_step_kw", max_step_kw)
     if not (math.isfinite(lo_kw) and math.isfinite(hi_kw) and lo_kw <= hi_kw):
         raise InvalidArgumentError(
-            f"lo_kw, hi_kw: expected finite lo_kw <= hi_kw, got {lo_kw}, {hi_kw}")
+            f"lo_kw, hi_kw: expected finite lo_kw <= hi_kw, got {lo_kw}, {hi_kw}"
+        )
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     n = round(duration_s / dt)
     hold = max(1, round(hold_s / dt))
@@ -92,18 +93,26 @@ def random_power_reference(
         level = float(start_kw)
         if not lo_kw <= level <= hi_kw:
             raise InvalidArgumentError(
-                f"start_kw: expected a value in [{lo_kw}, {hi_kw}], got {level}")
+                f"start_kw: expected a value in [{lo_kw}, {hi_kw}], got {level}"
+            )
     out = np.empty(n)
     for k0 in range(0, n, hold):
         if k0 > 0:
-            level = float(rng.uniform(max(lo_kw, level - max_step_kw),
-                                      min(hi_kw, level + max_step_kw)))
-        out[k0:k0 + hold] = level
+            level = float(
+                rng.uniform(max(lo_kw, level - max_step_kw), min(hi_kw, level + max_step_kw))
+            )
+        out[k0 : k0 + hold] = level
     return out
 
 
-def step_reference(duration_s: float, *, dt: float = 0.1, before_kw: float = 20.0,
-                   after_kw: float = 57.0, at_s: float = 10.0) -> np.ndarray:
+def step_reference(
+    duration_s: float,
+    *,
+    dt: float = 0.1,
+    before_kw: float = 20.0,
+    after_kw: float = 57.0,
+    at_s: float = 10.0,
+) -> np.ndarray:
     """A single step of the power request (the paper's Fig. 2 run: 20 → 57 kW at 10 s).
 
     Parameters

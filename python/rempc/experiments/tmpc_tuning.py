@@ -34,8 +34,16 @@ import numpy as np
 from rempc.errors import InvalidArgumentError
 from rempc.experiments.paper import PLANT_TUNING_FILE, TUNING_FILE
 
-__all__ = ["PACKAGED_FILES", "PLANTS", "GensetPlant", "bryson_ranges", "recorded_tuning",
-           "tune_genset", "TUNING_SEED", "TUNING_W"]
+__all__ = [
+    "PACKAGED_FILES",
+    "PLANTS",
+    "GensetPlant",
+    "bryson_ranges",
+    "recorded_tuning",
+    "tune_genset",
+    "TUNING_SEED",
+    "TUNING_W",
+]
 
 #: The tuning plants: the controller's own linear model, or the full genset.
 PLANTS = ("linear", "nonlinear")
@@ -49,8 +57,10 @@ TUNING_SEED = 42
 #: The disturbance box the packaged tunings were made with: W identified by the full
 #: reproduction run on the J_e = 2.0 kg m² plant (rad/s, rad/s, % per step; −6.41 … +0.77 rpm
 #: in engine speed).
-TUNING_W = {"lo": (-0.671068662807146, -365.5815110567744, -0.01637865458368195),
-            "hi": (0.08083535339428408, 141.9289101583709, 0.0163983591834418)}
+TUNING_W = {
+    "lo": (-0.671068662807146, -365.5815110567744, -0.01637865458368195),
+    "hi": (0.08083535339428408, 141.9289101583709, 0.0163983591834418),
+}
 
 
 def bryson_ranges(limits: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -66,6 +76,7 @@ def bryson_ranges(limits: Any) -> tuple[np.ndarray, np.ndarray]:
     >>> xr.round(1).tolist(), ur.round(2).tolist()
     ([104.7, 9424.8, 20.0], [0.65, 400.0, 20.0])
     """
+
     def width(r: tuple[float, float]) -> float:
         return float(r[1] - r[0])
 
@@ -107,8 +118,9 @@ class GensetPlant:
 
         p = np.ravel(reference)
         x0, u0 = self.start(p[0])
-        res = simulate_closed_loop(ctrl, self.genset, self.reduced, p, psi=self.psi, x0=x0,
-                                   u_prev0=u0, seed=self.seed)
+        res = simulate_closed_loop(
+            ctrl, self.genset, self.reduced, p, psi=self.psi, x0=x0, u_prev0=u0, seed=self.seed
+        )
         return float("inf") if res.failed_at is not None else res.cumulative_cost
 
 
@@ -118,10 +130,20 @@ def _check_plant(plant: str) -> str:
     return plant
 
 
-def tune_genset(plant: str = "linear", *, w_lo: Any = None, w_hi: Any = None,
-                duration_s: float = 150.0, seed: int = TUNING_SEED, start_kw: float = 20.0,
-                settings: Any = None, Q0: Any = None, R0: Any = None,
-                noise_seed: int | None = None, **tune_kwargs: Any) -> Any:
+def tune_genset(
+    plant: str = "linear",
+    *,
+    w_lo: Any = None,
+    w_hi: Any = None,
+    duration_s: float = 150.0,
+    seed: int = TUNING_SEED,
+    start_kw: float = 20.0,
+    settings: Any = None,
+    Q0: Any = None,
+    R0: Any = None,
+    noise_seed: int | None = None,
+    **tune_kwargs: Any,
+) -> Any:
     """Tune CT-TMPC on the genset as the comparison runs it (N, Q_V, R_V of ``settings``).
 
     Parameters
@@ -164,19 +186,44 @@ def tune_genset(plant: str = "linear", *, w_lo: Any = None, w_hi: Any = None,
     qv[:3] = s.qv
     xr, ur = bryson_ranges(setup.genset.limits)
     ref = random_power_reference(duration_s, seed=seed, start_kw=start_kw)
-    the_plant = None if plant == "linear" else GensetPlant(setup.genset, setup.reduced, s.psi,
-                                                           seed=noise_seed)
-    record = {"seed": int(seed),
-              "reference": {"kind": "random_power_reference", "seed": int(seed),
-                            "duration_s": float(duration_s), "start_kw": float(start_kw)},
-              "w_lo": w_lo.tolist(), "w_hi": w_hi.tolist(), "op_kw": s.op_kw, "psi": s.psi,
-              "qv": list(s.qv), "rv": s.rv,
-              "start": "Bryson diagonal" if Q0 is None and R0 is None else "given",
-              **({"noise_seed": int(noise_seed)} if plant == "nonlinear" else {})}
+    the_plant = (
+        None
+        if plant == "linear"
+        else GensetPlant(setup.genset, setup.reduced, s.psi, seed=noise_seed)
+    )
+    record = {
+        "seed": int(seed),
+        "reference": {
+            "kind": "random_power_reference",
+            "seed": int(seed),
+            "duration_s": float(duration_s),
+            "start_kw": float(start_kw),
+        },
+        "w_lo": w_lo.tolist(),
+        "w_hi": w_hi.tolist(),
+        "op_kw": s.op_kw,
+        "psi": s.psi,
+        "qv": list(s.qv),
+        "rv": s.rv,
+        "start": "Bryson diagonal" if Q0 is None and R0 is None else "given",
+        **({"noise_seed": int(noise_seed)} if plant == "nonlinear" else {}),
+    }
     record.update(tune_kwargs.pop("record", None) or {})
-    return tune_tracking_weights(model, setup.cost, ref, N=s.N, QV=np.diag(qv),
-                                 RV=s.rv * np.eye(model.m), Q0=Q0, R0=R0, x_range=xr,
-                                 u_range=ur, plant=the_plant, record=record, **tune_kwargs)
+    return tune_tracking_weights(
+        model,
+        setup.cost,
+        ref,
+        N=s.N,
+        QV=np.diag(qv),
+        RV=s.rv * np.eye(model.m),
+        Q0=Q0,
+        R0=R0,
+        x_range=xr,
+        u_range=ur,
+        plant=the_plant,
+        record=record,
+        **tune_kwargs,
+    )
 
 
 def recorded_tuning(plant: str = "linear") -> Any:
