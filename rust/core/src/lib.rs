@@ -9,6 +9,8 @@
 //! * [`lp`]: small dense linear programs with exact (polished) answers.
 //! * [`sets`]: H-polytopes and zonotopes: support functions, Pontryagin
 //!   differences, intersections, maps, redundancy removal, Chebyshev centres.
+//! * [`invariant`]: maximal (robust) positively invariant sets, the outer ε-approximation
+//!   of the minimal RPI set, backward reachable and maximal control invariant sets.
 //! * [`tighten`]: whole-horizon constraint tightening (paper eq. 4–5).
 //! * [`nilpotent`]: nilpotent disturbance-feedback gains (deadbeat, LP-optimal).
 //! * [`cost`]: economic costs as weighted sums of squared quadratic residuals.
@@ -30,6 +32,7 @@
 mod check;
 pub mod cost;
 pub mod error;
+pub mod invariant;
 pub mod lp;
 pub mod mpc;
 pub mod nilpotent;

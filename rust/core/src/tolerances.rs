@@ -278,3 +278,25 @@ pub const NILPOTENT_POWER_TOL: f64 = 1e-10;
 /// `(A, B)` reaches zero in `N_np` steps when the residual of `A^{N_np}` against the range
 /// of `[B, AB, …]` is at most `REACH_RESIDUAL_TOL` times the scale of `A^{N_np}`.
 pub const REACH_RESIDUAL_TOL: f64 = 1e-8;
+
+// ------------------------------------------------------------------------- projection, invariant sets
+
+/// Fourier–Motzkin elimination treats a coefficient of a unit row at most `FM_ZERO_TOL` in
+/// magnitude as zero (the row does not involve the eliminated variable).
+pub const FM_ZERO_TOL: f64 = 1e-12;
+
+/// Fourier–Motzkin refuses (with [`crate::Error::Solver`]) an elimination that would form
+/// more rows than this before redundancy removal.
+pub const FM_MAX_ROWS: usize = 400_000;
+
+/// The 2-D support-function walk of the projections stops with an error after this many
+/// support queries (each found facet and vertex costs one; real polygons need far fewer).
+pub const SUPPORT_WALK_MAX_QUERIES: usize = 100_000;
+
+/// An invariance certificate accepts `h_{A S ⊕ W}(H_i) ≤ h_i + INVARIANCE_TOL · s_i`, with
+/// `s_i = max(|h_i|, ρ)` the offset's magnitude and `ρ` the set's Chebyshev radius.
+pub const INVARIANCE_TOL: f64 = 1e-9;
+
+/// A matrix is Schur stable for the mRPI when its spectral radius is below
+/// `1 − SCHUR_MARGIN` (the bound of the approximation grows as `1 / (1 − ρ)`).
+pub const SCHUR_MARGIN: f64 = 1e-9;

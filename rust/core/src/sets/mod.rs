@@ -5,7 +5,8 @@
 //!   dense active-set method of [`crate::lp`] and polished onto the active rows,
 //!   so values are exact to rounding; `h_P(a) = +∞` along unbounded directions
 //!   and `−∞` for an empty `P`. Redundancy removal, [`Polytope::minimal`], is in
-//!   `redundancy.rs`.
+//!   `redundancy.rs`; projections and images of any matrix in `projection.rs`, Minkowski
+//!   sums in `minkowski.rs`, convex hulls in `hull.rs`.
 //! * [`Zonotope`] (`zonotope.rs`): `Z = {c + G ξ : ‖ξ‖∞ ≤ 1}` with the closed-form support
 //!   function `h_Z(a) = aᵀc + ‖Gᵀa‖₁`.
 //!
@@ -20,11 +21,15 @@ use crate::check;
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
+mod hull;
+mod minkowski;
 mod polytope;
+mod projection;
 mod redundancy;
 mod zonotope;
 
 pub use polytope::Polytope;
+pub use projection::ProjectionMethod;
 pub use zonotope::Zonotope;
 
 /// Sets with a support function `h(a) = sup{aᵀx : x in the set}`.

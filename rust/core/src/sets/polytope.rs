@@ -79,7 +79,7 @@ impl Polytope {
     ///
     /// # Errors
     /// [`Error::Overflow`] (naming `what`) if an entry or a normalised offset is not finite.
-    fn build(
+    pub(super) fn build(
         h_mat: &DMatrix<f64>,
         h_vec: &DVector<f64>,
         row_scale: &[f64],
@@ -117,8 +117,58 @@ impl Polytope {
         Ok(Self::from_normalised(hm, hv, tol))
     }
 
+    /// [`Self::build`] for the systems the set operations form internally (never user
+    /// input, which [`Polytope::new`] rejects unless finite): offsets computed as support
+    /// values may be infinite, and mean what they say, an offset `+∞` (a support value
+    /// along an unbounded direction) is no constraint and drops its row, an offset `−∞`
+    /// (a support value of an empty set) makes the set empty. Every other entry must be
+    /// finite. `row_scale` and `off_scale` as in [`Self::build`].
+    ///
+    /// # Errors
+    /// As [`Self::build`]: [`Error::Overflow`] (naming `what`) for a NaN or an infinite
+    /// normal entry.
+    pub(super) fn build_extended(
+        h_mat: &DMatrix<f64>,
+        h_vec: &DVector<f64>,
+        row_scale: &[f64],
+        off_scale: &[f64],
+        tol: Tolerances,
+        what: &str,
+    ) -> Result<Self> {
+        let n = h_mat.ncols();
+        if h_vec.iter().any(|&v| v == f64::NEG_INFINITY) {
+            return Ok(Self::canonical_empty(n, tol));
+        }
+        let keep: Vec<usize> = (0..h_vec.len())
+            .filter(|&i| h_vec[i] != f64::INFINITY)
+            .collect();
+        if keep.len() == h_vec.len() {
+            return Self::build(h_mat, h_vec, row_scale, off_scale, tol, what);
+        }
+        let hm = h_mat.select_rows(&keep);
+        let hv = h_vec.select_rows(&keep);
+        let rs: Vec<f64> = keep.iter().map(|&i| row_scale[i]).collect();
+        let os: Vec<f64> = keep.iter().map(|&i| off_scale[i]).collect();
+        Self::build(&hm, &hv, &rs, &os, tol, what)
+    }
+
+    /// [`Self::build_extended`] for rows taken as they are (row and offset scales 0:
+    /// only an exactly zero row is a zero row).
+    ///
+    /// # Errors
+    /// As [`Self::build_extended`].
+    pub(super) fn from_rows(
+        h_mat: &DMatrix<f64>,
+        h_vec: &DVector<f64>,
+        tol: Tolerances,
+        what: &str,
+    ) -> Result<Self> {
+        let zeros = vec![0.0; h_vec.len()];
+        Self::build_extended(h_mat, h_vec, &zeros, &zeros, tol, what)
+    }
+
     /// [`Self::from_normalised`] for computed offsets: an error if one overflowed.
-    fn computed(
+    pub(super) fn computed(
         h_mat: DMatrix<f64>,
         h_vec: DVector<f64>,
         tol: Tolerances,
@@ -149,7 +199,7 @@ impl Polytope {
         }
     }
 
-    fn canonical_empty(n: usize, tol: Tolerances) -> Self {
+    pub(super) fn canonical_empty(n: usize, tol: Tolerances) -> Self {
         let mut hm = DMatrix::zeros(2, n);
         hm[(0, 0)] = 1.0;
         hm[(1, 0)] = -1.0;
@@ -391,38 +441,36 @@ impl Polytope {
         Self::build(&hm, &hv, &row_scale, &off_scale, self.tol, "preimage")
     }
 
-    /// Image `{M x : x ∈ P}` for square invertible `M`: rows `H M⁻¹`.
+    /// Image `{M x : x ∈ P}` for any `M` of shape `k × n`: for a square, well-conditioned
+    /// `M` the closed form (rows `H M⁻¹`), otherwise by projection (non-square or singular
+    /// maps; a rank-deficient image is flat and carries equality pairs). See
+    /// `projection.rs`.
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`] unless `M` is `n × n`; [`Error::NonFinite`];
-    /// [`Error::InvalidArgument`] if `M` is singular (reciprocal condition
-    /// number below `1e-13`), since the image is then lower dimensional.
+    /// [`Error::DimensionMismatch`] unless `M` has `n` columns and at least one row;
+    /// [`Error::NonFinite`]; [`Error::Overflow`] if an offset of the image is not
+    /// representable; [`Error::Solver`] if an LP or the SVD fails.
     pub fn image(&self, m: &DMatrix<f64>) -> Result<Polytope> {
         let n = self.dim();
-        check::matrix("M", m, n, n)?;
+        super::projection::check_map(m, n)?;
         // work with M̃ = M / s (s = max |M_ij|), so that neither the singular values nor
-        // the inverse over- or underflow: H M⁻¹ = (H M̃⁻¹) / s, whose rows normalise to
-        // those of H M̃⁻¹ with offsets s h_i / ‖(H M̃⁻¹)_i‖
+        // the inverse over- or underflow: M P = s (M̃ P)
         let s = m.amax();
-        if s == 0.0 {
-            return Err(Error::invalid(
-                "M",
-                "image needs an invertible matrix, got the zero matrix; use Zonotope::map for singular maps",
-            ));
+        if m.nrows() != n || s == 0.0 {
+            return self.image_by_projection(m);
         }
         let mt = m / s;
         let sv = mt.clone().singular_values();
         let smax = sv.max();
         let smin = sv.min();
         if smax == 0.0 || smin <= SINGULAR_MAP_TOL * smax {
-            return Err(Error::invalid(
-                "M",
-                format!("image needs an invertible matrix (singular values {:e} .. {:e}); use Zonotope::map for singular maps", smin * s, smax * s),
-            ));
+            return self.image_by_projection(m);
         }
-        let inv = mt
-            .try_inverse()
-            .ok_or_else(|| Error::invalid("M", "matrix is not invertible"))?;
+        let Some(inv) = mt.try_inverse() else {
+            return self.image_by_projection(m);
+        };
+        // H M⁻¹ = (H M̃⁻¹) / s, whose rows normalise to those of H M̃⁻¹ with offsets
+        // s h_i / ‖(H M̃⁻¹)_i‖
         check::no_overflow("image (the inverse of M)", inv.iter())?;
         let hm = &self.h_mat * &inv;
         let row_scale = terms(&self.h_mat.abs(), &inv.abs());

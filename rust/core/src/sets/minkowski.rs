@@ -1,0 +1,217 @@
+//! Minkowski sums `P ⊕ Q = {p + q : p ∈ P, q ∈ Q}` on H-representations, exactly.
+//!
+//! * **Two H-polytopes**: `P ⊕ Q` is the projection onto `x` of the lifted polytope
+//!   `{(x, y) : H_P (x − y) ≤ h_P, H_Q y ≤ h_Q}` (Fourier–Motzkin with redundancy
+//!   removal, `projection.rs`). In the plane the closed form is used instead: every edge of
+//!   `P ⊕ Q` is parallel to an edge of `P` or of `Q`, so the normals of both with offsets
+//!   `h_P(a) + h_Q(a)` describe the sum.
+//! * **A zonotope (or box) operand** `Z = c ⊕ [−g₁, g₁] ⊕ … ⊕ [−g_p, g_p]`: one segment at
+//!   a time, `P ⊕ [−g, g]` is the projection of `{(x, t) : H x − (H g) t ≤ h, |t| ≤ 1}`
+//!   along `t`, a single elimination: the rows of `P` shifted by `|H_i g|` and the
+//!   combinations of the rows with `H_i g > 0` and `H_j g < 0` (the zone of `g`).
+//!
+//! The support function of the result is checked in tests against
+//! `h_{P⊕Q} = h_P + h_Q`.
+
+use super::projection::{eliminate, fourier_motzkin};
+use super::{Polytope, SetRef, Zonotope};
+use crate::check;
+use crate::tolerances::ZERO_GENERATOR_TOL;
+use crate::Result;
+use nalgebra::{DMatrix, DVector};
+
+impl Polytope {
+    /// `P ⊕ Q` for a polytope or zonotope `Q`: [`Polytope::minkowski_sum`] or
+    /// [`Polytope::minkowski_sum_zonotope`].
+    ///
+    /// # Errors
+    /// As those.
+    pub fn minkowski_sum_set(&self, q: SetRef<'_>) -> Result<Polytope> {
+        match q {
+            SetRef::Polytope(p) => self.minkowski_sum(p),
+            SetRef::Zonotope(z) => self.minkowski_sum_zonotope(z),
+        }
+    }
+
+    /// `P ⊕ Q` of two H-polytopes, irredundant (module docs). Empty if either is empty.
+    ///
+    /// # Errors
+    /// [`crate::Error::DimensionMismatch`] if the dimensions differ; [`crate::Error::Solver`]
+    /// if an LP fails or the lifted elimination grows too large.
+    pub fn minkowski_sum(&self, other: &Polytope) -> Result<Polytope> {
+        let n = self.dim();
+        check::dimension("other", other.dim(), n)?;
+        if self.is_empty()? || other.is_empty()? {
+            return Ok(Polytope::canonical_empty(n, self.tol));
+        }
+        if n <= 2 {
+            let mut hm = DMatrix::zeros(self.n_facets() + other.n_facets(), n);
+            hm.rows_mut(0, self.n_facets()).copy_from(&self.h_mat);
+            hm.rows_mut(self.n_facets(), other.n_facets())
+                .copy_from(&other.h_mat);
+            let hv = self.support(&hm)? + other.support(&hm)?;
+            return Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?.minimal();
+        }
+        let (m1, m2) = (self.n_facets(), other.n_facets());
+        let mut hm = DMatrix::zeros(m1 + m2, 2 * n);
+        let mut hv = DVector::zeros(m1 + m2);
+        for r in 0..m1 {
+            for j in 0..n {
+                hm[(r, j)] = self.h_mat[(r, j)];
+                hm[(r, n + j)] = -self.h_mat[(r, j)];
+            }
+            hv[r] = self.h_vec[r];
+        }
+        for r in 0..m2 {
+            for j in 0..n {
+                hm[(m1 + r, n + j)] = other.h_mat[(r, j)];
+            }
+            hv[m1 + r] = other.h_vec[r];
+        }
+        let lifted = Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?;
+        let keep: Vec<usize> = (0..n).collect();
+        fourier_motzkin(&lifted, &keep)
+    }
+
+    /// `P ⊕ Z` for a zonotope (a box is one) in closed form, one generator at a time
+    /// (module docs); irredundant.
+    ///
+    /// # Errors
+    /// [`crate::Error::DimensionMismatch`] if the dimensions differ; [`crate::Error::Solver`]
+    /// if an LP fails.
+    pub fn minkowski_sum_zonotope(&self, z: &Zonotope) -> Result<Polytope> {
+        let n = self.dim();
+        check::dimension("Z", z.dim(), n)?;
+        if self.is_empty()? {
+            return Ok(Polytope::canonical_empty(n, self.tol));
+        }
+        let g = z.generators();
+        let gmax = g.column_iter().map(|c| c.norm()).fold(0.0, f64::max);
+        let gens: Vec<DVector<f64>> = g
+            .column_iter()
+            .filter(|c| c.norm() > ZERO_GENERATOR_TOL * gmax && c.norm() > 0.0)
+            .map(|c| c.into_owned())
+            .collect();
+        let shifted = self.translate(z.center())?;
+        if n <= 2 {
+            let mut normals: Vec<DVector<f64>> = (0..self.n_facets())
+                .map(|r| self.h_mat.row(r).transpose())
+                .collect();
+            if n == 2 {
+                for gv in &gens {
+                    let nu = DVector::from_vec(vec![gv[1], -gv[0]]) / gv.norm();
+                    normals.push(-&nu);
+                    normals.push(nu);
+                }
+            } else {
+                normals.push(DVector::from_element(1, 1.0));
+                normals.push(DVector::from_element(1, -1.0));
+            }
+            let hm = DMatrix::from_fn(normals.len(), n, |r, c| normals[r][c]);
+            let hv = self.support(&hm)? + z.support(&hm)?;
+            return Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?.minimal();
+        }
+        let mut cur = shifted.minimal()?;
+        for gv in &gens {
+            let m = cur.n_facets();
+            let mut hm = DMatrix::zeros(m + 2, n + 1);
+            let mut hv = DVector::zeros(m + 2);
+            for r in 0..m {
+                let mut hg = 0.0;
+                for j in 0..n {
+                    hm[(r, j)] = cur.h_mat[(r, j)];
+                    hg += cur.h_mat[(r, j)] * gv[j];
+                }
+                hm[(r, n)] = -hg;
+                hv[r] = cur.h_vec[r];
+            }
+            hm[(m, n)] = 1.0;
+            hm[(m + 1, n)] = -1.0;
+            hv[m] = 1.0;
+            hv[m + 1] = 1.0;
+            let lifted = Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?;
+            cur = eliminate(&lifted, n)?.minimal()?;
+        }
+        Ok(cur)
+    }
+}
+
+impl Polytope {
+    /// The H-representation of a full-dimensional zonotope in any dimension: the
+    /// parallelotope of `n` independent generators (closed form, rows `±G_B⁻¹`), then
+    /// the other generators added one segment at a time; irredundant. Flat zonotopes go
+    /// through [`Zonotope::to_polytope`] (dimension ≤ 4), as do zonotopes of dimension ≤ 4
+    /// with at most `2·10⁵` candidate normals (closed form, no LP).
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidArgument`] for a flat zonotope of dimension above 4;
+    /// [`crate::Error::Solver`] if an LP fails.
+    pub fn from_zonotope(z: &Zonotope) -> Result<Polytope> {
+        let n = z.dim();
+        let g = z.generators();
+        let p = g.ncols();
+        // closed-form facet enumeration (no LP) when the C(p, n − 1) normals are few
+        let subsets = (0..n.saturating_sub(1)).fold(1.0f64, |acc, i| {
+            acc * (p.saturating_sub(i)) as f64 / (i + 1) as f64
+        });
+        if n <= 4 && subsets <= 2e5 {
+            return z.to_polytope();
+        }
+        let mut chosen: Vec<usize> = Vec::with_capacity(n);
+        let mut q: Vec<DVector<f64>> = Vec::with_capacity(n);
+        let gmax = g.column_iter().map(|c| c.norm()).fold(0.0, f64::max);
+        while chosen.len() < n {
+            let mut best: Option<(usize, f64, DVector<f64>)> = None;
+            for c in 0..g.ncols() {
+                if chosen.contains(&c) {
+                    continue;
+                }
+                let mut v = g.column(c).into_owned();
+                for _ in 0..2 {
+                    for b in &q {
+                        let s = b.dot(&v);
+                        v -= b * s;
+                    }
+                }
+                let nv = v.norm();
+                if best.as_ref().is_none_or(|b| nv > b.1) {
+                    best = Some((c, nv, v));
+                }
+            }
+            match best {
+                Some((c, nv, v)) if nv > 1e-10 * gmax && nv > 0.0 => {
+                    chosen.push(c);
+                    q.push(v / nv);
+                }
+                _ => return z.to_polytope(),
+            }
+        }
+        let gb = DMatrix::from_fn(n, n, |i, j| g[(i, chosen[j])]);
+        let Some(inv) = gb.try_inverse() else {
+            return z.to_polytope();
+        };
+        let ic = &inv * z.center();
+        let mut hm = DMatrix::zeros(2 * n, n);
+        let mut hv = DVector::zeros(2 * n);
+        for i in 0..n {
+            for j in 0..n {
+                hm[(i, j)] = inv[(i, j)];
+                hm[(n + i, j)] = -inv[(i, j)];
+            }
+            hv[i] = 1.0 + ic[i];
+            hv[n + i] = 1.0 - ic[i];
+        }
+        let base = Polytope::from_rows(
+            &hm,
+            &hv,
+            crate::tolerances::Tolerances::default(),
+            "zonotope H-representation",
+        )?;
+        let rest: Vec<usize> = (0..g.ncols()).filter(|c| !chosen.contains(c)).collect();
+        if rest.is_empty() {
+            return base.minimal();
+        }
+        let gr = DMatrix::from_fn(n, rest.len(), |i, j| g[(i, rest[j])]);
+        base.minkowski_sum_zonotope(&Zonotope::new(DVector::zeros(n), gr)?)
+    }
+}
