@@ -7,7 +7,7 @@ diesel-generator case study.
 
 from __future__ import annotations
 
-from rempc import controllers, errors
+from rempc import controllers, errors, invariant
 from rempc._core import __version__
 from rempc.controllers import OffsetWeightWarning, RempcWarning
 from rempc.cost import CallableCost, QuadraticResidual, ResidualCost
@@ -51,6 +51,7 @@ __all__ = [
     "Tightening",
     "nilpotent_feedback",
     "NilpotentFeedback",
+    "invariant",
     # model, costs, controllers
     "LinearModel",
     "QuadraticResidual",

@@ -329,60 +329,108 @@ def _from_vertices(V: Any, backend: str = "auto") -> Polytope:
 # ------------------------------------------------------------------------------- plotting
 
 
-def _plot(self: Polytope | Zonotope, ax: Any = None, dims: tuple[int, int] = (0, 1),
+def _plot(self: Polytope | Zonotope, ax: Any = None, dims: tuple[int, ...] = (0, 1),
           **kwargs: Any) -> Any:
-    """Draw the projection of the set onto two coordinates as a filled polygon (matplotlib,
-    imported only here; a zonotope's projection is exact).
+    """Draw the projection of the set onto two coordinates as a filled polygon, or onto three
+    as a shaded solid on matplotlib's 3-D axes (matplotlib, imported only here; a zonotope's
+    projection is exact, a polytope's is the core's ``project``).
 
     Parameters
     ----------
     ax : matplotlib Axes, optional
-        Current axes by default.
-    dims : (int, int)
+        Current axes by default; for three ``dims`` a 3-D axes
+        (``fig.add_subplot(projection="3d")``), created when ``ax`` is omitted.
+    dims : (int, int) or (int, int, int)
         Coordinates to project onto.
     **kwargs
-        Passed to ``matplotlib.patches.Polygon`` (e.g. ``facecolor``, ``alpha``).
+        Passed to ``matplotlib.patches.Polygon`` or to ``Poly3DCollection``
+        (e.g. ``facecolor``, ``alpha``).
 
     Returns
     -------
-    matplotlib.patches.Polygon
+    matplotlib.patches.Polygon or mpl_toolkits.mplot3d.art3d.Poly3DCollection
 
     Raises
     ------
     InvalidArgumentError
-        ``dims`` are not two distinct coordinates of the set.
+        ``dims`` are not two or three distinct coordinates of the set, or ``ax`` is not a
+        3-D axes for three ``dims``.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt, rempc
+    >>> fig = plt.figure()
+    >>> ax = fig.add_subplot(projection="3d")
+    >>> art = rempc.Polytope.box([0.0, 0.0, 0.0], [1.0, 2.0, 3.0]).plot(ax, dims=(0, 1, 2))
+    >>> type(art).__name__
+    'Poly3DCollection'
+    >>> plt.close(fig)
     """
+    S = self
+    dims = tuple(int(d) for d in dims)
+    if len(dims) not in (2, 3) or len(set(dims)) != len(dims) or not all(
+            0 <= d < S.dim for d in dims):
+        raise InvalidArgumentError(
+            f"dims: expected two or three distinct indices below {S.dim}, got {dims}")
+    k = len(dims)
+    proj = np.zeros((k, S.dim))
+    for r, d in enumerate(dims):
+        proj[r, d] = 1.0
+    if isinstance(S, Zonotope):
+        V = (proj @ S).to_polytope().vertices(backend="qhull")
+    elif S.dim == k:
+        V = S.vertices(backend="qhull")[:, list(dims)]
+    else:
+        V = S.project(list(dims)).vertices(backend="qhull")
+    kwargs.setdefault("alpha", 0.4)
+    if k == 3:
+        return _plot3(V, ax, **kwargs)
     import matplotlib.patches as mpatches
 
-    S = self
     if ax is None:
         import matplotlib.pyplot as plt
 
         ax = plt.gca()
-    i, j = dims
-    if not (0 <= i < S.dim and 0 <= j < S.dim and i != j):
-        raise InvalidArgumentError(f"dims: expected two distinct indices below {S.dim}, got {dims}")
-    proj = np.zeros((2, S.dim))
-    proj[0, i] = proj[1, j] = 1.0
-    if isinstance(S, Zonotope):
-        V2 = (proj @ S).to_polytope().vertices(backend="qhull")
-    elif S.dim == 2:
-        V2 = S.vertices(backend="qhull")[:, [i, j]]
-    else:
-        V2 = S.vertices(backend="qhull") @ proj.T
-    if len(V2) >= 3:
+    if len(V) >= 3:
         from scipy.spatial import ConvexHull, QhullError
 
         try:
-            V2 = V2[ConvexHull(V2).vertices]
+            V = V[ConvexHull(V).vertices]
         except QhullError:  # flat projection (a segment): drawn as a degenerate polygon
-            V2 = V2[np.lexsort(V2.T[::-1])]
-    kwargs.setdefault("alpha", 0.4)
-    patch = mpatches.Polygon(V2, closed=True, **kwargs)
+            V = V[np.lexsort(V.T[::-1])]
+    patch = mpatches.Polygon(V, closed=True, **kwargs)
     ax.add_patch(patch)
-    ax.update_datalim(V2)
+    ax.update_datalim(V)
     ax.autoscale_view()
     return patch
+
+
+def _plot3(V: np.ndarray, ax: Any, **kwargs: Any) -> Any:
+    """The convex hull of the 3-D points ``V`` as a Poly3DCollection on ``ax``."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    from scipy.spatial import ConvexHull, QhullError
+
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        ax = plt.figure().add_subplot(projection="3d")
+    if not hasattr(ax, "add_collection3d"):
+        raise InvalidArgumentError("ax: three dims need a 3-D axes "
+                                   "(fig.add_subplot(projection='3d'))")
+    try:
+        faces = [V[s] for s in ConvexHull(V).simplices]
+    except QhullError:  # a flat set: its points as one polygon (or a segment)
+        faces = [V]
+    kwargs.setdefault("edgecolor", "none")
+    coll = Poly3DCollection(faces, **kwargs)
+    ax.add_collection3d(coll)
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    pad = 0.05 * np.maximum(hi - lo, 1e-12 * np.maximum(np.abs(hi), 1.0))
+    ax.auto_scale_xyz(*[(lo[i] - pad[i], hi[i] + pad[i]) for i in range(3)],
+                      had_data=len(ax.collections) > 1)
+    return coll
 
 
 # ------------------------------------------------------------- the native classes' methods

@@ -10,6 +10,7 @@ mod convert;
 mod cost;
 mod errors;
 mod feedback;
+mod invariant;
 mod mpc;
 mod polytope;
 mod solution;
@@ -24,6 +25,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     zonotope::register(m)?;
     feedback::register(m)?;
     tightening::register(m)?;
+    invariant::register(m)?;
     cost::register(m)?;
     mpc::register(m)?;
     solution::register(m)?;

@@ -332,32 +332,185 @@ impl PyPolytope {
         Ok(Self::wrap(core(self.inner.preimage(&m, &t))?))
     }
 
-    /// ``{M x : x in P}`` for a square invertible ``M`` (``M @ P`` is an alias).
+    /// ``{M x : x in P}`` for any matrix ``M`` of shape (k, n) (``M @ P`` is an alias):
+    /// closed form for a square invertible ``M``, by projection otherwise (a singular or
+    /// non-square map; a flat image carries equality pairs).
     ///
     /// Raises
     /// ------
     /// DimensionError
-    ///     ``M`` is not (n, n).
-    /// InvalidArgumentError
-    ///     ``M`` is singular.
+    ///     ``M`` does not have n columns.
     ///
     /// Examples
     /// --------
     /// >>> import numpy as np, rempc
     /// >>> (np.diag([2.0, 3.0]) @ rempc.Polytope.box([1.0, 1.0], [2.0, 2.0])).bounding_box()
     /// (array([2., 3.]), array([4., 6.]))
+    /// >>> rempc.Polytope.box([0.0, 0.0], [1.0, 2.0]).image([[1.0, 1.0]]).bounding_box()
+    /// (array([0.]), array([3.]))
     #[allow(non_snake_case)]
-    fn image(&self, M: &Bound<'_, PyAny>) -> PyResult<Self> {
+    fn image(&self, py: Python<'_>, M: &Bound<'_, PyAny>) -> PyResult<Self> {
         let n = self.inner.dim();
-        let m = matrix_arg(M, "M", &format!("({n}, {n})"))?;
-        Ok(Self::wrap(core(self.inner.image(&m))?))
+        let m = matrix_arg(M, "M", &format!("(k, {n})"))?;
+        let p = &self.inner;
+        Ok(Self::wrap(core(py.detach(|| p.image(&m)))?))
+    }
+
+    /// The projection ``{x[dims] : x in P}`` onto the coordinates ``dims`` (in that order),
+    /// irredundant.
+    ///
+    /// Parameters
+    /// ----------
+    /// dims : sequence of int
+    ///     Distinct coordinates of P.
+    /// method : {"auto", "fourier-motzkin", "support-walk"}
+    ///     Fourier–Motzkin elimination with redundancy removal after every step, or the
+    ///     support-function walk (bounded P, two coordinates; one LP per facet and vertex).
+    ///     ``"auto"`` walks for bounded 2-D projections, eliminates otherwise.
+    ///
+    /// Returns
+    /// -------
+    /// Polytope
+    ///
+    /// Raises
+    /// ------
+    /// InvalidArgumentError
+    ///     Bad ``dims`` or ``method``.
+    /// UnboundedError
+    ///     ``"support-walk"`` on an unbounded P.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> P = rempc.Polytope([[1.0, 1.0, 1.0], [-1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]],
+    /// ...                    [1.0, 0.0, 0.0, 0.0])
+    /// >>> Q = P.project([0, 2])
+    /// >>> Q.n_facets, Q.bounding_box()
+    /// (3, (array([0., 0.]), array([1., 1.])))
+    #[pyo3(signature = (dims, method = "auto"))]
+    fn project(&self, py: Python<'_>, dims: Vec<usize>, method: &str) -> PyResult<Self> {
+        use rempc_core::sets::ProjectionMethod as M;
+        let m = match method {
+            "auto" => M::Auto,
+            "fourier-motzkin" => M::FourierMotzkin,
+            "support-walk" => M::SupportWalk,
+            other => {
+                return Err(crate::errors::InvalidArgumentError::new_err(format!(
+                    "method: expected 'auto', 'fourier-motzkin' or 'support-walk', got {other:?}"
+                )))
+            }
+        };
+        let p = &self.inner;
+        Ok(Self::wrap(core(py.detach(|| p.project_with(&dims, m)))?))
+    }
+
+    /// The Minkowski sum ``P ⊕ Q = {p + q}``, exact and irredundant: a zonotope (or box)
+    /// ``Q`` in closed form one generator at a time, a polytope ``Q`` by projecting the
+    /// lifted polytope (the planar closed form in 2-D). ``P + Q`` is an alias.
+    ///
+    /// Parameters
+    /// ----------
+    /// Q : Polytope or Zonotope
+    ///
+    /// Returns
+    /// -------
+    /// Polytope
+    ///
+    /// Raises
+    /// ------
+    /// DimensionError
+    ///     Dimensions differ.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> S = rempc.Polytope.box([0.0, 0.0], [1.0, 1.0]).minkowski_sum(
+    /// ...     rempc.Zonotope([0.0, 0.0], [[1.0], [1.0]]))
+    /// >>> S.n_facets, float(S.support([1.0, 1.0]))
+    /// (6, 4.0)
+    #[allow(non_snake_case)]
+    fn minkowski_sum(&self, py: Python<'_>, Q: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let q = set_arg(Q, "Q")?;
+        let p = &self.inner;
+        Ok(Self::wrap(core(py.detach(|| p.minkowski_sum_set(q)))?))
+    }
+
+    fn __add__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        if other.cast::<PyPolytope>().is_err() && other.cast::<PyZonotope>().is_err() {
+            return Ok(py.NotImplemented());
+        }
+        Ok(self
+            .minkowski_sum(py, other)?
+            .into_pyobject(py)?
+            .into_any()
+            .unbind())
+    }
+
+    /// The convex hull of bounded polytopes and/or point sets as an irredundant
+    /// H-polytope, without vertex enumeration (projection of the lifted perspective
+    /// formulation; the support-function walk in 2-D; Andrew's monotone chain for planar
+    /// points). Empty polytopes are ignored; a flat hull carries equality pairs.
+    ///
+    /// Parameters
+    /// ----------
+    /// parts : sequence of Polytope or array_like of shape (k, n)
+    ///     Polytopes, point arrays (rows are points), or a mix.
+    ///
+    /// Returns
+    /// -------
+    /// Polytope
+    ///
+    /// Raises
+    /// ------
+    /// InvalidArgumentError
+    ///     No parts.
+    /// DimensionError
+    ///     Dimensions differ.
+    /// UnboundedError
+    ///     A part is unbounded.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import rempc
+    /// >>> H = rempc.Polytope.convex_hull([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.2, 0.2]]])
+    /// >>> H.n_facets
+    /// 3
+    /// >>> B = rempc.Polytope.box([2.0, 2.0], [3.0, 3.0])
+    /// >>> rempc.Polytope.convex_hull([B, [[0.0, 0.0]]]).n_facets
+    /// 4
+    #[staticmethod]
+    fn convex_hull(py: Python<'_>, parts: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let mut owned: Vec<Polytope> = Vec::new();
+        let mut refs: Vec<Py<PyPolytope>> = Vec::new();
+        for (i, item) in parts.try_iter()?.enumerate() {
+            let item = item?;
+            if let Ok(p) = item.cast::<PyPolytope>() {
+                refs.push(p.clone().unbind());
+            } else {
+                let v = matrix_arg(&item, &format!("parts[{i}]"), "(k, n)")?;
+                owned.push(core(Polytope::convex_hull_of_points(&v))?);
+            }
+        }
+        let mut all: Vec<&Polytope> = owned.iter().collect();
+        let bound: Vec<Bound<'_, PyPolytope>> = refs.iter().map(|r| r.bind(py).clone()).collect();
+        for b in &bound {
+            all.push(&b.get().inner);
+        }
+        if all.len() == 1 && refs.is_empty() {
+            return Ok(Self::wrap(owned.remove(0)));
+        }
+        Ok(Self::wrap(core(py.detach(|| Polytope::convex_hull(&all)))?))
     }
 
     fn __rmatmul__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
         if other.cast::<PyPolytope>().is_ok() || other.cast::<PyZonotope>().is_ok() {
             return Ok(py.NotImplemented());
         }
-        Ok(self.image(other)?.into_pyobject(py)?.into_any().unbind())
+        Ok(self
+            .image(py, other)?
+            .into_pyobject(py)?
+            .into_any()
+            .unbind())
     }
 
     /// ``P + t = {x + t : x in P}``.

@@ -1,0 +1,172 @@
+//! `rempc._core` invariant-set functions: conversion only; `rempc.invariant` wraps them in
+//! documented result types.
+
+use pyo3::prelude::*;
+
+use rempc_core::invariant::{self, ControlSystem, InvariantSet, Status};
+
+use crate::convert::{matrix_arg, polytope_arg, set_arg};
+use crate::errors::core;
+use crate::polytope::PyPolytope;
+use crate::zonotope::PyZonotope;
+
+fn status_name(s: Status) -> &'static str {
+    match s {
+        Status::Converged => "converged",
+        Status::MaxIter => "max_iter",
+        Status::Empty => "empty",
+    }
+}
+
+type InvOut = (PyPolytope, &'static str, usize, f64);
+
+fn inv_out(r: InvariantSet) -> InvOut {
+    (
+        PyPolytope::wrap(r.set),
+        status_name(r.status),
+        r.iterations,
+        r.certificate,
+    )
+}
+
+/// ``(O, status, index, certificate)`` of the maximal (robust) positively invariant set.
+#[pyfunction]
+#[allow(non_snake_case)]
+#[pyo3(signature = (A, X, W, max_iter))]
+fn max_positively_invariant(
+    py: Python<'_>,
+    A: &Bound<'_, PyAny>,
+    X: &Bound<'_, PyAny>,
+    W: Option<&Bound<'_, PyAny>>,
+    max_iter: usize,
+) -> PyResult<InvOut> {
+    let a = matrix_arg(A, "A", "(n, n)")?;
+    let x = polytope_arg(X, "X")?;
+    let w = match W {
+        Some(w) if !w.is_none() => Some(set_arg(w, "W")?),
+        _ => None,
+    };
+    let r = core(py.detach(|| invariant::max_positively_invariant(&a, x, w, max_iter)))?;
+    Ok(inv_out(r))
+}
+
+type MrpiOut = (
+    usize,
+    f64,
+    f64,
+    f64,
+    Option<PyZonotope>,
+    Option<PyPolytope>,
+    Option<f64>,
+);
+
+/// ``(s, alpha, epsilon, M(s), zonotope, polytope, certificate)`` of the mRPI outer
+/// approximation; the polytope and its certificate only with ``polytope=True``.
+#[pyfunction]
+#[allow(non_snake_case)]
+#[pyo3(signature = (A, W, epsilon, max_s, polytope))]
+fn mrpi_outer(
+    py: Python<'_>,
+    A: &Bound<'_, PyAny>,
+    W: &Bound<'_, PyAny>,
+    epsilon: Option<f64>,
+    max_s: usize,
+    polytope: bool,
+) -> PyResult<MrpiOut> {
+    let a = matrix_arg(A, "A", "(n, n)")?;
+    let w = set_arg(W, "W")?;
+    let (f, p, c) = core(py.detach(|| -> rempc_core::Result<_> {
+        let f = invariant::mrpi_outer(&a, w, epsilon, max_s)?;
+        if !polytope {
+            return Ok((f, None, None));
+        }
+        let p = f.to_polytope()?;
+        let c = f.certificate(&p)?;
+        Ok((f, Some(p), Some(c)))
+    }))?;
+    Ok((
+        f.s,
+        f.alpha,
+        f.epsilon,
+        f.m_s,
+        f.zonotope.clone().map(|z| PyZonotope { inner: z }),
+        p.map(PyPolytope::wrap),
+        c,
+    ))
+}
+
+/// The backward reachable sets ``K_0 .. K_steps``.
+#[pyfunction]
+#[allow(non_snake_case, clippy::too_many_arguments)]
+#[pyo3(signature = (A, B, X, U, W, target, steps))]
+fn backward_reachable(
+    py: Python<'_>,
+    A: &Bound<'_, PyAny>,
+    B: &Bound<'_, PyAny>,
+    X: &Bound<'_, PyAny>,
+    U: &Bound<'_, PyAny>,
+    W: Option<&Bound<'_, PyAny>>,
+    target: &Bound<'_, PyAny>,
+    steps: usize,
+) -> PyResult<Vec<PyPolytope>> {
+    let a = matrix_arg(A, "A", "(n, n)")?;
+    let b = matrix_arg(B, "B", "(n, m)")?;
+    let (x, u, t) = (
+        polytope_arg(X, "X")?,
+        polytope_arg(U, "U")?,
+        polytope_arg(target, "target")?,
+    );
+    let w = match W {
+        Some(w) if !w.is_none() => Some(set_arg(w, "W")?),
+        _ => None,
+    };
+    let sys = ControlSystem {
+        a: &a,
+        b: &b,
+        x,
+        u,
+        w,
+    };
+    let ks = core(py.detach(|| invariant::backward_reachable(&sys, t, steps)))?;
+    Ok(ks.into_iter().map(PyPolytope::wrap).collect())
+}
+
+/// ``(C, status, iterations, certificate)`` of the maximal robust control invariant set.
+#[pyfunction]
+#[allow(non_snake_case)]
+#[pyo3(signature = (A, B, X, U, W, max_iter))]
+fn max_control_invariant(
+    py: Python<'_>,
+    A: &Bound<'_, PyAny>,
+    B: &Bound<'_, PyAny>,
+    X: &Bound<'_, PyAny>,
+    U: &Bound<'_, PyAny>,
+    W: Option<&Bound<'_, PyAny>>,
+    max_iter: usize,
+) -> PyResult<InvOut> {
+    let a = matrix_arg(A, "A", "(n, n)")?;
+    let b = matrix_arg(B, "B", "(n, m)")?;
+    let (x, u) = (polytope_arg(X, "X")?, polytope_arg(U, "U")?);
+    let w = match W {
+        Some(w) if !w.is_none() => Some(set_arg(w, "W")?),
+        _ => None,
+    };
+    let sys = ControlSystem {
+        a: &a,
+        b: &b,
+        x,
+        u,
+        w,
+    };
+    let r = core(py.detach(|| invariant::max_control_invariant(&sys, max_iter)))?;
+    Ok(inv_out(r))
+}
+
+/// Add the functions to `rempc._core`.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(max_positively_invariant, m)?)?;
+    m.add_function(wrap_pyfunction!(mrpi_outer, m)?)?;
+    m.add_function(wrap_pyfunction!(backward_reachable, m)?)?;
+    m.add_function(wrap_pyfunction!(max_control_invariant, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,124 @@
+"""Projection, images, Minkowski sums and convex hulls against scipy's qhull (an independent
+vertex-based computation) in 2-D and 3-D, at scales 1e-6 … 1e6, and 3-D plotting."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+import rempc
+from rempc.bench._data import random_polytope_data
+
+SCALES = [1e-6, 1.0, 1e6]
+
+
+def _poly(n, m, seed, scale=1.0):
+    H, h = random_polytope_data(np.random.default_rng(seed), n, m)
+    return rempc.Polytope(H, h * scale)
+
+
+def _same_hull(V, W, scale):
+    """Two point clouds have the same convex hull: same hull volume and the extreme points
+    of each inside the other's hull (qhull's facets, tolerance relative to the scale)."""
+    hv, hw = ConvexHull(V), ConvexHull(W)
+    assert hv.volume == pytest.approx(hw.volume, rel=1e-7)
+    for hull, pts in ((hv, W), (hw, V)):
+        viol = pts @ hull.equations[:, :-1].T + hull.equations[:, -1]
+        assert viol.max() <= 1e-8 * scale
+
+
+@pytest.mark.parametrize("scale", SCALES)
+@pytest.mark.parametrize("n", [2, 3])
+def test_minkowski_sum_matches_qhull_of_pairwise_vertex_sums(n, scale):
+    P, Q = _poly(n, 2 * n + 4, 1, scale), _poly(n, 2 * n + 3, 2, scale)
+    S = P.minkowski_sum(Q)
+    VP, VQ = P.vertices(backend="qhull"), Q.vertices(backend="qhull")
+    sums = (VP[:, None, :] + VQ[None, :, :]).reshape(-1, n)
+    _same_hull(S.vertices(backend="qhull"), sums, scale)
+    Z = rempc.Zonotope(np.zeros(n), scale * np.random.default_rng(3).normal(size=(n, n + 1)))
+    SZ = P + Z
+    VZ = Z.to_polytope().vertices(backend="qhull")
+    _same_hull(SZ.vertices(backend="qhull"),
+               (VP[:, None, :] + VZ[None, :, :]).reshape(-1, n), scale)
+
+
+@pytest.mark.parametrize("scale", SCALES)
+@pytest.mark.parametrize("method", ["auto", "fourier-motzkin", "support-walk"])
+def test_projection_matches_qhull_of_projected_vertices(method, scale):
+    P = _poly(4, 16, 5, scale)
+    V = P.vertices(backend="qhull")
+    Q = P.project([3, 1], method=method)
+    _same_hull(Q.vertices(backend="qhull"), V[:, [3, 1]], scale)
+    if method != "support-walk":
+        Q3 = P.project([0, 1, 2], method=method)
+        _same_hull(Q3.vertices(backend="qhull"), V[:, :3], scale)
+
+
+@pytest.mark.parametrize("scale", SCALES)
+def test_image_of_singular_and_non_square_maps(scale):
+    P = _poly(3, 12, 8, scale)
+    V = P.vertices(backend="qhull")
+    M = np.array([[1.0, 2.0, 0.0], [0.5, -1.0, 1.0]])
+    _same_hull((P.image(M)).vertices(backend="qhull"), V @ M.T, scale)
+    S = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0], [1.0, 1.0, 2.0]])  # rank 2
+    img = S @ P
+    W = V @ S.T
+    assert img.contains(W).all()
+    normal = np.array([1.0, 1.0, -1.0]) / np.sqrt(3.0)  # ⊥ the range of S
+    off = W[0] + scale * 1e-3 * normal
+    assert not img.contains(off)
+
+
+@pytest.mark.parametrize("scale", SCALES)
+@pytest.mark.parametrize("n", [2, 3])
+def test_convex_hull_of_points_and_polytopes_matches_qhull(n, scale):
+    rng = np.random.default_rng(n)
+    X = scale * rng.normal(size=(12, n))
+    H = rempc.Polytope.convex_hull([X])
+    _same_hull(H.vertices(backend="qhull"), X, scale)
+    A = _poly(n, 2 * n + 2, 11, scale)
+    B = _poly(n, 2 * n + 2, 12, scale).translate(np.full(n, 1.5 * scale))
+    C = rempc.Polytope.convex_hull([A, B])
+    both = np.vstack([A.vertices(backend="qhull"), B.vertices(backend="qhull")])
+    _same_hull(C.vertices(backend="qhull"), both, scale)
+
+
+def test_bad_arguments_are_typed_errors():
+    P = rempc.Polytope.box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
+    with pytest.raises(rempc.InvalidArgumentError):
+        P.project([0, 0])
+    with pytest.raises(rempc.InvalidArgumentError):
+        P.project([0, 1], method="nope")
+    with pytest.raises(rempc.DimensionError):
+        P.minkowski_sum(rempc.Polytope.box([0.0], [1.0]))
+    with pytest.raises(rempc.DimensionError):
+        P.image(np.ones((2, 2)))
+    with pytest.raises(rempc.UnboundedError):
+        rempc.Polytope.convex_hull([P, rempc.Polytope([[1.0, 0.0, 0.0]], [1.0])])
+    with pytest.raises(rempc.InvalidArgumentError):
+        rempc.Polytope.convex_hull([])
+
+
+def test_plot_3d_and_2d():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    P = _poly(4, 14, 21)
+    fig = plt.figure()
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    coll = P.plot(ax3, dims=(0, 2, 3), facecolor="C0")
+    assert type(coll).__name__ == "Poly3DCollection"
+    lo, hi = P.project([0, 2, 3]).bounding_box()
+    assert ax3.get_xlim()[0] <= lo[0] and ax3.get_xlim()[1] >= hi[0]
+    ax2 = fig.add_subplot(1, 2, 2)
+    patch = P.plot(ax2, dims=(1, 3))
+    assert len(patch.get_xy()) >= 4
+    rempc.Zonotope.box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0]).plot(ax3, dims=(0, 1, 2))
+    with pytest.raises(rempc.InvalidArgumentError):
+        P.plot(ax2, dims=(0, 1, 2))
+    with pytest.raises(rempc.InvalidArgumentError):
+        P.plot(ax3, dims=(0, 0, 1))
+    plt.close(fig)
