@@ -16,7 +16,7 @@ Outcomes are results: a recursion that hits ``max_iter`` or becomes empty says s
 ``status`` (``"converged"``, ``"max_iter"``, ``"empty"``). Bad input is a typed error: an
 unstable ``A`` for the mRPI or a ``W`` without the origin in its interior is an
 :class:`~rempc.InvalidArgumentError`, an unbounded ``X`` an :class:`~rempc.UnboundedError`.
-The maths is in docs/method.md.
+The maths is in the Rust core's ``invariant`` module docs.
 
 Examples
 --------

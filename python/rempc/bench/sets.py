@@ -555,6 +555,10 @@ def run(quick: bool = False, markdown: str | None = None) -> int:
         for op in OPS:
             op(case, results, quick)
         print(f"# done {case.label} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    from rempc.bench.invariant_sets import run_invariant
+
+    results += run_invariant(quick, measure, Result, Missing)
+    print(f"# done invariant sets ({time.perf_counter() - t0:.0f} s)", flush=True)
     report = "\n".join(["## Machine", "", machine(), "", "## Results", "",
                         ("Median and fastest of repeated time.perf_counter runs (each repeat "
                         "autoranged to >= 50 ms); × rempc = alternative median / rempc median."),

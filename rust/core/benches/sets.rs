@@ -147,5 +147,65 @@ fn bench_tighten(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_sets, bench_tighten);
+/// `n/2` coupled double integrators (step 0.1) closed by a fixed stabilising gain: the
+/// loops of `python -m rempc.bench sets` (there with the LQR gain).
+fn closed_loop(n: usize) -> (DMatrix<f64>, Polytope) {
+    let k = n / 2;
+    let mut a = DMatrix::zeros(n, n);
+    for i in 0..k {
+        a[(2 * i, 2 * i)] = 1.0;
+        a[(2 * i, 2 * i + 1)] = 0.1;
+        a[(2 * i + 1, 2 * i + 1)] = 1.0;
+        if i + 1 < k {
+            a[(2 * i + 1, 2 * i + 2)] = 0.02;
+        }
+        // u_i = -(1.0 x_{2i} + 1.6 x_{2i+1}) through B_i = [0.005, 0.1]
+        a[(2 * i, 2 * i)] -= 0.005;
+        a[(2 * i, 2 * i + 1)] -= 0.008;
+        a[(2 * i + 1, 2 * i)] -= 0.1;
+        a[(2 * i + 1, 2 * i + 1)] -= 0.16;
+    }
+    let x = Polytope::from_box(
+        &DVector::from_element(n, -1.0),
+        &DVector::from_element(n, 1.0),
+    )
+    .unwrap();
+    (a, x)
+}
+
+fn bench_invariant(c: &mut Criterion) {
+    use rempc_core::invariant::{max_positively_invariant, mrpi_outer};
+    use rempc_core::sets::SetRef as SR;
+    let mut g = c.benchmark_group("invariant");
+    g.sample_size(10);
+    for n in [2usize, 4, 6] {
+        let (a, x) = closed_loop(n);
+        let w = Zonotope::from_box(
+            &DVector::from_element(n, -0.01),
+            &DVector::from_element(n, 0.01),
+        )
+        .unwrap();
+        let p = random_polytope(n, 2 * n + 6, 300 + n as u64);
+        g.bench_function(format!("mpi_{n}d"), |bch| {
+            bch.iter(|| black_box(max_positively_invariant(&a, &x, None, 500).unwrap()))
+        });
+        g.bench_function(format!("mrpi_zonotope_{n}d_eps1e-4"), |bch| {
+            bch.iter(|| black_box(mrpi_outer(&a, SR::Zonotope(&w), Some(1e-4), 10_000).unwrap()))
+        });
+        g.bench_function(format!("minkowski_box_{n}d"), |bch| {
+            bch.iter(|| black_box(p.minkowski_sum_zonotope(&w).unwrap()))
+        });
+        if n >= 4 {
+            g.bench_function(format!("project_{n}d_to_2d"), |bch| {
+                bch.iter(|| black_box(p.translate(&DVector::zeros(n)).unwrap().project(&[0, 1])))
+            });
+            g.bench_function(format!("project_{n}d_to_3d"), |bch| {
+                bch.iter(|| black_box(p.translate(&DVector::zeros(n)).unwrap().project(&[0, 1, 2])))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_sets, bench_tighten, bench_invariant);
 criterion_main!(benches);

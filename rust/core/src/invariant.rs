@@ -1,6 +1,6 @@
 //! Invariant sets of linear systems: maximal (robust) positively invariant sets, an outer
 //! ε-approximation of the minimal robust positively invariant set, backward reachable sets
-//! and the maximal robust control invariant set. See docs/method.md for the definitions.
+//! and the maximal robust control invariant set; the maths is below.
 //!
 //! # Maximal positively invariant set
 //! For `x⁺ = A x + w`, `w ∈ W` (`W = {0}` for the nominal case) and constraints `x ∈ X`,
@@ -289,13 +289,31 @@ impl Mrpi {
         let Disturbance::Polytope(w) = &self.w else {
             return Err(Error::invalid("W", "expected a polytope"));
         };
+        let scale = 1.0 / (1.0 - self.alpha);
+        if w.dim() == 2 {
+            // the polygon from its support function: s small LPs per query, no sums formed
+            let mut oracle = |d: [f64; 2]| -> Result<(f64, [f64; 2])> {
+                let mut dir = DVector::from_vec(d.to_vec());
+                let mut ai = DMatrix::identity(2, 2);
+                let (mut h, mut x) = (0.0, DVector::zeros(2));
+                for _ in 0..self.s {
+                    let (v, xi) = w.support_with_maximizer(&dir)?;
+                    let xi = xi.ok_or_else(|| Error::invalid("W", "must be bounded"))?;
+                    h += v;
+                    x += &ai * xi;
+                    dir = self.a.transpose() * dir;
+                    ai = &ai * &self.a;
+                }
+                Ok((h * scale, [x[0] * scale, x[1] * scale]))
+            };
+            return crate::sets::support_walk(&mut oracle, *w.tolerances());
+        }
         let mut sum = w.clone();
         let mut ai = self.a.clone();
         for _ in 1..self.s {
             sum = sum.minkowski_sum(&w.image(&ai)?)?;
             ai = &ai * &self.a;
         }
-        let scale = 1.0 / (1.0 - self.alpha);
         Polytope::new(sum.normals().clone(), sum.offsets() * scale)
     }
 

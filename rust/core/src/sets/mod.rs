@@ -29,6 +29,7 @@ mod redundancy;
 mod zonotope;
 
 pub use polytope::Polytope;
+pub(crate) use projection::support_walk;
 pub use projection::ProjectionMethod;
 pub use zonotope::Zonotope;
 

@@ -43,7 +43,7 @@ pub enum ProjectionMethod {
 }
 
 /// The oracle of the support-function walk: `h(a)` and a maximiser for a direction of `R²`.
-pub(super) type Oracle2<'a> = dyn FnMut([f64; 2]) -> Result<(f64, [f64; 2])> + 'a;
+pub(crate) type Oracle2<'a> = dyn FnMut([f64; 2]) -> Result<(f64, [f64; 2])> + 'a;
 
 impl Polytope {
     /// The projection `{x_dims : x ∈ P}` onto the coordinates `dims` (in that order), with
@@ -80,7 +80,7 @@ impl Polytope {
             return Ok(Polytope::canonical_empty(dims.len(), self.tol));
         }
         if dims.len() == n {
-            return Ok(self.permuted(dims).minimal()?);
+            return self.permuted(dims).minimal();
         }
         let walk = match method {
             ProjectionMethod::SupportWalk => {
@@ -275,8 +275,8 @@ pub(super) fn fourier_motzkin(p: &Polytope, keep: &[usize]) -> Result<Polytope> 
     loop {
         let d = cur.dim();
         let mut best: Option<(usize, usize)> = None;
-        for c in 0..d {
-            if keep.contains(&cols[c]) {
+        for (c, col) in cols.iter().enumerate() {
+            if keep.contains(col) {
                 continue;
             }
             let (mut np, mut nn) = (0usize, 0usize);
@@ -387,7 +387,7 @@ pub(super) fn eliminate(p: &Polytope, c: usize) -> Result<Polytope> {
 /// # Errors
 /// [`Error::Unbounded`] from the oracle, [`Error::Solver`] after
 /// [`SUPPORT_WALK_MAX_QUERIES`] queries.
-pub(super) fn support_walk(oracle: &mut Oracle2<'_>, tol: Tolerances) -> Result<Polytope> {
+pub(crate) fn support_walk(oracle: &mut Oracle2<'_>, tol: Tolerances) -> Result<Polytope> {
     let axes = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
     let mut start = Vec::with_capacity(4);
     for a in axes {
