@@ -70,8 +70,9 @@ def main(argv: list[str] | None = None) -> int:
     written.append(path)
 
     # --- 3-D: the same for a triple integrator (the mRPI is an exact zonotope)
-    X3, O3, F3 = lqr_loop_sets(3, 10 * eps, hrep=False)
-    assert F3.zonotope is not None
+    _, O3, F3 = lqr_loop_sets(3, 10 * eps, hrep=False)
+    if F3.zonotope is None:  # W is a zonotope, so the mRPI is one
+        raise RuntimeError("expected the mRPI as a zonotope")
     print(f"3-D LQR loop: MPI {O3.status}, index {O3.index}, {O3.set.n_facets} facets; "
           f"mRPI s = {F3.s}, a zonotope of {F3.zonotope.generators.shape[1]} generators")
     fig = plt.figure(figsize=(9, 4))

@@ -72,7 +72,8 @@ def _silent(fn: Callable[[], Any]) -> Callable[[], Any]:
     return call
 
 
-def run_invariant(quick: bool, measure: Callable, Result: type, Missing: type) -> list[Any]:
+def run_invariant(quick: bool, measure: Callable[..., Any], Result: Any,
+                  Missing: type[Exception]) -> list[Any]:
     """Time every case; return ``Result`` rows for ``rempc.bench.sets.tables``."""
     res: list[Any] = []
     slow: dict[str, float] = {}  # alternative -> seconds in the last dimension it ran
@@ -110,8 +111,7 @@ def run_invariant(quick: bool, measure: Callable, Result: type, Missing: type) -
     except Exception:  # noqa: BLE001
         amu = None
 
-    dims = (2, 4) if quick else (2, 4, 6)
-    for n in dims:
+    def bench_dimension(n: int) -> None:
         # ---------------------------------------------------------------- Minkowski sums
         H, h = random_polytope_data(np.random.default_rng(300 + n), n, 2 * n + 6)
         P = rempc.Polytope(H, h)
@@ -122,7 +122,8 @@ def run_invariant(quick: bool, measure: Callable, Result: type, Missing: type) -
         op = "Minkowski sum P ⊕ box"
         ref = one(op, case, "rempc (zonotope operand, closed form)",
                   lambda: rempc.Polytope(H, h).minkowski_sum(Wz), None, True)
-        want = (lambda D: P.support(D) + Wz.support(D))
+        def want(D: np.ndarray) -> np.ndarray:
+            return np.asarray(P.support(D)) + np.asarray(Wz.support(D))
         if ref is not None:
             res[-1].agree = _support_gap(ref.support, want, n)
         if n <= 4:
@@ -158,33 +159,42 @@ def run_invariant(quick: bool, measure: Callable, Result: type, Missing: type) -
         if n >= 4:
             H2, h2 = random_polytope_data(np.random.default_rng(400 + n), n, 3 * n)
             Pp = rempc.Polytope(H2, h2)
-            for keep in ([0, 1], [0, 1, 2]):
+            def bench_projection(keep: list[int]) -> None:
                 case = _Case(f"{n}-D, {3 * n} rows → {len(keep)}-D")
                 op = "projection"
+                k = len(keep)
 
-                def lifted(D: np.ndarray, keep: list[int] = keep, Pp: Any = Pp) -> np.ndarray:
+                def lifted(D: np.ndarray) -> np.ndarray:
                     L = np.zeros((len(D), n))
                     L[:, keep] = D
-                    return Pp.support(L)
-                k = len(keep)
-                one(op, case, "rempc (auto)",
-                    lambda keep=keep: rempc.Polytope(H2, h2).project(keep),
-                    lambda Q, lifted=lifted, k=k: _support_gap(Q.support, lifted, k), True)
-                one(op, case, "rempc (Fourier–Motzkin)",
-                    lambda keep=keep: rempc.Polytope(H2, h2).project(
-                        keep, method="fourier-motzkin"),
-                    lambda Q, lifted=lifted, k=k: _support_gap(Q.support, lifted, k), True)
+                    return np.asarray(Pp.support(L))
+
+                def check(Q: Any) -> str:
+                    return _support_gap(Q.support, lifted, k)
+
+                def check_pc(Q: Any) -> str:
+                    return _support_gap(_hrep_support(Q.A, Q.b), lifted, k)
+
+                def ours() -> Any:
+                    return rempc.Polytope(H2, h2).project(keep)
+
+                def ours_fm() -> Any:
+                    return rempc.Polytope(H2, h2).project(keep, method="fourier-motzkin")
+                one(op, case, "rempc (auto)", ours, check, True)
+                one(op, case, "rempc (Fourier–Motzkin)", ours_fm, check, True)
                 try:
                     import polytope as pc
-                    for solver in ("exthull", "fm", "iterhull", "esp"):
-                        one(op, case, f"polytope.projection ({solver})",
-                            _silent(lambda keep=keep, solver=solver: pc.projection(
-                                pc.Polytope(H2, h2), [d + 1 for d in keep], solver=solver)),
-                            lambda Q, lifted=lifted, k=k: _support_gap(
-                                _hrep_support(Q.A, Q.b), lifted, k))
                 except ImportError:
                     res.append(Result(op, case.label, "polytope", None, "", "not installed",
                                       False))
+                    return
+                for solver in ("exthull", "fm", "iterhull", "esp"):
+                    def theirs(solver: str = solver) -> Any:
+                        return pc.projection(pc.Polytope(H2, h2), [d + 1 for d in keep],
+                                             solver=solver)
+                    one(op, case, f"polytope.projection ({solver})", _silent(theirs), check_pc)
+            bench_projection([0, 1])
+            bench_projection([0, 1, 2])
 
         # ---------------------------------------------------------------- MPI, mRPI
         A, B, K = lqr_system(n)
@@ -204,14 +214,17 @@ def run_invariant(quick: bool, measure: Callable, Result: type, Missing: type) -
         W = rempc.Polytope.box(-0.01 * np.ones(n), 0.01 * np.ones(n))
         Wz = rempc.Zonotope.box(-0.01 * np.ones(n), 0.01 * np.ones(n))
         op = "mRPI outer ε-approximation (ε = 1e-4)"
+        def describe(f: Any) -> str:
+            return f"reference (s = {f.s}, ε = {f.epsilon:.1e})"
         F = one(op, case, "rempc.invariant.mrpi (zonotope, exact)",
-                lambda: invariant.mrpi(AK, Wz, epsilon=1e-4),
-                lambda f: f"reference (s = {f.s}, ε = {f.epsilon:.1e})", True)
+                lambda: invariant.mrpi(AK, Wz, epsilon=1e-4), describe, True)
+
+        def close_to_F(sup: Callable[[np.ndarray], np.ndarray]) -> str:
+            return _support_gap(sup, F.support, n, 3e-4 / F.size) if F is not None else ""
         if n == 2:
             one(op, case, "rempc.invariant.mrpi (+ H-rep, W polytope)",
                 lambda: invariant.mrpi(AK, W, epsilon=1e-4, polytope=True),
-                lambda f: _support_gap(f.polytope.support, F.support, n,
-                                       3e-4 / F.size) if F else "", True)
+                lambda f: close_to_F(f.polytope.support), True)
         if amu is not None and F is not None:
             class _Sys:
                 pass
@@ -222,5 +235,7 @@ def run_invariant(quick: bool, measure: Callable, Result: type, Missing: type) -
             def amp_rpi() -> Any:
                 return eps_min_RPI(sys_, -K, epsilon=1e-4, s_max=200)[0]  # type: ignore[arg-type]
             one(op, case, "ampyc eps_min_RPI", _silent(amp_rpi),
-                lambda S: _support_gap(_hrep_support(S.A, S.b), F.support, n, 3e-4 / F.size))
+                lambda S: close_to_F(_hrep_support(S.A, S.b)))
+    for n in (2, 4) if quick else (2, 4, 6):
+        bench_dimension(n)
     return res
