@@ -126,8 +126,10 @@ def test_intersect_preimage_image_translate(rng):
     assert P.preimage(np.ones((2, 3))).dim == 3
     tr = P.translate(t)
     np.testing.assert_allclose(tr.bounding_box()[0], t - 1, rtol=1e-14)
-    with pytest.raises(rempc.InvalidArgumentError):
-        P.image(np.ones((2, 2)))
+    # a singular map has a flat image (by projection): the segment {(s, s) : |s| <= 2}
+    flat = P.image(np.ones((2, 2)))
+    assert flat.contains([[2.0, 2.0], [-2.0, -2.0], [0.0, 0.0]]).all()
+    assert not flat.contains([[1.0, 0.9]]).any()
     with pytest.raises(rempc.DimensionError, match="M"):
         P.image(np.ones((3, 3)))
 
