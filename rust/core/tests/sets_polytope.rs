@@ -160,10 +160,11 @@ fn intersect_preimage_image_translate() {
     let img = p.image(&m).unwrap();
     let (lo, hi) = img.bounding_box().unwrap();
     assert_eq!((lo[0], hi[0], lo[1], hi[1]), (-2.0, 2.0, -2.0, 2.0));
-    assert!(matches!(
-        p.image(&dmatrix![1.0, 1.0; 1.0, 1.0]),
-        Err(Error::InvalidArgument { .. })
-    ));
+    // a singular map: the flat image {(s, s) : |s| ≤ sum of the half-widths}, by projection
+    let flat = p.image(&dmatrix![1.0, 1.0; 1.0, 1.0]).unwrap();
+    let s = flat.support(&dmatrix![1.0, 1.0; 1.0, -1.0]).unwrap();
+    let half = p.support(&dmatrix![1.0, 1.0]).unwrap()[0];
+    assert!((s[0] - 2.0 * half).abs() < 1e-14 && s[1].abs() < 1e-14);
     let t = p.translate(&dvector![3.0, 0.0]).unwrap();
     let (lo, _) = t.bounding_box().unwrap();
     assert_eq!(lo[0], 2.0);
