@@ -385,8 +385,8 @@ impl PyPolytope {
     /// >>> P = rempc.Polytope([[1.0, 1.0, 1.0], [-1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]],
     /// ...                    [1.0, 0.0, 0.0, 0.0])
     /// >>> Q = P.project([0, 2])
-    /// >>> Q.n_facets, Q.bounding_box()
-    /// (3, (array([0., 0.]), array([1., 1.])))
+    /// >>> Q.n_facets, Q.contains([[0.5, 0.5], [0.6, 0.6]]).tolist()
+    /// (3, [True, False])
     #[pyo3(signature = (dims, method = "auto"))]
     fn project(&self, py: Python<'_>, dims: Vec<usize>, method: &str) -> PyResult<Self> {
         use rempc_core::sets::ProjectionMethod as M;
