@@ -146,7 +146,10 @@ fn polytope_methods() {
     assert!(is_dim(p.image(&DMatrix::identity(2, 3))));
     // a singular map is no longer an error: its image is flat (here the point {0})
     let z = p.image(&DMatrix::zeros(2, 2)).unwrap();
-    assert_eq!(z.bounding_box().unwrap(), (DVector::zeros(2), DVector::zeros(2)));
+    assert_eq!(
+        z.bounding_box().unwrap(),
+        (DVector::zeros(2), DVector::zeros(2))
+    );
     assert!(is_nonfinite(
         p.image(&dmatrix![f64::INFINITY, 0.0; 0.0, 1.0])
     ));
