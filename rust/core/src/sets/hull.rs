@@ -10,7 +10,7 @@
 //!   are solved for, leaving `{(x, λ_N) : λ ≥ 0}` in the other weights `λ_N`, which are
 //!   eliminated; in the plane (`r = 2`) by Andrew's monotone chain, exactly.
 
-use super::projection::{fourier_motzkin, support_walk};
+use super::projection::{complete_basis, fourier_motzkin, support_walk};
 use super::Polytope;
 use crate::check;
 use crate::tolerances::{Tolerances, GENERATOR_RANK_TOL};
@@ -168,25 +168,8 @@ impl Polytope {
         };
         // rows in x:  hz uᵀ (x − mean) ≤ bz,  and ±wᵀ (x − mean) = 0 for w ⊥ range(u)
         let mut perp: Vec<DVector<f64>> = (0..r).map(|c| u.column(c).into_owned()).collect();
-        let before = perp.len();
-        for j in 0..n {
-            if perp.len() == n {
-                break;
-            }
-            let mut e = DVector::zeros(n);
-            e[j] = 1.0;
-            for _ in 0..2 {
-                for b in perp.iter() {
-                    let s = b.dot(&e);
-                    e -= b * s;
-                }
-            }
-            let nrm = e.norm();
-            if nrm > 1e-8 {
-                perp.push(e / nrm);
-            }
-        }
-        let perp = perp.split_off(before);
+        complete_basis(&mut perp, n);
+        let perp = perp.split_off(r);
         let mz = hz.nrows();
         let rows = mz + 2 * perp.len();
         let mut hm = DMatrix::zeros(rows, n);

@@ -240,7 +240,7 @@ pub(super) fn check_dims(dims: &[usize], n: usize) -> Result<()> {
 
 /// Extends orthonormal `basis` (vectors of `Rⁿ`) to an orthonormal basis of `Rⁿ` by
 /// Gram–Schmidt on the unit vectors.
-fn complete_basis(basis: &mut Vec<DVector<f64>>, n: usize) {
+pub(super) fn complete_basis(basis: &mut Vec<DVector<f64>>, n: usize) {
     for j in 0..n {
         if basis.len() == n {
             break;
