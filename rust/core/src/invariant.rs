@@ -539,6 +539,7 @@ impl SupportFunction for ZeroOr<'_> {
 /// # Errors
 /// [`Error::DimensionMismatch`] / [`Error::NonFinite`] for bad shapes,
 /// [`Error::EmptySet`] / [`Error::Unbounded`] for an empty or unbounded `X` or `U`,
+/// [`Error::TooLarge`] if `steps + 1` sets could not be held,
 /// [`Error::Solver`] if an LP fails.
 pub fn backward_reachable(
     sys: &ControlSystem<'_>,
@@ -547,8 +548,16 @@ pub fn backward_reachable(
 ) -> Result<Vec<Polytope>> {
     sys.validate()?;
     check::dimension("target", target.dim(), sys.x.dim())?;
+    // each of the steps + 1 sets holds at least the rows of X
+    let per_set = (sys.x.n_facets() + 1) * (sys.x.dim() + 1);
+    check::workspace(
+        "steps",
+        steps,
+        steps.checked_add(1).and_then(|k| k.checked_mul(per_set)),
+    )?;
     let k0 = sys.x.intersect(target)?;
-    let mut out = Vec::with_capacity(steps + 1);
+    // `steps` is the caller's bound on the work, not a size to reserve up front
+    let mut out = Vec::with_capacity(steps.min(1024) + 1);
     let mut cur = if k0.is_empty()? { k0 } else { k0.minimal()? };
     for _ in 0..steps {
         let next = if cur.is_empty()? {
@@ -591,7 +600,17 @@ pub fn max_control_invariant(sys: &ControlSystem<'_>, max_iter: usize) -> Result
                 certificate: viol,
             });
         }
-        cur = cur.intersect(&pre)?.minimal()?;
+        let next = cur.intersect(&pre)?;
+        if next.is_empty()? {
+            // C_k ∩ Pre(C_k) can be empty although Pre(C_k) is not
+            return Ok(InvariantSet {
+                set: next,
+                status: Status::Empty,
+                iterations: k + 1,
+                certificate: f64::NAN,
+            });
+        }
+        cur = next.minimal()?;
     }
     let pre = sys.pre(&cur)?;
     let certificate = if pre.is_empty()? {

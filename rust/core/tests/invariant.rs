@@ -187,3 +187,26 @@ fn double_integrator_control_invariant_and_reachable_sets() {
     let cert = invariance_violation(&c.set, &dmatrix![1.0, 1.0; 0.0, 1.0], None).unwrap();
     assert!(cert.is_finite());
 }
+
+#[test]
+fn reachable_sets_refuse_a_step_count_they_could_not_hold() {
+    let (a, b) = (dmatrix![1.0], dmatrix![1.0]);
+    let (x, u) = (interval(-10.0, 10.0), interval(-1.0, 1.0));
+    let sys = ControlSystem {
+        a: &a,
+        b: &b,
+        x: &x,
+        u: &u,
+        w: None,
+    };
+    for steps in [usize::MAX, usize::MAX / 2, 1 << 40] {
+        assert!(matches!(
+            backward_reachable(&sys, &x, steps),
+            Err(Error::TooLarge { .. })
+        ));
+    }
+    // an empty target stays empty, step after step, without an error
+    let far = interval(20.0, 30.0);
+    let ks = backward_reachable(&sys, &far, 3).unwrap();
+    assert!(ks.iter().all(|k| k.is_empty().unwrap()));
+}
