@@ -93,3 +93,43 @@ def test_control_invariant_and_reachable_sets_of_a_double_integrator():
     assert len(K) == 4
     for k in K:
         assert X.contains_set(k)
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1.0, 1e6])
+def test_invariant_sets_scale_with_their_data(scale):
+    """O(s X, s W) = s O(X, W) and F(A, s W) = s F(A, W): the recursions' stopping rules and
+    certificates are relative, so the same index, terms and facets come out at every scale."""
+    rng = np.random.default_rng(11)
+    A = _stable(rng, 3)
+    X = rempc.Polytope.box(-np.ones(3), np.ones(3))
+    W = rempc.Polytope.box(-0.05 * np.ones(3), 0.05 * np.ones(3))
+    ref = invariant.max_positively_invariant(A, X, W)
+    O = invariant.max_positively_invariant(A, rempc.Polytope(X.H, scale * X.h),
+                                           rempc.Polytope(W.H, scale * W.h))
+    assert (O.status, O.index, O.set.n_facets) == (ref.status, ref.index, ref.set.n_facets)
+    assert O.certificate <= 1e-9
+    D = rng.normal(size=(30, 3))
+    np.testing.assert_allclose(O.set.support(D), scale * ref.set.support(D), rtol=1e-9)
+    Wz = rempc.Zonotope.box(-0.05 * np.ones(3), 0.05 * np.ones(3))
+    Fref = invariant.mrpi(A, Wz, epsilon=1e-6)
+    F = invariant.mrpi(A, rempc.Zonotope(np.zeros(3), scale * Wz.generators),
+                       epsilon=1e-6 * scale)
+    assert (F.s, F.alpha) == (Fref.s, pytest.approx(Fref.alpha, rel=1e-12))
+    np.testing.assert_allclose(F.support(D), scale * Fref.support(D), rtol=1e-12)
+
+
+def test_reachable_and_control_invariant_bounds_are_typed_errors():
+    A, B = np.array([[1.0]]), np.array([[1.0]])
+    X, U = rempc.Polytope.box([-10.0], [10.0]), rempc.Polytope.box([-1.0], [1.0])
+    with pytest.raises(rempc.InvalidArgumentError, match="steps"):
+        invariant.backward_reachable(A, B, X, U, X, 10**12)
+    with pytest.raises(rempc.ArgumentTypeError, match="max_iter"):
+        invariant.max_control_invariant(A, B, X, U, max_iter=2.5)
+    with pytest.raises(rempc.DimensionError, match="square"):
+        invariant.max_control_invariant(np.ones((1, 2)), B, X, U)
+    with pytest.raises(rempc.DimensionError, match="B"):
+        invariant.max_control_invariant(A, np.ones((2, 1)), X, U)
+    with pytest.raises(rempc.UnboundedError, match="U"):
+        invariant.max_control_invariant(A, B, X, rempc.Polytope([[1.0]], [1.0]))
+    with pytest.raises(rempc.InvalidArgumentError, match="epsilon"):
+        invariant.mrpi([[0.5]], rempc.Zonotope.box([-1.0], [1.0]), epsilon=0.0)

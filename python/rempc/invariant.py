@@ -40,8 +40,8 @@ from typing import Any
 import numpy as np
 
 from rempc import _core
-from rempc._validate import matrix
-from rempc.errors import InvalidArgumentError
+from rempc._validate import integer, matrix, optional, real
+from rempc.errors import raise_dimension
 from rempc.sets import Polytope, Zonotope
 
 __all__ = [
@@ -138,14 +138,14 @@ class Mrpi:
 def _square(name: str, A: Any) -> np.ndarray:
     arr = matrix(name, A, (None, None))
     if arr.shape[0] != arr.shape[1]:
-        raise InvalidArgumentError(f"{name}: expected a square matrix, got shape {arr.shape}")
+        raise_dimension(name, "a square matrix (n, n)", f"shape {arr.shape}")
     return arr
 
 
-def _count(name: str, v: Any) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-        raise InvalidArgumentError(f"{name}: expected an int >= 0, got {v!r}")
-    return int(v)
+def _system(A: Any, B: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of ``x+ = A x + B u``: ``A`` square, ``B`` with as many rows."""
+    a = _square("A", A)
+    return a, matrix("B", B, (a.shape[0], None))
 
 
 def max_positively_invariant(A: Any, X: Polytope, W: Polytope | Zonotope | None = None,
@@ -187,7 +187,7 @@ def max_positively_invariant(A: Any, X: Polytope, W: Polytope | Zonotope | None 
     'max_iter'
     """
     a = _square("A", A)
-    O, status, k, cert = _core.max_positively_invariant(a, X, W, _count("max_iter", max_iter))
+    O, status, k, cert = _core.max_positively_invariant(a, X, W, integer("max_iter", max_iter))
     return InvariantSet(O, status, k, cert)
 
 
@@ -226,8 +226,8 @@ def mrpi(A: Any, W: Polytope | Zonotope, epsilon: float | None = None, max_s: in
     (array([2.]), True)
     """
     a = _square("A", A)
-    eps = None if epsilon is None else float(epsilon)
-    s, alpha, e, size, Z, P, cert = _core.mrpi_outer(a, W, eps, _count("max_s", max_s),
+    eps = optional(real, "epsilon", epsilon, minimum=0.0, strict_minimum=True)
+    s, alpha, e, size, Z, P, cert = _core.mrpi_outer(a, W, eps, integer("max_s", max_s),
                                                      bool(polytope))
     return Mrpi(s, alpha, e, size, Z, P, cert, a, W)
 
@@ -263,9 +263,8 @@ def backward_reachable(A: Any, B: Any, X: Polytope, U: Polytope, target: Polytop
     >>> [float(k.bounding_box()[1][0]) for k in K]
     [0.5, 1.5, 2.5]
     """
-    a = _square("A", A)
-    b = matrix("B", B, (a.shape[0], None))
-    return list(_core.backward_reachable(a, b, X, U, W, target, _count("steps", steps)))
+    a, b = _system(A, B)
+    return list(_core.backward_reachable(a, b, X, U, W, target, integer("steps", steps)))
 
 
 def max_control_invariant(A: Any, B: Any, X: Polytope, U: Polytope,
@@ -297,7 +296,6 @@ def max_control_invariant(A: Any, B: Any, X: Polytope, U: Polytope,
     >>> C.status, round(float(C.set.bounding_box()[1][0]), 6)
     ('max_iter', 1.0)
     """
-    a = _square("A", A)
-    b = matrix("B", B, (a.shape[0], None))
-    C, status, k, cert = _core.max_control_invariant(a, b, X, U, W, _count("max_iter", max_iter))
+    a, b = _system(A, B)
+    C, status, k, cert = _core.max_control_invariant(a, b, X, U, W, integer("max_iter", max_iter))
     return InvariantSet(C, status, k, cert)

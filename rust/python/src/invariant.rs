@@ -1,9 +1,11 @@
 //! `rempc._core` invariant-set functions: conversion only; `rempc.invariant` wraps them in
 //! documented result types.
 
+use nalgebra::DMatrix;
 use pyo3::prelude::*;
 
 use rempc_core::invariant::{self, ControlSystem, InvariantSet, Status};
+use rempc_core::sets::SetRef;
 
 use crate::convert::{matrix_arg, polytope_arg, set_arg};
 use crate::errors::core;
@@ -16,6 +18,23 @@ fn status_name(s: Status) -> &'static str {
         Status::MaxIter => "max_iter",
         Status::Empty => "empty",
     }
+}
+
+/// `W`, or `None` when absent or Python's `None`.
+fn optional_set<'a>(w: Option<&'a Bound<'_, PyAny>>) -> PyResult<Option<SetRef<'a>>> {
+    match w {
+        Some(w) if !w.is_none() => Ok(Some(set_arg(w, "W")?)),
+        _ => Ok(None),
+    }
+}
+
+/// `A` and `B` of `x⁺ = A x + B u + w` (the core checks their shapes against `X`, `U`).
+#[allow(non_snake_case)]
+fn system_matrices(
+    A: &Bound<'_, PyAny>,
+    B: &Bound<'_, PyAny>,
+) -> PyResult<(DMatrix<f64>, DMatrix<f64>)> {
+    Ok((matrix_arg(A, "A", "(n, n)")?, matrix_arg(B, "B", "(n, m)")?))
 }
 
 type InvOut = (PyPolytope, &'static str, usize, f64);
@@ -42,10 +61,7 @@ fn max_positively_invariant(
 ) -> PyResult<InvOut> {
     let a = matrix_arg(A, "A", "(n, n)")?;
     let x = polytope_arg(X, "X")?;
-    let w = match W {
-        Some(w) if !w.is_none() => Some(set_arg(w, "W")?),
-        _ => None,
-    };
+    let w = optional_set(W)?;
     let r = core(py.detach(|| invariant::max_positively_invariant(&a, x, w, max_iter)))?;
     Ok(inv_out(r))
 }
@@ -109,23 +125,14 @@ fn backward_reachable(
     target: &Bound<'_, PyAny>,
     steps: usize,
 ) -> PyResult<Vec<PyPolytope>> {
-    let a = matrix_arg(A, "A", "(n, n)")?;
-    let b = matrix_arg(B, "B", "(n, m)")?;
-    let (x, u, t) = (
-        polytope_arg(X, "X")?,
-        polytope_arg(U, "U")?,
-        polytope_arg(target, "target")?,
-    );
-    let w = match W {
-        Some(w) if !w.is_none() => Some(set_arg(w, "W")?),
-        _ => None,
-    };
+    let (a, b) = system_matrices(A, B)?;
+    let t = polytope_arg(target, "target")?;
     let sys = ControlSystem {
         a: &a,
         b: &b,
-        x,
-        u,
-        w,
+        x: polytope_arg(X, "X")?,
+        u: polytope_arg(U, "U")?,
+        w: optional_set(W)?,
     };
     let ks = core(py.detach(|| invariant::backward_reachable(&sys, t, steps)))?;
     Ok(ks.into_iter().map(PyPolytope::wrap).collect())
@@ -144,19 +151,13 @@ fn max_control_invariant(
     W: Option<&Bound<'_, PyAny>>,
     max_iter: usize,
 ) -> PyResult<InvOut> {
-    let a = matrix_arg(A, "A", "(n, n)")?;
-    let b = matrix_arg(B, "B", "(n, m)")?;
-    let (x, u) = (polytope_arg(X, "X")?, polytope_arg(U, "U")?);
-    let w = match W {
-        Some(w) if !w.is_none() => Some(set_arg(w, "W")?),
-        _ => None,
-    };
+    let (a, b) = system_matrices(A, B)?;
     let sys = ControlSystem {
         a: &a,
         b: &b,
-        x,
-        u,
-        w,
+        x: polytope_arg(X, "X")?,
+        u: polytope_arg(U, "U")?,
+        w: optional_set(W)?,
     };
     let r = core(py.detach(|| invariant::max_control_invariant(&sys, max_iter)))?;
     Ok(inv_out(r))
