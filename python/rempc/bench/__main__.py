@@ -1,4 +1,5 @@
-"""Command line: ``python -m rempc.bench {sets,mpc} [--quick] [--markdown FILE]``."""
+"""Command line: ``python -m rempc.bench {sets,mpc} [--quick] [--markdown FILE]`` (``sets``
+also ``--part {all,operations,invariant}``)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ def main(argv: list[str] | None = None) -> int:
     s = sub.add_parser("sets", help="set operations and whole-horizon tightening")
     s.add_argument("--quick", action="store_true", help="small grid, few repeats (smoke run)")
     s.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
+    s.add_argument("--part", choices=("all", "operations", "invariant"), default="all",
+                   help="only the set operations and tightening, or only the invariant sets")
     c = sub.add_parser(
         "mpc", help="per-step MPC solve times on the genset vs CasADi/cvxpy/Clarabel"
     )
@@ -24,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.suite == "sets":
         from rempc.bench.sets import run
 
-        return run(quick=args.quick, markdown=args.markdown)
+        return run(quick=args.quick, markdown=args.markdown, part=args.part)
     if args.suite == "mpc":
         from rempc.bench.mpc import run as run_mpc
 

@@ -5,16 +5,23 @@ positively invariant (MPI) and minimal robust positively invariant (mRPI) sets o
 Systems: ``n/2`` coupled discrete double integrators (step 0.1), LQR gain (Q = I, R = I),
 ``X = [-1, 1]^n``, ``U = [-1, 1]^(n/2)``, ``W = [-0.01, 0.01]^n``. Alternatives: ampyc
 (``compute_mpi``, ``eps_min_RPI``, its vertex-based ``+``), ``polytope.projection`` (tulip),
-pycddlib (vertex sums + hull). A computation an alternative cannot finish within the budget is
-listed, not run: each alternative is skipped in a dimension once it took more than
-``BUDGET`` seconds in a smaller one. Agreement is measured on support functions along 40
-seeded directions (relative to the set's size).
+pycddlib (vertex sums + hull). Agreement is measured on support functions along 40 seeded
+directions (relative to the set's size).
+
+Time-outs: an alternative is first called once in a forked child process (unless it took
+less than ``TRIAL_BELOW`` seconds in the smaller dimension); if that call has not returned
+after ``TIMEOUT`` seconds the child is killed and the case is listed as a time-out, and the
+alternative is not run in a larger dimension. Only calls that finished are timed, in this
+process, beside rempc.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import multiprocessing
+import os
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -23,10 +30,13 @@ import numpy as np
 import rempc
 from rempc import invariant
 from rempc.bench._data import random_polytope_data
+from rempc.bench.sets import Missing
 
-__all__ = ["run_invariant"]
+__all__ = ["AIM", "aims", "run_invariant"]
 
-BUDGET = 60.0  # seconds: an alternative slower than this is not run in a larger dimension
+AIM = 10.0  # the issue's aim: at least this many times the fastest alternative that computes it
+TIMEOUT = 120.0  # seconds: an alternative's call not finished by then is a time-out
+TRIAL_BELOW = 1.0  # seconds: an alternative this fast in the smaller dimension is not trialled
 
 
 class _Case:
@@ -65,6 +75,18 @@ def _hrep_support(A: np.ndarray, b: np.ndarray) -> Callable[[np.ndarray], np.nda
     return lambda D: P.support(D)
 
 
+def _mpi_check(A: np.ndarray, b: np.ndarray, AK: np.ndarray,
+               reference: Callable[[np.ndarray], np.ndarray]) -> str:
+    """The support-function gap to rempc's MPI and, where they differ, whether the other set
+    is invariant at all (largest relative violation of ``h_S(A_K^T H_i) <= h_i``)."""
+    S = rempc.Polytope(np.asarray(A, float), np.asarray(b, float).ravel())
+    gap = _support_gap(S.support, reference, AK.shape[0])
+    if gap.startswith("yes"):
+        return gap
+    viol = float(np.max((S.support(S.H @ AK) - S.h) / np.maximum(np.abs(S.h), 1e-300)))
+    return f"{gap}; not invariant: violation {viol:.1e}" if viol > 1e-9 else gap
+
+
 def _silent(fn: Callable[[], Any]) -> Callable[[], Any]:
     def call() -> Any:
         with contextlib.redirect_stdout(io.StringIO()):
@@ -72,37 +94,62 @@ def _silent(fn: Callable[[], Any]) -> Callable[[], Any]:
     return call
 
 
-def run_invariant(quick: bool, measure: Callable[..., Any], Result: Any,
-                  Missing: type[Exception]) -> list[Any]:
-    """Time every case; return ``Result`` rows for ``rempc.bench.sets.tables``."""
+def _call_and_exit(fn: Callable[[], Any]) -> None:
+    """The body of the trial child: call ``fn`` silently and leave without cleanup (no
+    flushing of the parent's buffers, no traceback on the shared stderr)."""
+    code = 0
+    try:
+        with contextlib.redirect_stdout(io.StringIO()), \
+                contextlib.redirect_stderr(io.StringIO()):
+            fn()
+    except BaseException:  # noqa: BLE001  (the parent reruns it and records the failure)
+        code = 1
+    os._exit(code)
+
+
+def _times_out(fn: Callable[[], Any], seconds: float) -> bool:
+    """Whether one call of ``fn`` in a forked child is still running after ``seconds``
+    (the child is then killed). Without ``fork`` (Windows) nothing is trialled: False."""
+    try:
+        ctx = multiprocessing.get_context("fork")
+    except ValueError:
+        return False
+    sys.stdout.flush()
+    sys.stderr.flush()
+    child = ctx.Process(target=_call_and_exit, args=(fn,), daemon=True)
+    child.start()
+    child.join(seconds)
+    if child.is_alive():
+        child.kill()
+        child.join()
+        return True
+    return False
+
+
+def run_invariant(quick: bool, run_one: Callable[..., Any], Result: Any) -> list[Any]:
+    """Time every case with ``run_one`` (``rempc.bench.sets._run_one``); return the
+    ``Result`` rows for ``rempc.bench.sets.tables``."""
     res: list[Any] = []
-    slow: dict[str, float] = {}  # alternative -> seconds in the last dimension it ran
+    last: dict[str, float] = {}  # op + alternative -> seconds in the last dimension it ran
+    timed_out: set[str] = set()
 
     def one(op: str, case: _Case, impl: str, fn: Callable[[], Any],
             check: Callable[[Any], str] | None, is_rempc: bool = False) -> Any:
-        if not is_rempc and slow.get(op + impl, 0.0) > BUDGET:
-            res.append(Result(op, case.label, impl, None, "",
-                              f"not run: {slow[op + impl]:.0f} s in a smaller dimension",
-                              False))
-            return None
-        try:
-            sec, best, out = measure(fn, quick)
-        except Missing as exc:
-            res.append(Result(op, case.label, impl, None, "", str(exc), is_rempc))
-            return None
-        except Exception as exc:  # noqa: BLE001  (an alternative failing is a finding)
-            msg = str(exc).splitlines()[0][:60] if str(exc) else ""
-            res.append(Result(op, case.label, impl, None, "",
-                              f"failed: {type(exc).__name__}: {msg}", is_rempc))
-            return None
-        slow[op + impl] = sec
-        agree = ""
-        if check is not None:
-            try:
-                agree = check(out)
-            except Exception as exc:  # noqa: BLE001
-                agree = f"NO ({type(exc).__name__})"
-        res.append(Result(op, case.label, impl, sec, agree, "", is_rempc, best))
+        key = op + impl
+        if not is_rempc:
+            if key in timed_out:
+                res.append(Result(op, case.label, impl, None, "",
+                                  f"not run: time-out (> {TIMEOUT:.0f} s) in a smaller "
+                                  "dimension", False))
+                return None
+            if last.get(key, TRIAL_BELOW) >= TRIAL_BELOW and _times_out(fn, TIMEOUT):
+                timed_out.add(key)
+                res.append(Result(op, case.label, impl, None, "",
+                                  f"time-out: not finished in {TIMEOUT:.0f} s", False))
+                return None
+        out = run_one(res, op, case, impl, fn, check, quick, is_rempc)
+        if res[-1].seconds is not None:
+            last[key] = res[-1].seconds
         return out
 
     try:
@@ -210,7 +257,7 @@ def run_invariant(quick: bool, measure: Callable[..., Any], Result: Any,
         if amu is not None and O is not None:
             one(op, case, "ampyc compute_mpi",
                 _silent(lambda: compute_mpi(amu.Polytope(A=Hx, b=hx, lazy=True), AK)),
-                lambda S: _support_gap(_hrep_support(S.A, S.b), O.set.support, n))
+                lambda S: _mpi_check(S.A, S.b, AK, O.set.support))
         W = rempc.Polytope.box(-0.01 * np.ones(n), 0.01 * np.ones(n))
         Wz = rempc.Zonotope.box(-0.01 * np.ones(n), 0.01 * np.ones(n))
         op = "mRPI outer ε-approximation (ε = 1e-4)"
@@ -239,3 +286,33 @@ def run_invariant(quick: bool, measure: Callable[..., Any], Result: Any,
     for n in (2, 4) if quick else (2, 4, 6):
         bench_dimension(n)
     return res
+
+
+OPS = ("Minkowski sum", "projection", "MPI", "mRPI")
+
+
+def aims(results: list[Any]) -> str:
+    """One line per case of the invariant-set section: rempc's reference time against the
+    fastest alternative whose answer agrees (aim ``AIM``×), or why no alternative counts."""
+    out: list[str] = []
+    rows = [r for r in results if r.op.startswith(OPS)]
+    for op, case in dict.fromkeys((r.op, r.case) for r in rows):
+        crs = [r for r in rows if r.op == op and r.case == case]
+        ours = next((r for r in crs if r.is_rempc and r.seconds), None)
+        alts = [r for r in crs if not r.is_rempc]
+        ok = [r for r in alts if r.seconds and r.agree.startswith("yes")]
+        if ours is None or ours.seconds is None:
+            out.append(f"- {op}, {case}: rempc did not run")
+            continue
+        if not ok:
+            why = "; ".join(
+                f"{r.impl}: {r.note or r.agree or 'no answer'}"
+                + (f", {r.seconds / ours.seconds:.3g}× rempc's time" if r.seconds else "")
+                for r in alts)
+            out.append(f"- {op}, {case}: no alternative computed an agreeing answer ({why})")
+            continue
+        best = min(ok, key=lambda r: r.seconds)
+        ratio = best.seconds / ours.seconds
+        verdict = "met" if ratio >= AIM else "NOT met"
+        out.append(f"- {op}, {case}: {ratio:.3g}× {best.impl} (aim ≥ {AIM:g}×): {verdict}")
+    return "\n".join(out)

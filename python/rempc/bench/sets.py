@@ -534,7 +534,7 @@ def verdicts(results: list[Result]) -> str:
     return "\n".join(out)
 
 
-def run(quick: bool = False, markdown: str | None = None) -> int:
+def run(quick: bool = False, markdown: str | None = None, part: str = "all") -> int:
     """Run every operation on every case and print the tables; return 0.
 
     Parameters
@@ -543,26 +543,33 @@ def run(quick: bool = False, markdown: str | None = None) -> int:
         Two small cases and few repeats (a smoke run of the harness).
     markdown : str, optional
         Also write the report to this file.
+    part : {"all", "operations", "invariant"}
+        Everything, only the set operations and tightening, or only the invariant-set
+        toolkit (``rempc.bench.invariant_sets``).
 
     Returns
     -------
     int
         0 (the process exit status).
     """
-    results: list[Result] = []
-    t0 = time.perf_counter()
-    for case in _cases(quick):
-        for op in OPS:
-            op(case, results, quick)
-        print(f"# done {case.label} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    from rempc.bench.invariant_sets import aims as invariant_aims
     from rempc.bench.invariant_sets import run_invariant
 
-    results += run_invariant(quick, measure, Result, Missing)
-    print(f"# done invariant sets ({time.perf_counter() - t0:.0f} s)", flush=True)
+    results: list[Result] = []
+    t0 = time.perf_counter()
+    if part in ("all", "operations"):
+        for case in _cases(quick):
+            for op in OPS:
+                op(case, results, quick)
+            print(f"# done {case.label} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    if part in ("all", "invariant"):
+        results += run_invariant(quick, _run_one, Result)
+        print(f"# done invariant sets ({time.perf_counter() - t0:.0f} s)", flush=True)
     report = "\n".join(["## Machine", "", machine(), "", "## Results", "",
                         ("Median and fastest of repeated time.perf_counter runs (each repeat "
                         "autoranged to >= 50 ms); × rempc = alternative median / rempc median."),
-                        "", tables(results), "## Aims", "", verdicts(results), ""])
+                        "", tables(results), "## Aims", "", verdicts(results),
+                        invariant_aims(results), ""])
     print(report)
     if markdown:
         with open(markdown, "w", encoding="utf-8") as fh:
