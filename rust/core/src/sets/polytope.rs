@@ -117,54 +117,36 @@ impl Polytope {
         Ok(Self::from_normalised(hm, hv, tol))
     }
 
-    /// [`Self::build`] for the systems the set operations form internally (never user
-    /// input, which [`Polytope::new`] rejects unless finite): offsets computed as support
-    /// values may be infinite, and mean what they say, an offset `+∞` (a support value
-    /// along an unbounded direction) is no constraint and drops its row, an offset `−∞`
-    /// (a support value of an empty set) makes the set empty. Every other entry must be
-    /// finite. `row_scale` and `off_scale` as in [`Self::build`].
+    /// [`Self::build`] for the systems the set operations form internally from rows taken
+    /// as they are (row and offset scales 0: only an exactly zero row is a zero row). Never
+    /// user input, which [`Polytope::new`] rejects unless finite: offsets computed as
+    /// support values may be infinite and mean what they say, an offset `+∞` (a support
+    /// value along an unbounded direction) is no constraint and drops its row, an offset
+    /// `−∞` (a support value of an empty set) makes the set empty. Every other entry must
+    /// be finite.
     ///
     /// # Errors
     /// As [`Self::build`]: [`Error::Overflow`] (naming `what`) for a NaN or an infinite
     /// normal entry.
-    pub(super) fn build_extended(
-        h_mat: &DMatrix<f64>,
-        h_vec: &DVector<f64>,
-        row_scale: &[f64],
-        off_scale: &[f64],
-        tol: Tolerances,
-        what: &str,
-    ) -> Result<Self> {
-        let n = h_mat.ncols();
-        if h_vec.iter().any(|&v| v == f64::NEG_INFINITY) {
-            return Ok(Self::canonical_empty(n, tol));
-        }
-        let keep: Vec<usize> = (0..h_vec.len())
-            .filter(|&i| h_vec[i] != f64::INFINITY)
-            .collect();
-        if keep.len() == h_vec.len() {
-            return Self::build(h_mat, h_vec, row_scale, off_scale, tol, what);
-        }
-        let hm = h_mat.select_rows(&keep);
-        let hv = h_vec.select_rows(&keep);
-        let rs: Vec<f64> = keep.iter().map(|&i| row_scale[i]).collect();
-        let os: Vec<f64> = keep.iter().map(|&i| off_scale[i]).collect();
-        Self::build(&hm, &hv, &rs, &os, tol, what)
-    }
-
-    /// [`Self::build_extended`] for rows taken as they are (row and offset scales 0:
-    /// only an exactly zero row is a zero row).
-    ///
-    /// # Errors
-    /// As [`Self::build_extended`].
     pub(super) fn from_rows(
         h_mat: &DMatrix<f64>,
         h_vec: &DVector<f64>,
         tol: Tolerances,
         what: &str,
     ) -> Result<Self> {
-        let zeros = vec![0.0; h_vec.len()];
-        Self::build_extended(h_mat, h_vec, &zeros, &zeros, tol, what)
+        if h_vec.iter().any(|&v| v == f64::NEG_INFINITY) {
+            return Ok(Self::canonical_empty(h_mat.ncols(), tol));
+        }
+        let keep: Vec<usize> = (0..h_vec.len())
+            .filter(|&i| h_vec[i] != f64::INFINITY)
+            .collect();
+        let zeros = vec![0.0; keep.len()];
+        if keep.len() == h_vec.len() {
+            return Self::build(h_mat, h_vec, &zeros, &zeros, tol, what);
+        }
+        let hm = h_mat.select_rows(&keep);
+        let hv = h_vec.select_rows(&keep);
+        Self::build(&hm, &hv, &zeros, &zeros, tol, what)
     }
 
     /// [`Self::from_normalised`] for computed offsets: an error if one overflowed.
