@@ -219,3 +219,58 @@ fn hull_of_polytopes_has_the_max_of_support_functions() {
     }
     assert!(Polytope::convex_hull(&[]).is_err());
 }
+
+/// The support values `±∞` the sums form internally: an unbounded operand gives an unbounded
+/// sum (its `+∞` rows dropped, not an error), an empty operand an empty sum; user input with
+/// infinite offsets stays a `NonFinite` error.
+#[test]
+fn minkowski_sums_of_unbounded_and_empty_operands() {
+    for n in [2usize, 3] {
+        // the slab |x0| ≤ 1, unbounded along the other coordinates
+        let mut hm = DMatrix::zeros(2, n);
+        hm[(0, 0)] = 1.0;
+        hm[(1, 0)] = -1.0;
+        let slab = Polytope::new(hm.clone(), dvector![1.0, 1.0]).unwrap();
+        let boxed = Polytope::from_box(
+            &DVector::from_element(n, -0.5),
+            &DVector::from_element(n, 0.5),
+        )
+        .unwrap();
+        let s = slab.minkowski_sum(&boxed).unwrap();
+        assert!(!s.is_bounded().unwrap(), "n={n}");
+        let mut d = DMatrix::zeros(3, n);
+        d[(0, 0)] = 1.0;
+        d[(1, 0)] = -1.0;
+        d[(2, n - 1)] = 1.0;
+        let h = s.support(&d).unwrap();
+        assert_eq!((h[0], h[1], h[2]), (1.5, 1.5, f64::INFINITY), "n={n}");
+        let empty = Polytope::new(hm, dvector![-1.0, -1.0]).unwrap();
+        assert!(empty.minkowski_sum(&boxed).unwrap().is_empty().unwrap());
+        assert!(boxed.minkowski_sum(&empty).unwrap().is_empty().unwrap());
+    }
+    assert!(matches!(
+        Polytope::new(dmatrix![1.0; -1.0], dvector![f64::INFINITY, 1.0]),
+        Err(Error::NonFinite { .. })
+    ));
+}
+
+/// Fourier–Motzkin judges a combined row in the scale of its terms: the flat segment
+/// `x0 = −0.3 x1` written with `0.1 + 0.2` on one side and `0.3` on the other cancels to a
+/// rounding residue (~5e-17), which must be a zero row, not the cut `x1 ≤ 0` its
+/// normalisation would make of it.
+#[test]
+fn fourier_motzkin_cancellation_is_a_zero_row() {
+    for s in [1e-6, 1.0, 1e6] {
+        let p = Polytope::new(
+            dmatrix![1.0, 0.1 + 0.2; -1.0, -0.3; 0.0, 1.0; 0.0, -1.0],
+            dvector![0.0, 0.0, s, s],
+        )
+        .unwrap();
+        let q = p
+            .project_with(&[1], ProjectionMethod::FourierMotzkin)
+            .unwrap();
+        let h = q.support(&dmatrix![1.0; -1.0]).unwrap();
+        assert!((h[0] - s).abs() <= 1e-12 * s, "scale {s}: {h:?}");
+        assert!((h[1] - s).abs() <= 1e-12 * s, "scale {s}: {h:?}");
+    }
+}
