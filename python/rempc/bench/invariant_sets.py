@@ -8,11 +8,11 @@ Systems: ``n/2`` coupled discrete double integrators (step 0.1), LQR gain (Q = I
 pycddlib (vertex sums + hull). Agreement is measured on support functions along 40 seeded
 directions (relative to the set's size).
 
-Time-outs: an alternative is first called once in a forked child process (unless it took
-less than ``TRIAL_BELOW`` seconds in the smaller dimension); if that call has not returned
-after ``TIMEOUT`` seconds the child is killed and the case is listed as a time-out, and the
-alternative is not run in a larger dimension. Only calls that finished are timed, in this
-process, beside rempc.
+Time-outs: every call of an alternative is first made once in a forked child process; if it
+has not returned after ``TIMEOUT`` seconds the child is killed, the case is listed as a
+time-out and the alternative is not run in a larger dimension. Only calls that finished are
+timed, in this process, beside rempc. (No cheaper rule works: ampyc's vertex-based sum took
+0.7 s in 4-D and 693 s in 6-D.)
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import io
 import multiprocessing
 import os
 import sys
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -36,7 +37,6 @@ __all__ = ["AIM", "aims", "run_invariant"]
 
 AIM = 10.0  # the issue's aim: at least this many times the fastest alternative that computes it
 TIMEOUT = 120.0  # seconds: an alternative's call not finished by then is a time-out
-TRIAL_BELOW = 1.0  # seconds: an alternative this fast in the smaller dimension is not trialled
 
 
 class _Case:
@@ -130,7 +130,6 @@ def run_invariant(quick: bool, run_one: Callable[..., Any], Result: Any) -> list
     """Time every case with ``run_one`` (``rempc.bench.sets._run_one``); return the
     ``Result`` rows for ``rempc.bench.sets.tables``."""
     res: list[Any] = []
-    last: dict[str, float] = {}  # op + alternative -> seconds in the last dimension it ran
     timed_out: set[str] = set()
 
     def one(op: str, case: _Case, impl: str, fn: Callable[[], Any],
@@ -142,15 +141,12 @@ def run_invariant(quick: bool, run_one: Callable[..., Any], Result: Any) -> list
                                   f"not run: time-out (> {TIMEOUT:.0f} s) in a smaller "
                                   "dimension", False))
                 return None
-            if last.get(key, TRIAL_BELOW) >= TRIAL_BELOW and _times_out(fn, TIMEOUT):
+            if _times_out(fn, TIMEOUT):
                 timed_out.add(key)
                 res.append(Result(op, case.label, impl, None, "",
                                   f"time-out: not finished in {TIMEOUT:.0f} s", False))
                 return None
-        out = run_one(res, op, case, impl, fn, check, quick, is_rempc)
-        if res[-1].seconds is not None:
-            last[key] = res[-1].seconds
-        return out
+        return run_one(res, op, case, impl, fn, check, quick, is_rempc)
 
     try:
         import ampyc.utils as amu
@@ -284,7 +280,9 @@ def run_invariant(quick: bool, run_one: Callable[..., Any], Result: Any) -> list
             one(op, case, "ampyc eps_min_RPI", _silent(amp_rpi),
                 lambda S: close_to_F(_hrep_support(S.A, S.b)))
     for n in (2, 4) if quick else (2, 4, 6):
+        t0 = time.perf_counter()
         bench_dimension(n)
+        print(f"# done invariant sets, {n}-D ({time.perf_counter() - t0:.0f} s)", flush=True)
     return res
 
 
