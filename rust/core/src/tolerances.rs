@@ -286,8 +286,11 @@ pub const REACH_RESIDUAL_TOL: f64 = 1e-8;
 pub const FM_ZERO_TOL: f64 = 1e-12;
 
 /// Fourier–Motzkin refuses (with [`crate::Error::Solver`]) an elimination that would form
-/// more rows than this before redundancy removal.
-pub const FM_MAX_ROWS: usize = 400_000;
+/// more rows than this before redundancy removal. The bound is on work, not memory: removing
+/// the redundant rows of `m` rows costs about `m²` (12 s for `2·10⁴` rows in 4-D on the
+/// benchmark machine of docs/benchmarks.md), so `5·10⁴` rows is about a minute, where the
+/// earlier `4·10⁵` would have been more than an hour, a hang to the caller.
+pub const FM_MAX_ROWS: usize = 50_000;
 
 /// The 2-D support-function walk of the projections stops with an error after this many
 /// support queries (each found facet and vertex costs one; real polygons need far fewer).
