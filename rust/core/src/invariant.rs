@@ -64,6 +64,16 @@ pub struct InvariantSet {
 }
 
 impl InvariantSet {
+    /// The outcome "no invariant set": `set` is empty, after `iterations` steps.
+    fn empty(set: Polytope, iterations: usize) -> Self {
+        InvariantSet {
+            set,
+            status: Status::Empty,
+            iterations,
+            certificate: f64::NAN,
+        }
+    }
+
     /// Whether the recursion converged.
     pub fn converged(&self) -> bool {
         self.status == Status::Converged
@@ -204,12 +214,7 @@ fn finish(
     w: Option<SetRef<'_>>,
 ) -> Result<InvariantSet> {
     if status == Status::Empty {
-        return Ok(InvariantSet {
-            set: cur,
-            status,
-            iterations,
-            certificate: f64::NAN,
-        });
+        return Ok(InvariantSet::empty(cur, iterations));
     }
     let set = cur.minimal()?;
     let certificate = invariance_violation(&set, a, w)?;
@@ -584,12 +589,7 @@ pub fn max_control_invariant(sys: &ControlSystem<'_>, max_iter: usize) -> Result
     for k in 0..max_iter {
         let pre = sys.pre(&cur)?;
         if pre.is_empty()? {
-            return Ok(InvariantSet {
-                set: pre,
-                status: Status::Empty,
-                iterations: k + 1,
-                certificate: f64::NAN,
-            });
+            return Ok(InvariantSet::empty(pre, k + 1));
         }
         let viol = containment_violation(&pre, &cur)?;
         if viol <= INVARIANCE_TOL {
@@ -603,12 +603,7 @@ pub fn max_control_invariant(sys: &ControlSystem<'_>, max_iter: usize) -> Result
         let next = cur.intersect(&pre)?;
         if next.is_empty()? {
             // C_k ∩ Pre(C_k) can be empty although Pre(C_k) is not
-            return Ok(InvariantSet {
-                set: next,
-                status: Status::Empty,
-                iterations: k + 1,
-                certificate: f64::NAN,
-            });
+            return Ok(InvariantSet::empty(next, k + 1));
         }
         cur = next.minimal()?;
     }

@@ -37,6 +37,25 @@ fn system_matrices(
     Ok((matrix_arg(A, "A", "(n, n)")?, matrix_arg(B, "B", "(n, m)")?))
 }
 
+/// The system of the reachability functions: `A`, `B` converted by [`system_matrices`], the
+/// constraint sets `X`, `U` and the optional `W` borrowed from their Python objects.
+#[allow(non_snake_case)]
+fn control_system<'a>(
+    a: &'a DMatrix<f64>,
+    b: &'a DMatrix<f64>,
+    X: &'a Bound<'_, PyAny>,
+    U: &'a Bound<'_, PyAny>,
+    W: Option<&'a Bound<'_, PyAny>>,
+) -> PyResult<ControlSystem<'a>> {
+    Ok(ControlSystem {
+        a,
+        b,
+        x: polytope_arg(X, "X")?,
+        u: polytope_arg(U, "U")?,
+        w: optional_set(W)?,
+    })
+}
+
 type InvOut = (PyPolytope, &'static str, usize, f64);
 
 fn inv_out(r: InvariantSet) -> InvOut {
@@ -127,13 +146,7 @@ fn backward_reachable(
 ) -> PyResult<Vec<PyPolytope>> {
     let (a, b) = system_matrices(A, B)?;
     let t = polytope_arg(target, "target")?;
-    let sys = ControlSystem {
-        a: &a,
-        b: &b,
-        x: polytope_arg(X, "X")?,
-        u: polytope_arg(U, "U")?,
-        w: optional_set(W)?,
-    };
+    let sys = control_system(&a, &b, X, U, W)?;
     let ks = core(py.detach(|| invariant::backward_reachable(&sys, t, steps)))?;
     Ok(ks.into_iter().map(PyPolytope::wrap).collect())
 }
@@ -152,13 +165,7 @@ fn max_control_invariant(
     max_iter: usize,
 ) -> PyResult<InvOut> {
     let (a, b) = system_matrices(A, B)?;
-    let sys = ControlSystem {
-        a: &a,
-        b: &b,
-        x: polytope_arg(X, "X")?,
-        u: polytope_arg(U, "U")?,
-        w: optional_set(W)?,
-    };
+    let sys = control_system(&a, &b, X, U, W)?;
     let r = core(py.detach(|| invariant::max_control_invariant(&sys, max_iter)))?;
     Ok(inv_out(r))
 }
