@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 import rempc
+from rempc import invariant
 from rempc.controllers import CtTempc
 
 FUZZ_EXAMPLES = 250
@@ -80,6 +81,8 @@ _F = rempc.nilpotent_feedback(np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([[0.0
 _C = np.vstack([np.eye(2), np.zeros((1, 2))])
 _D = np.array([[0.0], [0.0], [1.0]])
 _Y3 = rempc.Polytope.box(-np.ones(3), np.ones(3))
+_A2 = np.array([[0.5, 0.1], [0.0, 0.4]])
+_U1 = rempc.Polytope.box([-1.0], [1.0])
 
 
 def _calls(a, b):
@@ -94,6 +97,18 @@ def _calls(a, b):
         (rempc.tighten, _Y3, _Z, a, _D, _F, 3), (rempc.QuadraticResidual, a, b, 0.0),
         (rempc.QuadraticResidual.affine, a, b), (rempc.ResidualCost, a, b),
         (rempc.LinearModel, np.eye(2), np.ones((2, 1)), _C, _D, a),
+        # the invariant-set toolkit (recursion bounds kept small: the fuzzed A may be unstable)
+        (_P.project, a), (_P.project, [0], a), (_P.minkowski_sum, a), (_P.__add__, a),
+        (rempc.Polytope.convex_hull, a), (rempc.Polytope.convex_hull, [_P, a]),
+        (invariant.max_positively_invariant, a, _P, None, 5),
+        (invariant.max_positively_invariant, _A2, _P, a, 5),
+        (invariant.max_positively_invariant, _A2, _P, None, a),
+        (invariant.mrpi, a, _Z, None, 50), (invariant.mrpi, _A2, _Z, a, 50),
+        (invariant.mrpi, _A2, a), (invariant.mrpi, _A2, _Z, None, 50, a),
+        (invariant.backward_reachable, _A2, a, _P, _U1, _P, 1),
+        (invariant.backward_reachable, _A2, np.ones((2, 1)), _P, _U1, _P, a),
+        (invariant.max_control_invariant, a, b, _P, _U1, None, 3),
+        (invariant.max_control_invariant, _A2, np.ones((2, 1)), _P, _U1, a, 3),
     ]
 
 

@@ -41,7 +41,7 @@ import numpy as np
 
 from rempc import _core
 from rempc._validate import integer, matrix, optional, real
-from rempc.errors import raise_dimension
+from rempc.errors import ArgumentTypeError, raise_dimension
 from rempc.sets import Polytope, Zonotope
 
 __all__ = [
@@ -227,6 +227,9 @@ def mrpi(A: Any, W: Polytope | Zonotope, epsilon: float | None = None, max_s: in
     """
     a = _square("A", A)
     eps = optional(real, "epsilon", epsilon, minimum=0.0, strict_minimum=True)
+    if not isinstance(polytope, (bool, np.bool_)):
+        raise ArgumentTypeError(f"polytope: expected a bool, got {type(polytope).__name__} "
+                                f"{polytope!r}")
     s, alpha, e, size, Z, P, cert = _core.mrpi_outer(a, W, eps, integer("max_s", max_s),
                                                      bool(polytope))
     return Mrpi(s, alpha, e, size, Z, P, cert, a, W)

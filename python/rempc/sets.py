@@ -36,7 +36,8 @@ from typing import Any
 import numpy as np
 
 from rempc._core import Polytope, Zonotope
-from rempc.errors import DimensionError, InvalidArgumentError, UnboundedError
+from rempc._validate import integer
+from rempc.errors import ArgumentTypeError, DimensionError, InvalidArgumentError, UnboundedError
 
 __all__ = ["Polytope", "Zonotope", "cdd_available"]
 
@@ -369,9 +370,10 @@ def _plot(self: Polytope | Zonotope, ax: Any = None, dims: tuple[int, ...] = (0,
     >>> plt.close(fig)
     """
     S = self
-    dims = tuple(int(d) for d in dims)
-    if len(dims) not in (2, 3) or len(set(dims)) != len(dims) or not all(
-            0 <= d < S.dim for d in dims):
+    if isinstance(dims, (str, bytes)) or not hasattr(dims, "__iter__"):
+        raise ArgumentTypeError(f"dims: expected two or three ints, got {dims!r}")
+    dims = tuple(integer(f"dims[{i}]", d, maximum=S.dim - 1) for i, d in enumerate(dims))
+    if len(dims) not in (2, 3) or len(set(dims)) != len(dims):
         raise InvalidArgumentError(
             f"dims: expected two or three distinct indices below {S.dim}, got {dims}")
     k = len(dims)

@@ -98,6 +98,14 @@ def test_bad_arguments_are_typed_errors():
         rempc.Polytope.convex_hull([P, rempc.Polytope([[1.0, 0.0, 0.0]], [1.0])])
     with pytest.raises(rempc.InvalidArgumentError):
         rempc.Polytope.convex_hull([])
+    # wrong Python types: ArgumentTypeError (also a TypeError), never a bare TypeError
+    for call in (lambda: P.project("01"), lambda: P.project(2), lambda: P.project([0, 1.5]),
+                 lambda: P.project([0, 1], method=1), lambda: rempc.Polytope.convex_hull(3),
+                 lambda: P.plot(None, dims="01")):
+        with pytest.raises(rempc.ArgumentTypeError):
+            call()
+    with pytest.raises(rempc.InvalidArgumentError, match=r"dims\[0\]"):
+        P.project([-1])
 
 
 def test_plot_3d_and_2d():

@@ -224,6 +224,45 @@ pub(crate) fn count_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
     }
 }
 
+/// A sequence of non-negative integers (coordinate indices): an `ArgumentTypeError` naming
+/// the argument for a string, a non-iterable or a non-integer item.
+pub(crate) fn indices_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<usize>> {
+    let not_a_sequence = || {
+        ArgumentTypeError::new_err(format!(
+            "{what}: expected a sequence of ints, got {}",
+            describe(obj)
+        ))
+    };
+    if obj.is_instance_of::<pyo3::types::PyString>() || obj.is_instance_of::<pyo3::types::PyBytes>()
+    {
+        return Err(not_a_sequence());
+    }
+    let items = obj.try_iter().map_err(|_| not_a_sequence())?;
+    items
+        .enumerate()
+        .map(|(i, item)| count_arg(&item?, &format!("{what}[{i}]")))
+        .collect()
+}
+
+/// One of the strings `options`: an `ArgumentTypeError` for a non-string, an
+/// `InvalidArgumentError` listing the options for another string.
+pub(crate) fn choice_arg(obj: &Bound<'_, PyAny>, what: &str, options: &[&str]) -> PyResult<usize> {
+    let listed = options
+        .iter()
+        .map(|o| format!("'{o}'"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let Ok(s) = obj.extract::<String>() else {
+        return Err(ArgumentTypeError::new_err(format!(
+            "{what}: expected one of {listed}, got {}",
+            describe(obj)
+        )));
+    };
+    options.iter().position(|o| *o == s).ok_or_else(|| {
+        InvalidArgumentError::new_err(format!("{what}: expected one of {listed}, got {s:?}"))
+    })
+}
+
 /// A real-number argument (a Python or numpy float or int, not a bool): an
 /// `ArgumentTypeError` naming the argument otherwise. Finiteness and range are the core's.
 pub(crate) fn real_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {

@@ -9,8 +9,8 @@ use pyo3::prelude::*;
 use rempc_core::sets::Polytope;
 
 use crate::convert::{
-    batch_arg, matrix_arg, matrix_out, polytope_arg, real_arg, set_arg, vector_arg, vector_out,
-    Arr1, Arr2, BoxOut,
+    batch_arg, choice_arg, indices_arg, matrix_arg, matrix_out, polytope_arg, real_arg, set_arg,
+    vector_arg, vector_out, Arr1, Arr2, BoxOut,
 };
 use crate::errors::core;
 use crate::zonotope::PyZonotope;
@@ -363,10 +363,11 @@ impl PyPolytope {
     /// ----------
     /// dims : sequence of int
     ///     Distinct coordinates of P.
-    /// method : {"auto", "fourier-motzkin", "support-walk"}
+    /// method : {"auto", "fourier-motzkin", "support-walk"}, optional
     ///     Fourier–Motzkin elimination with redundancy removal after every step, or the
     ///     support-function walk (bounded P, two coordinates; one LP per facet and vertex).
-    ///     ``"auto"`` walks for bounded 2-D projections, eliminates otherwise.
+    ///     ``"auto"`` (the default, also for ``None``) walks for bounded 2-D projections,
+    ///     eliminates otherwise.
     ///
     /// Returns
     /// -------
@@ -375,7 +376,7 @@ impl PyPolytope {
     /// Raises
     /// ------
     /// InvalidArgumentError
-    ///     Bad ``dims`` or ``method``.
+    ///     Bad ``dims`` or ``method`` (an ``ArgumentTypeError`` for a wrong type).
     /// UnboundedError
     ///     ``"support-walk"`` on an unbounded P.
     ///
@@ -387,18 +388,23 @@ impl PyPolytope {
     /// >>> Q = P.project([0, 2])
     /// >>> Q.n_facets, Q.contains([[0.5, 0.5], [0.6, 0.6]]).tolist()
     /// (3, [True, False])
-    #[pyo3(signature = (dims, method = "auto"))]
-    fn project(&self, py: Python<'_>, dims: Vec<usize>, method: &str) -> PyResult<Self> {
+    #[pyo3(signature = (dims, method = None))]
+    fn project(
+        &self,
+        py: Python<'_>,
+        dims: &Bound<'_, PyAny>,
+        method: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         use rempc_core::sets::ProjectionMethod as M;
+        let dims = indices_arg(dims, "dims")?;
         let m = match method {
-            "auto" => M::Auto,
-            "fourier-motzkin" => M::FourierMotzkin,
-            "support-walk" => M::SupportWalk,
-            other => {
-                return Err(crate::errors::InvalidArgumentError::new_err(format!(
-                    "method: expected 'auto', 'fourier-motzkin' or 'support-walk', got {other:?}"
-                )))
-            }
+            None => M::Auto,
+            Some(m) => match choice_arg(m, "method", &["auto", "fourier-motzkin", "support-walk"])?
+            {
+                0 => M::Auto,
+                1 => M::FourierMotzkin,
+                _ => M::SupportWalk,
+            },
         };
         let p = &self.inner;
         Ok(Self::wrap(core(py.detach(|| p.project_with(&dims, m)))?))
@@ -482,7 +488,13 @@ impl PyPolytope {
     fn convex_hull(py: Python<'_>, parts: &Bound<'_, PyAny>) -> PyResult<Self> {
         let mut owned: Vec<Polytope> = Vec::new();
         let mut refs: Vec<Py<PyPolytope>> = Vec::new();
-        for (i, item) in parts.try_iter()?.enumerate() {
+        let items = parts.try_iter().map_err(|_| {
+            crate::errors::ArgumentTypeError::new_err(format!(
+                "parts: expected a sequence of Polytopes or point arrays, got {}",
+                crate::convert::describe(parts)
+            ))
+        })?;
+        for (i, item) in items.enumerate() {
             let item = item?;
             if let Ok(p) = item.cast::<PyPolytope>() {
                 refs.push(p.clone().unbind());
