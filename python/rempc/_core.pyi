@@ -17,9 +17,9 @@ __all__ = [
 ]
 
 # ---------------------------------------------------------------- sets, tightening, feedback
-# (owner: sets-py) Array arguments accept anything numpy converts to a real array.
+# Array arguments accept anything numpy converts to a real array.
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from types import NotImplementedType
 from typing import Any, Literal, TypeAlias, final
 
@@ -167,7 +167,9 @@ __all__ += ["QuadraticResidual", "ResidualCost"]
 
 @final
 class QuadraticResidual:
-    """r(z, p) = zᵀQz + qᵀz + c − p[param], weighted by ``weight`` in a ResidualCost."""
+    """r(z, p) = zᵀQz + qᵀz + c − p[param], weighted by ``weight`` in a ResidualCost.
+
+    ``rempc.QuadraticResidual`` is this class."""
 
     def __new__(
         cls, Q: ArrayLike, q: ArrayLike, c: float, param: int | None = None, weight: float = 1.0
@@ -186,7 +188,9 @@ class QuadraticResidual:
         a: ArrayLike, b: float, param: int | None = None, weight: float = 1.0
     ) -> QuadraticResidual: ...
     def compose_affine(self, S: ArrayLike, s0: ArrayLike) -> QuadraticResidual: ...
-    def value(self, z: ArrayLike, p: ArrayLike) -> float: ...
+    def value(self, z: ArrayLike, p: ArrayLike | None = None) -> float: ...
+    def gradient(self, z: ArrayLike) -> NDArray[np.float64]: ...
+    def native(self) -> QuadraticResidual: ...
     @property
     def Q(self) -> NDArray[np.float64]: ...
     @property
@@ -231,7 +235,7 @@ _Status: TypeAlias = Literal[
 class MpcSolution:
     """The result of one ``MpcSolver.solve`` (immutable; arrays are copies).
 
-    Also built by the CasADi reference solver, from keyword arguments.
+    Also built by the CasADi backend (``rempc.backends.casadi``), from keyword arguments.
     """
 
     def __new__(
@@ -335,6 +339,8 @@ class MpcSolver:
         u_target: ArrayLike,
         soft: bool = False,
     ) -> MpcSolution: ...
+    def set_affine(self, c: ArrayLike) -> None:
+        """The known affine term ``c`` of ``x⁺ = A x + B u + c`` (zero until set)."""
     def reset_warm_start(self) -> None: ...
     @property
     def N(self) -> int: ...
@@ -358,13 +364,58 @@ class SteadyTargetSolver:
     def solve(
         self, steady_offsets: ArrayLike, p: ArrayLike, z_init: ArrayLike | None = None
     ) -> TargetSolution: ...
+    def set_affine(self, c: ArrayLike) -> None:
+        """The known affine term ``c`` of ``x = A x + B u + c`` (zero until set)."""
 
-__all__ += ["HorizonStep"]
+__all__ += ["HorizonStep", "StepOutcome"]
 
-_StepTuple: TypeAlias = tuple[
-    str, str, str | None, _F, _F, _F, float, _F, _F, int, float, _F | None, bool | None,
-    tuple[float, float, float], tuple[int, float, float, int] | None, int,
-]
+@final
+class StepOutcome:
+    """What one ``HorizonStep.step`` did (absolute units); unpacks, in the order of its
+    attributes, as the 16-tuple ``HorizonStep.step`` returned before it was typed."""
+
+    @property
+    def status(self) -> str: ...
+    @property
+    def fallback(self) -> str: ...
+    @property
+    def hard_status(self) -> str | None: ...
+    @property
+    def u_pred(self) -> _F: ...
+    @property
+    def x_pred(self) -> _F: ...
+    @property
+    def y_pred(self) -> _F: ...
+    @property
+    def cost(self) -> float: ...
+    @property
+    def x_target(self) -> _F: ...
+    @property
+    def u_target(self) -> _F: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def solve_time_s(self) -> float: ...
+    @property
+    def w(self) -> _F | None: ...
+    @property
+    def w_in_W(self) -> bool | None: ...
+    @property
+    def certificate(self) -> tuple[float, float, float]: ...
+    @property
+    def last_solve(self) -> tuple[int, float, float, int] | None: ...
+    @property
+    def injected(self) -> int: ...
+    @property
+    def x_hat(self) -> _F | None: ...
+    @property
+    def d_hat(self) -> _F | None: ...
+    @property
+    def innovation(self) -> _F | None: ...
+    @property
+    def innovation_ok(self) -> bool | None: ...
+    def __len__(self) -> int: ...
+    def __iter__(self) -> Iterator[Any]: ...
 
 @final
 class HorizonStep:
@@ -387,12 +438,27 @@ class HorizonStep:
     ) -> HorizonStep: ...
     def step(
         self, x_hat: ArrayLike, p: ArrayLike, fail: int = 0,
+        fail_status: str = "injected_failure", affine: ArrayLike | None = None,
+    ) -> StepOutcome:
+        """The step's :class:`StepOutcome` (absolute units); ``affine`` is the known term
+        ``c`` of ``x⁺ = A x + B u + c``."""
+    def step_measured(
+        self, y_meas: ArrayLike, p: ArrayLike, fail: int = 0,
         fail_status: str = "injected_failure",
-    ) -> _StepTuple:
-        """``(status, fallback, hard_status, u_pred, x_pred, y_pred, cost, x_target,
-        u_target, iterations, solve_time_s, w, w_in_W, certificate, last_solve, injected)``,
-        absolute units; ``certificate`` is (dynamics, outputs, terminal), ``last_solve``
-        (qp_iterations, soft_slack, max_violation, clarabel_qps) or None."""
+    ) -> StepOutcome:
+        """The observer's update, then ``step`` from its estimate with ``c = B_d d̂``; the
+        outcome's ``x_hat``, ``d_hat``, ``innovation``, ``innovation_ok`` are set."""
+    def set_observer(
+        self, A: ArrayLike, B: ArrayLike, B_d: ArrayLike, C_m: ArrayLike, C_d: ArrayLike,
+        gain: ArrayLike, bound: ArrayLike, x0: ArrayLike, d0: ArrayLike,
+        y_offset_m: ArrayLike,
+    ) -> None:
+        """Attach the constant-gain observer (model coordinates)."""
+    def observer_estimate(self) -> tuple[_F, _F] | None:
+        """``(x_hat, d_hat)``, model coordinates (None without an observer)."""
+    def set_observer_estimate(
+        self, x_hat: ArrayLike, d_hat: ArrayLike, first: bool = False
+    ) -> None: ...
     def target(self, p: ArrayLike) -> tuple[str, _F, _F]:
         """``(status, x*_s, u*_s)`` for ``p``, model coordinates (cached)."""
     def certify(

@@ -8,8 +8,8 @@ the horizon N (``ctrl.step`` and the native solve, medians and p99) to show how 
 grows with N.
 
 Runs CT-TEMPC (N = 10 and 16) and CT-TMPC (N = 10) in closed loop on the genset controller
-model (the engine's reduced model when available, else the specification stand-in, see
-:mod:`rempc.bench.genset`) with disturbances drawn from W on a seeded random power reference,
+model (:func:`genset_problem`: the engine's reduced model at 40 kW) with disturbances drawn
+from W on a seeded random power reference,
 and re-solves the *identical* problem at every visited state with the alternatives:
 
 - rempc itself with ``qp_method="clarabel"`` (every QP by clarabel's interior point on the
@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["main", "run", "tracking_qp"]
+__all__ = ["ClarabelQP", "genset_problem", "main", "measured", "run", "tracking_qp"]
 
 
 def _stats(t: list[float]) -> dict[str, float]:
@@ -155,7 +155,7 @@ def tracking_qp(ctrl: Any) -> dict[str, Any]:
     }
 
 
-class _ClarabelQP:
+class ClarabelQP:
     """Clarabel's Python API on the QP: built once, ``update(q, b)`` + ``solve()`` per step."""
 
     def __init__(self, ctrl: Any) -> None:
@@ -254,11 +254,24 @@ class _RempcClarabel:
         return self.solver.solve(x0, np.zeros(0) if self.tracking else p, xs, us, False)
 
 
-def _reference(ctrl: Any) -> Any:
-    from rempc.reference import ReferenceMpcSolver
+def genset_problem(power_kw: float = 40.0, psi: float = 100.0) -> tuple[Any, Any]:
+    """``(model, cost)`` the benchmark runs: :func:`rempc.engine.controller_model` of the
+    reduced genset at ``power_kw`` with W = ±(2 rpm, 3000 rpm, 0.1 %) (the paper's Fig. 1
+    size), and :func:`rempc.engine.paper_cost` with weight ``psi``."""
+    import rempc
+    from rempc.engine import RPM, Genset, controller_model, paper_cost, reduce
+
+    reduced = reduce(Genset(), power_kw)
+    w_half = np.array([2.0 * RPM, 3000.0 * RPM, 0.1])
+    return (controller_model(reduced, rempc.Zonotope.box(-w_half, w_half)),
+            paper_cost(reduced, psi=psi))
+
+
+def _casadi(ctrl: Any) -> Any:
+    from rempc.backends.casadi import CasadiMpcSolver
 
     m = ctrl.model
-    ref = ReferenceMpcSolver(
+    ref = CasadiMpcSolver(
         m.A, m.B, m.C, m.D, ctrl.normals, ctrl.N, stage_cost=ctrl._stage_cost,
         terminal=ctrl._terminal,
         economic=None if ctrl._stage_cost == "tracking" else ctrl._cost_model,
@@ -365,21 +378,77 @@ def scaling(model: Any, cost: Any, reference: np.ndarray, seed: int,
              "clarabel_steps": clarabel[N]} for N in horizons]
 
 
+def measured(model: Any, cost: Any, reference: np.ndarray, seed: int) -> list[dict[str, Any]]:
+    """CT-TEMPC (N = 10) from measurements, timed around the Python call: ``step_measured``
+    with the observer update in the native step, against the same observer updated in Python
+    before the native step (a second round trip), and the state step ``ctrl.step`` of the
+    same controller without an observer. Closed loop on the model with a constant unknown
+    state disturbance and draws from W, measuring the physical states; the three loops are
+    interleaved step by step."""
+    from rempc.controllers import CtTempc
+    from rempc.estimation import OffsetFreeObserver
+
+    n, npx = model.n, model.n_physical
+    C_m = np.zeros((npx, n))
+    C_m[:, :npx] = np.eye(npx)
+    B_d = np.zeros((n, npx))
+    B_d[:npx] = np.eye(npx)
+    scale = np.maximum(np.abs(model.x_offset[:npx]), 1.0)
+    Q_w = np.zeros((n, n))
+    Q_w[:npx, :npx] = np.diag((1e-3 * scale) ** 2)
+
+    def observer() -> Any:
+        return OffsetFreeObserver(model.A, model.B, C_m, (B_d, np.zeros((npx, npx))), Q_w=Q_w,
+                                  Q_d=np.diag((1e-4 * scale) ** 2),
+                                  R_v=np.diag((1e-4 * scale) ** 2))
+
+    kw: dict[str, Any] = dict(N=10, QV=10.0, RV=10.0, feedback="optimal")
+    native = CtTempc(model, cost, observer=observer(), **kw)
+    python = CtTempc(model, cost, observer=observer(), **kw)
+    if python._obs is not None:          # the observer update in Python, then the native step
+        python._obs.native = False
+    state = CtTempc(model, cost, **kw)
+    rng = np.random.default_rng(seed)
+    G = np.asarray(model.W.generators).reshape(n, -1)
+    half = np.abs(G).sum(axis=1)
+    d = np.zeros(n)
+    d[:npx] = 0.2 * half[:npx]
+    xs0 = state.target_model(reference[:1])[1] + model.x_offset
+    x = {"native": xs0.copy(), "python": xs0.copy(), "state": xs0.copy()}
+    for c in (native, python):
+        c.set_estimate(xs0)
+    ctrls = {"native": native, "python": python, "state": state}
+    t: dict[str, list[float]] = {k: [] for k in ctrls}
+    for k, p in enumerate(reference):
+        w = half * rng.uniform(-1.0, 1.0, n)
+        for key, c in ctrls.items():
+            t0 = time.perf_counter()
+            res = (c.step(x[key], [p]) if key == "state"
+                   else c.step_measured(x[key][:npx], [p]))
+            dt = time.perf_counter() - t0
+            if k > 0:
+                t[key].append(dt)
+            x[key] = model.next_state(x[key], res.u, w + d)
+    names = {"native": "step_measured (observer update in the native step)",
+             "python": "observer update in Python + native step",
+             "state": "ctrl.step from the state (no observer)"}
+    return [{"name": names[k], "step": _stats(v)} for k, v in t.items()]
+
+
 def run(*, steps: int = 1200, seed: int = 0, quick: bool = False,
         markdown: str | None = None, scaling_steps: int = 300) -> int:
     """Run the benchmark and print (and optionally write) the tables."""
-    from rempc.bench.genset import genset
     from rempc.controllers import CtTempc, CtTmpc
     from rempc.experiments.reference import random_power_reference
 
     if quick:
         steps, scaling_steps = 40, 20
-    model, cost = genset()
+    model, cost = genset_problem()
     reference = random_power_reference(steps * model.dt, dt=model.dt, seed=seed)
-    alternatives_nlp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _reference}
-    alternatives_qp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _reference,
+    alternatives_nlp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _casadi}
+    alternatives_qp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _casadi,
                        "cvxpy+clarabel": _CvxpyQP,
-                       "clarabel-py": _ClarabelQP}
+                       "clarabel-py": ClarabelQP}
     cases = []
     for name, cls, N, alts in (("CtTempc N=10", CtTempc, 10, alternatives_nlp),
                                ("CtTempc N=16", CtTempc, 16, alternatives_nlp),
@@ -431,6 +500,16 @@ def run(*, steps: int = 1200, seed: int = 0, quick: bool = False,
         lines.append(f"| {r['N']} | {r['step']['median']:.3f} | {r['step']['p99']:.3f} | "
                      f"{r['solve']['median']:.3f} | {r['solve']['p99']:.3f} | "
                      f"{r['clarabel_steps']} |")
+    rows_m = measured(model, cost, ref_s, seed)
+    base = rows_m[0]["step"]["median"]
+    lines += ["", f"CT-TEMPC N=10 from measured outputs ({scaling_steps} closed-loop steps, "
+              "a constant unknown disturbance, the three loops interleaved step by step), "
+              "timed around the Python call:", "",
+              "| step | median ms | p90 ms | p99 ms | median ratio |", "|---|---|---|---|---|"]
+    for r in rows_m:
+        s_ = r["step"]
+        lines.append(f"| {r['name']} | {s_['median']:.3f} | {s_['p90']:.3f} | "
+                     f"{s_['p99']:.3f} | {s_['median'] / base:.2f}x |")
     text = "\n".join(lines)
     print(text)
     if markdown:

@@ -28,6 +28,7 @@ import numpy as np
 
 from rempc.engine import RPM
 from rempc.errors import InvalidArgumentError
+from rempc.experiments.reference import request_changes
 
 __all__ = ["PaperSettings", "GensetSetup", "genset_setup", "make_controller", "run_one",
            "reproduce", "CONTROLLER_KINDS", "BASELINE_KINDS", "initial_state",
@@ -40,6 +41,10 @@ CONTROLLER_KINDS = ("CT-TEMPC", "CT-TEMPC-H", "TEMPC", "CT-EMPC", "CT-EMPC-D", "
 #: The tracking baselines: CT-TMPC tuned on its own linear model (the paper's method) and
 #: CT-TMPC tuned on the nonlinear plant (the strongest tracking controller we can make).
 BASELINE_KINDS = ("CT-TMPC", "CT-TMPC-plant")
+#: The identification also stops when the box a round ran with lies inside the 95 %
+#: confidence intervals of the percentiles it produced (a 0.1 % percentile of ≈ 5000 samples
+#: rests on ≈ 5 of them and moves by 3–16 % from round to round by chance alone).
+IDENT_CONFIDENCE = 0.95
 
 _DATA = Path(__file__).with_name("data")
 _TUNING_FILE = _DATA / "ct_tmpc_weights.json"
@@ -152,8 +157,7 @@ def genset_setup(op_kw: float = 38.5, psi: float = 100.0) -> GensetSetup:
     """
     key = (float(op_kw), float(psi))
     if key not in _SETUP_CACHE:
-        from rempc.engine import Genset, controller_model, reduce
-        from rempc.engine.cost import paper_cost
+        from rempc.engine import Genset, controller_model, paper_cost, reduce
 
         g = Genset()
         rm = reduce(g, float(op_kw))
@@ -361,9 +365,10 @@ def run_nominal(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, 
         ``summary`` (name, steps, steady-state error, fallback steps), ``kind``, ``t``,
         ``p_ref``, ``power_kw`` (the model's affine power prediction).
     """
-    from rempc.engine.cost import affine_row
+    from rempc.engine import affine_row
     from rempc.experiments.closed_loop import ClosedLoopResult
     from rempc.experiments.reference import step_reference
+    from rempc.tuning import closed_loop_cost
 
     s = _settings_from_dict(settings_dict)
     setup = genset_setup(s.op_kw, s.psi)
@@ -372,21 +377,15 @@ def run_nominal(kind: str, settings_dict: dict[str, Any], w_lo: Any, w_hi: Any, 
     p = step_reference(s.fig2_duration_s, before_kw=20.0, after_kw=57.0, at_s=10.0)
     a_t, c_t = affine_row(setup.reduced, "tau_eng")
     status, xs, _ = ctrl.target_model([float(p[0])])
-    x = (xs if status == "solved" else np.zeros(m.n)) + m.x_offset
-    ctrl.reset()
-    power = np.empty(len(p))
-    fb = []
-    for k in range(len(p)):
-        res = ctrl.step(x, [float(p[k])])
-        fb.append(res.fallback)
-        z = np.concatenate([x[:m.n_physical], res.u])
-        power[k] = z[0] * float(a_t @ z + c_t) / 1000.0
-        x = m.next_state(x, res.u)
+    x0 = (xs if status == "solved" else np.zeros(m.n)) + m.x_offset
+    _, info = closed_loop_cost(ctrl, p, x0=x0)
+    z = np.hstack([info["x"][:-1, :m.n_physical], info["u"]])
+    power = z[:, 0] * (z @ a_t + c_t) / 1000.0
     dt = float(setup.reduced.dt)
     t = np.arange(len(p)) * dt
     err = ClosedLoopResult.steady_state_error_of(t, p, power, dt)
     return {"summary": {"name": name, "steps": len(p), "steady_state_error_kw": err,
-                        "fallback_steps": int(sum(f != "none" for f in fb))},
+                        "fallback_steps": int(info["fallbacks"])},
             "kind": f"{kind} (nominal)", "t": t, "p_ref": p, "power_kw": power}
 
 
@@ -408,7 +407,7 @@ def _ident_task(w_lo: np.ndarray, w_hi: np.ndarray, seed: int,
     # w_k is the error of the prediction from step k to k + 1 (k = 0 … K − 2)
     p = np.asarray(log["p_ref"])
     k_hold = round(TRANSIENT_S / (log["t"][1] - log["t"][0])) if len(p) > 1 else 1
-    changes = np.flatnonzero(np.diff(p) != 0.0) + 1
+    changes = request_changes(p)
     since = np.full(len(p), 10 ** 9)
     for c in changes:
         since[c:] = np.minimum(since[c:], np.arange(len(p) - c))
@@ -466,7 +465,7 @@ def _steps_after_changes(log: dict[str, Any], within_s: float = 2.0) -> list[int
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.1
     k_win = round(within_s / dt)
     out = []
-    for c in np.flatnonzero(np.diff(p) != 0.0) + 1:
+    for c in request_changes(p):
         out += [int(k) for k in range(c, min(c + k_win, len(p))) if inf[k]]
     return out
 
@@ -491,7 +490,7 @@ def _d_picture(setup: GensetSetup, w_lo: np.ndarray, w_hi: np.ndarray, s: PaperS
     ctrl = make_controller("CT-EMPC-D", setup, w_lo, w_hi, settings=s)
     model = ctrl.model
     p = np.asarray(log["p_ref"])
-    changes = [int(c) for c in np.flatnonzero(np.diff(p) != 0.0) + 1]
+    changes = [int(c) for c in request_changes(p)]
     if not changes:
         return {}
     inf = np.asarray(log["hard_infeasible"], bool)
@@ -580,6 +579,7 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     bar: Any = None
     n_ident = s.ident_rounds * s.ident_runs
     n_runs = len(kinds) * len(seeds) + 1 + 2 * len(s.fig2_horizons)
+    n_runs += n_ident + len(seeds)   # the offset-free comparison (at most)
     if progress:
         from tqdm.auto import tqdm
 
@@ -597,8 +597,8 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
     w0 = np.asarray(s.w0_hi, float)
     ident = identify_disturbance_set(
         _IdentTask(sd), -w0, w0, runs_per_round=s.ident_runs, max_rounds=s.ident_rounds,
-        seed=s.seed + 100, executor=executor, workers=workers, scheduler=scheduler,
-        on_run_done=tick)
+        confidence=IDENT_CONFIDENCE, seed=s.seed + 100, executor=executor, workers=workers,
+        scheduler=scheduler, on_run_done=tick)
     w_lo, w_hi = ident.w_lo, ident.w_hi
     if bar is not None:   # rounds the identification did not need
         bar.total -= n_ident - len(ident.rounds) * s.ident_runs
@@ -620,6 +620,14 @@ def reproduce(out: str | Path = "reproduce-out", *, quick: bool = True, seed: in
                            on_done=tick)
     setup = genset_setup(s.op_kw, s.psi)
     results = _results(s, seeds, runs, ident, setup)
+    # beyond the paper: CT-TEMPC with the offset-free observer (docs/method.md §9)
+    from rempc.experiments import offset_free
+
+    results["offset_free"], of_logs = offset_free.compare_offset_free(
+        s, runs, (w_lo, w_hi), seeds, executor=executor, workers=workers, scheduler=scheduler,
+        on_done=tick)
+    results["solve_time_ms"].update(results["offset_free"].pop("solve_time_ms"))
+    offset_free.figure(out / "fig6.png", results["offset_free"], of_logs, runs, ident.samples)
     results["ct_empc_nominal_steady_error_kw"] = {
         str(n): lg["summary"]["steady_state_error_kw"]
         for n, lg in zip(s.fig2_horizons, nominal, strict=True)}
@@ -734,9 +742,11 @@ def _results(s: PaperSettings, seeds: list[int], runs: dict[str, dict[str, Any]]
         "w_coverage": {"miss_fraction": ident.coverage_miss,
                        "rounds": [{"index": r.index, "miss_with_own_W": r.coverage_miss,
                                    "miss_with_next_W": r.coverage_miss_next,
-                                   "samples": r.n_samples, "max_rel_change": r.max_rel_change}
+                                   "samples": r.n_samples, "max_rel_change": r.max_rel_change,
+                                   "within_confidence_intervals": r.within_ci}
                                   for r in ident.rounds],
-                       "converged": ident.converged},
+                       "converged": ident.converged, "converged_by": ident.converged_by,
+                       "confidence": IDENT_CONFIDENCE},
         "violations": {k: v["violations"] for k, v in summ.items()},
         "cumulative_cost": cost,
         "steady_state_error_kw": {k: v["steady_state_error_kw"] for k, v in summ.items()},

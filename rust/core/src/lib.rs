@@ -11,7 +11,7 @@
 //!   differences, intersections, maps, redundancy removal, Chebyshev centres.
 //! * [`invariant`]: maximal (robust) positively invariant sets, the outer ε-approximation
 //!   of the minimal RPI set, backward reachable and maximal control invariant sets.
-//! * [`tighten`]: whole-horizon constraint tightening (paper eq. 4–5).
+//! * [`tightening`]: whole-horizon constraint tightening (paper eq. 4–5).
 //! * [`nilpotent`]: nilpotent disturbance-feedback gains (deadbeat, LP-optimal).
 //! * [`cost`]: economic costs as weighted sums of squared quadratic residuals.
 //! * [`mpc`]: the horizon problem and the steady target, built once and solved each step
@@ -38,9 +38,12 @@ pub mod mpc;
 pub mod nilpotent;
 pub mod qp;
 pub mod sets;
-pub mod tighten;
+pub mod tightening;
 pub mod tolerances;
 
+/// The former name of [`tightening`] (named as the Python module `rempc.tightening` and the
+/// binding's `tightening.rs` are), kept as an alias for one release.
+pub use tightening as tighten;
 /// The former name of [`tolerances`], kept as an alias for one release.
 pub use tolerances as settings;
 
