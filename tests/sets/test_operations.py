@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 import rempc
-from rempc.bench._data import random_polytope_data
+from rempc.bench.data import random_polytope_data
 
 SCALES = [1e-6, 1.0, 1e6]
 

@@ -30,7 +30,7 @@ import numpy as np
 
 import rempc
 from rempc import invariant
-from rempc.bench._data import random_polytope_data
+from rempc.bench.data import random_polytope_data
 from rempc.bench.sets import Missing
 
 __all__ = ["AIM", "aims", "run_invariant"]
