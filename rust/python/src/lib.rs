@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 mod convert;
 mod cost;
 mod errors;
+mod invariant;
 mod mpc;
 mod nilpotent;
 mod polytope;
@@ -24,6 +25,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     zonotope::register(m)?;
     nilpotent::register(m)?;
     tightening::register(m)?;
+    invariant::register(m)?;
     cost::register(m)?;
     mpc::register(m)?;
     solution::register(m)?;
