@@ -147,7 +147,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             progress=args.progress,
         )
         out = os.fspath(args.out)
-        print(f"wrote {out}/fig1.png … fig5.png, results.json, REPORT.md")
+        print(f"wrote {out}/fig1.png … fig6.png, results.json, REPORT.md")
         for c in claims(res.results):
             print(f"- {c['claim']}: paper {c['paper']}; ours {c['ours']} -> {c['verdict']}")
         return 0

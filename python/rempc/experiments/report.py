@@ -408,7 +408,7 @@ def render(r: dict[str, Any], full_run_verdicts: Path = FULL_RUN_VERDICTS) -> st
         "Figures: `fig1.png` (prediction errors), `fig2.png` (CT-EMPC vs N), `fig3.png` "
         "(CT-TEMPC-H, CT-TEMPC, TEMPC), `fig4.png` (CT-TMPC tuned on the model and on the "
         "plant vs CT-TEMPC), `fig5.png` (why CT-EMPC-D is infeasible after a request "
-        "change).",
+        "change), `fig6.png` (offset-free CT-TEMPC from measured outputs).",
         "",
     ]
     from rempc.experiments.offset_free import report_lines
