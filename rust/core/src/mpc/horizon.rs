@@ -359,9 +359,7 @@ impl MpcSolver {
             }
             _ => {
                 // a cold start carries nothing over, not even the active set
-                if let Some(red) = ws.reduced.as_mut() {
-                    red.clear_guess();
-                }
+                ws.clear_guess();
                 for j in 0..lay.horizon {
                     ws.v[lay.u(j)..lay.u(j) + m].copy_from_slice(u_target.as_slice());
                     ws.v[lay.x(j + 1)..lay.x(j + 1) + n].copy_from_slice(x_target.as_slice());

@@ -14,6 +14,7 @@ use nalgebra::{DMatrix, DVector};
 use super::assembly::{StageMap, Triplets};
 use super::spec::{MpcSpec, StageCost, Terminal};
 use super::sqp::SqpProblem;
+use crate::qp::structured::HorizonShape;
 
 /// Variable layout of the horizon problem.
 #[derive(Clone, Copy, Debug)]
@@ -113,6 +114,16 @@ pub(super) fn horizon_problem(
         constraints: t,
         n_eq,
         n_ineq,
+        shape: Some(HorizonShape {
+            n: lay.n,
+            m: lay.m,
+            horizon: lay.horizon,
+            u: (0..lay.horizon).map(|j| lay.u(j)).collect(),
+            x: (0..=lay.horizon)
+                .map(|j| if j == 0 { 0 } else { lay.x(j) })
+                .collect(),
+            dyn_rows: (0..lay.horizon).map(|j| j * lay.n).collect(),
+        }),
     };
     let rows = Rows {
         term_eq,

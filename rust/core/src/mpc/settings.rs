@@ -31,6 +31,11 @@ pub enum QpMethod {
     /// checked against the original constraints and clarabel takes over when the dense
     /// solve fails or the reduced problem is too large (e.g. the soft problem).
     ActiveSet,
+    /// The active-set method on the dense reduced form only (clarabel when it fails).
+    Dense,
+    /// The active-set method on the stage form only (a Riccati recursion per iteration;
+    /// clarabel when it fails or the problem has no horizon structure).
+    Structured,
     /// clarabel's interior point on the sparse problem, always.
     Clarabel,
 }
@@ -42,10 +47,14 @@ impl std::str::FromStr for QpMethod {
     fn from_str(name: &str) -> Result<Self> {
         match name {
             "active_set" => Ok(QpMethod::ActiveSet),
+            "dense" => Ok(QpMethod::Dense),
+            "structured" => Ok(QpMethod::Structured),
             "clarabel" => Ok(QpMethod::Clarabel),
             other => Err(Error::invalid(
                 "qp_method",
-                format!("expected 'active_set' or 'clarabel', got {other:?}"),
+                format!(
+                    "expected 'active_set', 'dense', 'structured' or 'clarabel', got {other:?}"
+                ),
             )),
         }
     }

@@ -101,6 +101,7 @@ impl SteadyTargetSolver {
             constraints: t,
             n_eq: n,
             n_ineq: nf,
+            shape: None,
         };
         let ws = SqpWorkspace::new(problem, &settings)?;
         Ok(Self {
@@ -311,6 +312,7 @@ impl TieBreak {
             constraints: tt,
             n_eq: n + r,
             n_ineq: nf,
+            shape: None,
         };
         let ws = SqpWorkspace::new(problem, settings)?;
         Ok(TieBreak { ws, l, hc, hd })

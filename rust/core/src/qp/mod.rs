@@ -6,6 +6,9 @@
 //! * `reduced` (crate-private): the horizon QP of [`crate::mpc`] in null-space form — the
 //!   equality rows (dynamics, terminal condition) eliminated once per variable scaling — and
 //!   solved by a warm-started guess of the active set or by [`DenseQp`].
+//! * `structured` (crate-private): the same horizon QP in stage form, each active-set
+//!   iteration's equality-constrained QP solved by a Riccati recursion (`O(N)` per QP), the
+//!   artificial steady state carried as an augmented state.
 //! * `kernels` (crate-private): the dense dot, `gemv`, Givens and triangular-solve kernels
 //!   they share, and the product with the horizon QP's symmetric-upper sparse Hessian.
 //!
@@ -14,6 +17,7 @@
 pub mod dense;
 pub(crate) mod kernels;
 pub(crate) mod reduced;
+pub(crate) mod structured;
 
 pub use crate::tolerances::QpTolerances;
 pub use dense::{DenseQp, QpStatus};

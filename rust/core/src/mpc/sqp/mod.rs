@@ -20,10 +20,15 @@ use super::solution::{map_clarabel_status, SolveStatus};
 use crate::cost::ResidualCost;
 use crate::error::{Error, Result};
 use crate::qp::reduced::ReducedQp;
+use crate::qp::structured::{HorizonShape, StructuredQp};
 use crate::tolerances::{ACTIVE_SET_FEAS_TOL, GN_REGULARISATION};
 
 mod iterate;
 mod model;
+
+/// From this horizon on the stage-wise (Riccati) active-set QP solves before the dense
+/// reduced one (see docs/benchmarks.md for the measured crossover).
+const STRUCTURED_FROM_HORIZON: usize = 20;
 
 /// What a [`SqpWorkspace`] is built from: the variables, their stage maps, the stage cost
 /// and the constraint rows.
@@ -43,6 +48,9 @@ pub(in crate::mpc) struct SqpProblem {
     pub(in crate::mpc) constraints: Triplets,
     pub(in crate::mpc) n_eq: usize,
     pub(in crate::mpc) n_ineq: usize,
+    /// Where the stage variables sit, for the stage-wise (Riccati) QP solver (None: a
+    /// problem without horizon structure, e.g. the steady target).
+    pub(in crate::mpc) shape: Option<HorizonShape>,
 }
 
 /// What one SQP (or one fixed QP) ended with.
@@ -102,6 +110,13 @@ pub(in crate::mpc) struct SqpWorkspace {
     track_w_act: DMatrix<f64>,
     /// The reduced dense form of the QP (None: clarabel only).
     pub(in crate::mpc) reduced: Option<ReducedQp>,
+    /// The stage form of the QP (None: no horizon structure, or not wanted).
+    structured: Option<StructuredQp>,
+    shape: Option<HorizonShape>,
+    /// Which of the two active-set forms solves first (see [`QpMethod`]).
+    prefer_structured: bool,
+    /// The method the active-set forms were built for.
+    qp_method: QpMethod,
     /// Per stage, the factor `F_s` (rank × |act|, row-major, `hrank[s]` rows) of the stage
     /// Hessian of the last [`SqpWorkspace::assemble_gn`], and whether `p_nz` is exactly
     /// `p_const + μ I + Σ_s M_sᵀF_sᵀF_sM_s` (every other writer of `p_nz`,
@@ -144,6 +159,7 @@ impl SqpWorkspace {
             constraints: trip,
             n_eq,
             n_ineq,
+            shape,
         } = problem;
         let nz_stage = stages.first().map_or(0, |s| s.konst.len());
         let act = active_components(nz_stage, econ.as_ref(), track_w.as_ref());
@@ -195,6 +211,10 @@ impl SqpWorkspace {
             track_w_act,
             act,
             reduced: None,
+            structured: None,
+            shape,
+            prefer_structured: false,
+            qp_method: settings.qp_method,
             gz_rows: vec![0.0; m],
             row_mag: vec![0.0; m],
             a_row_empty,
@@ -282,6 +302,7 @@ impl SqpWorkspace {
         })?;
         self.clarabel_p_stale = false;
         self.fixed_p_set = false;
+        self.qp_method = settings.qp_method;
         self.build_reduced(settings.qp_method);
         Ok(())
     }
@@ -289,11 +310,37 @@ impl SqpWorkspace {
     /// (Re)build the reduced dense form of the QP for the current scaling (none for
     /// [`QpMethod::Clarabel`], or when it would be too large) and declare its stages.
     fn build_reduced(&mut self, method: QpMethod) {
-        self.reduced = match method {
-            QpMethod::ActiveSet => ReducedQp::new(&self.p, &self.a, self.n_eq, &self.col_scale),
-            QpMethod::Clarabel => None,
+        let horizon = self.shape.as_ref().map_or(0, |s| s.horizon);
+        let (dense, staged) = match method {
+            QpMethod::ActiveSet => (true, true),
+            QpMethod::Dense => (true, false),
+            QpMethod::Structured => (false, true),
+            QpMethod::Clarabel => (false, false),
         };
+        self.reduced = if dense {
+            ReducedQp::new(&self.p, &self.a, self.n_eq, &self.col_scale)
+        } else {
+            None
+        };
+        self.structured = match (&self.shape, staged) {
+            (Some(shape), true) => {
+                StructuredQp::new(&self.p, &self.a, self.n_eq, &self.col_scale, shape)
+            }
+            _ => None,
+        };
+        self.prefer_structured = self.structured.is_some()
+            && (self.reduced.is_none() || horizon >= STRUCTURED_FROM_HORIZON);
         self.declare_stages();
+    }
+
+    /// Forget the active-set methods' warm-start guesses (a cold start).
+    pub(in crate::mpc) fn clear_guess(&mut self) {
+        if let Some(red) = self.reduced.as_mut() {
+            red.clear_guess();
+        }
+        if let Some(st) = self.structured.as_mut() {
+            st.clear_guess();
+        }
     }
 
     /// Hand the reduced QP the stage structure of P (see [`ReducedQp::set_stages`]): in
@@ -387,12 +434,9 @@ impl SqpWorkspace {
         // only tolerances and limits change: always an allowed update
         let _ = self.solver.update_settings(settings.clarabel());
         self.qp_tol_now = settings.qp_tol;
-        match settings.qp_method {
-            QpMethod::Clarabel => self.reduced = None,
-            QpMethod::ActiveSet if self.reduced.is_none() => {
-                self.build_reduced(QpMethod::ActiveSet)
-            }
-            QpMethod::ActiveSet => {}
+        if settings.qp_method != self.qp_method {
+            self.qp_method = settings.qp_method;
+            self.build_reduced(settings.qp_method);
         }
     }
 
@@ -472,11 +516,23 @@ impl SqpWorkspace {
     pub(in crate::mpc) fn solve_qp(&mut self, update_p: bool) -> (SolveStatus, usize) {
         self.scale_data();
         self.last_qp_exact = false;
-        if let Some(red) = self.reduced.as_mut() {
-            let lowrank = self
-                .lowrank_valid
-                .then_some((self.hfac.as_slice(), self.hrank.as_slice()));
-            let got = red.solve(&self.p_scaled, &self.q_scaled, &self.b, update_p, lowrank);
+        for structured in [self.prefer_structured, !self.prefer_structured] {
+            let got = if structured {
+                match self.structured.as_mut() {
+                    Some(st) => st.solve(&self.p_scaled, &self.q_scaled, &self.b),
+                    None => continue,
+                }
+            } else {
+                match self.reduced.as_mut() {
+                    Some(red) => {
+                        let lowrank = self
+                            .lowrank_valid
+                            .then_some((self.hfac.as_slice(), self.hrank.as_slice()));
+                        red.solve(&self.p_scaled, &self.q_scaled, &self.b, update_p, lowrank)
+                    }
+                    None => continue,
+                }
+            };
             if let Some((ws, iters)) = got {
                 for ((w, x), d) in self.w.iter_mut().zip(ws).zip(&self.col_scale) {
                     *w = x * d;
