@@ -183,6 +183,10 @@ pub(crate) struct StructuredQp {
     data: VecData,
     fac: Vec<Factor>,
     in_w: Vec<bool>,
+    /// The stage of each row (0 for dynamics and empty rows, which never change).
+    row_stage: Vec<usize>,
+    /// Stages `0..=d` need a new factorisation (None: the factors are current).
+    dirty: Option<usize>,
     guess: Vec<usize>,
     v: Vec<f64>,
     y: Vec<f64>,
@@ -458,6 +462,12 @@ impl StructuredQp {
             d: vec![0.0; n_rows],
         };
         let fac = (0..=nn).map(|_| Factor::empty()).collect();
+        let mut row_stage = vec![0; n_rows];
+        for (s, st) in stages.iter().enumerate() {
+            for r in &st.rows {
+                row_stage[r.row] = s;
+            }
+        }
         Some(Self {
             nv,
             n_eq,
@@ -471,6 +481,8 @@ impl StructuredQp {
             data,
             fac,
             in_w: vec![false; n_rows],
+            row_stage,
+            dirty: Some(nn),
             guess: Vec::new(),
             v: vec![0.0; nv],
             y: vec![0.0; n_rows],
@@ -555,7 +567,7 @@ impl StructuredQp {
             if !ok {
                 if (self.n_eq..self.n_rows).any(|i| self.in_w[i]) {
                     for i in self.n_eq..self.n_rows {
-                        self.in_w[i] = false;
+                        self.set_working(i, false);
                     }
                     iters += 1;
                     continue;
@@ -564,7 +576,7 @@ impl StructuredQp {
             }
             match self.most_negative() {
                 Some(i) => {
-                    self.in_w[i] = false;
+                    self.set_working(i, false);
                     iters += 1;
                 }
                 None => break,
@@ -621,7 +633,7 @@ impl StructuredQp {
                 yp += t;
                 slack -= t * curv;
                 if t2 <= t1 {
-                    self.in_w[p] = true;
+                    self.set_working(p, true);
                     self.y[p] = yp;
                     if !(self.factor() && self.solve_vec(false)) {
                         return None;
@@ -634,14 +646,14 @@ impl StructuredQp {
                         if iters > MAX_ITER {
                             return None;
                         }
-                        self.in_w[i] = false;
+                        self.set_working(i, false);
                         if !(self.factor() && self.solve_vec(false)) {
                             return None;
                         }
                     }
                     break;
                 }
-                self.in_w[block] = false;
+                self.set_working(block, false);
                 self.y[block] = 0.0;
                 if !self.factor() {
                     return None;
@@ -729,6 +741,7 @@ impl StructuredQp {
 
     /// The stage matrices `H_s`, gradients, dynamics offsets and right-hand sides of one QP.
     fn load(&mut self, p_scaled: &[f64], q_scaled: &[f64], b: &[f64]) -> Option<()> {
+        self.dirty = Some(self.stages.len() - 1);
         for h in self.h.iter_mut() {
             h.fill(0.0);
         }
@@ -774,9 +787,18 @@ impl StructuredQp {
     /// stage's reduced Hessian is not positive definite or its input rows are degenerate.
     fn factor(&mut self) -> bool {
         let nn = self.stages.len() - 1;
-        let mut next_p = DMatrix::<f64>::zeros(0, 0);
-        let mut next_cp = DMatrix::<f64>::zeros(0, 0);
-        for s in (0..=nn).rev() {
+        let Some(start) = self.dirty.take() else {
+            return true;
+        };
+        // a failed stage leaves the factors of this and earlier stages stale
+        self.dirty = Some(nn);
+        let empty = DMatrix::<f64>::zeros(0, 0);
+        for s in (0..=start.min(nn)).rev() {
+            let (next_p, next_cp) = if s < nn {
+                (&self.fac[s + 1].p, &self.fac[s + 1].cp)
+            } else {
+                (&empty, &empty)
+            };
             let st = &self.stages[s];
             let (nxi, nu) = (st.nxi, st.nu);
             let nz = nxi + nu;
@@ -788,7 +810,7 @@ impl StructuredQp {
                     .copy_from(&st.a_hat);
                 g.view_mut((0, nxi), (st.b_hat.nrows(), nu))
                     .copy_from(&st.b_hat);
-                qh += g.transpose() * &next_p * &g;
+                qh += g.transpose() * next_p * &g;
                 Some(g)
             } else {
                 None
@@ -815,7 +837,7 @@ impl StructuredQp {
             }
             if let Some(g) = &g {
                 if n_pend > 0 {
-                    let cg = &next_cp * g;
+                    let cg = next_cp * g;
                     for i in 0..n_pend {
                         for c in 0..nxi {
                             sm[(n_sel + i, nu + c)] = cg[(i, c)];
@@ -916,8 +938,6 @@ impl StructuredQp {
             if !pm.iter().all(|x| x.is_finite()) || !ku.iter().all(|x| x.is_finite()) {
                 return false;
             }
-            next_p = pm.clone();
-            next_cp = cp.clone();
             self.fac[s] = Factor {
                 sel,
                 k,
@@ -936,7 +956,18 @@ impl StructuredQp {
                 scale,
             };
         }
+        self.dirty = None;
         true
+    }
+
+    /// Include (`on`) or leave out the inequality row `i` of the working set; the stages up to
+    /// the row's own need a new factorisation.
+    fn set_working(&mut self, i: usize, on: bool) {
+        if self.in_w[i] != on {
+            self.in_w[i] = on;
+            let s = self.row_stage[i];
+            self.dirty = Some(self.dirty.map_or(s, |d| d.max(s)));
+        }
     }
 
     /// One backward-forward pass of the vector data for the current factorisation: `v`
