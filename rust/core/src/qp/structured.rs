@@ -75,6 +75,10 @@ pub(crate) struct HorizonShape {
 /// Largest augmented part `n_a` carried through the recursion (beyond it, e.g. the soft
 /// problem's per-stage slacks touching every stage, the stage form does not pay).
 const MAX_AUGMENTED: usize = 64;
+/// Block (primal-dual active-set) rounds tried before the dual iterations, and the fewest
+/// violated rows for which a block round pays.
+const BLOCK_ROUNDS: usize = 8;
+const BLOCK_MIN_ROWS: usize = 3;
 /// Dual iterations allowed per QP before handing it back.
 const MAX_ITER: usize = 500;
 /// Rank decisions of the stage splits, relative to the largest stacked row.
@@ -559,27 +563,44 @@ impl StructuredQp {
         }
         let mut iters = 1;
         // a dual-feasible start: the guess less its rows with negative multipliers
-        loop {
-            if iters > MAX_ITER {
-                return None;
+        if self.drop_negatives(&mut iters).is_none() {
+            // the guess is not a usable working set: start from the equalities alone
+            for i in self.n_eq..self.n_rows {
+                self.set_working(i, false);
             }
-            let ok = self.factor() && self.solve_vec(false);
-            if !ok {
-                if (self.n_eq..self.n_rows).any(|i| self.in_w[i]) {
-                    for i in self.n_eq..self.n_rows {
-                        self.set_working(i, false);
-                    }
-                    iters += 1;
-                    continue;
-                }
-                return None;
+            self.drop_negatives(&mut iters)?;
+        }
+        // block steps (primal-dual active set): every violated row added at once, then the
+        // rows whose multiplier turns negative dropped. Where the active set moves by many
+        // rows (a new reference) this costs a few factorisations where Goldfarb–Idnani
+        // costs one per row; it may cycle, so it is tried a few times from a dual-feasible
+        // point and the dual method below finishes from the last one
+        let mut saved = self.in_w.clone();
+        let mut per_stage = false;
+        for _ in 0..BLOCK_ROUNDS {
+            let violated = self.violated_rows(b, per_stage);
+            if violated.is_empty() {
+                return Some(iters);
             }
-            match self.most_negative() {
-                Some(i) => {
-                    self.set_working(i, false);
-                    iters += 1;
+            if violated.len() < BLOCK_MIN_ROWS {
+                break;
+            }
+            saved.copy_from_slice(&self.in_w);
+            for i in violated {
+                self.set_working(i, true);
+            }
+            iters += 1;
+            if self.drop_negatives(&mut iters).is_none() {
+                for i in self.n_eq..self.n_rows {
+                    let was = saved[i];
+                    self.set_working(i, was);
                 }
-                None => break,
+                self.drop_negatives(&mut iters)?;
+                if per_stage {
+                    break;
+                }
+                // too many rows at once (dependent): one per stage from here on
+                per_stage = true;
             }
         }
         // Goldfarb–Idnani: add the most violated row, dropping rows whose multiplier would
@@ -660,6 +681,66 @@ impl StructuredQp {
                 }
             }
         }
+    }
+
+    /// Factor and solve the working set, dropping every row with a clearly negative multiplier
+    /// until none is left (each round one factorisation). None when a factorisation or solve
+    /// fails (a degenerate working set).
+    fn drop_negatives(&mut self, iters: &mut usize) -> Option<()> {
+        loop {
+            if *iters > MAX_ITER {
+                return None;
+            }
+            if !(self.factor() && self.solve_vec(false)) {
+                return None;
+            }
+            if self.most_negative().is_none() {
+                return Some(());
+            }
+            let ymax = (self.n_eq..self.n_rows)
+                .filter(|&i| self.in_w[i])
+                .fold(0.0f64, |a, i| a.max(self.y[i].abs()));
+            let cut = -DUAL_TOL * (1.0 + ymax);
+            for i in self.n_eq..self.n_rows {
+                if self.in_w[i] && (self.y[i] < cut || self.y[i].is_nan()) {
+                    self.set_working(i, false);
+                }
+            }
+            *iters += 1;
+        }
+    }
+
+    /// The inequality rows off the working set violated beyond [`FEAS_TOL`], or (`per_stage`)
+    /// only the most violated of each stage (a block of new rows that stays independent in
+    /// all but odd cases); and `av = Ã v`.
+    fn violated_rows(&mut self, b: &[f64], per_stage: bool) -> Vec<usize> {
+        let _ = self.most_violated(b);
+        let mut best: Vec<(f64, usize)> = vec![(0.0, usize::MAX); self.stages.len()];
+        let mut all = Vec::new();
+        for i in self.n_eq..self.n_rows {
+            if self.in_w[i] || self.empty[i] {
+                continue;
+            }
+            let mut mag = b[i].abs();
+            for &(v, a) in &self.a_rows[i] {
+                mag += a.abs() * (self.v[v].abs() + 1.0);
+            }
+            let rel = (self.av[i] - b[i]) / mag;
+            let slot = &mut best[if per_stage { self.row_stage[i] } else { 0 }];
+            if !per_stage && rel > FEAS_TOL {
+                all.push(i);
+            }
+            if rel > FEAS_TOL && rel > slot.0 {
+                *slot = (rel, i);
+            }
+        }
+        if !per_stage {
+            return all;
+        }
+        best.into_iter()
+            .filter(|b| b.1 != usize::MAX)
+            .map(|b| b.1)
+            .collect()
     }
 
     /// The working inequality row with the most negative multiplier beyond [`DUAL_TOL`].
