@@ -29,9 +29,9 @@ def main(argv: list[str] | None = None) -> int:
 
         return run(quick=args.quick, markdown=args.markdown, part=args.part)
     if args.suite == "mpc":
-        from rempc.bench.mpc import run as run_mpc
+        from rempc.bench.mpc import dispatch
 
-        return run_mpc(steps=args.steps, seed=args.seed, quick=args.quick, markdown=args.markdown)
+        return dispatch(args)
     return 2  # pragma: no cover
 
 

@@ -348,13 +348,15 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
 
 
 def scaling(model: Any, cost: Any, reference: np.ndarray, seed: int,
-            horizons: tuple[int, ...]) -> list[dict[str, Any]]:
+            horizons: tuple[int, ...], qp_method: str = "active_set") -> list[dict[str, Any]]:
     """CT-TEMPC's ``ctrl.step`` (from Python) and native solve over the horizon N, in closed
     loop on the same reference and disturbance draws; the horizons interleaved step by
-    step so that machine load hits every N alike."""
+    step so that machine load hits every N alike. ``qp_method`` as the controllers take it
+    (``"dense"`` / ``"structured"`` force one active-set form)."""
     from rempc.controllers import CtTempc
 
-    ctrls = {N: CtTempc(model, cost, N=N, QV=10.0, RV=10.0) for N in horizons}
+    ctrls = {N: CtTempc(model, cost, N=N, QV=10.0, RV=10.0, qp_method=qp_method)
+             for N in horizons}
     rng = np.random.default_rng(seed)
     G = np.asarray(model.W.generators).reshape(model.n, -1)
     half = np.abs(G).sum(axis=1)
@@ -433,6 +435,46 @@ def measured(model: Any, cost: Any, reference: np.ndarray, seed: int) -> list[di
              "python": "observer update in Python + native step",
              "state": "ctrl.step from the state (no observer)"}
     return [{"name": names[k], "step": _stats(v)} for k, v in t.items()]
+
+
+def run_scaling(*, steps: int = 300, seed: int = 0,
+                horizons: tuple[int, ...] = (5, 10, 16, 25, 40, 60),
+                qp_methods: tuple[str, ...] = ("dense", "structured", "active_set"),
+                markdown: str | None = None) -> int:
+    """Only the horizon-scaling table, once per QP method, with the growth exponent of the
+    median native solve and ``ctrl.step`` between the horizons nearest 10 and 60."""
+    from rempc.experiments.reference import random_power_reference
+
+    model, cost = genset_problem()
+    ref = random_power_reference(steps * model.dt, dt=model.dt, seed=seed)
+    lines = [f"machine: {_cpu()}, {platform.system()} {platform.release()}, "
+             f"Python {platform.python_version()}; CT-TEMPC on {type(model).__name__} "
+             f"n={model.n} m={model.m}; {steps} closed-loop steps, seed {seed}", "",
+             "| qp_method | N | ctrl.step median ms | ctrl.step p90 ms | ctrl.step p99 ms | "
+             "native median ms | native p90 ms | native p99 ms | steps with a clarabel QP |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    growth = []
+    for method in qp_methods:
+        rows = scaling(model, cost, ref, seed, horizons, qp_method=method)
+        for r in rows:
+            lines.append(f"| {method} | {r['N']} | {r['step']['median']:.3f} | "
+                         f"{r['step']['p90']:.3f} | {r['step']['p99']:.3f} | "
+                         f"{r['solve']['median']:.3f} | {r['solve']['p90']:.3f} | "
+                         f"{r['solve']['p99']:.3f} | {r['clarabel_steps']} |")
+        lo = min(rows, key=lambda r: abs(r["N"] - 10))
+        hi = min(rows, key=lambda r: abs(r["N"] - 60))
+        if hi["N"] > lo["N"]:
+            span = np.log(hi["N"] / lo["N"])
+            growth.append(f"{method}: N = {lo['N']} -> {hi['N']}, native median grows as N^"
+                          f"{np.log(hi['solve']['median'] / lo['solve']['median']) / span:.2f}, "
+                          f"ctrl.step as N^"
+                          f"{np.log(hi['step']['median'] / lo['step']['median']) / span:.2f}")
+    text = "\n".join([*lines, "", *growth])
+    print(text)
+    if markdown:
+        with open(markdown, "w") as fh:
+            fh.write(text + "\n")
+    return 0
 
 
 def run(*, steps: int = 1200, seed: int = 0, quick: bool = False,
@@ -523,6 +565,16 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m rempc.bench mpc")
     add_arguments(ap)
     a = ap.parse_args(argv)
+    return dispatch(a)
+
+
+def dispatch(a: argparse.Namespace) -> int:
+    """Run what the parsed options ask for (the whole benchmark, or the scaling table)."""
+    if a.scaling:
+        horizons = tuple(int(h) for h in a.horizons.split(","))
+        methods = tuple(m for m in a.qp_methods.split(","))
+        return run_scaling(steps=40 if a.quick else a.steps, seed=a.seed,
+                           horizons=horizons, qp_methods=methods, markdown=a.markdown)
     return run(steps=a.steps, seed=a.seed, quick=a.quick, markdown=a.markdown)
 
 
@@ -532,6 +584,13 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--quick", action="store_true", help="40 steps (smoke run)")
     ap.add_argument("--markdown", metavar="FILE", help="also write the table to FILE")
+    ap.add_argument("--scaling", action="store_true",
+                    help="only the horizon-scaling table (CT-TEMPC), once per --qp-methods; "
+                         "--steps is then the closed-loop length per horizon")
+    ap.add_argument("--horizons", default="5,10,16,25,40,60",
+                    help="comma-separated horizons of --scaling")
+    ap.add_argument("--qp-methods", default="dense,structured,active_set",
+                    help="comma-separated qp_method values of --scaling")
 
 
 if __name__ == "__main__":

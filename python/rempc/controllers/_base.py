@@ -88,6 +88,10 @@ def _weights(name: str, V: Any, k: int, default: float) -> np.ndarray:
     return V_
 
 
+#: The native SQP's QP methods (see ``qp_method`` in the controllers' docs).
+QP_METHODS = ("active_set", "dense", "structured", "clarabel")
+
+
 class HorizonController:
     """Base class of the six controllers (see the subclasses for the formulations).
 
@@ -156,7 +160,7 @@ class HorizonController:
         max_iter = _validate.integer("max_iter", max_iter, minimum=1, maximum=10**6)
         time_limit_s = _validate.optional(_validate.real, "time_limit_s", time_limit_s,
                                           minimum=0.0, strict_minimum=True)
-        qp_method = _validate.choice("qp_method", qp_method, ("active_set", "clarabel"))
+        qp_method = _validate.choice("qp_method", qp_method, QP_METHODS)
         self.model, self.cost, self.N = model, cost, N
         n, m = model.n, model.m
         S, s0 = model.cost_selection()
@@ -188,8 +192,8 @@ class HorizonController:
         self.gamma0 = (check_offset_weights(self.QV, self.RV, self.feedback, lipschitz,
                                             stacklevel=4) if self._offset_cost else None)
         self.soft_penalty = float(soft_penalty)
-        if qp_method not in ("active_set", "clarabel"):
-            raise InvalidArgumentError(f"qp_method: expected 'active_set' or 'clarabel', got "
+        if qp_method not in QP_METHODS:
+            raise InvalidArgumentError(f"qp_method: expected one of {QP_METHODS}, got "
                                        f"{qp_method!r}")
         self._settings: dict[str, Any] = {"tol": tol, "max_iter": max_iter,
                                           "time_limit_s": time_limit_s,
@@ -784,12 +788,14 @@ tol, max_iter, time_limit_s
     Solver settings (native SQP; the CasADi backend uses IPOPT at tol 1e-10).
 Q, R : array_like, optional
     {qr}
-qp_method : {{"active_set", "clarabel"}}
-    How the native SQP solves each QP: ``"active_set"`` (default) eliminates the
-    dynamics by a null-space basis and solves the small dense QP left by a warm-started
-    dual active-set method, handing a QP to clarabel only when that fails (and always
-    for the soft problem); ``"clarabel"`` uses clarabel's interior point on the sparse
-    problem for every QP. Both reach the same optimum; the first is several times faster.
+qp_method : {{"active_set", "dense", "structured", "clarabel"}}
+    How the native SQP solves each QP: ``"active_set"`` (default) runs a warm-started dual
+    active-set method, on the dense reduced form (the dynamics eliminated by a null-space
+    basis) for short horizons and on the stage form (a Riccati recursion per iteration,
+    linear in N) from N = 30 or where the dense form is too large, handing a QP to
+    clarabel only when that fails (and always for the soft problem); ``"dense"`` and
+    ``"structured"`` force one of the two forms; ``"clarabel"`` uses clarabel's interior
+    point on the sparse problem for every QP. All reach the same optimum.
 observer : rempc.estimation.KalmanFilter or rempc.estimation.OffsetFreeObserver, optional
     Drives :meth:`step_measured`: the observer's model must be the controller's (``A``,
     ``B`` in model coordinates; measured outputs ``C_m`` of ``x_abs``). Its ``d̂`` enters the

@@ -28,7 +28,7 @@ mod model;
 
 /// From this horizon on the stage-wise (Riccati) active-set QP solves before the dense
 /// reduced one (see docs/benchmarks.md for the measured crossover).
-const STRUCTURED_FROM_HORIZON: usize = 20;
+const STRUCTURED_FROM_HORIZON: usize = 30;
 
 /// What a [`SqpWorkspace`] is built from: the variables, their stage maps, the stage cost
 /// and the constraint rows.
