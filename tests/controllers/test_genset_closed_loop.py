@@ -121,3 +121,50 @@ def test_qp_method_is_validated(genset_pair):
     model, cost = genset_pair
     with pytest.raises(rempc.InvalidArgumentError, match="qp_method"):
         CtTempc(model, cost, N=5, qp_method="simplex")
+
+
+@pytest.mark.parametrize("name", ["CtTempc", "CtTmpc", "Tempc", "CtEmpc", "CtEmpcD",
+                                  "CtTempcH"])
+def test_structured_and_dense_qp_methods_agree(genset_pair, native, name):
+    """The stage-wise (Riccati) active-set QPs and the dense reduced ones on every controller
+    kind in closed loop (N = 6, where both apply, the SQP run to 1e-11): the same status and
+    fallback at every step, every QP solved by the stage form itself (no clarabel), plans
+    held to rounding level. CT-TMPC (a strictly convex QP) gives the same plan and cost to
+    1e-9. The economic kinds agree in cost to 1e-7 at the median step; single steps may
+    differ by up to 1e-4: the cost with products is non-convex and the two exact QP paths,
+    which differ at rounding level (the dense one holds rows to ~1e-10, the stage form to
+    ~1e-12), can lead the SQP into different local minima (docs/benchmarks.md, local
+    optima). The QPs themselves agree to 1e-9 (rust/core/src/qp/structured.rs tests)."""
+    import rempc.controllers as rc
+    from rempc.experiments.reference import random_power_reference
+
+    model, cost = genset_pair
+    cls = getattr(rc, name)
+    kw: dict = dict(N=6, tol=1e-11, max_iter=200)
+    if name not in ("CtEmpc", "CtEmpcD"):
+        kw.update(QV=10.0, RV=10.0)
+    if name == "CtTmpc":
+        kw.update(Q=np.diag(1.0 / np.maximum(np.abs(model.x_offset), 1.0) ** 2),
+                  R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2))
+    dense = cls(model, cost, qp_method="dense", **kw)
+    staged = cls(model, cost, qp_method="structured", **kw)
+    reference = random_power_reference(3.0, dt=model.dt, seed=5)
+    _, xs, _ = dense.target_model(reference[:1])
+    x = xs + model.x_offset
+    rng = np.random.default_rng(5)
+    G = np.asarray(model.W.generators, float).reshape(model.n, -1)
+    c = np.asarray(model.W.center, float)
+    gaps = []
+    for P in reference:
+        a, b = dense.step(x, [P]), staged.step(x, [P])
+        assert (a.status, a.fallback) == (b.status, b.fallback), (a, b)
+        if a.fallback == "none" and a.status == "solved":
+            assert b.extra.get("clarabel_qps", 0) == 0, b.extra
+            assert b.max_violation <= 1e-9
+            gaps.append(abs(a.cost - b.cost) / (1.0 + abs(a.cost)))
+            if name == "CtTmpc":
+                assert gaps[-1] <= 1e-9, (a.cost, b.cost)
+                np.testing.assert_allclose(b.u_pred, a.u_pred, rtol=1e-9, atol=1e-9)
+        x = model.next_state(x, a.u, c + G @ rng.uniform(-1.0, 1.0, G.shape[1]))
+    assert len(gaps) >= len(reference) // 2
+    assert np.median(gaps) <= 1e-7 and max(gaps) <= 1e-4, (np.median(gaps), max(gaps))

@@ -138,6 +138,8 @@ struct Factor {
     cp: DMatrix<f64>,
     /// Scale of the stacked rows (for the consistency test of dropped rows).
     scale: f64,
+    /// `1 / ‖row‖` of each stacked row (the rows are factored at unit norm).
+    sigma: Vec<f64>,
 }
 
 impl Factor {
@@ -159,6 +161,7 @@ impl Factor {
             p: z(),
             cp: z(),
             scale: 0.0,
+            sigma: Vec::new(),
         }
     }
 }
@@ -445,6 +448,13 @@ impl StructuredQp {
                             return None;
                         }
                         (s, loc, nx_of(s) + k)
+                    }
+                    // the carried part's own curvature goes to the last stage, which carries
+                    // it too: every cost-to-go then holds whole (positive semidefinite)
+                    // stage costs plus principal blocks of the others, never a cross term
+                    // without its diagonal (an indefinite V_s loses digits to cancellation)
+                    (Var::Border { k: k1 }, Var::Border { k: k2 }) if k1 < na && k2 < na => {
+                        (nn, nx_of(nn) + k1, nx_of(nn) + k2)
                     }
                     (Var::Border { k: k1 }, Var::Border { k: k2 }) => (0, k1, k2),
                 };
@@ -929,13 +939,21 @@ impl StructuredQp {
                     }
                 }
             }
+            // every stacked row to unit norm (rows of very different units: a row is
+            // judged dependent against its own size, not the largest row's); the
+            // right-hand sides and multipliers are scaled alike in `solve_vec`
+            let mut sigma = vec![1.0; k];
             for i in 0..k {
+                let nrm = sm.view((i, 0), (1, nu + nxi)).norm();
+                if nrm > 0.0 && nrm.is_finite() {
+                    sigma[i] = 1.0 / nrm;
+                    for c in 0..nu + nxi {
+                        sm[(i, c)] *= sigma[i];
+                    }
+                }
                 sm[(i, nu + nxi + i)] = 1.0;
             }
-            let scale = (0..k)
-                .map(|i| sm.view((i, 0), (1, nu + nxi)).norm())
-                .fold(0.0f64, f64::max)
-                .max(f64::MIN_POSITIVE);
+            let scale = 1.0;
             // Householder with column pivoting on the input part
             let mut r = 0;
             while r < k.min(nu) {
@@ -1035,6 +1053,7 @@ impl StructuredQp {
                 p: pm,
                 cp,
                 scale,
+                sigma,
             };
         }
         self.dirty = None;
@@ -1088,6 +1107,9 @@ impl StructuredQp {
                     dhat[f.sel.len() + i] = next_dp[i] - cc[i];
                 }
             }
+            for (d, sg) in dhat.iter_mut().zip(&f.sigma) {
+                *d *= sg;
+            }
             let td = &f.t * &dhat;
             for &i in &f.dropped {
                 if !homogeneous && td[i].abs() > 1e-9 * (f.scale + dhat.amax()) {
@@ -1127,7 +1149,10 @@ impl StructuredQp {
             for (i, &kk) in f.kept.iter().enumerate() {
                 eta[kk] = nu_pend[i];
             }
-            let etah = f.t.transpose() * eta;
+            let mut etah = f.t.transpose() * eta;
+            for (e, sg) in etah.iter_mut().zip(&f.sigma) {
+                *e *= sg;
+            }
             for (i, &row) in f.sel.iter().enumerate() {
                 self.y[row] = etah[i];
             }
@@ -1216,6 +1241,7 @@ mod tests {
         rows_per_stage: usize,
         seed: u64,
         hard: bool,
+        reg: f64,
     ) -> (
         CscMatrix<f64>,
         Vec<f64>,
@@ -1258,7 +1284,7 @@ mod tests {
             dense_p += mmat.transpose() * w * mmat;
         }
         for i in 0..nv {
-            dense_p[(i, i)] += if hard { 1e-9 } else { 1e-3 };
+            dense_p[(i, i)] += reg;
         }
         // triplets of the upper triangle
         let (mut pi, mut pj, mut pv) = (vec![], vec![], vec![]);
@@ -1349,7 +1375,8 @@ mod tests {
             );
             let nn = 2 + (seed as usize % 5);
             let rows = 1 + (seed as usize % 3);
-            let (p, pvals, a, n_eq, _, shape) = random_problem(n, m, nn, rows, seed, hard);
+            let (p, pvals, a, n_eq, _, shape) =
+                random_problem(n, m, nn, rows, seed, hard, if hard { 1e-9 } else { 1e-3 });
             let nv = a.n;
             let scale: Vec<f64> = (0..nv)
                 .map(|_| {
@@ -1431,5 +1458,81 @@ mod tests {
             }
         }
         assert!(checked >= 40, "only {checked} regular cases");
+    }
+
+    /// The whole QP (inequalities by the active-set method) against the dense reduced path
+    /// on random stable systems: the shifted cost with a steady terminal set and border rows
+    /// (the CT-TEMPC / TEMPC / CT-TMPC structure) and the unshifted, low-rank cost with a
+    /// free terminal (CT-EMPC), each with a 1e-3 proximal term: the same objective to 1e-9,
+    /// and the same solution to 1e-9 for the full-rank cost (the rank-one cost leaves
+    /// directions held by the proximal term alone, conditioned ~1e7, where the two paths'
+    /// rounding moves the point by ~1e-8 at the same cost).
+    #[test]
+    fn active_set_qp_matches_the_dense_reduced_path() {
+        let mut both = 0;
+        for seed in 0..60u64 {
+            let hard = seed % 2 == 1;
+            let mut g = Lcg(seed + 7000);
+            let (n, m) = (2 + (seed as usize % 3), 1 + (seed as usize % 2));
+            let nn = 2 + (seed as usize % 6);
+            let rows = 1 + (seed as usize % 3);
+            let (p, pvals, a, n_eq, _, shape) = random_problem(n, m, nn, rows, seed, hard, 1e-3);
+            let nv = a.n;
+            let scale: Vec<f64> = (0..nv).map(|_| 10f64.powf(0.5 * g.next())).collect();
+            let mut ps = pvals.clone();
+            for c in 0..nv {
+                for k in p.colptr[c]..p.colptr[c + 1] {
+                    ps[k] *= scale[p.rowval[k]] * scale[c];
+                }
+            }
+            // a feasible point ṽ0: b = Ã ṽ0 on the equalities, + a margin on the rest
+            let v0: Vec<f64> = (0..nv).map(|_| g.next()).collect();
+            let mut b = vec![0.0; a.m];
+            for c in 0..nv {
+                for k in a.colptr[c]..a.colptr[c + 1] {
+                    b[a.rowval[k]] += a.nzval[k] * scale[c] * v0[c];
+                }
+            }
+            for bi in b.iter_mut().skip(n_eq) {
+                *bi += 0.3 * g.next().abs();
+            }
+            let q: Vec<f64> = (0..nv).map(|_| 3.0 * g.next()).collect();
+            let mut st = StructuredQp::new(&p, &a, n_eq, &scale, &shape).expect("stage form");
+            let mut red =
+                crate::qp::reduced::ReducedQp::new(&p, &a, n_eq, &scale).expect("dense form");
+            let ours = st.solve(&ps, &q, &b).map(|(w, _)| w.to_vec());
+            let dense = red.solve(&ps, &q, &b, true, None).map(|(w, _)| w.to_vec());
+            let (Some(x1), Some(x2)) = (ours, dense) else {
+                continue;
+            };
+            both += 1;
+            let obj = |x: &[f64]| {
+                let mut o = 0.0;
+                for c in 0..nv {
+                    o += q[c] * x[c];
+                    for k in p.colptr[c]..p.colptr[c + 1] {
+                        let r = p.rowval[k];
+                        let f = if r == c { 0.5 } else { 1.0 };
+                        o += f * ps[k] * x[r] * x[c];
+                    }
+                }
+                o
+            };
+            let (j1, j2) = (obj(&x1), obj(&x2));
+            assert!(
+                (j1 - j2).abs() <= 1e-9 * (1.0 + j2.abs()),
+                "seed {seed}: objective {j1} vs dense {j2}"
+            );
+            if !hard {
+                let xmax = x2.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                for (u, v) in x1.iter().zip(&x2) {
+                    assert!(
+                        (u - v).abs() <= 1e-9 * (1.0 + xmax),
+                        "seed {seed}: {u} vs {v}"
+                    );
+                }
+            }
+        }
+        assert!(both >= 40, "only {both} QPs solved by both");
     }
 }
