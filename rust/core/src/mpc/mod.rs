@@ -77,6 +77,10 @@
 //! (the crate-private `qp::reduced`); an answer is accepted only if it satisfies every original row to
 //! [`ACTIVE_SET_FEAS_TOL`] relative to the row's own terms, otherwise (and for the soft
 //! problem, whose reduced form is too large for dense algebra) clarabel solves the QP.
+//! From N = 30, or where the reduced form would be too large, the same active-set method
+//! runs on the stage form instead (the crate-private `qp::structured`: a Riccati recursion
+//! per iteration, `(x_N, u_{N−1})` carried as an augmented state, `O(N)` per QP);
+//! [`QpMethod::Dense`] and [`QpMethod::Structured`] force one form.
 //! [`QpMethod::Clarabel`] uses clarabel for every QP. The exact answers of the active-set
 //! method count as "tight" QPs for the stopping tests below.
 //!

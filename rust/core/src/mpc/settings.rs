@@ -26,10 +26,12 @@ pub struct SqpSettings {
 /// The QP solver inside the SQP.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum QpMethod {
-    /// The equality rows eliminated by a null-space basis and the small dense QP left solved
-    /// by an active-set method warm-started from the previous active set; every answer is
-    /// checked against the original constraints and clarabel takes over when the dense
-    /// solve fails or the reduced problem is too large (e.g. the soft problem).
+    /// A dual active-set method warm-started from the previous active set, on the dense
+    /// reduced form (the equality rows eliminated by a null-space basis) below N = 30 and on
+    /// the stage form (a Riccati recursion per iteration, linear in N) from N = 30 or where
+    /// the dense form is too large; every answer is checked against the original
+    /// constraints, the other form tried when one fails, and clarabel takes over when both
+    /// fail or neither applies (e.g. the soft problem).
     ActiveSet,
     /// The active-set method on the dense reduced form only (clarabel when it fails).
     Dense,
