@@ -79,6 +79,8 @@ const MAX_AUGMENTED: usize = 64;
 /// violated rows for which a block round pays.
 const BLOCK_ROUNDS: usize = 8;
 const BLOCK_MIN_ROWS: usize = 3;
+/// Memory the stage form may take (its factors grow linearly in N).
+const MAX_STAGE_FORM_BYTES: usize = 1 << 28;
 /// Dual iterations allowed per QP before handing it back.
 const MAX_ITER: usize = 500;
 /// Rank decisions of the stage splits, relative to the largest stacked row.
@@ -226,6 +228,13 @@ impl StructuredQp {
         {
             return None;
         }
+        // a first bound on the stage form's memory (the carried part has n + m entries at
+        // least), before anything of the horizon's size is allocated
+        if (nn + 1).saturating_mul((2 * (n + m)).saturating_pow(2).saturating_mul(128))
+            > MAX_STAGE_FORM_BYTES
+        {
+            return None;
+        }
         // stage of each variable: u_j → s = j + 1 (j ≤ N−2), x_j → s = j + 1 (1 ≤ j ≤ N−1)
         let mut stage_of: Vec<Option<(usize, bool, usize)>> = vec![None; nv];
         for j in 0..nn.saturating_sub(1) {
@@ -250,9 +259,14 @@ impl StructuredQp {
                 }
             }
         }
-        let dyn_row_of = |r: usize| -> Option<usize> {
-            (0..nn.saturating_sub(1)).find(|&j| r >= shape.dyn_rows[j] && r < shape.dyn_rows[j] + n)
-        };
+        // the dynamics block of each row (those used as dynamics: j ≤ N−2), O(N n) once
+        let mut dyn_block = vec![None; n_rows];
+        for j in 0..nn.saturating_sub(1) {
+            for i in 0..n {
+                *dyn_block.get_mut(shape.dyn_rows[j] + i)? = Some(j);
+            }
+        }
+        let dyn_row_of = |r: usize| -> Option<usize> { dyn_block[r] };
         // the augmented border: border variables touching a stage variable
         let mut touches = vec![false; nv];
         for c in 0..nv {
@@ -285,6 +299,12 @@ impl StructuredQp {
             .collect();
         let na = aug.len();
         if na > MAX_AUGMENTED {
+            return None;
+        }
+        // the per-stage factors (about sixteen (n + n_a + m)² matrices per stage): a horizon
+        // whose stage form would not fit is left to clarabel
+        let per_stage = 16usize.checked_mul((n + na + m).checked_pow(2)?)?;
+        if per_stage.checked_mul(nn + 1)?.checked_mul(8)? > MAX_STAGE_FORM_BYTES {
             return None;
         }
         let nx_of = |s: usize| if s >= 2 { n } else { 0 };
