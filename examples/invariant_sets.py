@@ -26,16 +26,19 @@ def lqr(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return np.linalg.solve(np.eye(B.shape[1]) + B.T @ P @ B, B.T @ P @ A)
 
 
-def lqr_loop_sets(n: int, eps: float, hrep: bool = True
-                  ) -> tuple[rempc.Polytope, invariant.InvariantSet, invariant.Mrpi]:
+def lqr_loop_sets(
+    n: int, eps: float, hrep: bool = True
+) -> tuple[rempc.Polytope, invariant.InvariantSet, invariant.Mrpi]:
     """``X``, the MPI set and the mRPI approximation of a chain of double integrators."""
     A = np.eye(n) + np.diag(np.full(n - 1, 0.1), 1)
     B = np.zeros((n, 1))
     B[-1, 0] = 0.1
     K = lqr(A, B)
     AK = A - B @ K
-    X = rempc.Polytope(np.vstack([np.eye(n), -np.eye(n), K, -K]),
-                       np.concatenate([np.ones(2 * n), 2.0 * np.ones(2)]))
+    X = rempc.Polytope(
+        np.vstack([np.eye(n), -np.eye(n), K, -K]),
+        np.concatenate([np.ones(2 * n), 2.0 * np.ones(2)]),
+    )
     W = rempc.Zonotope.box(np.full(n, -0.01), np.full(n, 0.01))
     O = invariant.max_positively_invariant(AK, X, W)
     F = invariant.mrpi(AK, W, epsilon=eps, polytope=hrep)
@@ -54,9 +57,11 @@ def main(argv: list[str] | None = None) -> int:
 
     # --- 2-D: X, the robust MPI set and the mRPI set of an LQR loop
     X, O, F = lqr_loop_sets(2, eps)
-    print(f"2-D LQR loop: MPI {O.status}, index {O.index}, {O.set.n_facets} facets, "
-          f"certificate {O.certificate:.1e}; mRPI s = {F.s}, ε = {F.epsilon:.1e}, "
-          f"{F.polytope.n_facets} facets, certificate {F.certificate:.1e}")
+    print(
+        f"2-D LQR loop: MPI {O.status}, index {O.index}, {O.set.n_facets} facets, "
+        f"certificate {O.certificate:.1e}; mRPI s = {F.s}, ε = {F.epsilon:.1e}, "
+        f"{F.polytope.n_facets} facets, certificate {F.certificate:.1e}"
+    )
     fig, ax = plt.subplots(figsize=(5, 4))
     X.plot(ax, facecolor="0.85", label="X")
     O.set.plot(ax, facecolor="C0", label="MPI (robust)")
@@ -73,8 +78,10 @@ def main(argv: list[str] | None = None) -> int:
     _, O3, F3 = lqr_loop_sets(3, 10 * eps, hrep=False)
     if F3.zonotope is None:  # W is a zonotope, so the mRPI is one
         raise RuntimeError("expected the mRPI as a zonotope")
-    print(f"3-D LQR loop: MPI {O3.status}, index {O3.index}, {O3.set.n_facets} facets; "
-          f"mRPI s = {F3.s}, a zonotope of {F3.zonotope.generators.shape[1]} generators")
+    print(
+        f"3-D LQR loop: MPI {O3.status}, index {O3.index}, {O3.set.n_facets} facets; "
+        f"mRPI s = {F3.s}, a zonotope of {F3.zonotope.generators.shape[1]} generators"
+    )
     fig = plt.figure(figsize=(9, 4))
     ax1 = fig.add_subplot(1, 2, 1, projection="3d")
     O3.set.plot(ax1, dims=(0, 1, 2), facecolor="C0", alpha=0.35)
@@ -98,8 +105,10 @@ def main(argv: list[str] | None = None) -> int:
     t = rempc.tighten(model.Y_model, W, model.C, model.D, fb, N=N)
     stages = [t.stage(j) for j in range(N + 1)]
     names = LINEAR_OUTPUT_NAMES
-    print(f"genset: Y has {model.Y_model.n_facets} facets in R^{model.Y_model.dim}; "
-          f"{N + 1} tightened stages")
+    print(
+        f"genset: Y has {model.Y_model.n_facets} facets in R^{model.Y_model.dim}; "
+        f"{N + 1} tightened stages"
+    )
     fig = plt.figure(figsize=(10, 4))
     ax1 = fig.add_subplot(1, 2, 1)
     ax2 = fig.add_subplot(1, 2, 2, projection="3d")

@@ -21,10 +21,7 @@ python3 -m pip install -q --disable-pip-version-check -e ".[test]"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 python3 -m ruff check .
-# TODO(issue 10, phase 2): the tree is not ruff-formatted yet (55 files would change) and
-# other branches are editing them; the formatter runs once over the whole tree after they
-# merge, then this line is enabled.
-# python3 -m ruff format --check .
+python3 -m ruff format --check .
 python3 -m mypy python/rempc
 python3 -m mypy.stubtest rempc._core
 

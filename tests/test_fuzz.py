@@ -30,10 +30,39 @@ from rempc.controllers import CtTempc
 FUZZ_EXAMPLES = 250
 SLOW_EXAMPLES = 4000
 
-_values = st.sampled_from([0.0, 1.0, -2.5, 0.5, 3.0, np.nan, np.inf, -np.inf, 1e308, -1e308,
-                           1e-308, 5e-324, 1e300, 1e-300, 1e154])
-_dtypes = st.sampled_from([np.float64, np.float32, np.int64, np.int8, np.bool_, np.complex128,
-                           np.complex64, np.uint16, object, "U3"])
+_values = st.sampled_from(
+    [
+        0.0,
+        1.0,
+        -2.5,
+        0.5,
+        3.0,
+        np.nan,
+        np.inf,
+        -np.inf,
+        1e308,
+        -1e308,
+        1e-308,
+        5e-324,
+        1e300,
+        1e-300,
+        1e154,
+    ]
+)
+_dtypes = st.sampled_from(
+    [
+        np.float64,
+        np.float32,
+        np.int64,
+        np.int8,
+        np.bool_,
+        np.complex128,
+        np.complex64,
+        np.uint16,
+        object,
+        "U3",
+    ]
+)
 
 
 @st.composite
@@ -42,9 +71,28 @@ def anything(draw, shape=None):
     dtype, shape and layout, with special values."""
     kind = draw(st.integers(0, 7))
     if kind == 0:
-        return draw(st.sampled_from([None, "abc", b"xy", {"a": 1}, object(), 3, 2.5, 1j, (),
-                                     [], [[]], [[1.0, 2.0], [3.0]], [1, "a"], [1.0, None],
-                                     True, slice(1)]))
+        return draw(
+            st.sampled_from(
+                [
+                    None,
+                    "abc",
+                    b"xy",
+                    {"a": 1},
+                    object(),
+                    3,
+                    2.5,
+                    1j,
+                    (),
+                    [],
+                    [[]],
+                    [[1.0, 2.0], [3.0]],
+                    [1, "a"],
+                    [1.0, None],
+                    True,
+                    slice(1),
+                ]
+            )
+        )
     if shape is None or draw(st.booleans()):
         shape = tuple(draw(st.lists(st.integers(0, 4), min_size=0, max_size=3)))
     size = int(np.prod(shape)) if shape else 1
@@ -88,23 +136,44 @@ _U1 = rempc.Polytope.box([-1.0], [1.0])
 def _calls(a, b):
     """Every public entry point with fuzzed arguments ``a`` and ``b``."""
     return [
-        (rempc.Polytope, a, b), (rempc.Polytope.box, a, b), (rempc.Zonotope, a, b),
-        (rempc.Zonotope.box, a, b), (_P.support, a), (_P.contains, a), (_P.contains, a, b),
-        (_P.image, a), (_P.preimage, a, b), (_P.translate, a), (_Z.map, a), (_Z.support, a),
-        (_P.pontryagin_difference, a), (_P.intersect, a), (_P.contains_set, a),
-        (rempc.nilpotent_feedback, a, b), (rempc.Polytope.from_vertices, a),
-        (rempc.tighten, _Y3, _Z, _C, _D, _F, a), (rempc.tighten, _Y3, _Z, _C, _D, _F, 3, a),
-        (rempc.tighten, _Y3, _Z, a, _D, _F, 3), (rempc.QuadraticResidual, a, b, 0.0),
-        (rempc.QuadraticResidual.affine, a, b), (rempc.ResidualCost, a, b),
+        (rempc.Polytope, a, b),
+        (rempc.Polytope.box, a, b),
+        (rempc.Zonotope, a, b),
+        (rempc.Zonotope.box, a, b),
+        (_P.support, a),
+        (_P.contains, a),
+        (_P.contains, a, b),
+        (_P.image, a),
+        (_P.preimage, a, b),
+        (_P.translate, a),
+        (_Z.map, a),
+        (_Z.support, a),
+        (_P.pontryagin_difference, a),
+        (_P.intersect, a),
+        (_P.contains_set, a),
+        (rempc.nilpotent_feedback, a, b),
+        (rempc.Polytope.from_vertices, a),
+        (rempc.tighten, _Y3, _Z, _C, _D, _F, a),
+        (rempc.tighten, _Y3, _Z, _C, _D, _F, 3, a),
+        (rempc.tighten, _Y3, _Z, a, _D, _F, 3),
+        (rempc.QuadraticResidual, a, b, 0.0),
+        (rempc.QuadraticResidual.affine, a, b),
+        (rempc.ResidualCost, a, b),
         (rempc.LinearModel, np.eye(2), np.ones((2, 1)), _C, _D, a),
         # the invariant-set toolkit (recursion bounds kept small: the fuzzed A may be unstable)
-        (_P.project, a), (_P.project, [0], a), (_P.minkowski_sum, a), (_P.__add__, a),
-        (rempc.Polytope.convex_hull, a), (rempc.Polytope.convex_hull, [_P, a]),
+        (_P.project, a),
+        (_P.project, [0], a),
+        (_P.minkowski_sum, a),
+        (_P.__add__, a),
+        (rempc.Polytope.convex_hull, a),
+        (rempc.Polytope.convex_hull, [_P, a]),
         (invariant.max_positively_invariant, a, _P, None, 5),
         (invariant.max_positively_invariant, _A2, _P, a, 5),
         (invariant.max_positively_invariant, _A2, _P, None, a),
-        (invariant.mrpi, a, _Z, None, 50), (invariant.mrpi, _A2, _Z, a, 50),
-        (invariant.mrpi, _A2, a), (invariant.mrpi, _A2, _Z, None, 50, a),
+        (invariant.mrpi, a, _Z, None, 50),
+        (invariant.mrpi, _A2, _Z, a, 50),
+        (invariant.mrpi, _A2, a),
+        (invariant.mrpi, _A2, _Z, None, 50, a),
         (invariant.backward_reachable, _A2, a, _P, _U1, _P, 1),
         (invariant.backward_reachable, _A2, np.ones((2, 1)), _P, _U1, _P, a),
         (invariant.max_control_invariant, a, b, _P, _U1, None, 3),
@@ -123,9 +192,13 @@ def _controller():
     Y = rempc.Polytope.box(-np.ones(3), np.ones(3))
     W = rempc.Zonotope.box(-0.01 * np.ones(2), 0.01 * np.ones(2))
     model = rempc.LinearModel(A, B, _C, _D, Y, W, dt=0.1)
-    cost = rempc.ResidualCost([rempc.QuadraticResidual.affine([1.0, 0.0, 0.0], 0.0, param=0),
-                               rempc.QuadraticResidual.affine([0.0, 0.0, 1.0], 0.0,
-                                                              weight=0.01)], n_params=1)
+    cost = rempc.ResidualCost(
+        [
+            rempc.QuadraticResidual.affine([1.0, 0.0, 0.0], 0.0, param=0),
+            rempc.QuadraticResidual.affine([0.0, 0.0, 1.0], 0.0, weight=0.01),
+        ],
+        n_params=1,
+    )
     return model, cost, CtTempc(model, cost, N=5)
 
 
@@ -139,8 +212,14 @@ def _fuzz_controller(x, p, n_arg):
     _only_typed(CtTempc, _MODEL, _COST, N=5, tol=x)
 
 
-_scalar = st.one_of(st.integers(-10**20, 10**20), st.floats(allow_nan=True), st.none(),
-                    st.text(max_size=3), st.booleans(), st.complex_numbers(max_magnitude=10))
+_scalar = st.one_of(
+    st.integers(-(10**20), 10**20),
+    st.floats(allow_nan=True),
+    st.none(),
+    st.text(max_size=3),
+    st.booleans(),
+    st.complex_numbers(max_magnitude=10),
+)
 
 
 @st.composite
@@ -149,8 +228,9 @@ def layouts(draw):
     m, n = draw(st.integers(1, 6)), draw(st.integers(1, 3))
     vals = draw(st.lists(st.integers(-4, 4), min_size=m * n, max_size=m * n))
     ref = np.array(vals, dtype=np.float64).reshape(m, n)
-    kind = draw(st.sampled_from(["int64", "int8", "float32", "bool", "uint16", "F", "strided",
-                                 "list"]))
+    kind = draw(
+        st.sampled_from(["int64", "int8", "float32", "bool", "uint16", "F", "strided", "list"])
+    )
     if kind == "F":
         other = np.asfortranarray(ref)
     elif kind == "strided":
@@ -176,7 +256,7 @@ def _equal_results(ref, other):
     assert P.H.tobytes() == Q.H.tobytes() and P.h.tobytes() == Q.h.tobytes()
     dirs = ref[:, : ref.shape[1]]
     assert P.support(dirs).tobytes() == P.support(other).tobytes()
-    assert (np.asarray(P.contains(ref)).tobytes() == np.asarray(P.contains(other)).tobytes())
+    assert np.asarray(P.contains(ref)).tobytes() == np.asarray(P.contains(other)).tobytes()
     Z1 = rempc.Zonotope(np.zeros(ref.shape[1]), ref.T.copy())
     Z2 = rempc.Zonotope(np.zeros(ref.shape[1]), np.asarray(other).T)
     assert Z1.generators.tobytes() == Z2.generators.tobytes()
@@ -208,11 +288,16 @@ def _agrees_with_highs(H, h, s, A):
     for k in range(len(A)):
         assert got[k] == pytest.approx(_highs_support(Hn, hn, A[k]), rel=1e-7, abs=1e-9)
     n = H.shape[1]
-    res = linprog(np.r_[np.zeros(n), -1.0], A_ub=np.hstack([Hn, np.ones((len(hn), 1))]),
-                  b_ub=hn, bounds=[(None, None)] * n + [(0, None)], method="highs")
+    res = linprog(
+        np.r_[np.zeros(n), -1.0],
+        A_ub=np.hstack([Hn, np.ones((len(hn), 1))]),
+        b_ub=hn,
+        bounds=[(None, None)] * n + [(0, None)],
+        method="highs",
+    )
     assert P.chebyshev_center()[1] == pytest.approx(res.x[-1], rel=1e-7)
     keep = P.minimal_indices()
-    for i in range(len(hn)):      # each row kept iff relaxing it enlarges the set (HiGHS)
+    for i in range(len(hn)):  # each row kept iff relaxing it enlarges the set (HiGHS)
         hh = hn.copy()
         hh[i] += 1.0
         enlarged = _highs_support(Hn, hh, Hn[i]) > hn[i] + 1e-7 * max(1.0, abs(hn[i]))
@@ -247,8 +332,12 @@ def _make(examples):
     return entry_points, controller, converted_equal_float64, mixed_scales_agree_with_highs
 
 
-(test_fuzz_entry_points, test_fuzz_controller, test_fuzz_converted_inputs_equal_float64,
- test_fuzz_mixed_row_scales_agree_with_highs) = _make(FUZZ_EXAMPLES)
+(
+    test_fuzz_entry_points,
+    test_fuzz_controller,
+    test_fuzz_converted_inputs_equal_float64,
+    test_fuzz_mixed_row_scales_agree_with_highs,
+) = _make(FUZZ_EXAMPLES)
 
 _slow = _make(SLOW_EXAMPLES)
 test_fuzz_entry_points_slow = pytest.mark.slow(_slow[0])
@@ -295,8 +384,9 @@ _RISKY = textwrap.dedent("""
 def test_risky_inputs_do_not_crash_the_interpreter():
     """Overflow, extreme row norms and huge horizons, in a child process: it must exit
     normally (a SIGABRT or a panic would not)."""
-    proc = subprocess.run([sys.executable, "-c", _RISKY], capture_output=True, text=True,
-                          timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-c", _RISKY], capture_output=True, text=True, timeout=600
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     lines = proc.stdout.split()
     assert len(lines) == 9, proc.stdout

@@ -40,8 +40,9 @@ def test_robust_mpi_vertices_stay_inside_for_every_disturbance_vertex(n):
 
 def test_scalar_mrpi_closed_form_and_epsilon():
     for a in (0.5, -0.9):
-        F = invariant.mrpi(np.array([[a]]), rempc.Zonotope.box([-1.0], [1.0]), epsilon=1e-8,
-                           polytope=True)
+        F = invariant.mrpi(
+            np.array([[a]]), rempc.Zonotope.box([-1.0], [1.0]), epsilon=1e-8, polytope=True
+        )
         exact = 1.0 / (1.0 - abs(a))
         _lo, hi = F.polytope.bounding_box()
         assert exact - 1e-12 <= hi[0] <= exact + F.epsilon + 1e-12
@@ -74,10 +75,10 @@ def test_bad_input_is_a_typed_error_or_a_status():
     with pytest.raises(rempc.DimensionError):
         invariant.max_positively_invariant(np.eye(2), rempc.Polytope.box([-1.0], [1.0]))
     with pytest.raises(rempc.InvalidArgumentError):
-        invariant.max_positively_invariant([[0.5]], rempc.Polytope.box([-1.0], [1.0]),
-                                           max_iter=-1)
-    r = invariant.max_positively_invariant([[0.5]], rempc.Polytope.box([-1.0], [1.0]),
-                                           rempc.Polytope.box([-0.6], [0.6]))
+        invariant.max_positively_invariant([[0.5]], rempc.Polytope.box([-1.0], [1.0]), max_iter=-1)
+    r = invariant.max_positively_invariant(
+        [[0.5]], rempc.Polytope.box([-1.0], [1.0]), rempc.Polytope.box([-0.6], [0.6])
+    )
     assert r.status == "empty"
 
 
@@ -104,16 +105,16 @@ def test_invariant_sets_scale_with_their_data(scale):
     X = rempc.Polytope.box(-np.ones(3), np.ones(3))
     W = rempc.Polytope.box(-0.05 * np.ones(3), 0.05 * np.ones(3))
     ref = invariant.max_positively_invariant(A, X, W)
-    O = invariant.max_positively_invariant(A, rempc.Polytope(X.H, scale * X.h),
-                                           rempc.Polytope(W.H, scale * W.h))
+    O = invariant.max_positively_invariant(
+        A, rempc.Polytope(X.H, scale * X.h), rempc.Polytope(W.H, scale * W.h)
+    )
     assert (O.status, O.index, O.set.n_facets) == (ref.status, ref.index, ref.set.n_facets)
     assert O.certificate <= 1e-9
     D = rng.normal(size=(30, 3))
     np.testing.assert_allclose(O.set.support(D), scale * ref.set.support(D), rtol=1e-9)
     Wz = rempc.Zonotope.box(-0.05 * np.ones(3), 0.05 * np.ones(3))
     Fref = invariant.mrpi(A, Wz, epsilon=1e-6)
-    F = invariant.mrpi(A, rempc.Zonotope(np.zeros(3), scale * Wz.generators),
-                       epsilon=1e-6 * scale)
+    F = invariant.mrpi(A, rempc.Zonotope(np.zeros(3), scale * Wz.generators), epsilon=1e-6 * scale)
     assert (F.s, F.alpha) == (Fref.s, pytest.approx(Fref.alpha, rel=1e-12))
     np.testing.assert_allclose(F.support(D), scale * Fref.support(D), rtol=1e-12)
 

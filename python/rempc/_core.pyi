@@ -58,9 +58,11 @@ class Polytope:
     def __rmatmul__(self, value: ArrayLike, /) -> Polytope: ...
     def __matmul__(self, value: object, /) -> NotImplementedType: ...
     def translate(self, t: ArrayLike) -> Polytope: ...
-    def project(self, dims: Sequence[int],
-                method: Literal["auto", "fourier-motzkin", "support-walk"] | None = None
-                ) -> Polytope: ...
+    def project(
+        self,
+        dims: Sequence[int],
+        method: Literal["auto", "fourier-motzkin", "support-walk"] | None = None,
+    ) -> Polytope: ...
     def minkowski_sum(self, Q: Polytope | Zonotope) -> Polytope: ...
     def __add__(self, value: object, /) -> Polytope | NotImplementedType: ...
     def __radd__(self, value: object, /) -> Polytope | NotImplementedType: ...
@@ -136,30 +138,55 @@ class Tightening:
     def stage(self, j: int) -> Polytope: ...
     def steady_set(self) -> Polytope: ...
 
-def tighten(Y: Polytope, W: Polytope | Zonotope, C: ArrayLike, D: ArrayLike,
-            feedback: NilpotentFeedback, N: int, eps: float | None = None) -> Tightening: ...
+def tighten(
+    Y: Polytope,
+    W: Polytope | Zonotope,
+    C: ArrayLike,
+    D: ArrayLike,
+    feedback: NilpotentFeedback,
+    N: int,
+    eps: float | None = None,
+) -> Tightening: ...
 def deadbeat_feedback(A: ArrayLike, B: ArrayLike) -> NilpotentFeedback: ...
-def optimal_feedback(A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike, Y: Polytope,
-                     W: Polytope | Zonotope, N_np: int,
-                     weights: ArrayLike | None = None) -> NilpotentFeedback: ...
+def optimal_feedback(
+    A: ArrayLike,
+    B: ArrayLike,
+    C: ArrayLike,
+    D: ArrayLike,
+    Y: Polytope,
+    W: Polytope | Zonotope,
+    N_np: int,
+    weights: ArrayLike | None = None,
+) -> NilpotentFeedback: ...
 
 # ---------------------------------------------------------------- invariant sets
 # rempc.invariant wraps these in documented result types.
 
-__all__ += ["max_positively_invariant", "mrpi_outer", "backward_reachable",
-            "max_control_invariant"]
+__all__ += ["max_positively_invariant", "mrpi_outer", "backward_reachable", "max_control_invariant"]
 
-def max_positively_invariant(A: ArrayLike, X: Polytope, W: Polytope | Zonotope | None,
-                             max_iter: int) -> tuple[Polytope, str, int, float]: ...
-def mrpi_outer(A: ArrayLike, W: Polytope | Zonotope, epsilon: float | None, max_s: int,
-               polytope: bool) -> tuple[int, float, float, float, Zonotope | None,
-                                        Polytope | None, float | None]: ...
-def backward_reachable(A: ArrayLike, B: ArrayLike, X: Polytope, U: Polytope,
-                       W: Polytope | Zonotope | None, target: Polytope,
-                       steps: int) -> list[Polytope]: ...
-def max_control_invariant(A: ArrayLike, B: ArrayLike, X: Polytope, U: Polytope,
-                          W: Polytope | Zonotope | None,
-                          max_iter: int) -> tuple[Polytope, str, int, float]: ...
+def max_positively_invariant(
+    A: ArrayLike, X: Polytope, W: Polytope | Zonotope | None, max_iter: int
+) -> tuple[Polytope, str, int, float]: ...
+def mrpi_outer(
+    A: ArrayLike, W: Polytope | Zonotope, epsilon: float | None, max_s: int, polytope: bool
+) -> tuple[int, float, float, float, Zonotope | None, Polytope | None, float | None]: ...
+def backward_reachable(
+    A: ArrayLike,
+    B: ArrayLike,
+    X: Polytope,
+    U: Polytope,
+    W: Polytope | Zonotope | None,
+    target: Polytope,
+    steps: int,
+) -> list[Polytope]: ...
+def max_control_invariant(
+    A: ArrayLike,
+    B: ArrayLike,
+    X: Polytope,
+    U: Polytope,
+    W: Polytope | Zonotope | None,
+    max_iter: int,
+) -> tuple[Polytope, str, int, float]: ...
 
 # ---------------------------------------------------------------- cost and MPC solver
 
@@ -437,20 +464,35 @@ class HorizonStep:
         tracking: bool = False,
     ) -> HorizonStep: ...
     def step(
-        self, x_hat: ArrayLike, p: ArrayLike, fail: int = 0,
-        fail_status: str = "injected_failure", affine: ArrayLike | None = None,
+        self,
+        x_hat: ArrayLike,
+        p: ArrayLike,
+        fail: int = 0,
+        fail_status: str = "injected_failure",
+        affine: ArrayLike | None = None,
     ) -> StepOutcome:
         """The step's :class:`StepOutcome` (absolute units); ``affine`` is the known term
         ``c`` of ``x⁺ = A x + B u + c``."""
     def step_measured(
-        self, y_meas: ArrayLike, p: ArrayLike, fail: int = 0,
+        self,
+        y_meas: ArrayLike,
+        p: ArrayLike,
+        fail: int = 0,
         fail_status: str = "injected_failure",
     ) -> StepOutcome:
         """The observer's update, then ``step`` from its estimate with ``c = B_d d̂``; the
         outcome's ``x_hat``, ``d_hat``, ``innovation``, ``innovation_ok`` are set."""
     def set_observer(
-        self, A: ArrayLike, B: ArrayLike, B_d: ArrayLike, C_m: ArrayLike, C_d: ArrayLike,
-        gain: ArrayLike, bound: ArrayLike, x0: ArrayLike, d0: ArrayLike,
+        self,
+        A: ArrayLike,
+        B: ArrayLike,
+        B_d: ArrayLike,
+        C_m: ArrayLike,
+        C_d: ArrayLike,
+        gain: ArrayLike,
+        bound: ArrayLike,
+        x0: ArrayLike,
+        d0: ArrayLike,
         y_offset_m: ArrayLike,
     ) -> None:
         """Attach the constant-gain observer (model coordinates)."""
@@ -469,6 +511,8 @@ class HorizonStep:
     def state(self) -> tuple[_F | None, _F | None, _F | None]:
         """``(x_prev, u_prev, plan)``, model coordinates."""
     def set_state(
-        self, x_prev: ArrayLike | None = None, u_prev: ArrayLike | None = None,
+        self,
+        x_prev: ArrayLike | None = None,
+        u_prev: ArrayLike | None = None,
         plan: ArrayLike | None = None,
     ) -> None: ...

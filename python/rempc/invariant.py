@@ -148,8 +148,9 @@ def _system(A: Any, B: Any) -> tuple[np.ndarray, np.ndarray]:
     return a, matrix("B", B, (a.shape[0], None))
 
 
-def max_positively_invariant(A: Any, X: Polytope, W: Polytope | Zonotope | None = None,
-                             max_iter: int = 500) -> InvariantSet:
+def max_positively_invariant(
+    A: Any, X: Polytope, W: Polytope | Zonotope | None = None, max_iter: int = 500
+) -> InvariantSet:
     """The maximal (robust) positively invariant set of ``x+ = A x (+ w)`` inside ``X``.
 
     ``O_k`` adds the rows ``H A^k x <= h - sum_{j<k} h_W((H A^j)^T)`` until none of them cuts
@@ -191,8 +192,13 @@ def max_positively_invariant(A: Any, X: Polytope, W: Polytope | Zonotope | None 
     return InvariantSet(O, status, k, cert)
 
 
-def mrpi(A: Any, W: Polytope | Zonotope, epsilon: float | None = None, max_s: int = 10_000,
-         polytope: bool = False) -> Mrpi:
+def mrpi(
+    A: Any,
+    W: Polytope | Zonotope,
+    epsilon: float | None = None,
+    max_s: int = 10_000,
+    polytope: bool = False,
+) -> Mrpi:
     """Outer ε-approximation of the minimal RPI set of ``x+ = A x + w``, ``w in W``.
 
     Parameters
@@ -228,15 +234,24 @@ def mrpi(A: Any, W: Polytope | Zonotope, epsilon: float | None = None, max_s: in
     a = _square("A", A)
     eps = optional(real, "epsilon", epsilon, minimum=0.0, strict_minimum=True)
     if not isinstance(polytope, (bool, np.bool_)):
-        raise ArgumentTypeError(f"polytope: expected a bool, got {type(polytope).__name__} "
-                                f"{polytope!r}")
-    s, alpha, e, size, Z, P, cert = _core.mrpi_outer(a, W, eps, integer("max_s", max_s),
-                                                     bool(polytope))
+        raise ArgumentTypeError(
+            f"polytope: expected a bool, got {type(polytope).__name__} {polytope!r}"
+        )
+    s, alpha, e, size, Z, P, cert = _core.mrpi_outer(
+        a, W, eps, integer("max_s", max_s), bool(polytope)
+    )
     return Mrpi(s, alpha, e, size, Z, P, cert, a, W)
 
 
-def backward_reachable(A: Any, B: Any, X: Polytope, U: Polytope, target: Polytope,
-                       steps: int, W: Polytope | Zonotope | None = None) -> list[Polytope]:
+def backward_reachable(
+    A: Any,
+    B: Any,
+    X: Polytope,
+    U: Polytope,
+    target: Polytope,
+    steps: int,
+    W: Polytope | Zonotope | None = None,
+) -> list[Polytope]:
     """The backward reachable (controllable) sets ``K_0 = T ∩ X``, ``K_{j+1} = Pre(K_j)``.
 
     ``K_j`` holds the states that can be steered into ``target`` in ``j`` steps of
@@ -270,9 +285,14 @@ def backward_reachable(A: Any, B: Any, X: Polytope, U: Polytope, target: Polytop
     return list(_core.backward_reachable(a, b, X, U, W, target, integer("steps", steps)))
 
 
-def max_control_invariant(A: Any, B: Any, X: Polytope, U: Polytope,
-                          W: Polytope | Zonotope | None = None,
-                          max_iter: int = 200) -> InvariantSet:
+def max_control_invariant(
+    A: Any,
+    B: Any,
+    X: Polytope,
+    U: Polytope,
+    W: Polytope | Zonotope | None = None,
+    max_iter: int = 200,
+) -> InvariantSet:
     """The maximal robust control invariant set in ``X``: ``C_{k+1} = Pre(C_k) ∩ C_k``.
 
     Parameters

@@ -80,8 +80,9 @@ def _as_points(V: Any, what: str) -> np.ndarray:
     try:
         arr = np.asarray(V)
     except Exception as exc:  # ragged sequences and arbitrary objects
-        raise DimensionError(f"{what}: expected a (k, n) real array, got {type(V).__name__}") \
-            from exc
+        raise DimensionError(
+            f"{what}: expected a (k, n) real array, got {type(V).__name__}"
+        ) from exc
     if arr.dtype.kind not in "biuf":
         raise DimensionError(f"{what}: expected a (k, n) real array, got dtype {arr.dtype}")
     arr = arr.astype(np.float64)
@@ -119,8 +120,9 @@ def _interval(H: np.ndarray, h: np.ndarray) -> tuple[float, float]:
     return lo, hi
 
 
-def _vertices_full(H: np.ndarray, h: np.ndarray, center: np.ndarray, radius: float,
-                   backend: str) -> np.ndarray:
+def _vertices_full(
+    H: np.ndarray, h: np.ndarray, center: np.ndarray, radius: float, backend: str
+) -> np.ndarray:
     """Vertices of a full-dimensional bounded polytope with inscribed ball (center, radius)."""
     # x = center + radius * y: the inscribed ball of {y : H y <= g} is the unit ball at 0.
     g = (h - H @ center) / radius
@@ -137,8 +139,9 @@ def _vertices_full(H: np.ndarray, h: np.ndarray, center: np.ndarray, radius: flo
 def _cdd_vertices(H: np.ndarray, g: np.ndarray) -> np.ndarray:
     import cdd
 
-    mat = cdd.matrix_from_array(np.hstack([g[:, None], -H]).tolist(),
-                                rep_type=cdd.RepType.INEQUALITY)
+    mat = cdd.matrix_from_array(
+        np.hstack([g[:, None], -H]).tolist(), rep_type=cdd.RepType.INEQUALITY
+    )
     gens = np.array(cdd.copy_generators(cdd.polyhedron_from_matrix(mat)).array, dtype=float)
     if gens.size == 0:
         return np.empty((0, H.shape[1]))
@@ -330,8 +333,9 @@ def _from_vertices(V: Any, backend: str = "auto") -> Polytope:
 # ------------------------------------------------------------------------------- plotting
 
 
-def _plot(self: Polytope | Zonotope, ax: Any = None, dims: tuple[int, ...] = (0, 1),
-          **kwargs: Any) -> Any:
+def _plot(
+    self: Polytope | Zonotope, ax: Any = None, dims: tuple[int, ...] = (0, 1), **kwargs: Any
+) -> Any:
     """Draw the projection of the set onto two coordinates as a filled polygon, or onto three
     as a shaded solid on matplotlib's 3-D axes (matplotlib, imported only here; a zonotope's
     projection is exact, a polytope's is the core's ``project``).
@@ -375,7 +379,8 @@ def _plot(self: Polytope | Zonotope, ax: Any = None, dims: tuple[int, ...] = (0,
     dims = tuple(integer(f"dims[{i}]", d, maximum=S.dim - 1) for i, d in enumerate(dims))
     if len(dims) not in (2, 3) or len(set(dims)) != len(dims):
         raise InvalidArgumentError(
-            f"dims: expected two or three distinct indices below {S.dim}, got {dims}")
+            f"dims: expected two or three distinct indices below {S.dim}, got {dims}"
+        )
     k = len(dims)
     proj = np.zeros((k, S.dim))
     for r, d in enumerate(dims):
@@ -419,8 +424,9 @@ def _plot3(V: np.ndarray, ax: Any, **kwargs: Any) -> Any:
 
         ax = plt.figure().add_subplot(projection="3d")
     if not hasattr(ax, "add_collection3d"):
-        raise InvalidArgumentError("ax: three dims need a 3-D axes "
-                                   "(fig.add_subplot(projection='3d'))")
+        raise InvalidArgumentError(
+            "ax: three dims need a 3-D axes (fig.add_subplot(projection='3d'))"
+        )
     try:
         faces = [V[s] for s in ConvexHull(V).simplices]
     except QhullError:  # a flat set: its points as one polygon (or a segment)
@@ -430,12 +436,14 @@ def _plot3(V: np.ndarray, ax: Any, **kwargs: Any) -> Any:
     ax.add_collection3d(coll)
     lo, hi = V.min(axis=0), V.max(axis=0)
     pad = 0.05 * np.maximum(hi - lo, 1e-12 * np.maximum(np.abs(hi), 1.0))
-    ax.auto_scale_xyz(*[(lo[i] - pad[i], hi[i] + pad[i]) for i in range(3)],
-                      had_data=len(ax.collections) > 1)
+    ax.auto_scale_xyz(
+        *[(lo[i] - pad[i], hi[i] + pad[i]) for i in range(3)], had_data=len(ax.collections) > 1
+    )
     return coll
 
 
 # ------------------------------------------------------------- the native classes' methods
+
 
 def _install() -> None:
     """Add the methods implemented here to the native classes (their public names)."""

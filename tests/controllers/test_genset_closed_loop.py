@@ -123,8 +123,7 @@ def test_qp_method_is_validated(genset_pair):
         CtTempc(model, cost, N=5, qp_method="simplex")
 
 
-@pytest.mark.parametrize("name", ["CtTempc", "CtTmpc", "Tempc", "CtEmpc", "CtEmpcD",
-                                  "CtTempcH"])
+@pytest.mark.parametrize("name", ["CtTempc", "CtTmpc", "Tempc", "CtEmpc", "CtEmpcD", "CtTempcH"])
 def test_structured_and_dense_qp_methods_agree(genset_pair, native, name):
     """The stage-wise (Riccati) active-set QPs and the dense reduced ones on every controller
     kind in closed loop (N = 6, where both apply, the SQP run to 1e-11): the same status and
@@ -144,8 +143,10 @@ def test_structured_and_dense_qp_methods_agree(genset_pair, native, name):
     if name not in ("CtEmpc", "CtEmpcD"):
         kw.update(QV=10.0, RV=10.0)
     if name == "CtTmpc":
-        kw.update(Q=np.diag(1.0 / np.maximum(np.abs(model.x_offset), 1.0) ** 2),
-                  R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2))
+        kw.update(
+            Q=np.diag(1.0 / np.maximum(np.abs(model.x_offset), 1.0) ** 2),
+            R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2),
+        )
     dense = cls(model, cost, qp_method="dense", **kw)
     staged = cls(model, cost, qp_method="structured", **kw)
     reference = random_power_reference(3.0, dt=model.dt, seed=5)

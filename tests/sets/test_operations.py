@@ -39,8 +39,9 @@ def test_minkowski_sum_matches_qhull_of_pairwise_vertex_sums(n, scale):
     Z = rempc.Zonotope(np.zeros(n), scale * np.random.default_rng(3).normal(size=(n, n + 1)))
     SZ = P + Z
     VZ = Z.to_polytope().vertices(backend="qhull")
-    _same_hull(SZ.vertices(backend="qhull"),
-               (VP[:, None, :] + VZ[None, :, :]).reshape(-1, n), scale)
+    _same_hull(
+        SZ.vertices(backend="qhull"), (VP[:, None, :] + VZ[None, :, :]).reshape(-1, n), scale
+    )
 
 
 @pytest.mark.parametrize("scale", SCALES)
@@ -99,9 +100,14 @@ def test_bad_arguments_are_typed_errors():
     with pytest.raises(rempc.InvalidArgumentError):
         rempc.Polytope.convex_hull([])
     # wrong Python types: ArgumentTypeError (also a TypeError), never a bare TypeError
-    for call in (lambda: P.project("01"), lambda: P.project(2), lambda: P.project([0, 1.5]),
-                 lambda: P.project([0, 1], method=1), lambda: rempc.Polytope.convex_hull(3),
-                 lambda: P.plot(None, dims="01")):
+    for call in (
+        lambda: P.project("01"),
+        lambda: P.project(2),
+        lambda: P.project([0, 1.5]),
+        lambda: P.project([0, 1], method=1),
+        lambda: rempc.Polytope.convex_hull(3),
+        lambda: P.plot(None, dims="01"),
+    ):
         with pytest.raises(rempc.ArgumentTypeError):
             call()
     with pytest.raises(rempc.InvalidArgumentError, match=r"dims\[0\]"):

@@ -7,8 +7,10 @@ import pytest
 
 import rempc
 
-CASES = [(seed, n, m) for seed, (n, m) in enumerate([(2, 8), (2, 12), (3, 14), (4, 16), (5, 20),
-                                                      (6, 24), (8, 28)])]
+CASES = [
+    (seed, n, m)
+    for seed, (n, m) in enumerate([(2, 8), (2, 12), (3, 14), (4, 16), (5, 20), (6, 24), (8, 28)])
+]
 
 
 @pytest.mark.parametrize(("seed", "n", "m"), CASES)
@@ -153,8 +155,9 @@ def test_minimal_matches_cdd(seed, n, m, random_polytope):
     cdd = pytest.importorskip("cdd")
     H, h = random_polytope(seed, n, m)
     P = rempc.Polytope(H, h)
-    mat = cdd.matrix_from_array(np.hstack([P.h[:, None], -P.H]).tolist(),
-                                rep_type=cdd.RepType.INEQUALITY)
+    mat = cdd.matrix_from_array(
+        np.hstack([P.h[:, None], -P.H]).tolist(), rep_type=cdd.RepType.INEQUALITY
+    )
     cdd.matrix_canonicalize(mat)
     ours = P.minimal()
     cdd_rows = np.array(mat.array, dtype=float)
@@ -200,14 +203,18 @@ def test_scale_invariance(scale):
     assert r == pytest.approx(scale, rel=1e-12)
     assert B.minimal().n_facets == 2 * n
     assert B.vertices(backend="qhull").shape == (8, n)
-    np.testing.assert_allclose(B.vertices(backend="qhull"), scale * np.array(
-        np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T, rtol=1e-12)
+    np.testing.assert_allclose(
+        B.vertices(backend="qhull"),
+        scale * np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T,
+        rtol=1e-12,
+    )
     W = rempc.Zonotope.box(-0.5 * scale * np.ones(n), 0.5 * scale * np.ones(n))
     np.testing.assert_allclose((B - W).h, 0.5 * scale, rtol=1e-14)
     assert B.contains(0.999 * scale * np.ones(n))
     assert not B.contains(1.01 * scale * np.ones(n))
-    assert not (B - rempc.Zonotope.box(-1.01 * scale * np.ones(n),
-                                       1.01 * scale * np.ones(n))).contains(np.zeros(n))
+    assert not (
+        B - rempc.Zonotope.box(-1.01 * scale * np.ones(n), 1.01 * scale * np.ones(n))
+    ).contains(np.zeros(n))
 
 
 def test_contains_batched_with_tolerance():

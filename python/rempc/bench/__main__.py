@@ -9,14 +9,19 @@ import sys
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run the chosen benchmark suite."""
-    parser = argparse.ArgumentParser(prog="python -m rempc.bench",
-                                     description="rempc benchmarks against alternatives")
+    parser = argparse.ArgumentParser(
+        prog="python -m rempc.bench", description="rempc benchmarks against alternatives"
+    )
     sub = parser.add_subparsers(dest="suite", required=True)
     s = sub.add_parser("sets", help="set operations and whole-horizon tightening")
     s.add_argument("--quick", action="store_true", help="small grid, few repeats (smoke run)")
     s.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
-    s.add_argument("--part", choices=("all", "operations", "invariant"), default="all",
-                   help="only the set operations and tightening, or only the invariant sets")
+    s.add_argument(
+        "--part",
+        choices=("all", "operations", "invariant"),
+        default="all",
+        help="only the set operations and tightening, or only the invariant sets",
+    )
     c = sub.add_parser(
         "mpc", help="per-step MPC solve times on the genset vs CasADi/cvxpy/Clarabel"
     )

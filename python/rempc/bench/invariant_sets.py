@@ -53,8 +53,8 @@ def lqr_system(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     A = np.zeros((n, n))
     B = np.zeros((n, k))
     for i in range(k):
-        A[2 * i:2 * i + 2, 2 * i:2 * i + 2] = [[1.0, 0.1], [0.0, 1.0]]
-        B[2 * i:2 * i + 2, i] = [0.005, 0.1]
+        A[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = [[1.0, 0.1], [0.0, 1.0]]
+        B[2 * i : 2 * i + 2, i] = [0.005, 0.1]
         if i + 1 < k:
             A[2 * i + 1, 2 * i + 2] = 0.02
     P = solve_discrete_are(A, B, np.eye(n), np.eye(k))
@@ -62,8 +62,12 @@ def lqr_system(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return A, B, K
 
 
-def _support_gap(sup_a: Callable[[np.ndarray], np.ndarray],
-                 sup_b: Callable[[np.ndarray], np.ndarray], n: int, tol: float = 1e-6) -> str:
+def _support_gap(
+    sup_a: Callable[[np.ndarray], np.ndarray],
+    sup_b: Callable[[np.ndarray], np.ndarray],
+    n: int,
+    tol: float = 1e-6,
+) -> str:
     D = np.random.default_rng(7).normal(size=(40, n))
     a, b = np.asarray(sup_a(D), float), np.asarray(sup_b(D), float)
     err = float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), 1e-300))
@@ -75,8 +79,9 @@ def _hrep_support(A: np.ndarray, b: np.ndarray) -> Callable[[np.ndarray], np.nda
     return lambda D: P.support(D)
 
 
-def _mpi_check(A: np.ndarray, b: np.ndarray, AK: np.ndarray,
-               reference: Callable[[np.ndarray], np.ndarray]) -> str:
+def _mpi_check(
+    A: np.ndarray, b: np.ndarray, AK: np.ndarray, reference: Callable[[np.ndarray], np.ndarray]
+) -> str:
     """The support-function gap to rempc's MPI and, where they differ, whether the other set
     is invariant at all (largest relative violation of ``h_S(A_K^T H_i) <= h_i``)."""
     S = rempc.Polytope(np.asarray(A, float), np.asarray(b, float).ravel())
@@ -91,6 +96,7 @@ def _silent(fn: Callable[[], Any]) -> Callable[[], Any]:
     def call() -> Any:
         with contextlib.redirect_stdout(io.StringIO()):
             return fn()
+
     return call
 
 
@@ -99,8 +105,7 @@ def _call_and_exit(fn: Callable[[], Any]) -> None:
     flushing of the parent's buffers, no traceback on the shared stderr)."""
     code = 0
     try:
-        with contextlib.redirect_stdout(io.StringIO()), \
-                contextlib.redirect_stderr(io.StringIO()):
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             fn()
     except BaseException:  # noqa: BLE001  (the parent reruns it and records the failure)
         code = 1
@@ -132,19 +137,42 @@ def run_invariant(quick: bool, run_one: Callable[..., Any], Result: Any) -> list
     res: list[Any] = []
     timed_out: set[str] = set()
 
-    def one(op: str, case: _Case, impl: str, fn: Callable[[], Any],
-            check: Callable[[Any], str] | None, is_rempc: bool = False) -> Any:
+    def one(
+        op: str,
+        case: _Case,
+        impl: str,
+        fn: Callable[[], Any],
+        check: Callable[[Any], str] | None,
+        is_rempc: bool = False,
+    ) -> Any:
         key = op + impl
         if not is_rempc:
             if key in timed_out:
-                res.append(Result(op, case.label, impl, None, "",
-                                  f"not run: time-out (> {TIMEOUT:.0f} s) in a smaller "
-                                  "dimension", False))
+                res.append(
+                    Result(
+                        op,
+                        case.label,
+                        impl,
+                        None,
+                        "",
+                        f"not run: time-out (> {TIMEOUT:.0f} s) in a smaller dimension",
+                        False,
+                    )
+                )
                 return None
             if _times_out(fn, TIMEOUT):
                 timed_out.add(key)
-                res.append(Result(op, case.label, impl, None, "",
-                                  f"time-out: not finished in {TIMEOUT:.0f} s", False))
+                res.append(
+                    Result(
+                        op,
+                        case.label,
+                        impl,
+                        None,
+                        "",
+                        f"time-out: not finished in {TIMEOUT:.0f} s",
+                        False,
+                    )
+                )
                 return None
         return run_one(res, op, case, impl, fn, check, quick, is_rempc)
 
@@ -163,23 +191,43 @@ def run_invariant(quick: bool, run_one: Callable[..., Any], Result: Any) -> list
         Wp = rempc.Polytope.box(Wlo, Whi)
         case = _Case(f"{n}-D, {2 * n + 6} rows ⊕ box")
         op = "Minkowski sum P ⊕ box"
-        ref = one(op, case, "rempc (zonotope operand, closed form)",
-                  lambda: rempc.Polytope(H, h).minkowski_sum(Wz), None, True)
+        ref = one(
+            op,
+            case,
+            "rempc (zonotope operand, closed form)",
+            lambda: rempc.Polytope(H, h).minkowski_sum(Wz),
+            None,
+            True,
+        )
+
         def want(D: np.ndarray) -> np.ndarray:
             return np.asarray(P.support(D)) + np.asarray(Wz.support(D))
+
         if ref is not None:
             res[-1].agree = _support_gap(ref.support, want, n)
         if n <= 4:
-            one(op, case, "rempc (two H-polytopes, lifted projection)",
+            one(
+                op,
+                case,
+                "rempc (two H-polytopes, lifted projection)",
                 lambda: rempc.Polytope(H, h).minkowski_sum(Wp),
-                lambda S: _support_gap(S.support, want, n), True)
+                lambda S: _support_gap(S.support, want, n),
+                True,
+            )
         if amu is not None:
+
             def amp_sum() -> Any:
                 a = amu.Polytope(A=H, b=h)
                 b = amu.Polytope(A=Wp.H, b=Wp.h)
                 return a + b
-            one(op, case, "ampyc (vertices + qhull)", _silent(amp_sum),
-                lambda S: _support_gap(_hrep_support(S.A, S.b), want, n))
+
+            one(
+                op,
+                case,
+                "ampyc (vertices + qhull)",
+                _silent(amp_sum),
+                lambda S: _support_gap(_hrep_support(S.A, S.b), want, n),
+            )
         else:
             res.append(Result(op, case.label, "ampyc", None, "", "not installed", False))
 
@@ -195,13 +243,20 @@ def run_invariant(quick: bool, run_one: Callable[..., Any], Result: Any) -> list
             mat = cdd.matrix_from_array(gen.tolist(), rep_type=cdd.RepType.GENERATOR)
             ineq = np.array(cdd.copy_inequalities(cdd.polyhedron_from_matrix(mat)).array)
             return -ineq[:, 1:], ineq[:, 0]
-        one(op, case, "pycddlib (vertex sums + hull)", cdd_sum,
-            lambda Hh: _support_gap(_hrep_support(*Hh), want, n))
+
+        one(
+            op,
+            case,
+            "pycddlib (vertex sums + hull)",
+            cdd_sum,
+            lambda Hh: _support_gap(_hrep_support(*Hh), want, n),
+        )
 
         # ---------------------------------------------------------------- projection
         if n >= 4:
             H2, h2 = random_polytope_data(np.random.default_rng(400 + n), n, 3 * n)
             Pp = rempc.Polytope(H2, h2)
+
             def bench_projection(keep: list[int]) -> None:
                 case = _Case(f"{n}-D, {3 * n} rows → {len(keep)}-D")
                 op = "projection"
@@ -223,19 +278,23 @@ def run_invariant(quick: bool, run_one: Callable[..., Any], Result: Any) -> list
 
                 def ours_fm() -> Any:
                     return rempc.Polytope(H2, h2).project(keep, method="fourier-motzkin")
+
                 one(op, case, "rempc (auto)", ours, check, True)
                 one(op, case, "rempc (Fourier–Motzkin)", ours_fm, check, True)
                 try:
                     import polytope as pc
                 except ImportError:
-                    res.append(Result(op, case.label, "polytope", None, "", "not installed",
-                                      False))
+                    res.append(Result(op, case.label, "polytope", None, "", "not installed", False))
                     return
                 for solver in ("exthull", "fm", "iterhull", "esp"):
+
                     def theirs(solver: str = solver) -> Any:
-                        return pc.projection(pc.Polytope(H2, h2), [d + 1 for d in keep],
-                                             solver=solver)
+                        return pc.projection(
+                            pc.Polytope(H2, h2), [d + 1 for d in keep], solver=solver
+                        )
+
                     one(op, case, f"polytope.projection ({solver})", _silent(theirs), check_pc)
+
             bench_projection([0, 1])
             bench_projection([0, 1, 2])
 
@@ -247,38 +306,70 @@ def run_invariant(quick: bool, run_one: Callable[..., Any], Result: Any) -> list
         hx = np.concatenate([np.ones(2 * n), np.ones(2 * m)])
         case = _Case(f"{n}-D LQR loop")
         op = "MPI (x+ = A_K x in X ∩ {|K x| ≤ 1})"
-        O = one(op, case, "rempc.invariant",
-                lambda: invariant.max_positively_invariant(AK, rempc.Polytope(Hx, hx)),
-                lambda r: f"reference ({r.set.n_facets} facets, index {r.index})", True)
+        O = one(
+            op,
+            case,
+            "rempc.invariant",
+            lambda: invariant.max_positively_invariant(AK, rempc.Polytope(Hx, hx)),
+            lambda r: f"reference ({r.set.n_facets} facets, index {r.index})",
+            True,
+        )
         if amu is not None and O is not None:
-            one(op, case, "ampyc compute_mpi",
+            one(
+                op,
+                case,
+                "ampyc compute_mpi",
                 _silent(lambda: compute_mpi(amu.Polytope(A=Hx, b=hx, lazy=True), AK)),
-                lambda S: _mpi_check(S.A, S.b, AK, O.set.support))
+                lambda S: _mpi_check(S.A, S.b, AK, O.set.support),
+            )
         W = rempc.Polytope.box(-0.01 * np.ones(n), 0.01 * np.ones(n))
         Wz = rempc.Zonotope.box(-0.01 * np.ones(n), 0.01 * np.ones(n))
         op = "mRPI outer ε-approximation (ε = 1e-4)"
+
         def describe(f: Any) -> str:
             return f"reference (s = {f.s}, ε = {f.epsilon:.1e})"
-        F = one(op, case, "rempc.invariant.mrpi (zonotope, exact)",
-                lambda: invariant.mrpi(AK, Wz, epsilon=1e-4), describe, True)
+
+        F = one(
+            op,
+            case,
+            "rempc.invariant.mrpi (zonotope, exact)",
+            lambda: invariant.mrpi(AK, Wz, epsilon=1e-4),
+            describe,
+            True,
+        )
 
         def close_to_F(sup: Callable[[np.ndarray], np.ndarray]) -> str:
             return _support_gap(sup, F.support, n, 3e-4 / F.size) if F is not None else ""
+
         if n == 2:
-            one(op, case, "rempc.invariant.mrpi (+ H-rep, W polytope)",
+            one(
+                op,
+                case,
+                "rempc.invariant.mrpi (+ H-rep, W polytope)",
                 lambda: invariant.mrpi(AK, W, epsilon=1e-4, polytope=True),
-                lambda f: close_to_F(f.polytope.support), True)
+                lambda f: close_to_F(f.polytope.support),
+                True,
+            )
         if amu is not None and F is not None:
+
             class _Sys:
                 pass
+
             sys_ = _Sys()
             sys_.A, sys_.B = A, B  # type: ignore[attr-defined]
             sys_.W = amu.Polytope(A=W.H, b=W.h)  # type: ignore[attr-defined]
 
             def amp_rpi() -> Any:
                 return eps_min_RPI(sys_, -K, epsilon=1e-4, s_max=200)[0]  # type: ignore[arg-type]
-            one(op, case, "ampyc eps_min_RPI", _silent(amp_rpi),
-                lambda S: close_to_F(_hrep_support(S.A, S.b)))
+
+            one(
+                op,
+                case,
+                "ampyc eps_min_RPI",
+                _silent(amp_rpi),
+                lambda S: close_to_F(_hrep_support(S.A, S.b)),
+            )
+
     for n in (2, 4) if quick else (2, 4, 6):
         t0 = time.perf_counter()
         bench_dimension(n)
@@ -306,7 +397,8 @@ def aims(results: list[Any]) -> str:
             why = "; ".join(
                 f"{r.impl}: {r.note or r.agree or 'no answer'}"
                 + (f", {r.seconds / ours.seconds:.3g}× rempc's time" if r.seconds else "")
-                for r in alts)
+                for r in alts
+            )
             out.append(f"- {op}, {case}: no alternative computed an agreeing answer ({why})")
             continue
         best = min(ok, key=lambda r: r.seconds)

@@ -42,8 +42,12 @@ __all__ = ["ClarabelQP", "genset_problem", "main", "measured", "run", "tracking_
 
 def _stats(t: list[float]) -> dict[str, float]:
     a = np.asarray(t) * 1e3
-    return {"median": float(np.median(a)), "p90": float(np.percentile(a, 90)),
-            "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+    return {
+        "median": float(np.median(a)),
+        "p90": float(np.percentile(a, 90)),
+        "p99": float(np.percentile(a, 99)),
+        "max": float(a.max()),
+    }
 
 
 def tracking_qp(ctrl: Any) -> dict[str, Any]:
@@ -72,7 +76,7 @@ def tracking_qp(ctrl: Any) -> dict[str, Any]:
     isu = slice(N * m + N * n + k1, nv)
     # cost: Σ_j ‖x_j − x_N‖²_Q + ‖u_j − u_{N−1}‖²_R; x_0 is data
     P = np.zeros((nv, nv))
-    Qx0 = np.zeros((nv, n))      # q = Qx0 @ x0 (+ offset-cost ones)
+    Qx0 = np.zeros((nv, n))  # q = Qx0 @ x0 (+ offset-cost ones)
     for j in range(N):
         E = np.zeros((n, nv))
         if j >= 1:
@@ -88,7 +92,7 @@ def tracking_qp(ctrl: Any) -> dict[str, Any]:
     q0 = np.zeros(nv)
     q0[isx] = 1.0
     q0[isu] = 1.0
-    rows, b0, bx0, bt = [], [], [], []     # b = b0 + bx0 @ x0 + bt @ [xs; us]
+    rows, b0, bx0, bt = [], [], [], []  # b = b0 + bx0 @ x0 + bt @ [xs; us]
 
     def add(M: np.ndarray, c0: np.ndarray, cx: np.ndarray, ct: np.ndarray) -> None:
         rows.append(M)
@@ -145,13 +149,21 @@ def tracking_qp(ctrl: Any) -> dict[str, Any]:
     b0v, bx0m, btm = np.concatenate(b0), np.vstack(bx0), np.vstack(bt)
     P = 0.5 * (P + P.T)
     return {
-        "P": sparse.csc_matrix(P), "P_triu": sparse.triu(sparse.csc_matrix(P)).tocsc(),
-        "A": sparse.csc_matrix(Aall), "n_eq": n_eq, "n_in": Aall.shape[0] - n_eq,
-        "q": lambda x0: q0 + Qx0 @ x0, "q0": q0, "Qx0": Qx0, "b0": b0v, "bx0": bx0m, "bt": btm,
+        "P": sparse.csc_matrix(P),
+        "P_triu": sparse.triu(sparse.csc_matrix(P)).tocsc(),
+        "A": sparse.csc_matrix(Aall),
+        "n_eq": n_eq,
+        "n_in": Aall.shape[0] - n_eq,
+        "q": lambda x0: q0 + Qx0 @ x0,
+        "q0": q0,
+        "Qx0": Qx0,
+        "b0": b0v,
+        "bx0": bx0m,
+        "bt": btm,
         "b": lambda x0, xs, us: b0v + bx0m @ x0 + btm @ np.concatenate([xs, us]),
-        "u": lambda v: v[:N * m].reshape(N, m),
-        "x": lambda v, x0: np.vstack([x0, v[N * m:N * m + N * n].reshape(N, n)]),
-        "const": lambda x0: float(x0 @ Q @ x0),   # the x_0ᵀQx_0 term dropped from ½vᵀPv+qᵀv
+        "u": lambda v: v[: N * m].reshape(N, m),
+        "x": lambda v, x0: np.vstack([x0, v[N * m : N * m + N * n].reshape(N, n)]),
+        "const": lambda x0: float(x0 @ Q @ x0),  # the x_0ᵀQx_0 term dropped from ½vᵀPv+qᵀv
     }
 
 
@@ -170,8 +182,9 @@ class ClarabelQP:
         qp = self.qp
         x0 = np.zeros(ctrl.model.n)
         cones = [clarabel.ZeroConeT(qp["n_eq"]), clarabel.NonnegativeConeT(qp["n_in"])]
-        self.solver = clarabel.DefaultSolver(qp["P_triu"], qp["q"](x0), qp["A"],
-                                             qp["b"](x0, x0, np.zeros(ctrl.model.m)), cones, s)
+        self.solver = clarabel.DefaultSolver(
+            qp["P_triu"], qp["q"](x0), qp["A"], qp["b"](x0, x0, np.zeros(ctrl.model.m)), cones, s
+        )
 
     def solve(self, x0: np.ndarray, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, float]:
         qp = self.qp
@@ -199,8 +212,9 @@ class _CvxpyQP:
         A = qp["A"]
         neq = qp["n_eq"]
         b = qp["b0"] + qp["bx0"] @ self.x0 + qp["bt"] @ self.t
-        obj = (0.5 * cp.quad_form(v, cp.psd_wrap(qp["P"])) + qp["q0"] @ v
-               + self.x0 @ (qp["Qx0"].T @ v))
+        obj = (
+            0.5 * cp.quad_form(v, cp.psd_wrap(qp["P"])) + qp["q0"] @ v + self.x0 @ (qp["Qx0"].T @ v)
+        )
         cons = [A[:neq] @ v == b[:neq], A[neq:] @ v <= b[neq:]]
         self.prob = cp.Problem(cp.Minimize(obj), cons)
 
@@ -242,15 +256,26 @@ class _RempcClarabel:
         econ = None if ctrl._stage_cost == "tracking" else ctrl._cost_model.native()
         steady = ctrl._terminal == "steady"
         self.solver = _core.MpcSolver(
-            np.array(m.A), np.array(m.B), np.array(m.C), np.array(m.D), ctrl.normals, ctrl.N,
-            stage_cost=ctrl._stage_cost, terminal=ctrl._terminal, economic=econ, Q=ctrl.Q,
-            R=ctrl.R, QV=ctrl.QV if steady else None, RV=ctrl.RV if steady else None,
-            soft_penalty=ctrl.soft_penalty, qp_method="clarabel")
-        self.solver.set_offsets(ctrl.offsets[:ctrl.N], ctrl.steady_offsets)
+            np.array(m.A),
+            np.array(m.B),
+            np.array(m.C),
+            np.array(m.D),
+            ctrl.normals,
+            ctrl.N,
+            stage_cost=ctrl._stage_cost,
+            terminal=ctrl._terminal,
+            economic=econ,
+            Q=ctrl.Q,
+            R=ctrl.R,
+            QV=ctrl.QV if steady else None,
+            RV=ctrl.RV if steady else None,
+            soft_penalty=ctrl.soft_penalty,
+            qp_method="clarabel",
+        )
+        self.solver.set_offsets(ctrl.offsets[: ctrl.N], ctrl.steady_offsets)
         self.tracking = ctrl._stage_cost == "tracking"
 
-    def solve(self, x0: np.ndarray, p: np.ndarray, xs: np.ndarray,
-              us: np.ndarray) -> Any:
+    def solve(self, x0: np.ndarray, p: np.ndarray, xs: np.ndarray, us: np.ndarray) -> Any:
         return self.solver.solve(x0, np.zeros(0) if self.tracking else p, xs, us, False)
 
 
@@ -263,8 +288,10 @@ def genset_problem(power_kw: float = 40.0, psi: float = 100.0) -> tuple[Any, Any
 
     reduced = reduce(Genset(), power_kw)
     w_half = np.array([2.0 * RPM, 3000.0 * RPM, 0.1])
-    return (controller_model(reduced, rempc.Zonotope.box(-w_half, w_half)),
-            paper_cost(reduced, psi=psi))
+    return (
+        controller_model(reduced, rempc.Zonotope.box(-w_half, w_half)),
+        paper_cost(reduced, psi=psi),
+    )
 
 
 def _casadi(ctrl: Any) -> Any:
@@ -272,16 +299,29 @@ def _casadi(ctrl: Any) -> Any:
 
     m = ctrl.model
     ref = CasadiMpcSolver(
-        m.A, m.B, m.C, m.D, ctrl.normals, ctrl.N, stage_cost=ctrl._stage_cost,
+        m.A,
+        m.B,
+        m.C,
+        m.D,
+        ctrl.normals,
+        ctrl.N,
+        stage_cost=ctrl._stage_cost,
         terminal=ctrl._terminal,
         economic=None if ctrl._stage_cost == "tracking" else ctrl._cost_model,
-        Q=ctrl.Q, R=ctrl.R, QV=ctrl.QV, RV=ctrl.RV, tol=1e-8, warm_start=True)
-    ref.set_offsets(ctrl.offsets[:ctrl.N], ctrl.steady_offsets)
+        Q=ctrl.Q,
+        R=ctrl.R,
+        QV=ctrl.QV,
+        RV=ctrl.RV,
+        tol=1e-8,
+        warm_start=True,
+    )
+    ref.set_offsets(ctrl.offsets[: ctrl.N], ctrl.steady_offsets)
     return ref
 
 
-def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
-          alternatives: dict[str, Any]) -> dict[str, Any]:
+def _case(
+    name: str, ctrl: Any, reference: np.ndarray, seed: int, alternatives: dict[str, Any]
+) -> dict[str, Any]:
     model = ctrl.model
     rng = np.random.default_rng(seed)
     W = model.W
@@ -293,8 +333,11 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
     st0, xs0, _ = ctrl.target_model(reference[:1])
     if st0 == "solved":
         x = xs0 + model.x_offset
-    times: dict[str, list[float]] = {"rempc ctrl.step": [], "rempc": [],
-                                     "rempc ctrl.step, reference changes": []}
+    times: dict[str, list[float]] = {
+        "rempc ctrl.step": [],
+        "rempc": [],
+        "rempc ctrl.step, reference changes": [],
+    }
     gaps: dict[str, list[float]] = {}
     missing: dict[str, str] = {}
     solvers: dict[str, Any] = {}
@@ -312,9 +355,10 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
         t0 = time.perf_counter()
         res = ctrl.step(x, pk)
         t_step = time.perf_counter() - t0
-        statuses[f"{res.status}/{res.fallback}"] = statuses.get(
-            f"{res.status}/{res.fallback}", 0) + 1
-        if k > 0:   # the first solve includes one-off setup in every stack
+        statuses[f"{res.status}/{res.fallback}"] = (
+            statuses.get(f"{res.status}/{res.fallback}", 0) + 1
+        )
+        if k > 0:  # the first solve includes one-off setup in every stack
             times["rempc"].append(res.solve_time_s)
             times["rempc ctrl.step"].append(t_step)
             if reference[k] != reference[k - 1]:
@@ -339,24 +383,38 @@ def _case(name: str, ctrl: Any, reference: np.ndarray, seed: int,
         viols["rempc"] = max(viols.get("rempc", 0.0), max(ctrl.certify(X, U, xs).values()))
         w = np.zeros(model.n)
         if half is not None:
-            w = half * np.where(rng.random(model.n) < 0.3, rng.choice([-1.0, 1.0], model.n),
-                                rng.uniform(-1.0, 1.0, model.n))
+            w = half * np.where(
+                rng.random(model.n) < 0.3,
+                rng.choice([-1.0, 1.0], model.n),
+                rng.uniform(-1.0, 1.0, model.n),
+            )
         x = model.next_state(x, res.u, w)
-    return {"name": name, "times": {k: _stats(v) for k, v in times.items() if v},
-            "gaps": {k: (float(np.min(v)), float(np.max(v))) for k, v in gaps.items() if v},
-            "viols": viols, "missing": missing, "statuses": statuses, "backend": ctrl.backend}
+    return {
+        "name": name,
+        "times": {k: _stats(v) for k, v in times.items() if v},
+        "gaps": {k: (float(np.min(v)), float(np.max(v))) for k, v in gaps.items() if v},
+        "viols": viols,
+        "missing": missing,
+        "statuses": statuses,
+        "backend": ctrl.backend,
+    }
 
 
-def scaling(model: Any, cost: Any, reference: np.ndarray, seed: int,
-            horizons: tuple[int, ...], qp_method: str = "active_set") -> list[dict[str, Any]]:
+def scaling(
+    model: Any,
+    cost: Any,
+    reference: np.ndarray,
+    seed: int,
+    horizons: tuple[int, ...],
+    qp_method: str = "active_set",
+) -> list[dict[str, Any]]:
     """CT-TEMPC's ``ctrl.step`` (from Python) and native solve over the horizon N, in closed
     loop on the same reference and disturbance draws; the horizons interleaved step by
     step so that machine load hits every N alike. ``qp_method`` as the controllers take it
     (``"dense"`` / ``"structured"`` force one active-set form)."""
     from rempc.controllers import CtTempc
 
-    ctrls = {N: CtTempc(model, cost, N=N, QV=10.0, RV=10.0, qp_method=qp_method)
-             for N in horizons}
+    ctrls = {N: CtTempc(model, cost, N=N, QV=10.0, RV=10.0, qp_method=qp_method) for N in horizons}
     rng = np.random.default_rng(seed)
     G = np.asarray(model.W.generators).reshape(model.n, -1)
     half = np.abs(G).sum(axis=1)
@@ -376,8 +434,15 @@ def scaling(model: Any, cost: Any, reference: np.ndarray, seed: int,
                 solve_t[N].append(res.solve_time_s)
             clarabel[N] += int(res.extra.get("clarabel_qps", 0) > 0)
             x[N] = model.next_state(x[N], res.u, w)
-    return [{"N": N, "step": _stats(step_t[N]), "solve": _stats(solve_t[N]),
-             "clarabel_steps": clarabel[N]} for N in horizons]
+    return [
+        {
+            "N": N,
+            "step": _stats(step_t[N]),
+            "solve": _stats(solve_t[N]),
+            "clarabel_steps": clarabel[N],
+        }
+        for N in horizons
+    ]
 
 
 def measured(model: Any, cost: Any, reference: np.ndarray, seed: int) -> list[dict[str, Any]]:
@@ -400,14 +465,20 @@ def measured(model: Any, cost: Any, reference: np.ndarray, seed: int) -> list[di
     Q_w[:npx, :npx] = np.diag((1e-3 * scale) ** 2)
 
     def observer() -> Any:
-        return OffsetFreeObserver(model.A, model.B, C_m, (B_d, np.zeros((npx, npx))), Q_w=Q_w,
-                                  Q_d=np.diag((1e-4 * scale) ** 2),
-                                  R_v=np.diag((1e-4 * scale) ** 2))
+        return OffsetFreeObserver(
+            model.A,
+            model.B,
+            C_m,
+            (B_d, np.zeros((npx, npx))),
+            Q_w=Q_w,
+            Q_d=np.diag((1e-4 * scale) ** 2),
+            R_v=np.diag((1e-4 * scale) ** 2),
+        )
 
     kw: dict[str, Any] = dict(N=10, QV=10.0, RV=10.0, feedback="optimal")
     native = CtTempc(model, cost, observer=observer(), **kw)
     python = CtTempc(model, cost, observer=observer(), **kw)
-    if python._obs is not None:          # the observer update in Python, then the native step
+    if python._obs is not None:  # the observer update in Python, then the native step
         python._obs.native = False
     state = CtTempc(model, cost, **kw)
     rng = np.random.default_rng(seed)
@@ -425,50 +496,62 @@ def measured(model: Any, cost: Any, reference: np.ndarray, seed: int) -> list[di
         w = half * rng.uniform(-1.0, 1.0, n)
         for key, c in ctrls.items():
             t0 = time.perf_counter()
-            res = (c.step(x[key], [p]) if key == "state"
-                   else c.step_measured(x[key][:npx], [p]))
+            res = c.step(x[key], [p]) if key == "state" else c.step_measured(x[key][:npx], [p])
             dt = time.perf_counter() - t0
             if k > 0:
                 t[key].append(dt)
             x[key] = model.next_state(x[key], res.u, w + d)
-    names = {"native": "step_measured (observer update in the native step)",
-             "python": "observer update in Python + native step",
-             "state": "ctrl.step from the state (no observer)"}
+    names = {
+        "native": "step_measured (observer update in the native step)",
+        "python": "observer update in Python + native step",
+        "state": "ctrl.step from the state (no observer)",
+    }
     return [{"name": names[k], "step": _stats(v)} for k, v in t.items()]
 
 
-def run_scaling(*, steps: int = 300, seed: int = 0,
-                horizons: tuple[int, ...] = (5, 10, 16, 25, 40, 60),
-                qp_methods: tuple[str, ...] = ("dense", "structured", "active_set"),
-                markdown: str | None = None) -> int:
+def run_scaling(
+    *,
+    steps: int = 300,
+    seed: int = 0,
+    horizons: tuple[int, ...] = (5, 10, 16, 25, 40, 60),
+    qp_methods: tuple[str, ...] = ("dense", "structured", "active_set"),
+    markdown: str | None = None,
+) -> int:
     """Only the horizon-scaling table, once per QP method, with the growth exponent of the
     median native solve and ``ctrl.step`` between the horizons nearest 10 and 60."""
     from rempc.experiments.reference import random_power_reference
 
     model, cost = genset_problem()
     ref = random_power_reference(steps * model.dt, dt=model.dt, seed=seed)
-    lines = [f"machine: {_cpu()}, {platform.system()} {platform.release()}, "
-             f"Python {platform.python_version()}; CT-TEMPC on {type(model).__name__} "
-             f"n={model.n} m={model.m}; {steps} closed-loop steps, seed {seed}", "",
-             "| qp_method | N | ctrl.step median ms | ctrl.step p90 ms | ctrl.step p99 ms | "
-             "native median ms | native p90 ms | native p99 ms | steps with a clarabel QP |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"machine: {_cpu()}, {platform.system()} {platform.release()}, "
+        f"Python {platform.python_version()}; CT-TEMPC on {type(model).__name__} "
+        f"n={model.n} m={model.m}; {steps} closed-loop steps, seed {seed}",
+        "",
+        "| qp_method | N | ctrl.step median ms | ctrl.step p90 ms | ctrl.step p99 ms | "
+        "native median ms | native p90 ms | native p99 ms | steps with a clarabel QP |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     growth = []
     for method in qp_methods:
         rows = scaling(model, cost, ref, seed, horizons, qp_method=method)
         for r in rows:
-            lines.append(f"| {method} | {r['N']} | {r['step']['median']:.3f} | "
-                         f"{r['step']['p90']:.3f} | {r['step']['p99']:.3f} | "
-                         f"{r['solve']['median']:.3f} | {r['solve']['p90']:.3f} | "
-                         f"{r['solve']['p99']:.3f} | {r['clarabel_steps']} |")
+            lines.append(
+                f"| {method} | {r['N']} | {r['step']['median']:.3f} | "
+                f"{r['step']['p90']:.3f} | {r['step']['p99']:.3f} | "
+                f"{r['solve']['median']:.3f} | {r['solve']['p90']:.3f} | "
+                f"{r['solve']['p99']:.3f} | {r['clarabel_steps']} |"
+            )
         lo = min(rows, key=lambda r: abs(r["N"] - 10))
         hi = min(rows, key=lambda r: abs(r["N"] - 60))
         if hi["N"] > lo["N"]:
             span = np.log(hi["N"] / lo["N"])
-            growth.append(f"{method}: N = {lo['N']} -> {hi['N']}, native median grows as N^"
-                          f"{np.log(hi['solve']['median'] / lo['solve']['median']) / span:.2f}, "
-                          f"ctrl.step as N^"
-                          f"{np.log(hi['step']['median'] / lo['step']['median']) / span:.2f}")
+            growth.append(
+                f"{method}: N = {lo['N']} -> {hi['N']}, native median grows as N^"
+                f"{np.log(hi['solve']['median'] / lo['solve']['median']) / span:.2f}, "
+                f"ctrl.step as N^"
+                f"{np.log(hi['step']['median'] / lo['step']['median']) / span:.2f}"
+            )
     text = "\n".join([*lines, "", *growth])
     print(text)
     if markdown:
@@ -477,8 +560,14 @@ def run_scaling(*, steps: int = 300, seed: int = 0,
     return 0
 
 
-def run(*, steps: int = 1200, seed: int = 0, quick: bool = False,
-        markdown: str | None = None, scaling_steps: int = 300) -> int:
+def run(
+    *,
+    steps: int = 1200,
+    seed: int = 0,
+    quick: bool = False,
+    markdown: str | None = None,
+    scaling_steps: int = 300,
+) -> int:
     """Run the benchmark and print (and optionally write) the tables."""
     from rempc.controllers import CtTempc, CtTmpc
     from rempc.experiments.reference import random_power_reference
@@ -488,31 +577,45 @@ def run(*, steps: int = 1200, seed: int = 0, quick: bool = False,
     model, cost = genset_problem()
     reference = random_power_reference(steps * model.dt, dt=model.dt, seed=seed)
     alternatives_nlp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _casadi}
-    alternatives_qp = {"rempc qp=clarabel": _RempcClarabel, "casadi+ipopt": _casadi,
-                       "cvxpy+clarabel": _CvxpyQP,
-                       "clarabel-py": ClarabelQP}
+    alternatives_qp = {
+        "rempc qp=clarabel": _RempcClarabel,
+        "casadi+ipopt": _casadi,
+        "cvxpy+clarabel": _CvxpyQP,
+        "clarabel-py": ClarabelQP,
+    }
     cases = []
-    for name, cls, N, alts in (("CtTempc N=10", CtTempc, 10, alternatives_nlp),
-                               ("CtTempc N=16", CtTempc, 16, alternatives_nlp),
-                               ("CtTmpc N=10", CtTmpc, 10, alternatives_qp)):
+    for name, cls, N, alts in (
+        ("CtTempc N=10", CtTempc, 10, alternatives_nlp),
+        ("CtTempc N=16", CtTempc, 16, alternatives_nlp),
+        ("CtTmpc N=10", CtTmpc, 10, alternatives_qp),
+    ):
         kw: dict[str, Any] = dict(N=N, QV=10.0, RV=10.0, feedback="optimal")
         if cls is CtTmpc:
-            kw.update(Q=np.diag(1.0 / np.maximum(np.abs(model.x_offset), 1.0) ** 2),
-                      R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2))
+            kw.update(
+                Q=np.diag(1.0 / np.maximum(np.abs(model.x_offset), 1.0) ** 2),
+                R=np.diag(1.0 / np.maximum(np.abs(model.u_offset), 1.0) ** 2),
+            )
         ctrl = cls(model, cost, **kw)
         cases.append(_case(name, ctrl, reference, seed, alts))
-    lines = [f"machine: {_cpu()}, "
-             f"{platform.system()} {platform.release()}, Python {platform.python_version()}; "
-             f"model: {type(model).__name__} n={model.n} m={model.m} l={model.l} "
-             f"facets={model.Y.n_facets}; {steps} closed-loop steps, seed {seed}", ""]
-    lines.append("Each case leads with what the user's loop pays (`ctrl.step` from Python), then "
-                 "the native solve alone; ratios are medians over the native solve's median; "
-                 "`x ctrl.step` is the alternative's median over `ctrl.step`'s.")
+    lines = [
+        f"machine: {_cpu()}, "
+        f"{platform.system()} {platform.release()}, Python {platform.python_version()}; "
+        f"model: {type(model).__name__} n={model.n} m={model.m} l={model.l} "
+        f"facets={model.Y.n_facets}; {steps} closed-loop steps, seed {seed}",
+        "",
+    ]
+    lines.append(
+        "Each case leads with what the user's loop pays (`ctrl.step` from Python), then "
+        "the native solve alone; ratios are medians over the native solve's median; "
+        "`x ctrl.step` is the alternative's median over `ctrl.step`'s."
+    )
     lines.append("")
-    lines.append("| case | solver | median ms | p90 ms | p99 ms | max ms | median ratio | "
-                 "x ctrl.step | "
-                 "objective gap vs rempc, (J_alt − J) / max(abs J, 1e-3), min / max | "
-                 "worst plan violation (relative) |")
+    lines.append(
+        "| case | solver | median ms | p90 ms | p99 ms | max ms | median ratio | "
+        "x ctrl.step | "
+        "objective gap vs rempc, (J_alt − J) / max(abs J, 1e-3), min / max | "
+        "worst plan violation (relative) |"
+    )
     lines.append("|---|---|---|---|---|---|---|---|---|---|")
     for c in cases:
         base = c["times"].get("rempc", {}).get("median", float("nan"))
@@ -525,33 +628,49 @@ def run(*, steps: int = 1200, seed: int = 0, quick: bool = False,
             label = solver if solver != "rempc" else f"rempc ({c['backend']})"
             viol = c["viols"].get(solver)
             viol_s = "" if viol is None else f"{viol:.1e}"
-            lines.append(f"| {c['name']} | {label} | {s['median']:.3f} | {s['p90']:.3f} | "
-                         f"{s['p99']:.3f} | {s['max']:.3f} | {ratio:.1f}x | {vs_user} | "
-                         f"{gap_s} | {viol_s} |")
+            lines.append(
+                f"| {c['name']} | {label} | {s['median']:.3f} | {s['p90']:.3f} | "
+                f"{s['p99']:.3f} | {s['max']:.3f} | {ratio:.1f}x | {vs_user} | "
+                f"{gap_s} | {viol_s} |"
+            )
         for solver, why in c["missing"].items():
             lines.append(f"| {c['name']} | {solver} | missing ({why}) | | | | | | | |")
         lines.append(f"| {c['name']} | statuses | {c['statuses']} | | | | | | | |")
     horizons = (5, 10) if quick else (5, 10, 16, 25, 40, 60)
     ref_s = random_power_reference(scaling_steps * model.dt, dt=model.dt, seed=seed)
     rows = scaling(model, cost, ref_s, seed, horizons)
-    lines += ["", f"CT-TEMPC over the horizon ({scaling_steps} closed-loop steps, the horizons "
-              "interleaved step by step):", "",
-              "| N | ctrl.step median ms | ctrl.step p99 ms | native solve median ms | "
-              "native solve p99 ms | steps with a clarabel QP |", "|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        f"CT-TEMPC over the horizon ({scaling_steps} closed-loop steps, the horizons "
+        "interleaved step by step):",
+        "",
+        "| N | ctrl.step median ms | ctrl.step p99 ms | native solve median ms | "
+        "native solve p99 ms | steps with a clarabel QP |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['N']} | {r['step']['median']:.3f} | {r['step']['p99']:.3f} | "
-                     f"{r['solve']['median']:.3f} | {r['solve']['p99']:.3f} | "
-                     f"{r['clarabel_steps']} |")
+        lines.append(
+            f"| {r['N']} | {r['step']['median']:.3f} | {r['step']['p99']:.3f} | "
+            f"{r['solve']['median']:.3f} | {r['solve']['p99']:.3f} | "
+            f"{r['clarabel_steps']} |"
+        )
     rows_m = measured(model, cost, ref_s, seed)
     base = rows_m[0]["step"]["median"]
-    lines += ["", f"CT-TEMPC N=10 from measured outputs ({scaling_steps} closed-loop steps, "
-              "a constant unknown disturbance, the three loops interleaved step by step), "
-              "timed around the Python call:", "",
-              "| step | median ms | p90 ms | p99 ms | median ratio |", "|---|---|---|---|---|"]
+    lines += [
+        "",
+        f"CT-TEMPC N=10 from measured outputs ({scaling_steps} closed-loop steps, "
+        "a constant unknown disturbance, the three loops interleaved step by step), "
+        "timed around the Python call:",
+        "",
+        "| step | median ms | p90 ms | p99 ms | median ratio |",
+        "|---|---|---|---|---|",
+    ]
     for r in rows_m:
         s_ = r["step"]
-        lines.append(f"| {r['name']} | {s_['median']:.3f} | {s_['p90']:.3f} | "
-                     f"{s_['p99']:.3f} | {s_['median'] / base:.2f}x |")
+        lines.append(
+            f"| {r['name']} | {s_['median']:.3f} | {s_['p90']:.3f} | "
+            f"{s_['p99']:.3f} | {s_['median'] / base:.2f}x |"
+        )
     text = "\n".join(lines)
     print(text)
     if markdown:
@@ -573,8 +692,13 @@ def dispatch(a: argparse.Namespace) -> int:
     if a.scaling:
         horizons = tuple(int(h) for h in a.horizons.split(","))
         methods = tuple(m for m in a.qp_methods.split(","))
-        return run_scaling(steps=40 if a.quick else a.steps, seed=a.seed,
-                           horizons=horizons, qp_methods=methods, markdown=a.markdown)
+        return run_scaling(
+            steps=40 if a.quick else a.steps,
+            seed=a.seed,
+            horizons=horizons,
+            qp_methods=methods,
+            markdown=a.markdown,
+        )
     return run(steps=a.steps, seed=a.seed, quick=a.quick, markdown=a.markdown)
 
 
@@ -584,13 +708,20 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--quick", action="store_true", help="40 steps (smoke run)")
     ap.add_argument("--markdown", metavar="FILE", help="also write the table to FILE")
-    ap.add_argument("--scaling", action="store_true",
-                    help="only the horizon-scaling table (CT-TEMPC), once per --qp-methods; "
-                         "--steps is then the closed-loop length per horizon")
-    ap.add_argument("--horizons", default="5,10,16,25,40,60",
-                    help="comma-separated horizons of --scaling")
-    ap.add_argument("--qp-methods", default="dense,structured,active_set",
-                    help="comma-separated qp_method values of --scaling")
+    ap.add_argument(
+        "--scaling",
+        action="store_true",
+        help="only the horizon-scaling table (CT-TEMPC), once per --qp-methods; "
+        "--steps is then the closed-loop length per horizon",
+    )
+    ap.add_argument(
+        "--horizons", default="5,10,16,25,40,60", help="comma-separated horizons of --scaling"
+    )
+    ap.add_argument(
+        "--qp-methods",
+        default="dense,structured,active_set",
+        help="comma-separated qp_method values of --scaling",
+    )
 
 
 if __name__ == "__main__":

@@ -125,8 +125,14 @@ def _lp_clarabel() -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
     def solve(c: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray:
         n = len(c)
-        s = clarabel.DefaultSolver(sp.csc_matrix((n, n)), c, sp.csc_matrix(G), h,
-                                   [clarabel.NonnegativeConeT(len(h))], settings)
+        s = clarabel.DefaultSolver(
+            sp.csc_matrix((n, n)),
+            c,
+            sp.csc_matrix(G),
+            h,
+            [clarabel.NonnegativeConeT(len(h))],
+            settings,
+        )
         sol = s.solve()
         if str(sol.status) != "Solved":
             raise RuntimeError(str(sol.status))
@@ -211,8 +217,16 @@ def _agree_rows(H: np.ndarray, h: np.ndarray, ref: rempc.Polytope) -> str:
 # ------------------------------------------------------------------------- the operations
 
 
-def _run_one(results: list[Result], op: str, case: Case, impl: str, fn: Callable[[], Any],
-             check: Callable[[Any], str] | None, quick: bool, is_rempc: bool = False) -> Any:
+def _run_one(
+    results: list[Result],
+    op: str,
+    case: Case,
+    impl: str,
+    fn: Callable[[], Any],
+    check: Callable[[Any], str] | None,
+    quick: bool,
+    is_rempc: bool = False,
+) -> Any:
     try:
         sec, best, out = measure(fn, quick)
     except Missing as exc:
@@ -235,32 +249,69 @@ def _run_one(results: list[Result], op: str, case: Case, impl: str, fn: Callable
 def bench_support(case: Case, res: list[Result], quick: bool) -> None:
     op = "support, 20 directions"
     dirs = np.random.default_rng(SEED).standard_normal((20, case.n))
-    ref = _run_one(res, op, case, "rempc", lambda: rempc.Polytope(case.H, case.h).support(dirs),
-                   None, quick, True)
+    ref = _run_one(
+        res,
+        op,
+        case,
+        "rempc",
+        lambda: rempc.Polytope(case.H, case.h).support(dirs),
+        None,
+        quick,
+        True,
+    )
     for name, make in _LPS.items():
+
         def fn(make=make):
             return _lp_support(make(), case.H, case.h, dirs)
+
         _run_one(res, op, case, name, fn, lambda v: _agree(v, ref), quick)
 
 
 def bench_pontryagin(case: Case, res: list[Result], quick: bool) -> None:
     op = "P ⊖ box"
     Wz = rempc.Zonotope.box(case.lo, case.hi)
-    ref = _run_one(res, op, case, "rempc (closed form, W zonotope)",
-                   lambda: case.P.pontryagin_difference(Wz).h, None, quick, True)
-    _run_one(res, op, case, "rempc (LP per row, W polytope)",
-             lambda: rempc.Polytope(case.H, case.h).pontryagin_difference(
-                 rempc.Polytope.box(case.lo, case.hi)).h, lambda v: _agree(v, ref, 1e-12), quick,
-             True)
+    ref = _run_one(
+        res,
+        op,
+        case,
+        "rempc (closed form, W zonotope)",
+        lambda: case.P.pontryagin_difference(Wz).h,
+        None,
+        quick,
+        True,
+    )
+    _run_one(
+        res,
+        op,
+        case,
+        "rempc (LP per row, W polytope)",
+        lambda: (
+            rempc.Polytope(case.H, case.h)
+            .pontryagin_difference(rempc.Polytope.box(case.lo, case.hi))
+            .h
+        ),
+        lambda v: _agree(v, ref, 1e-12),
+        quick,
+        True,
+    )
     r = 0.5 * (case.hi - case.lo)
-    _run_one(res, op, case, "numpy closed form b - abs(A) @ r",
-             lambda: case.h - np.abs(case.H) @ r, lambda v: _agree(v, ref, 1e-12), quick)
+    _run_one(
+        res,
+        op,
+        case,
+        "numpy closed form b - abs(A) @ r",
+        lambda: case.h - np.abs(case.H) @ r,
+        lambda v: _agree(v, ref, 1e-12),
+        quick,
+    )
     WH = np.vstack([np.eye(case.n), -np.eye(case.n)])
     Wh = np.concatenate([case.hi, -case.lo])
     for name, make in _LPS.items():
+
         def fn(make=make):
             lp = make()
             return case.h - np.array([a @ lp(-a, WH, Wh) for a in case.H])
+
         _run_one(res, op, case, f"LP per row, {name}", fn, lambda v: _agree(v, ref, 1e-12), quick)
 
     def pytope_fn():
@@ -271,27 +322,38 @@ def bench_pontryagin(case: Case, res: list[Result], quick: bool) -> None:
         return D
 
     def pytope_check(D: Any) -> str:
-        return _agree_rows(np.asarray(D.A), np.asarray(D.b).ravel(),
-                           case.P.pontryagin_difference(Wz).minimal())
+        return _agree_rows(
+            np.asarray(D.A), np.asarray(D.b).ravel(), case.P.pontryagin_difference(Wz).minimal()
+        )
 
     _run_one(res, op, case, "pytope P - W (+ reduce)", pytope_fn, pytope_check, quick)
 
 
 def bench_minimal(case: Case, res: list[Result], quick: bool) -> None:
     op = "minimal H-rep"
-    ref = _run_one(res, op, case, "rempc", lambda: rempc.Polytope(case.H, case.h).minimal(),
-                   None, quick, True)
+    ref = _run_one(
+        res, op, case, "rempc", lambda: rempc.Polytope(case.H, case.h).minimal(), None, quick, True
+    )
 
     def cdd_fn():
         cdd = _try_import("cdd")
-        mat = cdd.matrix_from_array(np.hstack([case.h[:, None], -case.H]).tolist(),
-                                    rep_type=cdd.RepType.INEQUALITY)
+        mat = cdd.matrix_from_array(
+            np.hstack([case.h[:, None], -case.H]).tolist(), rep_type=cdd.RepType.INEQUALITY
+        )
         cdd.matrix_canonicalize(mat)
         return np.array(mat.array, dtype=float)
 
-    _run_one(res, op, case, "cdd matrix_canonicalize", cdd_fn,
-             lambda A: _agree_rows(-A[:, 1:], A[:, 0], ref), quick)
+    _run_one(
+        res,
+        op,
+        case,
+        "cdd matrix_canonicalize",
+        cdd_fn,
+        lambda A: _agree_rows(-A[:, 1:], A[:, 0], ref),
+        quick,
+    )
     for solver in ("glpk", "scipy"):
+
         def poly_fn(solver=solver):
             pc = _try_import("polytope")
             if solver == "glpk":
@@ -299,8 +361,15 @@ def bench_minimal(case: Case, res: list[Result], quick: bool) -> None:
             pc.solvers.default_solver = solver
             return pc.reduce(pc.Polytope(case.H, case.h))
 
-        _run_one(res, op, case, f"polytope.reduce ({solver})", poly_fn,
-                 lambda Q: _agree_rows(np.asarray(Q.A), np.asarray(Q.b), ref), quick)
+        _run_one(
+            res,
+            op,
+            case,
+            f"polytope.reduce ({solver})",
+            poly_fn,
+            lambda Q: _agree_rows(np.asarray(Q.A), np.asarray(Q.b), ref),
+            quick,
+        )
 
     def scipy_fn():
         keep = []
@@ -312,14 +381,29 @@ def bench_minimal(case: Case, res: list[Result], quick: bool) -> None:
                 keep.append(i)
         return keep
 
-    _run_one(res, op, case, "scipy linprog, LP per row", scipy_fn,
-             lambda k: _agree_rows(case.H[k], case.h[k], ref), quick)
+    _run_one(
+        res,
+        op,
+        case,
+        "scipy linprog, LP per row",
+        scipy_fn,
+        lambda k: _agree_rows(case.H[k], case.h[k], ref),
+        quick,
+    )
 
 
 def bench_chebyshev(case: Case, res: list[Result], quick: bool) -> None:
     op = "Chebyshev centre"
-    out = _run_one(res, op, case, "rempc",
-                   lambda: rempc.Polytope(case.H, case.h).chebyshev_center(), None, quick, True)
+    out = _run_one(
+        res,
+        op,
+        case,
+        "rempc",
+        lambda: rempc.Polytope(case.H, case.h).chebyshev_center(),
+        None,
+        quick,
+        True,
+    )
     r_ref = out[1] if out is not None else np.nan
 
     def radius_of(c: np.ndarray) -> float:
@@ -331,6 +415,7 @@ def bench_chebyshev(case: Case, res: list[Result], quick: bool) -> None:
 
     _run_one(res, op, case, "pypoman", pypoman_fn, lambda c: _agree(radius_of(c), r_ref), quick)
     for solver in ("glpk", "scipy"):
+
         def poly_fn(solver=solver):
             pc = _try_import("polytope")
             if solver == "glpk":
@@ -339,9 +424,17 @@ def bench_chebyshev(case: Case, res: list[Result], quick: bool) -> None:
             P = pc.Polytope(case.H, case.h)
             return pc.cheby_ball(P)[0]
 
-        _run_one(res, op, case, f"polytope.cheby_ball ({solver})", poly_fn,
-                 lambda r: _agree(r, r_ref), quick)
+        _run_one(
+            res,
+            op,
+            case,
+            f"polytope.cheby_ball ({solver})",
+            poly_fn,
+            lambda r: _agree(r, r_ref),
+            quick,
+        )
     for name, make in _LPS.items():
+
         def cheby_fn(make: Callable[[], Callable] = make) -> float:
             return _cheby_lp(make(), case.H, case.h)
 
@@ -350,9 +443,16 @@ def bench_chebyshev(case: Case, res: list[Result], quick: bool) -> None:
 
 def bench_vertices(case: Case, res: list[Result], quick: bool) -> None:
     op = "vertices"
-    ref = _run_one(res, op, case, "rempc (qhull)",
-                   lambda: rempc.Polytope(case.H, case.h).vertices(backend="qhull"),
-                   None, quick, True)
+    ref = _run_one(
+        res,
+        op,
+        case,
+        "rempc (qhull)",
+        lambda: rempc.Polytope(case.H, case.h).vertices(backend="qhull"),
+        None,
+        quick,
+        True,
+    )
     nv = None if ref is None else len(ref)
 
     def count(V: Any) -> str:
@@ -415,8 +515,16 @@ def bench_tighten(case: Case, res: list[Result], quick: bool) -> None:
     C, D = np.eye(n), np.zeros((n, 1))
     W = rempc.Zonotope.box(0.2 * case.lo, 0.2 * case.hi)
     Y = case.P
-    ref = _run_one(res, op, case, "rempc.tighten",
-                   lambda: rempc.tighten(Y, W, C, D, F, N).offsets, None, quick, True)
+    ref = _run_one(
+        res,
+        op,
+        case,
+        "rempc.tighten",
+        lambda: rempc.tighten(Y, W, C, D, F, N).offsets,
+        None,
+        quick,
+        True,
+    )
     L, M, Hn, hn = F.L, F.M, case.H, case.h
     c, G = W.center, W.generators
     n_np = F.N_np
@@ -432,12 +540,19 @@ def bench_tighten(case: Case, res: list[Result], quick: bool) -> None:
             out[j + 1] = h
         return out
 
-    _run_one(res, op, case, "numpy loop (closed form)", numpy_fn,
-             lambda v: _agree(v, ref, 1e-12), quick)
+    _run_one(
+        res, op, case, "numpy loop (closed form)", numpy_fn, lambda v: _agree(v, ref, 1e-12), quick
+    )
 
 
-OPS = [bench_support, bench_pontryagin, bench_minimal, bench_chebyshev, bench_vertices,
-       bench_tighten]
+OPS = [
+    bench_support,
+    bench_pontryagin,
+    bench_minimal,
+    bench_chebyshev,
+    bench_vertices,
+    bench_tighten,
+]
 
 
 # ------------------------------------------------------------------------------ reporting
@@ -476,9 +591,11 @@ def machine() -> str:
 
     libs = ["numpy", "scipy", "pycddlib", "pypoman", "polytope", "pytope", "cvxopt", "clarabel"]
     vers = ", ".join(f"{m} {_version(m)}" for m in libs)
-    return (f"- CPU: {model}, {os.cpu_count()} logical cores\n"
-            f"- Python {platform.python_version()}, rempc {rempc.__version__}\n"
-            f"- {vers}")
+    return (
+        f"- CPU: {model}, {os.cpu_count()} logical cores\n"
+        f"- Python {platform.python_version()}, rempc {rempc.__version__}\n"
+        f"- {vers}"
+    )
 
 
 def tables(results: list[Result]) -> str:
@@ -487,9 +604,12 @@ def tables(results: list[Result]) -> str:
     ops = list(dict.fromkeys(r.op for r in results))
     for op in ops:
         rows = [r for r in results if r.op == op]
-        lines += [f"### {op}", "",
-                  "| case | implementation | median | fastest | × rempc | agrees |",
-                  "|---|---|---|---|---|---|"]
+        lines += [
+            f"### {op}",
+            "",
+            "| case | implementation | median | fastest | × rempc | agrees |",
+            "|---|---|---|---|---|---|",
+        ]
         for case in dict.fromkeys(r.case for r in rows):
             crs = [r for r in rows if r.case == case]
             base = next((r.seconds for r in crs if r.is_rempc and r.seconds), None)
@@ -504,8 +624,10 @@ def tables(results: list[Result]) -> str:
                 if r.seconds is None:
                     lines.append(f"| {case} | {r.impl} | {r.note} | | | |")
                     continue
-                lines.append(f"| {case} | {r.impl} | {_fmt(r.seconds)} | {_fmt(r.best)} | "
-                             f"{ratio} | {agree} |")
+                lines.append(
+                    f"| {case} | {r.impl} | {_fmt(r.seconds)} | {_fmt(r.best)} | "
+                    f"{ratio} | {agree} |"
+                )
         lines.append("")
     return "\n".join(lines)
 
@@ -517,20 +639,27 @@ def verdicts(results: list[Result]) -> str:
     for r in results:
         if r.op.startswith("tighten") and r.impl == "rempc.tighten" and r.case == "3-D, 20 rows":
             ok = r.seconds is not None and r.seconds < 5e-6
-            out.append(f"- tighten 20 facets, N = 16: median {_fmt(r.seconds)}, fastest "
-                       f"{_fmt(r.best)} (aim < 5 µs): {'met' if ok else 'NOT met'} (median)")
+            out.append(
+                f"- tighten 20 facets, N = 16: median {_fmt(r.seconds)}, fastest "
+                f"{_fmt(r.best)} (aim < 5 µs): {'met' if ok else 'NOT met'} (median)"
+            )
     for case in dict.fromkeys(r.case for r in results if r.op == "minimal H-rep"):
         crs = [r for r in results if r.op == "minimal H-rep" and r.case == case]
         ours = next((r.seconds for r in crs if r.is_rempc), None)
-        alts = [r.seconds for r in crs if (r.impl.startswith("cdd") or
-                                           r.impl.startswith("polytope")) and r.seconds]
+        alts = [
+            r.seconds
+            for r in crs
+            if (r.impl.startswith("cdd") or r.impl.startswith("polytope")) and r.seconds
+        ]
         if ours is None or not alts:
             continue
         speedup = min(alts) / ours
         m = int(case.split(", ")[1].split()[0])
         need = 5.0 if m >= 50 else 1.0
-        out.append(f"- minimal H-rep {case}: {speedup:.1f}× the fastest of cdd/polytope "
-                   f"(aim ≥ {need:g}×): {'met' if speedup >= need else 'NOT met'}")
+        out.append(
+            f"- minimal H-rep {case}: {speedup:.1f}× the fastest of cdd/polytope "
+            f"(aim ≥ {need:g}×): {'met' if speedup >= need else 'NOT met'}"
+        )
     return "\n".join(out)
 
 
@@ -565,11 +694,27 @@ def run(quick: bool = False, markdown: str | None = None, part: str = "all") -> 
     if part in ("all", "invariant"):
         results += run_invariant(quick, _run_one, Result)
         print(f"# done invariant sets ({time.perf_counter() - t0:.0f} s)", flush=True)
-    report = "\n".join(["## Machine", "", machine(), "", "## Results", "",
-                        ("Median and fastest of repeated time.perf_counter runs (each repeat "
-                        "autoranged to >= 50 ms); × rempc = alternative median / rempc median."),
-                        "", tables(results), "## Aims", "", verdicts(results),
-                        invariant_aims(results), ""])
+    report = "\n".join(
+        [
+            "## Machine",
+            "",
+            machine(),
+            "",
+            "## Results",
+            "",
+            (
+                "Median and fastest of repeated time.perf_counter runs (each repeat "
+                "autoranged to >= 50 ms); × rempc = alternative median / rempc median."
+            ),
+            "",
+            tables(results),
+            "## Aims",
+            "",
+            verdicts(results),
+            invariant_aims(results),
+            "",
+        ]
+    )
     print(report)
     if markdown:
         with open(markdown, "w", encoding="utf-8") as fh:

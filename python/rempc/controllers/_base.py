@@ -123,55 +123,90 @@ class HorizonController:
     _offset_cost = True
     qv_default = 1.0
 
-    def __init__(self, model: Any, cost: Any, N: int = 10, QV: Any = None, RV: Any = None, *,
-                 feedback: Any = "optimal", N_np: int | None = None, eps: float = 1e-6,
-                 lipschitz: float | None = None, backend: str = "auto",
-                 soft_penalty: float = 1e4, tol: float = 1e-8, max_iter: int = 50,
-                 time_limit_s: float | None = None, Q: Any = None, R: Any = None,
-                 qp_method: str = "active_set", observer: Any = None) -> None:
+    def __init__(
+        self,
+        model: Any,
+        cost: Any,
+        N: int = 10,
+        QV: Any = None,
+        RV: Any = None,
+        *,
+        feedback: Any = "optimal",
+        N_np: int | None = None,
+        eps: float = 1e-6,
+        lipschitz: float | None = None,
+        backend: str = "auto",
+        soft_penalty: float = 1e4,
+        tol: float = 1e-8,
+        max_iter: int = 50,
+        time_limit_s: float | None = None,
+        Q: Any = None,
+        R: Any = None,
+        qp_method: str = "active_set",
+        observer: Any = None,
+    ) -> None:
         """Design the controller offline (feedback, tightened sets, solvers); the parameters
         are documented on the class."""
         from rempc.cost import CallableCost, ResidualCost
         from rempc.model import LinearModel
 
         if not isinstance(model, LinearModel):
-            raise InvalidArgumentError(f"model: expected a rempc.LinearModel, got "
-                                       f"{type(model).__name__}")
+            raise InvalidArgumentError(
+                f"model: expected a rempc.LinearModel, got {type(model).__name__}"
+            )
         if not isinstance(cost, (ResidualCost, CallableCost)):
-            raise InvalidArgumentError(f"cost: expected a rempc.ResidualCost or CallableCost, "
-                                       f"got {type(cost).__name__}")
+            raise InvalidArgumentError(
+                f"cost: expected a rempc.ResidualCost or CallableCost, got {type(cost).__name__}"
+            )
         if cost.dim != model.n_physical + model.m:
-            raise DimensionError(f"cost: expected dimension n_physical + m = "
-                                 f"{model.n_physical + model.m}, got {cost.dim}")
+            raise DimensionError(
+                f"cost: expected dimension n_physical + m = "
+                f"{model.n_physical + model.m}, got {cost.dim}"
+            )
         self._init_args = (model, cost, N, QV, RV)
-        self._init_kwargs = dict(feedback=feedback, N_np=N_np, eps=eps, lipschitz=lipschitz,
-                                 backend=backend, soft_penalty=soft_penalty, tol=tol,
-                                 max_iter=max_iter, time_limit_s=time_limit_s, Q=Q, R=R,
-                                 qp_method=qp_method, observer=observer)
+        self._init_kwargs = dict(
+            feedback=feedback,
+            N_np=N_np,
+            eps=eps,
+            lipschitz=lipschitz,
+            backend=backend,
+            soft_penalty=soft_penalty,
+            tol=tol,
+            max_iter=max_iter,
+            time_limit_s=time_limit_s,
+            Q=Q,
+            R=R,
+            qp_method=qp_method,
+            observer=observer,
+        )
         self._stepping = threading.Lock()
         N = _validate.integer("N", N, minimum=2)
         N_np = _validate.optional(_validate.integer, "N_np", N_np, minimum=1)
         eps = _validate.real("eps", eps, minimum=0.0)
         lipschitz = _validate.optional(_validate.real, "lipschitz", lipschitz, minimum=0.0)
         backend = _validate.choice("backend", backend, ("auto", "native", "casadi"))
-        soft_penalty = _validate.real("soft_penalty", soft_penalty, minimum=0.0,
-                                      strict_minimum=True)
+        soft_penalty = _validate.real(
+            "soft_penalty", soft_penalty, minimum=0.0, strict_minimum=True
+        )
         tol = _validate.real("tol", tol, minimum=0.0, strict_minimum=True)
         max_iter = _validate.integer("max_iter", max_iter, minimum=1, maximum=10**6)
-        time_limit_s = _validate.optional(_validate.real, "time_limit_s", time_limit_s,
-                                          minimum=0.0, strict_minimum=True)
+        time_limit_s = _validate.optional(
+            _validate.real, "time_limit_s", time_limit_s, minimum=0.0, strict_minimum=True
+        )
         qp_method = _validate.choice("qp_method", qp_method, QP_METHODS)
         self.model, self.cost, self.N = model, cost, N
         n, m = model.n, model.m
         S, s0 = model.cost_selection()
-        self._cost_model = cost.compose_affine(S, s0)   # cost of model-coordinate z
+        self._cost_model = cost.compose_affine(S, s0)  # cost of model-coordinate z
         self.n_params = cost.n_params
         if backend == "auto":
-            backend = "native" if (_native_available() and isinstance(cost, ResidualCost)) \
-                else "casadi"
+            backend = (
+                "native" if (_native_available() and isinstance(cost, ResidualCost)) else "casadi"
+            )
         if backend not in ("native", "casadi"):
-            raise InvalidArgumentError(f"backend: expected 'auto', 'native' or 'casadi', got "
-                                       f"{backend!r}")
+            raise InvalidArgumentError(
+                f"backend: expected 'auto', 'native' or 'casadi', got {backend!r}"
+            )
         if backend == "native" and not isinstance(cost, ResidualCost):
             raise InvalidArgumentError("backend='native' needs a ResidualCost; use 'casadi'")
         self.backend = backend
@@ -179,7 +214,8 @@ class HorizonController:
         self.feedback: Feedback | None = design_feedback(model, feedback, self.N, N_np)
         self.eps = float(eps)
         self.normals, self.offsets, self.steady_offsets = tightened_offsets(
-            model, self.feedback, self.N, self.eps, tighten=self._tighten)
+            model, self.feedback, self.N, self.eps, tighten=self._tighten
+        )
         # ---- weights
         self.QV = _weights("QV", QV, n, self.qv_default) if self._offset_cost else None
         self.RV = _weights("RV", RV, m, self.qv_default) if self._offset_cost else None
@@ -189,17 +225,24 @@ class HorizonController:
             self.R = _weights("R", R, m, 1.0)
             if self.Q.shape != (n, n) or self.R.shape != (m, m):
                 raise DimensionError(f"Q, R: expected ({n}, {n}) and ({m}, {m})")
-        self.gamma0 = (check_offset_weights(self.QV, self.RV, self.feedback, lipschitz,
-                                            stacklevel=4) if self._offset_cost else None)
+        self.gamma0 = (
+            check_offset_weights(self.QV, self.RV, self.feedback, lipschitz, stacklevel=4)
+            if self._offset_cost
+            else None
+        )
         self.soft_penalty = float(soft_penalty)
         if qp_method not in QP_METHODS:
-            raise InvalidArgumentError(f"qp_method: expected one of {QP_METHODS}, got "
-                                       f"{qp_method!r}")
-        self._settings: dict[str, Any] = {"tol": tol, "max_iter": max_iter,
-                                          "time_limit_s": time_limit_s,
-                                          "qp_method": qp_method}
+            raise InvalidArgumentError(
+                f"qp_method: expected one of {QP_METHODS}, got {qp_method!r}"
+            )
+        self._settings: dict[str, Any] = {
+            "tol": tol,
+            "max_iter": max_iter,
+            "time_limit_s": time_limit_s,
+            "qp_method": qp_method,
+        }
         self._solver = self._make_solver()
-        self._solver.set_offsets(self.offsets[:self.N], self.steady_offsets)
+        self._solver.set_offsets(self.offsets[: self.N], self.steady_offsets)
         self._target_solver = self._make_target_solver()
         self._target_cache: dict[bytes, tuple[str, np.ndarray, np.ndarray]] = {}
         self.fail_next = 0
@@ -225,38 +268,67 @@ class HorizonController:
     # ------------------------------------------------------------------ construction helpers
     def _make_solver(self) -> Any:
         m = self.model
-        kw: dict[str, Any] = dict(stage_cost=self._stage_cost, terminal=self._terminal,
-                                  economic=None, Q=self.Q, R=self.R,
-                                  QV=self.QV if self._terminal == "steady" else None,
-                                  RV=self.RV if self._terminal == "steady" else None,
-                                  soft_penalty=self.soft_penalty)
+        kw: dict[str, Any] = dict(
+            stage_cost=self._stage_cost,
+            terminal=self._terminal,
+            economic=None,
+            Q=self.Q,
+            R=self.R,
+            QV=self.QV if self._terminal == "steady" else None,
+            RV=self.RV if self._terminal == "steady" else None,
+            soft_penalty=self.soft_penalty,
+        )
         if self.backend == "native":
             from rempc import _core
 
             if self._stage_cost != "tracking":
                 kw["economic"] = self._cost_model.native()  # type: ignore[union-attr]
             tl = self._settings["time_limit_s"]
-            return _core.MpcSolver(np.array(m.A), np.array(m.B), np.array(m.C), np.array(m.D),
-                                   self.normals, self.N, tol=self._settings["tol"],
-                                   max_iter=self._settings["max_iter"], time_limit_s=tl,
-                                   warm_start=True, qp_method=self._settings["qp_method"],
-                                   **kw)
+            return _core.MpcSolver(
+                np.array(m.A),
+                np.array(m.B),
+                np.array(m.C),
+                np.array(m.D),
+                self.normals,
+                self.N,
+                tol=self._settings["tol"],
+                max_iter=self._settings["max_iter"],
+                time_limit_s=tl,
+                warm_start=True,
+                qp_method=self._settings["qp_method"],
+                **kw,
+            )
         from rempc.backends.casadi import CasadiMpcSolver
 
         if self._stage_cost != "tracking":
             kw["economic"] = self._cost_model
-        return CasadiMpcSolver(m.A, m.B, m.C, m.D, self.normals, self.N, tol=1e-10,
-                               max_iter=500, time_limit_s=self._settings["time_limit_s"],
-                               warm_start=True, **kw)
+        return CasadiMpcSolver(
+            m.A,
+            m.B,
+            m.C,
+            m.D,
+            self.normals,
+            self.N,
+            tol=1e-10,
+            max_iter=500,
+            time_limit_s=self._settings["time_limit_s"],
+            warm_start=True,
+            **kw,
+        )
 
     def _make_target_solver(self) -> Any:
         m = self.model
         if self.backend == "native":
             from rempc import _core
 
-            return _core.SteadyTargetSolver(np.array(m.A), np.array(m.B), np.array(m.C),
-                                            np.array(m.D), self.normals,
-                                            self._cost_model.native())  # type: ignore[union-attr]
+            return _core.SteadyTargetSolver(
+                np.array(m.A),
+                np.array(m.B),
+                np.array(m.C),
+                np.array(m.D),
+                self.normals,
+                self._cost_model.native(),
+            )  # type: ignore[union-attr]
         from rempc.backends.casadi import CasadiTargetSolver
 
         return CasadiTargetSolver(m.A, m.B, m.C, m.D, self.normals, self._cost_model)
@@ -275,10 +347,16 @@ class HorizonController:
             M = np.ascontiguousarray(self.feedback.M, dtype=float)
         try:
             return _core.HorizonStep(
-                self._solver, self._target_solver, x_offset=np.asarray(m.x_offset, float),
-                u_offset=np.asarray(m.u_offset, float), y_offset=np.asarray(m.y_offset, float),
-                n_physical=m.n_physical, feedback=M, W=m.W,
-                tracking=self._stage_cost == "tracking")
+                self._solver,
+                self._target_solver,
+                x_offset=np.asarray(m.x_offset, float),
+                u_offset=np.asarray(m.u_offset, float),
+                y_offset=np.asarray(m.y_offset, float),
+                n_physical=m.n_physical,
+                feedback=M,
+                W=m.W,
+                tracking=self._stage_cost == "tracking",
+            )
         except (RempcError, TypeError):  # pragma: no cover - a W without a closed form
             return None
 
@@ -289,10 +367,13 @@ class HorizonController:
     # ------------------------------------------------------------------ pickling
     def __reduce__(self) -> tuple[Any, ...]:
         kwargs = dict(self._init_kwargs)
-        if self._stage_cost == "tracking":           # set_tracking_weights may have changed them
+        if self._stage_cost == "tracking":  # set_tracking_weights may have changed them
             kwargs["Q"], kwargs["R"] = self.Q, self.R
-        return (_rebuild, (type(self), self._init_args, kwargs),
-                {"fail_next": self.fail_next, "fail_status": self.fail_status})
+        return (
+            _rebuild,
+            (type(self), self._init_args, kwargs),
+            {"fail_next": self.fail_next, "fail_status": self.fail_status},
+        )
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.fail_next = state["fail_next"]
@@ -337,8 +418,11 @@ class HorizonController:
             status = str(res.status)
             xs, us = np.asarray(res.x, float), np.asarray(res.u, float)
         except Exception as exc:  # noqa: BLE001 - a solver failure is an outcome here
-            status, xs, us = f"error: {exc}", np.full(self.model.n, np.nan), \
-                np.full(self.model.m, np.nan)
+            status, xs, us = (
+                f"error: {exc}",
+                np.full(self.model.n, np.nan),
+                np.full(self.model.m, np.nan),
+            )
         if status == "solved":
             if len(self._target_cache) > 4096:
                 self._target_cache.clear()
@@ -357,8 +441,9 @@ class HorizonController:
             X[j + 1] = A @ X[j] + B @ U[j]
         return X, X[:-1] @ C.T + U @ D.T
 
-    def objective(self, X: np.ndarray, U: np.ndarray, xs: np.ndarray, us: np.ndarray,
-                  p: np.ndarray) -> float:
+    def objective(
+        self, X: np.ndarray, U: np.ndarray, xs: np.ndarray, us: np.ndarray, p: np.ndarray
+    ) -> float:
         """The controller's objective of a plan (model coordinates)."""
         xa, ua = X[-1], U[-1]
         total = 0.0
@@ -382,12 +467,22 @@ class HorizonController:
         with the matrices prepared once."""
         if not hasattr(self, "_cert"):
             m = self.model
-            st = self.offsets[:self.N]
+            st = self.offsets[: self.N]
             ss = self.steady_offsets
-            self._cert = (m.A.T.copy(), m.B.T.copy(), (self.normals @ m.C).T.copy(),
-                          (self.normals @ m.D).T.copy(), st, 1.0 / np.maximum(1.0, np.abs(st)),
-                          ss, 1.0 / np.maximum(1.0, np.abs(ss)), self.normals @ m.C,
-                          self.normals @ m.D, m.A, m.B)
+            self._cert = (
+                m.A.T.copy(),
+                m.B.T.copy(),
+                (self.normals @ m.C).T.copy(),
+                (self.normals @ m.D).T.copy(),
+                st,
+                1.0 / np.maximum(1.0, np.abs(st)),
+                ss,
+                1.0 / np.maximum(1.0, np.abs(ss)),
+                self.normals @ m.C,
+                self.normals @ m.D,
+                m.A,
+                m.B,
+            )
         At, Bt, HCt, HDt, st, ist, ss, iss, HC, HD, A, B = self._cert
         scale = 1.0 + float(np.max(np.abs(X)))
         out = {"dynamics": float(np.max(np.abs(X[1:] - X[:-1] @ At - U @ Bt))) / scale}
@@ -436,13 +531,14 @@ class HorizonController:
                 U[j] += self.feedback.M[j] @ w
         return U
 
-    def _solve(self, x: np.ndarray, p: np.ndarray, xs: np.ndarray, us: np.ndarray,
-               soft: bool) -> tuple[str, MpcSolution | None, float]:
+    def _solve(
+        self, x: np.ndarray, p: np.ndarray, xs: np.ndarray, us: np.ndarray, soft: bool
+    ) -> tuple[str, MpcSolution | None, float]:
         if self.fail_next > 0:
             self.fail_next -= 1
             return self.fail_status, None, 0.0
         if self._stage_cost == "tracking":
-            p = np.zeros(0)   # the tracking QP has no economic parameters
+            p = np.zeros(0)  # the tracking QP has no economic parameters
         try:
             sol = self._solver.solve(x, p, xs, us, soft)
         except Exception:  # noqa: BLE001 - an unhandled solver error is an outcome
@@ -491,7 +587,8 @@ class HorizonController:
             raise ConcurrentStepError(
                 f"{type(self).__name__}.step: called while another step of the same "
                 "controller is running in another thread; a controller carries state between "
-                "steps, so use one controller per thread")
+                "steps, so use one controller per thread"
+            )
         try:
             return self._step(x_hat, p)
         finally:
@@ -513,12 +610,29 @@ class HorizonController:
         if not (type(p) is np.ndarray and p.ndim == 1):
             p = self._p(p)
         return self._native_result(
-            self._native.step(x_hat, p, self.fail_next, self.fail_status), t_step)
+            self._native.step(x_hat, p, self.fail_next, self.fail_status), t_step
+        )
 
     def _native_result(self, out: tuple[Any, ...], t_step: float) -> StepResult:
         """The :class:`StepResult` of a native step's tuple."""
-        (status, fallback, hard_status, U, X, Y, cost, xs, us, iterations, solve_time, w, w_ok,
-         cert, last, injected) = out
+        (
+            status,
+            fallback,
+            hard_status,
+            U,
+            X,
+            Y,
+            cost,
+            xs,
+            us,
+            iterations,
+            solve_time,
+            w,
+            w_ok,
+            cert,
+            last,
+            injected,
+        ) = out
         if injected:
             self.fail_next -= injected
         hard_status = hard_status or ""
@@ -528,16 +642,30 @@ class HorizonController:
             m = self.model
             xs_m = xs - m.x_offset
             extra["numpy_certificate"] = self.certify(
-                X - m.x_offset, U - m.u_offset, xs_m if np.all(np.isfinite(xs_m)) else None)
-            extra["certificate"] = dict(zip(("dynamics", "outputs", "terminal"), cert,
-                                            strict=True))
+                X - m.x_offset, U - m.u_offset, xs_m if np.all(np.isfinite(xs_m)) else None
+            )
+            extra["certificate"] = dict(zip(("dynamics", "outputs", "terminal"), cert, strict=True))
         return StepResult(
-            u=U[0], status=status, fallback=fallback, success=fallback in ("none", "soft"),
-            x_pred=X, u_pred=U, y_pred=Y, cost=cost, target=(xs, us), iterations=iterations,
-            solve_time_s=solve_time, w=w, w_in_W=w_ok, hard_status=hard_status,
-            hard_infeasible=hard_infeasible, max_violation=max(cert),
+            u=U[0],
+            status=status,
+            fallback=fallback,
+            success=fallback in ("none", "soft"),
+            x_pred=X,
+            u_pred=U,
+            y_pred=Y,
+            cost=cost,
+            target=(xs, us),
+            iterations=iterations,
+            solve_time_s=solve_time,
+            w=w,
+            w_in_W=w_ok,
+            hard_status=hard_status,
+            hard_infeasible=hard_infeasible,
+            max_violation=max(cert),
             message=_message(status, fallback, w_ok, hard_infeasible),
-            step_time_s=time.perf_counter() - t_step, extra=extra)
+            step_time_s=time.perf_counter() - t_step,
+            extra=extra,
+        )
 
     def _step_python(self, x_hat: Any, p: Any, t_step: float) -> StepResult:
         model = self.model
@@ -591,7 +719,7 @@ class HorizonController:
                 u_hold = self._u_prev
             elif model.n == model.n_physical + model.m:
                 # slew-augmented state [x; u_prev]: the input applied last is measured
-                u_hold = x[model.n_physical:].copy()
+                u_hold = x[model.n_physical :].copy()
             else:
                 u_hold = np.zeros(model.m)
             U = np.tile(u_hold, (self.N, 1))
@@ -608,23 +736,33 @@ class HorizonController:
         else:
             report = {"outputs": float("nan")}
         if fallback in ("none", "soft") and sol is not None:
-            cost = float(sol.cost)           # the solver's own objective of its plan
+            cost = float(sol.cost)  # the solver's own objective of its plan
         else:
             cost = self.objective(X, U, xs, us, p_) if tstatus == "solved" else float("nan")
         self._plan = U
         self._x_prev = x
         self._u_prev = U[0].copy()
         res = StepResult(
-            u=U[0] + model.u_offset, status=status, fallback=fallback,
-            success=fallback in ("none", "soft"), x_pred=X + model.x_offset,
-            u_pred=U + model.u_offset, y_pred=Y + model.y_offset, cost=cost,
-            target=(xs + model.x_offset, us + model.u_offset), iterations=iterations,
-            solve_time_s=solve_time, w=w, w_in_W=w_ok, hard_status=hard_status,
+            u=U[0] + model.u_offset,
+            status=status,
+            fallback=fallback,
+            success=fallback in ("none", "soft"),
+            x_pred=X + model.x_offset,
+            u_pred=U + model.u_offset,
+            y_pred=Y + model.y_offset,
+            cost=cost,
+            target=(xs + model.x_offset, us + model.u_offset),
+            iterations=iterations,
+            solve_time_s=solve_time,
+            w=w,
+            w_in_W=w_ok,
+            hard_status=hard_status,
             hard_infeasible=hard_status == "infeasible",
-            max_violation=max(report.values()), message=_message(status, fallback, w_ok,
-                             hard_status == "infeasible"),
+            max_violation=max(report.values()),
+            message=_message(status, fallback, w_ok, hard_status == "infeasible"),
             step_time_s=time.perf_counter() - t_step,
-            extra={} if sol is None else {k: getattr(sol, k) for k in _EXTRA})
+            extra={} if sol is None else {k: getattr(sol, k) for k in _EXTRA},
+        )
         return res
 
     def set_estimate(self, x_hat: Any, d_hat: Any = None) -> None:
@@ -639,8 +777,9 @@ class HorizonController:
             A vector of the wrong size or not finite.
         """
         if self._obs is None:
-            raise InvalidArgumentError(f"{type(self).__name__}.set_estimate: the controller "
-                                       "has no observer")
+            raise InvalidArgumentError(
+                f"{type(self).__name__}.set_estimate: the controller has no observer"
+            )
         self._obs.set_estimate(x_hat, d_hat)
 
     def step_measured(self, y_meas: Any, p: Any = ()) -> StepResult:
@@ -699,21 +838,26 @@ class HorizonController:
         (0.5, 0.05)
         """
         if self._obs is None:
-            raise InvalidArgumentError(f"{type(self).__name__}.step_measured: the controller "
-                                       "has no observer (pass observer= to the constructor)")
+            raise InvalidArgumentError(
+                f"{type(self).__name__}.step_measured: the controller "
+                "has no observer (pass observer= to the constructor)"
+            )
         if not self._stepping.acquire(blocking=False):
             raise ConcurrentStepError(
                 f"{type(self).__name__}.step_measured: called while another step of the same "
-                "controller is running in another thread; use one controller per thread")
+                "controller is running in another thread; use one controller per thread"
+            )
         try:
             return self._obs.step(y_meas, p)
         finally:
             self._stepping.release()
 
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}(N={self.N}, backend={self.backend!r}, "
-                f"N_np={None if self.feedback is None else self.feedback.N_np}, "
-                f"eps={self.eps})")
+        return (
+            f"{type(self).__name__}(N={self.N}, backend={self.backend!r}, "
+            f"N_np={None if self.feedback is None else self.feedback.N_np}, "
+            f"eps={self.eps})"
+        )
 
 
 def _constructor_for(cls: type) -> Any:
@@ -726,14 +870,17 @@ def _constructor_for(cls: type) -> Any:
     signature among the class's own methods.
     """
     base = HorizonController.__init__
-    f = types.FunctionType(base.__code__, base.__globals__, "__init__", base.__defaults__,
-                           base.__closure__)
+    f = types.FunctionType(
+        base.__code__, base.__globals__, "__init__", base.__defaults__, base.__closure__
+    )
     f.__kwdefaults__ = dict(base.__kwdefaults__ or {})
     f.__annotations__ = dict(base.__annotations__)
     f.__module__ = cls.__module__
     f.__qualname__ = f"{cls.__qualname__}.__init__"
-    f.__doc__ = (f"Design the {cls.__name__} offline (feedback, tightened sets, solvers); the "
-                 f"parameters are documented on the class.")
+    f.__doc__ = (
+        f"Design the {cls.__name__} offline (feedback, tightened sets, solvers); the "
+        f"parameters are documented on the class."
+    )
     return f
 
 
@@ -743,15 +890,19 @@ def _constructor_doc(cls: type) -> str:
     the tracking controller."""
     name = cls.__name__
     if cls._offset_cost:  # type: ignore[attr-defined]
-        qv = (f"Offset cost ``V_O = ‖Q_V (x_a − x*_s)‖₁ + ‖R_V (u_a − u*_s)‖₁``: a matrix "
-              f"(k, n) / (k, m), a vector (diagonal) or a scalar (times I). Default "
-              f"``{cls.qv_default:g} · I``.")  # type: ignore[attr-defined]
+        qv = (
+            f"Offset cost ``V_O = ‖Q_V (x_a − x*_s)‖₁ + ‖R_V (u_a − u*_s)‖₁``: a matrix "
+            f"(k, n) / (k, m), a vector (diagonal) or a scalar (times I). Default "
+            f"``{cls.qv_default:g} · I``."
+        )  # type: ignore[attr-defined]
     else:
         qv = "Unused: this controller has no offset cost (accepted for a uniform call)."
     if cls._stage_cost == "tracking":  # type: ignore[attr-defined]
-        qr = ("Tracking weights of the stage cost, (n, n) and (m, m), or vectors / scalars as "
-              "for ``QV``; default identity. Usually tuned offline by "
-              ":func:`rempc.tuning.tune_tracking_weights`.")
+        qr = (
+            "Tracking weights of the stage cost, (n, n) and (m, m), or vectors / scalars as "
+            "for ``QV``; default identity. Usually tuned offline by "
+            ":func:`rempc.tuning.tune_tracking_weights`."
+        )
     else:
         qr = "Unused: the tracking weights of :class:`CtTmpc` only."
     return f"""Parameters
@@ -887,6 +1038,13 @@ def _in_zonotope(v: np.ndarray, G: np.ndarray, tol: float) -> bool:
     c = np.zeros(k + 1)
     c[-1] = 1.0
     A_ub = np.block([[np.eye(k), -np.ones((k, 1))], [-np.eye(k), -np.ones((k, 1))]])
-    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(2 * k), A_eq=np.hstack([G, np.zeros((n, 1))]),
-                  b_eq=v, bounds=[(None, None)] * k + [(0, None)], method="highs")
+    res = linprog(
+        c,
+        A_ub=A_ub,
+        b_ub=np.zeros(2 * k),
+        A_eq=np.hstack([G, np.zeros((n, 1))]),
+        b_eq=v,
+        bounds=[(None, None)] * k + [(0, None)],
+        method="highs",
+    )
     return bool(res.status == 0 and res.x[-1] <= 1.0 + tol)
