@@ -327,8 +327,8 @@ class HorizonController:
                 np.array(m.C),
                 np.array(m.D),
                 self.normals,
-                self._cost_model.native(),
-            )  # type: ignore[union-attr]
+                self._cost_model.native(),  # type: ignore[union-attr]
+            )
         from rempc.backends.casadi import CasadiTargetSolver
 
         return CasadiTargetSolver(m.A, m.B, m.C, m.D, self.normals, self._cost_model)
@@ -893,8 +893,8 @@ def _constructor_doc(cls: type) -> str:
         qv = (
             f"Offset cost ``V_O = ‖Q_V (x_a − x*_s)‖₁ + ‖R_V (u_a − u*_s)‖₁``: a matrix "
             f"(k, n) / (k, m), a vector (diagonal) or a scalar (times I). Default "
-            f"``{cls.qv_default:g} · I``."
-        )  # type: ignore[attr-defined]
+            f"``{cls.qv_default:g} · I``."  # type: ignore[attr-defined]
+        )
     else:
         qv = "Unused: this controller has no offset cost (accepted for a uniform call)."
     if cls._stage_cost == "tracking":  # type: ignore[attr-defined]
