@@ -132,9 +132,9 @@ def test_outputs_named_fields(genset, optimal):
 
 def test_bad_shapes_and_values_give_clear_errors(genset, optimal):
     ss = optimal[20.0]
-    with pytest.raises(DimensionError, match=r"x must have shape \(5,\)"):
+    with pytest.raises(DimensionError, match=r"x: expected shape \(5,\)"):
         genset.step(ss.x[:4], ss.u)
-    with pytest.raises(DimensionError, match=r"u must have shape \(3,\)"):
+    with pytest.raises(DimensionError, match=r"u: expected shape \(3,\)"):
         genset.step(ss.x, np.r_[ss.u, 0.0])
     with pytest.raises(DimensionError, match="finite"):
         genset.step(np.r_[np.nan, ss.x[1:]], ss.u)

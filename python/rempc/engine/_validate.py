@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from rempc._validate import real_array, vector
 from rempc.errors import DimensionError, DomainError, InvalidArgumentError
 
 __all__ = ["as_vector", "as_batch", "as_positive_float", "check_state_domain", "check_input_domain"]
@@ -16,22 +17,16 @@ INPUT_NAMES = ("t_delta", "tau_load", "u_vgt")
 
 
 def as_vector(name: str, value: Any, n: int) -> np.ndarray:
-    """Return ``value`` as a finite float vector of shape ``(n,)``.
+    """Return ``value`` as a finite float vector of shape ``(n,)`` (:func:`rempc._validate.vector`,
+    the package's one rule).
 
     Raises
     ------
     DimensionError
-        If the shape is not ``(n,)`` or an entry is NaN or infinite.
+        If the shape is not ``(n,)``, the values are not real numbers, or an entry is NaN or
+        infinite.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise DimensionError(f"{name} must be a numeric array of shape ({n},)") from exc
-    if arr.shape != (n,):
-        raise DimensionError(f"{name} must have shape ({n},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"{name} must have finite entries, got {arr.tolist()}")
-    return arr
+    return vector(name, value, n)
 
 
 def as_batch(name: str, value: Any, n: int) -> np.ndarray:
@@ -40,16 +35,14 @@ def as_batch(name: str, value: Any, n: int) -> np.ndarray:
     Raises
     ------
     DimensionError
-        If the last axis does not have length ``n`` or an entry is NaN or infinite.
+        If the last axis does not have length ``n``, the values are not real numbers (as
+        :func:`rempc._validate.real_array`), or an entry is NaN or infinite.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise DimensionError(f"{name} must be a numeric array of shape (..., {n})") from exc
+    arr = real_array(name, value)
     if arr.ndim == 0 or arr.shape[-1] != n:
-        raise DimensionError(f"{name} must have shape (..., {n}), got {arr.shape}")
+        raise DimensionError(f"{name}: expected shape (..., {n}), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"{name} must have finite entries")
+        raise DimensionError(f"{name}: expected finite entries, got NaN or inf")
     return arr
 
 
