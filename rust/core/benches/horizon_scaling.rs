@@ -9,28 +9,11 @@
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
-use rempc_core::mpc::{
-    QpMethod, SolveStatus, SqpSettings, StageCost, SteadyTargetSolver, Terminal,
-};
+use rempc_core::mpc::{QpMethod, SolveStatus, SqpSettings, StageCost, Terminal};
 
 #[path = "../tests/mpc_common/mod.rs"]
 mod mpc_common;
 use mpc_common::*;
-
-fn targets() -> Vec<(f64, DVector<f64>, DVector<f64>)> {
-    let (a, b) = genset_ab();
-    let (c, d, h, off) = genset_cd();
-    let mut ts =
-        SteadyTargetSolver::new(a, b, c, d, h, genset_cost(), SqpSettings::default()).unwrap();
-    [30.0, 34.0, 38.0, 42.0, 36.0, 31.0]
-        .iter()
-        .map(|&p| {
-            let t = ts.solve(&off, &DVector::from_vec(vec![p]), None).unwrap();
-            assert_eq!(t.status, SolveStatus::Solved);
-            (p, t.x, t.u)
-        })
-        .collect()
-}
 
 /// Median and p90 step time (ms), the share of QPs clarabel solved, and the mean cost.
 fn run(
@@ -87,7 +70,7 @@ fn main() {
     if ns.is_empty() {
         ns = vec![5, 10, 16, 25, 40, 60];
     }
-    let tg = targets();
+    let tg = genset_targets();
     let methods = [
         ("dense", QpMethod::Dense),
         ("structured", QpMethod::Structured),

@@ -3,29 +3,14 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use nalgebra::DVector;
-use rempc_core::mpc::{SolveStatus, SqpSettings, StageCost, SteadyTargetSolver, Terminal};
+use rempc_core::mpc::{SolveStatus, StageCost, Terminal};
 
 #[path = "../tests/mpc_common/mod.rs"]
 mod mpc_common;
 use mpc_common::*;
 
-fn targets() -> Vec<(f64, DVector<f64>, DVector<f64>)> {
-    let (a, b) = genset_ab();
-    let (c, d, h, off) = genset_cd();
-    let mut ts =
-        SteadyTargetSolver::new(a, b, c, d, h, genset_cost(), SqpSettings::default()).unwrap();
-    [30.0, 34.0, 38.0, 42.0, 36.0, 31.0]
-        .iter()
-        .map(|&p| {
-            let t = ts.solve(&off, &DVector::from_vec(vec![p]), None).unwrap();
-            assert_eq!(t.status, SolveStatus::Solved);
-            (p, t.x, t.u)
-        })
-        .collect()
-}
-
 fn bench(c: &mut Criterion) {
-    let tg = targets();
+    let tg = genset_targets();
     let (a, b) = genset_ab();
     let mut group = c.benchmark_group("mpc_step");
     let cases: [(&str, usize); 3] = [

@@ -35,15 +35,7 @@ fn main() {
         .unwrap_or(300);
     let only = std::env::args().nth(2);
     let (a, b) = genset_ab();
-    let (_, _, _, off) = genset_cd();
-    let mut ts = genset_target_solver();
-    let mut tg: Vec<_> = [30.0, 34.0, 38.0, 42.0, 36.0, 31.0]
-        .iter()
-        .map(|&p| {
-            let t = ts.solve(&off, &DVector::from_vec(vec![p]), None).unwrap();
-            (p, t.x, t.u)
-        })
-        .collect();
+    let mut tg = genset_targets();
     // the economic target is not unique (the cost ignores ω_t, x_vgt, ...): to compare plans
     // across versions, keep the targets with the reference costs
     if let Ok(dir) = std::env::var("REMPC_COSTS") {

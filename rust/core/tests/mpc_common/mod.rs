@@ -131,3 +131,20 @@ pub fn genset_target_solver() -> SteadyTargetSolver {
     let (c, d, h, _) = genset_cd();
     SteadyTargetSolver::new(a, b, c, d, h, genset_cost(), SqpSettings::default()).unwrap()
 }
+
+/// The power requests (kW) the closed-loop benches cycle through.
+pub const BENCH_REQUESTS: [f64; 6] = [30.0, 34.0, 38.0, 42.0, 36.0, 31.0];
+
+/// `(p, x*_s, u*_s)` of every request of [`BENCH_REQUESTS`] (each target must solve).
+pub fn genset_targets() -> Vec<(f64, DVector<f64>, DVector<f64>)> {
+    let (_, _, _, off) = genset_cd();
+    let mut ts = genset_target_solver();
+    BENCH_REQUESTS
+        .iter()
+        .map(|&p| {
+            let t = ts.solve(&off, &DVector::from_vec(vec![p]), None).unwrap();
+            assert_eq!(t.status, rempc_core::mpc::SolveStatus::Solved);
+            (p, t.x, t.u)
+        })
+        .collect()
+}
