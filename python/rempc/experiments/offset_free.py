@@ -288,19 +288,14 @@ def identify_residual_w(
     residual ``x̂⁺ − (A x̂ + B u + B_d d̂)`` (same rounds, runs, seeds and W⁰ as the paper's),
     and with it the estimation-error box E: the result's boxes and samples stack
     ``[W; E]`` (6 components)."""
-    from rempc.experiments.identification import identify_disturbance_set
-    from rempc.experiments.paper import IDENT_CONFIDENCE
+    from rempc.experiments.paper import identify_with_settings
 
     s = settings.resolved()
     w0 = np.concatenate([np.asarray(s.w0_hi, float), np.asarray(E0_HI, float)])
-    return identify_disturbance_set(
+    return identify_with_settings(
         _ResidualTask(asdict(s)),
-        -w0,
         w0,
-        runs_per_round=s.ident_runs,
-        max_rounds=s.ident_rounds,
-        confidence=IDENT_CONFIDENCE,
-        seed=s.seed + 100,
+        s,
         executor=executor,
         workers=workers,
         scheduler=scheduler,

@@ -592,6 +592,38 @@ def _d_picture(
     return out
 
 
+def identify_with_settings(
+    task: Any,
+    w0_hi: Any,
+    s: PaperSettings,
+    *,
+    executor: Any = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    on_run_done: Any = None,
+) -> Any:
+    """The reproduction's identification of W (docs/method.md §7) for the campaign ``task``
+    from ``W⁰ = [−w0_hi, w0_hi]``: the rounds, runs per round and seed of the resolved
+    settings ``s`` and the :data:`IDENT_CONFIDENCE` stop, so that every identification of the
+    reproduction (the paper's, the offset-free one) follows the same rule."""
+    from rempc.experiments.identification import identify_disturbance_set
+
+    w0 = np.asarray(w0_hi, float)
+    return identify_disturbance_set(
+        task,
+        -w0,
+        w0,
+        runs_per_round=s.ident_runs,
+        max_rounds=s.ident_rounds,
+        confidence=IDENT_CONFIDENCE,
+        seed=s.seed + 100,
+        executor=executor,
+        workers=workers,
+        scheduler=scheduler,
+        on_run_done=on_run_done,
+    )
+
+
 def reproduce(
     out: str | Path = "reproduce-out",
     *,
@@ -631,7 +663,7 @@ def reproduce(
     import os
 
     from rempc.experiments import figures, report
-    from rempc.experiments.identification import identify_disturbance_set, run_campaign
+    from rempc.experiments.identification import run_campaign
 
     s = (settings or PaperSettings(quick=quick, seed=seed)).resolved()
     out = Path(out)
@@ -675,15 +707,10 @@ def reproduce(
     # ---- §V.A: disturbance-set identification (Fig. 1)
     if bar is not None:
         bar.set_postfix_str("identifying W")
-    w0 = np.asarray(s.w0_hi, float)
-    ident = identify_disturbance_set(
+    ident = identify_with_settings(
         _IdentTask(sd),
-        -w0,
-        w0,
-        runs_per_round=s.ident_runs,
-        max_rounds=s.ident_rounds,
-        confidence=IDENT_CONFIDENCE,
-        seed=s.seed + 100,
+        np.asarray(s.w0_hi, float),
+        s,
         executor=executor,
         workers=workers,
         scheduler=scheduler,
