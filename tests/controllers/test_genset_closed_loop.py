@@ -129,8 +129,9 @@ def test_structured_and_dense_qp_methods_agree(genset_pair, native, name):
     """The stage-wise (Riccati) active-set QPs and the dense reduced ones on every controller
     kind in closed loop (N = 6, where both apply, the SQP run to 1e-11): the same status and
     fallback at every step, every QP solved by the stage form itself (no clarabel), plans
-    held to rounding level. CT-TMPC (a strictly convex QP) gives the same plan and cost to
-    1e-9 (the cost to 1e-7 on the first step, a degenerate vertex: see below). The economic
+    held to rounding level. CT-TMPC (a strictly convex QP) gives the same plan to 1e-9 and
+    the same cost to 1e-9, or, where the plan sits on the kink of the L1 offset cost, to that
+    cost's Lipschitz bound on the plans' difference (see below). The economic
     kinds agree in cost to 1e-7 at the median step; single steps may
     differ by up to 1e-4: the cost with products is non-convex and the two exact QP paths,
     which differ at rounding level (the dense one holds rows to ~1e-10, the stage form to
@@ -157,13 +158,23 @@ def test_structured_and_dense_qp_methods_agree(genset_pair, native, name):
             assert b.max_violation <= 1e-9
             gaps.append(abs(a.cost - b.cost) / (1.0 + abs(a.cost)))
             if name == "CtTmpc":
-                # the first step starts at the target itself: the L1 offset cost sits on its
-                # kink (x_a = x*_s, every slack row active, a degenerate vertex), where the two
-                # exact paths land 1e-8 apart in x_a and the cost (≈ 1e-7, QV = 10 times
-                # ‖x_a − x*_s‖₁) differs by ~2e-8 depending on the CPU's rounding (Intel
-                # Xeon; 1e-9 on AMD EPYC). Every later step is held to 1e-9.
-                assert gaps[-1] <= (1e-7 if k == 0 else 1e-9), (k, a.cost, b.cost)
                 np.testing.assert_allclose(b.u_pred, a.u_pred, rtol=1e-9, atol=1e-9)
+                np.testing.assert_allclose(b.x_pred, a.x_pred, rtol=1e-9, atol=1e-9)
+                # The offset cost ‖QV (x_a − x*_s)‖₁ + ‖RV (u_a − u*_s)‖₁ is Lipschitz in the
+                # plan, with x_a = x_N and u_a = u_{N−1}: where both plans sit on its kink
+                # (the first step starts at the target, x_a = x*_s, a degenerate vertex) the
+                # cost is the L1 norm of the rounding of the steady-state rows and the two
+                # costs differ by up to that bound (2e-8 on an Intel Xeon, the plans 1e-12
+                # apart relative to |x| ~ 1e4); elsewhere they agree to 1e-9.
+                kink = np.abs(dense.QV @ (a.x_pred[-1] - b.x_pred[-1])).sum() + np.abs(
+                    dense.RV @ (a.u_pred[-1] - b.u_pred[-1])
+                ).sum()
+                assert abs(a.cost - b.cost) <= 1e-9 * (1.0 + abs(a.cost)) + kink, (
+                    k,
+                    a.cost,
+                    b.cost,
+                    kink,
+                )
         x = model.next_state(x, a.u, c + G @ rng.uniform(-1.0, 1.0, G.shape[1]))
     assert len(gaps) >= len(reference) // 2
     assert np.median(gaps) <= 1e-7 and max(gaps) <= 1e-4, (np.median(gaps), max(gaps))
