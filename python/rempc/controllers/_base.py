@@ -34,6 +34,7 @@ object replaced from outside, take the same steps in Python.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import threading
 import time
 from typing import TYPE_CHECKING, Any
@@ -852,7 +853,10 @@ def _rebuild(cls: type, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Horizo
     return cls(*args, **kwargs)  # type: ignore[no-any-return]
 
 
+@functools.lru_cache(maxsize=256)
 def _message(status: str, fallback: str, w_ok: bool | None, hard_infeasible: bool) -> str:
+    # a pure function of a few dozen combinations, built once each: a step's result pays a
+    # dictionary lookup instead of the string formatting
     from rempc.controllers._result import STATUS
 
     msg = STATUS.get(status, (status, False))[0]
