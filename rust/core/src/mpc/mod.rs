@@ -63,6 +63,16 @@
 //! above [`TIGHTEN_MISMATCH`], e.g. the first one from the shifted plan) run at the looser
 //! [`INTERMEDIATE_QP_TOL`]; the step-based stop above only ends the SQP after a tight QP.
 //!
+//! The confirming QP: where the gap is below [`TIGHTEN_MISMATCH`] but above the certificate's
+//! tolerance (the usual case after the second QP of a step, the gap then ~1e-5), the next QP
+//! only has to confirm that `w` is a KKT point, and its step is ~1e-9. Stationarity does not
+//! depend on which positive definite `P` the QP uses, so that QP keeps the last one (the
+//! model is not re-assembled at `w`: no stage Hessians, no reduced Hessian) and, where the
+//! last QP was answered by the dense method's guess, its working set's factors: two
+//! triangular solves, the multipliers and the row checks (`ReducedQp::resolve_linear`). Its
+//! step is judged by the same stopping rule; a step that does not meet it is discarded and
+//! the QP solved in full on the model at `w`.
+//!
 //! Tracking is a pure QP: solved once.
 //!
 //! With the reduced active-set QPs a warm step allocates nothing but the returned plan

@@ -82,6 +82,18 @@ impl SqpWorkspace {
         let loose = INTERMEDIATE_QP_TOL.max(settings.qp_tol);
         let certify_tol = settings.tol.max(settings.qp_tol);
         for it in 1..=settings.max_iter {
+            if st.model_tight && st.have_model {
+                // after a full step of a tight QP: the gradient first, and the model only if
+                // the certificate or the confirming QP does not settle it
+                self.gradient_at_iterate(p);
+                let mismatch = self.model_mismatch();
+                if mismatch <= certify_tol {
+                    return st.outcome(SolveStatus::Solved, it - 1);
+                }
+                if mismatch <= TIGHTEN_MISMATCH && self.confirmed(p, settings, &mut st) {
+                    return st.outcome(SolveStatus::Solved, it);
+                }
+            }
             self.assemble_gn_at_iterate(p);
             let mismatch = if st.have_model {
                 self.model_mismatch()
@@ -153,6 +165,44 @@ impl SqpWorkspace {
         st.outcome(SolveStatus::MaxIterations, settings.max_iter)
     }
 
+    /// The confirming QP (see [`SqpWorkspace::confirm_qp`]) at an iterate where the model
+    /// predicted the gradient to [`TIGHTEN_MISMATCH`]: true when its step meets the stopping
+    /// rule of a tight QP (small, or stationary, with a small decrease) and has been taken.
+    /// False leaves `v`, `f` and the model's prediction as they were (a QP is then solved
+    /// on the model assembled at `v`).
+    fn confirmed(&mut self, p: &[f64], settings: &SqpSettings, st: &mut SqpState) -> bool {
+        self.linear_term_at_iterate();
+        let Some(qp_it) = self.confirm_qp() else {
+            return false;
+        };
+        let step = self.step_numbers();
+        let small_step = step.dnorm <= settings.tol * (1.0 + step.vnorm);
+        let stationary = -step.slope <= settings.tol * (1.0 + st.f.abs());
+        if !(small_step || stationary) {
+            return false;
+        }
+        let (accepted, f_new) = match self.armijo(p, st.f, step.slope) {
+            Some((_, f_new)) => (true, f_new),
+            None => (false, st.f),
+        };
+        if st.f - f_new > settings.tol * (1.0 + st.f.abs()) {
+            return false;
+        }
+        st.qp_total += qp_it;
+        if accepted {
+            std::mem::swap(&mut self.v, &mut self.trial);
+            st.f = f_new;
+        }
+        true
+    }
+
+    /// grad = ∇f at the iterate `v` (the model's P is kept).
+    fn gradient_at_iterate(&mut self, p: &[f64]) {
+        let v = std::mem::take(&mut self.v);
+        self.assemble_gradient(&v, p);
+        self.v = v;
+    }
+
     /// The true objective at the iterate `v`.
     fn objective_at_iterate(&mut self, p: &[f64]) -> f64 {
         let v = std::mem::take(&mut self.v);
@@ -181,15 +231,10 @@ impl SqpWorkspace {
     /// The step `d = w − v` to the QP's solution, and the model's gradient at `w`,
     /// `g_model = ∇f(v) + P d`, for the next iteration's mismatch test.
     fn qp_step(&mut self) -> Step {
-        let mut dnorm: f64 = 0.0;
-        let mut vnorm: f64 = 0.0;
-        let mut slope = 0.0;
+        let step = self.step_numbers();
         let mut d = std::mem::take(&mut self.g_model);
         for i in 0..self.nv {
             d[i] = self.w[i] - self.v[i];
-            dnorm = dnorm.max(d[i].abs());
-            vnorm = vnorm.max(self.v[i].abs());
-            slope += self.grad[i] * d[i];
         }
         let mut pd = std::mem::take(&mut self.trial);
         self.p_times(&d, &mut pd);
@@ -198,6 +243,20 @@ impl SqpWorkspace {
         }
         self.trial = pd;
         self.g_model = d;
+        step
+    }
+
+    /// The numbers of the step `d = w − v`.
+    fn step_numbers(&self) -> Step {
+        let mut dnorm: f64 = 0.0;
+        let mut vnorm: f64 = 0.0;
+        let mut slope = 0.0;
+        for i in 0..self.nv {
+            let d = self.w[i] - self.v[i];
+            dnorm = dnorm.max(d.abs());
+            vnorm = vnorm.max(self.v[i].abs());
+            slope += self.grad[i] * d;
+        }
         Step {
             dnorm,
             vnorm,

@@ -146,6 +146,9 @@ pub(in crate::mpc) struct SqpWorkspace {
     /// QPs clarabel solved since the last [`SqpWorkspace::take_clarabel_qps`] (a reduced
     /// answer rejected or abandoned, or no reduced form).
     clarabel_qps: usize,
+    /// The last QP was answered by the reduced form's guess, with P unchanged since: the
+    /// confirming QP may reuse its factors ([`SqpWorkspace::confirm_qp`]).
+    confirmable: bool,
 }
 
 impl SqpWorkspace {
@@ -234,6 +237,7 @@ impl SqpWorkspace {
             eig_w: vec![0.0; n_act],
             clarabel_p_stale: false,
             clarabel_qps: 0,
+            confirmable: false,
         };
         // constant P (Tracking: 2 Mᵀ W M per stage) and the initial values used for equilibration
         if ws.track_w.is_some() {
@@ -522,6 +526,7 @@ impl SqpWorkspace {
     pub(in crate::mpc) fn solve_qp(&mut self, update_p: bool) -> (SolveStatus, usize) {
         self.scale_data();
         self.last_qp_exact = false;
+        self.confirmable = false;
         for structured in [self.prefer_structured, !self.prefer_structured] {
             let got = if structured {
                 match self.structured.as_mut() {
@@ -548,6 +553,11 @@ impl SqpWorkspace {
                 }
                 if self.w.iter().all(|x| x.is_finite()) && self.rows_hold(ACTIVE_SET_FEAS_TOL) {
                     self.last_qp_exact = true;
+                    self.confirmable = !structured
+                        && self
+                            .reduced
+                            .as_ref()
+                            .is_some_and(ReducedQp::answered_by_guess);
                     return (SolveStatus::Solved, iters);
                 }
             }
@@ -574,6 +584,32 @@ impl SqpWorkspace {
             }
         }
         (status, sol.iterations as usize)
+    }
+
+    /// The confirming QP of an SQP whose model is accurate: the last QP's P (not re-assembled
+    /// at `v`) with the linear term of `v`, solved by reusing the factors of the last answer's
+    /// working set ([`ReducedQp::resolve_linear`]). Any positive definite P gives the same
+    /// verdict on stationarity: the answer is `w = v` (to rounding) exactly when `v` is a KKT
+    /// point. Some(iterations) with the answer in `w`; None when it does not apply (the last
+    /// QP was not answered by the dense method's guess, or its working set is no longer
+    /// optimal): the caller then assembles the model at `v` and solves in full.
+    pub(super) fn confirm_qp(&mut self) -> Option<usize> {
+        if !std::mem::take(&mut self.confirmable) {
+            return None;
+        }
+        self.scale_data();
+        let red = self.reduced.as_mut()?;
+        let (ws, iters) = red.resolve_linear(&self.p_scaled, &self.q_scaled)?;
+        for ((w, x), d) in self.w.iter_mut().zip(ws).zip(&self.col_scale) {
+            *w = x * d;
+        }
+        if self.w.iter().all(|x| x.is_finite()) && self.rows_hold(ACTIVE_SET_FEAS_TOL) {
+            self.last_qp_exact = true;
+            self.confirmable = true;
+            Some(iters)
+        } else {
+            None
+        }
     }
 
     /// The pure QP (fixed P): q = lin + Σ_s 2 Mᵀ W konst_s. Result in `v`.

@@ -83,6 +83,30 @@ impl SqpWorkspace {
         self.q.iter_mut().for_each(|x| *x = 0.0);
     }
 
+    /// grad = ∇f(v) alone (P, and its stage factors, are left as they are).
+    pub(super) fn assemble_gradient(&mut self, v: &[f64], p: &[f64]) {
+        self.grad.copy_from_slice(&self.lin);
+        let Some(cost) = self.econ.as_ref() else {
+            return;
+        };
+        for st in &self.stages {
+            let nz = st.konst.len();
+            st.zeta(v, &mut self.zeta[..nz]);
+            for r in cost.residual_terms() {
+                let w = r.weight();
+                if w == 0.0 {
+                    continue;
+                }
+                let ri = r.eval_slice(&self.zeta[..nz], p);
+                r.gradient_into(&self.zeta[..nz], &mut self.gz[..nz]);
+                st.pull_back(&self.gz[..nz], &mut self.gloc);
+                for (pos, &gl) in st.globals.iter().enumerate() {
+                    self.grad[gl] += 2.0 * w * ri * self.gloc[pos];
+                }
+            }
+        }
+    }
+
     /// P values = p_const + μ I + the convexified Hessian at v; grad = ∇f(v).
     ///
     /// Per stage, in ζ-space: `H = 2 Σ_i w_i (∇r_i ∇r_iᵀ + 2 r_i Q_i)` (the exact Hessian of

@@ -154,9 +154,40 @@ impl GuessWork {
         true
     }
 
+    /// `θ = θ_p + Q2 φ` for a new linear term `f` and the same `H`, working set and right-hand
+    /// side as the last successful [`GuessWork::null_space_step`], whose factor of the reduced
+    /// Hessian (in `red`) and particular point `θ_p` are reused: `φ = −(Q2ᵀHQ2)⁻¹ Q2ᵀ(Hθ_p + f)`
+    /// by two triangular solves.
+    pub(super) fn resolve_null_space(&mut self, h: &[f64], f: &[f64], nz: usize) {
+        let nr = nz - self.k();
+        self.tg[..nz].copy_from_slice(f);
+        gemv_acc(1.0, h, nz, &self.tp[..nz], &mut self.tg[..nz]);
+        for c in 0..nr {
+            self.phi[c] = -dot(&self.q2[c * nz..(c + 1) * nz], &self.tg[..nz]);
+        }
+        self.cholesky_apply(nr);
+        self.theta[..nz].copy_from_slice(&self.tp[..nz]);
+        for c in 0..nr {
+            let pc = self.phi[c];
+            for (t, q) in self.theta.iter_mut().zip(&self.q2[c * nz..(c + 1) * nz]) {
+                *t += q * pc;
+            }
+        }
+    }
+
     /// Cholesky factor of the reduced Hessian in `red` (upper, column-major `nr × nr`) and
     /// `phi ← red⁻¹ phi` by the two triangular solves.
     pub(super) fn cholesky_solve(&mut self, nr: usize) -> bool {
+        if !self.cholesky(nr) {
+            return false;
+        }
+        self.cholesky_apply(nr);
+        true
+    }
+
+    /// The Cholesky factor of `red` in place; false at a pivot below [`GUESS_PIVOT`]
+    /// relative to the largest diagonal entry.
+    fn cholesky(&mut self, nr: usize) -> bool {
         let red = &mut self.red;
         let dmax = (0..nr).fold(0.0f64, |a, i| a.max(red[i * nr + i].abs()));
         for j in 0..nr {
@@ -177,7 +208,12 @@ impl GuessWork {
                 red[c * nr + j] = v / d;
             }
         }
-        let phi = &mut self.phi;
+        true
+    }
+
+    /// `phi ← red⁻¹ phi` with the factor of [`GuessWork::cholesky`] in `red`.
+    fn cholesky_apply(&mut self, nr: usize) {
+        let (red, phi) = (&self.red, &mut self.phi);
         for j in 0..nr {
             let mut v = phi[j];
             for i in 0..j {
@@ -192,7 +228,6 @@ impl GuessWork {
             }
             phi[j] = v / red[j * nr + j];
         }
-        true
     }
 
     /// The working rows' multipliers: `R y = −(Qᵀ(Hθ + f))[..k]`.

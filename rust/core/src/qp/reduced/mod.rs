@@ -153,6 +153,10 @@ pub(crate) struct ReducedQp {
     /// whether `qp` holds the factor of that `hr`.
     hr_current: bool,
     qp_factored: bool,
+    /// The last [`ReducedQp::solve`] was answered by the guess (a hard problem): `ws` holds
+    /// the factors of its working set for the current `hr` and right-hand side, so
+    /// [`ReducedQp::resolve_linear`] may reuse them.
+    guess_current: bool,
     /// The soft problem (see [The soft problem](self#the-soft-problem)): the relaxed rows,
     /// the multiplier bound of each kept row (`+∞`: hard), the kept rows held at their
     /// penalty in the last solution (the guess) as a list and as flags, `f` with their
@@ -345,6 +349,7 @@ impl ReducedQp {
             ws: GuessWork::new(nz),
             hr_current: false,
             qp_factored: false,
+            guess_current: false,
             z,
             s_op,
             gt: g.transpose(),
@@ -421,6 +426,12 @@ impl ReducedQp {
         }
     }
 
+    /// Whether the last answer came from the guess of a hard problem, with the factors that
+    /// [`ReducedQp::resolve_linear`] reuses.
+    pub(crate) fn answered_by_guess(&self) -> bool {
+        self.guess_current
+    }
+
     /// Forget the warm-start guess (the next QP starts the dual method cold).
     pub(crate) fn clear_guess(&mut self) {
         self.guess.clear();
@@ -479,6 +490,7 @@ impl ReducedQp {
         }
         self.hr_current = false;
         self.qp_factored = false;
+        self.guess_current = false;
     }
 
     /// `hr = Zᵀ P Z` (exactly symmetric) for `P` on the SQP workspace's upper CSC pattern.
@@ -566,6 +578,7 @@ impl ReducedQp {
     ) -> Option<(&[f64], usize)> {
         let n_eq = self.n_eq;
         let nz = self.z.ncols();
+        self.guess_current = false;
         let (b_eq, b_in) = b.split_at(n_eq);
         // ṽ_p = S (R b_eq), then one step of iterative refinement on the equality residual;
         // av = Ã ṽ_p of the final ṽ_p is used below
@@ -632,6 +645,7 @@ impl ReducedQp {
         }
         let guessed = self.try_guess();
         let (theta_src, iters) = if guessed {
+            self.guess_current = self.soft.is_none();
             (Theta::Guess, 1)
         } else {
             let empty = DMatrix::<f64>::zeros(0, nz);
@@ -685,6 +699,59 @@ impl ReducedQp {
         }
         self.fill_slacks(b);
         Some((&self.sol, iters))
+    }
+
+    /// The last QP again with a new linear term `q̃` only: the same `P̃` (and so the same reduced
+    /// Hessian), the same right-hand side `b` and the last answer's working set, whose
+    /// factors are reused (two triangular solves, the multipliers, the KKT test). For the
+    /// confirming QP of an SQP whose model is already accurate, where the working set does
+    /// not change and only the gradient has moved. None unless the last [`ReducedQp::solve`]
+    /// was answered by its guess (a hard problem) and the working set is still optimal;
+    /// the caller then solves the QP in full.
+    pub(crate) fn resolve_linear(
+        &mut self,
+        p_scaled: &[f64],
+        q_scaled: &[f64],
+    ) -> Option<(&[f64], usize)> {
+        if !self.guess_current {
+            return None;
+        }
+        self.guess_current = false;
+        let nz = self.z.ncols();
+        // f = Zᵀ (P̃ ṽ_p + q̃), ṽ_p of the last call (the same b)
+        self.pvp.copy_from_slice(q_scaled);
+        sym_upper_mul_acc(
+            &self.p_colptr,
+            &self.p_rowval,
+            p_scaled,
+            &self.vp,
+            &mut self.pvp,
+        );
+        for j in 0..nz {
+            self.fr[j] = dot(self.z.column(j).as_slice(), &self.pvp);
+        }
+        let h = self.hr.as_slice();
+        let w = &mut self.ws;
+        w.resolve_null_space(h, &self.fr, nz);
+        w.multipliers(h, &self.fr, nz);
+        let data = GuessData {
+            g: &self.g,
+            gt: &self.gt,
+            rhs: &self.rhs,
+            cap: &self.cap,
+            held: None,
+        };
+        if !w.is_kkt_point(data, nz) {
+            return None;
+        }
+        self.guess_current = true;
+        self.sol.copy_from_slice(&self.vp);
+        for (j, &t) in self.ws.theta.iter().enumerate() {
+            for (s, zc) in self.sol.iter_mut().zip(self.z.column(j).as_slice().iter()) {
+                *s += zc * t;
+            }
+        }
+        Some((&self.sol, 1))
     }
 
     /// The soft problem's slacks of `sol` (zero there so far): `s̃_k = (ã_iᵀw̃ − b_i)⁺ / (−ã_is)`
