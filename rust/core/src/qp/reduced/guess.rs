@@ -293,6 +293,49 @@ impl GuessWork {
     }
 }
 
+impl GuessWork {
+    /// The primal-dual active-set update of a guess that failed [`GuessWork::is_kkt_point`]
+    /// (no row held at its penalty): the working set less its rows with a negative multiplier, plus the
+    /// rows `θ` violates, into `out` (ascending by row). False when nothing would change.
+    pub(super) fn pdas_set(&self, qp: GuessData<'_>, nz: usize, out: &mut Vec<usize>) -> bool {
+        let GuessData { g, gt, rhs, .. } = qp;
+        out.clear();
+        let ys = &self.y[..self.k()];
+        let ymax = ys.iter().fold(0.0f64, |a, y| a.max(y.abs()));
+        let dual = GUESS_DUAL_TOL * (1.0 + ymax);
+        let mut changed = false;
+        for (&y, &row) in ys.iter().zip(&self.set) {
+            if y < -dual {
+                changed = true;
+            } else {
+                out.push(row);
+            }
+        }
+        let theta = &self.theta;
+        for i in 0..g.nrows() {
+            if self.set.contains(&i) {
+                continue;
+            }
+            let gcol = &gt.as_slice()[i * nz..(i + 1) * nz];
+            let r = dot(gcol, theta) - rhs[i];
+            if r > 0.0 {
+                let mag = rhs[i].abs()
+                    + gcol
+                        .iter()
+                        .zip(theta)
+                        .map(|(a, b)| (a * b).abs())
+                        .sum::<f64>();
+                if r > GUESS_PRIMAL_TOL * mag {
+                    out.push(i);
+                    changed = true;
+                }
+            }
+        }
+        out.sort_unstable();
+        changed
+    }
+}
+
 /// What [`GuessWork::is_kkt_point`] checks against: the reduced rows `G` (and `Gᵀ`), their
 /// right-hand sides, the multipliers' upper bounds (`+∞` for a hard row) and the rows held
 /// at their penalty (None: no penalised rows).

@@ -172,6 +172,13 @@ pub(crate) struct ReducedQp {
     /// The position of each inequality row among the kept rows (`usize::MAX`: a constant
     /// row).
     kept_pos: Vec<usize>,
+    /// Scratch of [`ReducedQp::guess_round`]: the round's rows (at most the kept rows) and the
+    /// guess it replaces (at most `nz`).
+    round_rows: Vec<usize>,
+    saved_guess: Vec<usize>,
+    /// The last [`ReducedQp::try_guess`] reached its KKT test (`ws` holds its point and
+    /// multipliers).
+    guess_checked: bool,
 }
 
 impl ReducedQp {
@@ -370,6 +377,9 @@ impl ReducedQp {
             relaxed,
             slack_coef,
             kept_pos,
+            round_rows: Vec::with_capacity(n_kept),
+            saved_guess: Vec::with_capacity(nz),
+            guess_checked: false,
         })
     }
 
@@ -379,6 +389,7 @@ impl ReducedQp {
     /// for a convex QP) and the dual active-set run is skipped. In an SQP the active set
     /// rarely changes between iterations, and little between steps.
     fn try_guess(&mut self) -> bool {
+        self.guess_checked = false;
         let nz = self.z.ncols();
         if self.guess.len() > nz {
             return false;
@@ -410,7 +421,45 @@ impl ReducedQp {
             cap: &self.cap,
             held: self.soft.is_some().then_some(self.held.as_slice()),
         };
+        self.guess_checked = true;
         w.is_kkt_point(data, nz)
+    }
+
+    /// One primal-dual active-set round after a guess that failed its KKT test: the guess less its rows with a negative multiplier, plus the rows its point
+    /// violates, tried as the guess. Between the steps of a closed loop the previous active
+    /// set is usually right but for a row or two that the new `x̂` makes active or releases;
+    /// the round then answers with one more factorisation of the small working set, where
+    /// the dual method would rebuild its factors row by row. When the round fails too the
+    /// original guess is restored for the dual method (its warm start drops the rows with a
+    /// negative multiplier itself).
+    fn guess_round(&mut self) -> bool {
+        // a soft problem's round only while no row is held at its penalty: its KKT test
+        // (multipliers up to the penalty) is then the hard one's, so where the hard problem
+        // is feasible both take the same path to the same plan
+        if !self.guess_held.is_empty() || !self.guess_checked {
+            return false;
+        }
+        let nz = self.z.ncols();
+        let data = GuessData {
+            g: &self.g,
+            gt: &self.gt,
+            rhs: &self.rhs,
+            cap: &self.cap,
+            held: self.soft.is_some().then_some(self.held.as_slice()),
+        };
+        if !self.ws.pdas_set(data, nz, &mut self.round_rows) || self.round_rows.len() > nz {
+            return false;
+        }
+        self.saved_guess.clear();
+        self.saved_guess.extend_from_slice(&self.guess);
+        self.guess.clear();
+        self.guess.extend_from_slice(&self.round_rows);
+        if self.try_guess() {
+            return true;
+        }
+        self.guess.clear();
+        self.guess.extend_from_slice(&self.saved_guess);
+        false
     }
 
     /// `av = Ã ṽ_p` (every row, sparse).
@@ -643,10 +692,15 @@ impl ReducedQp {
         for (r, &i) in self.kept.iter().enumerate() {
             self.rhs[r] = b_in[i] - self.av[n_eq + i];
         }
-        let guessed = self.try_guess();
+        // the guess, then one primal-dual active-set round from it
+        let (guessed, tries) = if self.try_guess() {
+            (true, 1)
+        } else {
+            (self.guess_round(), 2)
+        };
         let (theta_src, iters) = if guessed {
             self.guess_current = self.soft.is_none();
-            (Theta::Guess, 1)
+            (Theta::Guess, tries)
         } else {
             let empty = DMatrix::<f64>::zeros(0, nz);
             // the dual method from the guess (its rows that keep a non-negative multiplier)
