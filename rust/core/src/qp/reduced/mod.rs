@@ -28,7 +28,12 @@
 //!    answer satisfies every row and its multipliers are `≥ 0` it is the optimum (the KKT
 //!    conditions are sufficient for a convex QP). Inside an SQP the active set rarely
 //!    changes between iterations and little between steps, so most QPs end here.
-//! 2. Otherwise **Goldfarb–Idnani** ([`crate::qp::DenseQp`]), warm-started from the guess
+//! 2. Otherwise one **primal-dual active-set round**: the guess less its rows with a
+//!    negative multiplier, plus the rows its answer violates, solved the same way (the new
+//!    `x̂` of a step typically makes a row or two active or releases them). Its answer is
+//!    accepted by the same KKT test. (A soft problem takes the round only while no row is
+//!    held at its penalty.)
+//! 3. Otherwise **Goldfarb–Idnani** ([`crate::qp::DenseQp`]), warm-started from the guess
 //!    (its rows that keep a non-negative multiplier), to the exact optimum on its active set.
 //!
 //! An interior point needs 10–20 factorisations per QP whatever the starting point; here a
