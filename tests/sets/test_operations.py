@@ -156,7 +156,7 @@ def _facet_rich(n, m, seed):
 def test_auto_projection_of_a_facet_rich_source_takes_the_certified_vertex_route():
     from scipy.spatial import HalfspaceIntersection
 
-    H, h = _facet_rich(6, 60, 6060)
+    H, h = _facet_rich(4, 200, 4200)
     P = rempc.Polytope(H, h)
     keep = [0, 1, 2]
     # the elimination refuses by its row bound (the core's test asserts the error kind)
@@ -166,7 +166,7 @@ def test_auto_projection_of_a_facet_rich_source_takes_the_certified_vertex_route
     assert R.dim == 3
     assert rempc.certify.projection(P, keep, R).holds()
     # independently: scipy's halfspace intersection (0 is interior), projected vertices
-    V = HalfspaceIntersection(np.hstack([H, -h[:, None]]), np.zeros(6)).intersections[:, keep]
+    V = HalfspaceIntersection(np.hstack([H, -h[:, None]]), np.zeros(4)).intersections[:, keep]
     D = np.random.default_rng(7).normal(size=(200, 3))
     ref = (D @ V.T).max(axis=1)
     got = np.asarray(R.support(D))
@@ -175,6 +175,26 @@ def test_auto_projection_of_a_facet_rich_source_takes_the_certified_vertex_route
     np.testing.assert_allclose(
         np.asarray(P.project(keep, method="vertex").support(D)), got, rtol=1e-10, atol=1e-12
     )
+
+
+def test_elimination_with_histories_projects_a_once_refused_facet_rich_source():
+    """6-D, 60 facets onto 3-D: refused by the row bound before the elimination carried the
+    histories of its rows (Chernikov's rules); now Fourier–Motzkin answers, irredundant."""
+    from scipy.spatial import HalfspaceIntersection
+
+    H, h = _facet_rich(6, 60, 6060)
+    P = rempc.Polytope(H, h)
+    keep = [0, 1, 2]
+    R = P.project(keep, method="fourier-motzkin")
+    assert rempc.certify.projection(P, keep, R).holds()
+    assert R.minimal().n_facets == R.n_facets
+    V = HalfspaceIntersection(np.hstack([H, -h[:, None]]), np.zeros(6)).intersections[:, keep]
+    D = np.random.default_rng(7).normal(size=(200, 3))
+    ref = (D @ V.T).max(axis=1)
+    np.testing.assert_allclose(
+        np.asarray(R.support(D)), ref, rtol=1e-8, atol=1e-8 * np.abs(ref).max()
+    )
+    assert P.project(keep, method="vertex").n_facets == R.n_facets
 
 
 def test_vertex_route_of_empty_and_flat_sources():
@@ -194,12 +214,12 @@ def test_vertex_route_of_empty_and_flat_sources():
 def test_image_of_a_facet_rich_source_takes_the_certified_vertex_route():
     from scipy.spatial import HalfspaceIntersection
 
-    H, h = _facet_rich(6, 60, 6060)
+    H, h = _facet_rich(4, 200, 4200)
     P = rempc.Polytope(H, h)
-    M = np.random.default_rng(8).normal(size=(3, 6))
+    M = np.random.default_rng(8).normal(size=(3, 4))
     R = M @ P  # the projection inside refuses by its row bound; the vertex route answers
     assert rempc.certify.image(P, M, R).holds()
-    V = HalfspaceIntersection(np.hstack([H, -h[:, None]]), np.zeros(6)).intersections @ M.T
+    V = HalfspaceIntersection(np.hstack([H, -h[:, None]]), np.zeros(4)).intersections @ M.T
     D = np.random.default_rng(9).normal(size=(200, 3))
     ref = (D @ V.T).max(axis=1)
     np.testing.assert_allclose(
@@ -207,6 +227,8 @@ def test_image_of_a_facet_rich_source_takes_the_certified_vertex_route():
     )
     # a Minkowski sum with such a source has no fallback (its vertex sums are too many for
     # qhull): the core's refusal stands
+    H, h = _facet_rich(6, 60, 6060)
+    P = rempc.Polytope(H, h)
     Q = rempc.Polytope.box(-0.1 * np.ones(6), 0.1 * np.ones(6))
     with pytest.raises(rempc.EliminationTooLargeError, match="would form"):
         P.minkowski_sum(Q)

@@ -95,7 +95,7 @@ pub enum Error {
     /// ([`crate::tolerances::FM_MAX_ROWS`]): refused from the signs of the eliminated column,
     /// before the rows are formed. Its own variant, so that a caller can take another route
     /// (the Python layer's vertex route) on this refusal and on nothing else.
-    #[error("Fourier–Motzkin elimination: eliminating a coordinate of the {dim}-D system of {rows} rows would form {positive}·{negative} + {zero} rows, more than {limit}; the vertex route (vertices, projected, hulled) is the method for such sources")]
+    #[error("Fourier–Motzkin elimination: eliminating a coordinate of the {dim}-D system of {rows} rows would form more than {limit} rows: {zero} free of it and at least {combined} of its {positive}·{negative} combinations (those the histories of the rows admit); the vertex route (vertices, projected, hulled) is the method for such sources")]
     EliminationTooLarge {
         /// The dimension of the system the step eliminates from.
         dim: usize,
@@ -107,6 +107,10 @@ pub enum Error {
         negative: usize,
         /// Rows with a zero coefficient in it.
         zero: usize,
+        /// The combinations of a positive and a negative row that the step would form: those
+        /// Chernikov's rule admits (counted until the bound is passed, so at least this
+        /// many), or all `positive · negative` for a single step without histories.
+        combined: usize,
         /// The bound.
         limit: usize,
     },

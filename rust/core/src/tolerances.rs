@@ -299,6 +299,12 @@ pub const FM_ZERO_TOL: f64 = 1e-12;
 /// removal before refusing.
 pub const FM_MAX_ROWS: usize = 5_000;
 
+/// Fourier–Motzkin (with histories, `sets/elimination.rs`) tests each pair of a positive
+/// and a negative row against Chernikov's rule before forming it, a bitset union; a step
+/// with more pairs than this is refused without testing them (like one that would form
+/// more than [`FM_MAX_ROWS`] rows). `4·10⁶` tests cost a few milliseconds.
+pub const FM_MAX_PAIRS: usize = 4_000_000;
+
 /// The 2-D support-function walk of the projections stops with an error after this many
 /// support queries (each found facet and vertex costs one; real polygons need far fewer).
 pub const SUPPORT_WALK_MAX_QUERIES: usize = 100_000;

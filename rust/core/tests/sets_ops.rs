@@ -275,13 +275,14 @@ fn fourier_motzkin_cancellation_is_a_zero_row() {
     }
 }
 
-/// A facet-rich 6-D source (60 random unit normals, offsets 1) onto three coordinates: its
-/// second elimination step would form tens of thousands of rows, and Fourier–Motzkin
-/// refuses it by its row count, before forming or reducing them, with `Error::EliminationTooLarge`
-/// naming the bound (the Python layer's `method="auto"` takes the vertex route there).
+/// A facet-rich 4-D source (200 random unit normals, offsets 1) onto three coordinates: its
+/// first elimination step would form more than 5,000 rows from the irredundant source, and
+/// Fourier–Motzkin refuses it by that count, before forming or reducing them, with
+/// `Error::EliminationTooLarge` naming the bound (the Python layer's `method="auto"` takes
+/// the vertex route there).
 #[test]
 fn fourier_motzkin_refuses_a_facet_rich_source_by_its_row_count() {
-    let (n, m) = (6, 60);
+    let (n, m) = (4, 200);
     let mut rng = Rng(1360);
     let mut h = DMatrix::zeros(m, n);
     for i in 0..m {
@@ -295,15 +296,39 @@ fn fourier_motzkin_refuses_a_facet_rich_source_by_its_row_count() {
                 positive,
                 negative,
                 zero,
+                combined,
                 limit,
                 ..
             }) => {
-                assert!(dim == 6 || dim == 5, "{dim}");
-                assert!(positive * negative + zero > limit);
+                assert_eq!(dim, 4);
+                assert!(combined <= positive * negative);
+                assert!(combined + zero > limit);
             }
             other => panic!("expected the row-bound refusal, got {other:?}"),
         }
     }
     // the same source onto two coordinates is the support walk's, and succeeds
     assert!(p.project(&[0, 1]).unwrap().n_facets() > 8);
+}
+
+/// A facet-rich 6-D source (60 random unit normals, offsets 1) onto three coordinates, which
+/// the elimination refused before it carried the histories of its rows (its second step
+/// asked for tens of thousands of rows): Chernikov's rules and the touching test keep each
+/// step near the true facet count, and the result certifies against the source.
+#[test]
+fn fourier_motzkin_with_histories_projects_a_facet_rich_source() {
+    let (n, m) = (6, 60);
+    let mut rng = Rng(1360);
+    let mut h = DMatrix::zeros(m, n);
+    for i in 0..m {
+        h.row_mut(i).copy_from(&rng.unit(n).transpose());
+    }
+    let p = Polytope::new(h, DVector::from_element(m, 1.0)).unwrap();
+    let q = p
+        .project_with(&[0, 1, 2], ProjectionMethod::FourierMotzkin)
+        .unwrap();
+    assert!(q.n_facets() > 50, "{}", q.n_facets());
+    let c = p.certify_projection(&[0, 1, 2], &q).unwrap();
+    assert!(c.holds(1e-9), "{c:?}");
+    assert_eq!(q.minimal().unwrap().n_facets(), q.n_facets());
 }

@@ -14,7 +14,8 @@
 //! `h_{P⊕Q} = h_P + h_Q`, and any result (of these functions or of another tool) can be
 //! certified that way by [`Polytope::certify_minkowski_sum`] (`certificate.rs`).
 
-use super::projection::{eliminate, fourier_motzkin};
+use super::elimination::{fourier_motzkin_with_histories, BaseSupport};
+use super::projection::eliminate;
 use super::{Polytope, SetRef, Zonotope};
 use crate::check;
 use crate::tolerances::ZERO_GENERATOR_TOL;
@@ -53,25 +54,31 @@ impl Polytope {
             let hv = self.support(&hm)? + other.support(&hm)?;
             return Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?.minimal();
         }
-        let (m1, m2) = (self.n_facets(), other.n_facets());
+        // the lifted system is P × Q in the coordinates (x − y, y): irredundant when P and Q
+        // are, and their LPs are in n dimensions, not 2n
+        let (p, p_lo, p_hi) = self.minimal_and_box()?;
+        let (q, q_lo, q_hi) = other.minimal_and_box()?;
+        let (m1, m2) = (p.n_facets(), q.n_facets());
         let mut hm = DMatrix::zeros(m1 + m2, 2 * n);
         let mut hv = DVector::zeros(m1 + m2);
         for r in 0..m1 {
             for j in 0..n {
-                hm[(r, j)] = self.h_mat[(r, j)];
-                hm[(r, n + j)] = -self.h_mat[(r, j)];
+                hm[(r, j)] = p.h_mat[(r, j)];
+                hm[(r, n + j)] = -p.h_mat[(r, j)];
             }
-            hv[r] = self.h_vec[r];
+            hv[r] = p.h_vec[r];
         }
         for r in 0..m2 {
             for j in 0..n {
-                hm[(m1 + r, n + j)] = other.h_mat[(r, j)];
+                hm[(m1 + r, n + j)] = q.h_mat[(r, j)];
             }
-            hv[m1 + r] = other.h_vec[r];
+            hv[m1 + r] = q.h_vec[r];
         }
         let lifted = Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?;
         let keep: Vec<usize> = (0..n).collect();
-        fourier_motzkin(&lifted, &keep)
+        let span = lifted.h_vec.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        let support = BaseSupport::minkowski(&p, (p_lo, p_hi), &q, (q_lo, q_hi), span)?;
+        fourier_motzkin_with_histories(&lifted, &keep, true, Some(support))
     }
 
     /// `P ⊕ Z` for a zonotope (a box is one) in closed form, one generator at a time

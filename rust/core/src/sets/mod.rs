@@ -23,6 +23,7 @@ use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
 mod certificate;
+mod elimination;
 mod hull;
 mod minkowski;
 mod polytope;

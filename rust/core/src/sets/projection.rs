@@ -54,6 +54,7 @@
 //! first `r` coordinates; a rank-deficient image is flat and carries the equality pairs
 //! `±U_⊥ᵀ y ≤ 0`.
 
+use super::elimination::fourier_motzkin_with_histories;
 use super::Polytope;
 use crate::tolerances::{
     Tolerances, COMPLEMENT_TOL, FM_MAX_ROWS, FM_ZERO_TOL, SINGULAR_MAP_TOL,
@@ -144,7 +145,7 @@ impl Polytope {
     }
 
     /// The columns of `P` in the order `dims` (a permutation of `0..n`).
-    fn permuted(&self, dims: &[usize]) -> Polytope {
+    pub(super) fn permuted(&self, dims: &[usize]) -> Polytope {
         let hm = DMatrix::from_fn(self.n_facets(), dims.len(), |r, c| self.h_mat[(r, dims[c])]);
         Polytope::from_normalised(hm, self.h_vec.clone(), self.tol)
     }
@@ -292,55 +293,13 @@ pub(super) fn complete_basis(basis: &mut Vec<DVector<f64>>, n: usize) {
 }
 
 /// Projects `p` onto `keep` by Fourier–Motzkin elimination of every other coordinate, with
-/// redundancy removal after each step.
+/// Chernikov's rules between steps and redundancy removal at the end (`elimination.rs`).
 ///
 /// # Errors
 /// [`Error::Solver`] if an LP fails; [`Error::EliminationTooLarge`] if a step would form
 /// more than [`FM_MAX_ROWS`] rows.
 pub(super) fn fourier_motzkin(p: &Polytope, keep: &[usize]) -> Result<Polytope> {
-    let mut cur = if p.n_facets() > 0 {
-        p.minimal()?
-    } else {
-        p.clone()
-    };
-    let mut cols: Vec<usize> = (0..p.dim()).collect();
-    loop {
-        let d = cur.dim();
-        let mut best: Option<(usize, usize)> = None;
-        for (c, col) in cols.iter().enumerate() {
-            if keep.contains(col) {
-                continue;
-            }
-            let (mut np, mut nn) = (0usize, 0usize);
-            for r in 0..cur.n_facets() {
-                let v = cur.rows[r * d + c];
-                if v > FM_ZERO_TOL {
-                    np += 1;
-                } else if v < -FM_ZERO_TOL {
-                    nn += 1;
-                }
-            }
-            let cost = np * nn;
-            if best.is_none_or(|(_, b)| cost < b) {
-                best = Some((c, cost));
-            }
-        }
-        let Some((c, _)) = best else { break };
-        cur = eliminate(&cur, c)?;
-        cols.remove(c);
-        if cur.n_facets() == 0 {
-            continue;
-        }
-        if cur.is_empty()? {
-            return Ok(Polytope::canonical_empty(keep.len(), p.tol));
-        }
-        cur = cur.minimal()?;
-    }
-    let order: Vec<usize> = keep
-        .iter()
-        .map(|k| cols.iter().position(|c| c == k).unwrap_or(0))
-        .collect();
-    Ok(cur.permuted(&order))
+    fourier_motzkin_with_histories(p, keep, false, None)
 }
 
 /// The refusal of an elimination step that would form more than [`FM_MAX_ROWS`] rows.
@@ -351,6 +310,7 @@ fn fm_too_large(d: usize, m: usize, np: usize, nn: usize, nz: usize) -> Error {
         positive: np,
         negative: nn,
         zero: nz,
+        combined: np.saturating_mul(nn),
         limit: FM_MAX_ROWS,
     }
 }

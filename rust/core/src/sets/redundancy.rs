@@ -24,6 +24,9 @@ use crate::tolerances::RAY_CERTIFICATE_TOL;
 use crate::Result;
 use nalgebra::{DMatrix, DVector};
 
+/// A bounding box `(lo, hi)`, infinite where unbounded.
+pub(super) type BoundingBox = (Vec<f64>, Vec<f64>);
+
 impl Polytope {
     /// The polytope restricted to the rows `idx` (in that order).
     pub(crate) fn select_rows(&self, idx: &[usize]) -> Polytope {
@@ -76,14 +79,70 @@ impl Polytope {
             }
             Phase1::Feasible { center, radius } => (center.clone(), *radius),
         };
-        let mut pass = Redundancy::new(self, &center, radius);
+        Ok(self.irredundant_rows(&center, radius, true)?.0)
+    }
+
+    /// [`Polytope::minimal`] and the bounding box `(lo, hi)` of `P` that its bounding-box
+    /// pass computed (infinite where `P` is unbounded).
+    ///
+    /// # Errors
+    /// As [`Polytope::minimal_indices`].
+    pub(super) fn minimal_and_box(&self) -> Result<(Polytope, Vec<f64>, Vec<f64>)> {
+        let n = self.dim();
+        if self.n_facets() == 0 {
+            return Ok((
+                self.clone(),
+                vec![f64::NEG_INFINITY; n],
+                vec![f64::INFINITY; n],
+            ));
+        }
+        let (center, radius) = match self.phase1()? {
+            Phase1::Infeasible { certificate } => {
+                return Err(crate::Error::EmptySet {
+                    context: "irredundant form of an empty polytope".into(),
+                    stage: None,
+                    facet: None,
+                    certificate: Some(certificate.clone()),
+                });
+            }
+            Phase1::Feasible { center, radius } => (center.clone(), *radius),
+        };
+        let (idx, bx) = self.irredundant_rows(&center, radius, true)?;
+        let (mut lo, mut hi) = bx.unwrap_or((vec![f64::NEG_INFINITY; n], vec![f64::INFINITY; n]));
+        for j in 0..n {
+            lo[j] += center[j];
+            hi[j] += center[j];
+        }
+        Ok((self.select_rows(&idx), lo, hi))
+    }
+
+    /// [`Polytope::minimal_indices`] from a known ball `B(center, radius) ⊆ P`
+    /// (`radius > 0`, not necessarily the largest: the tolerances are measured from it),
+    /// without the bounding-box pass if `box_pass` is false (for rows known to touch `P`,
+    /// which that pass never drops). With the pass, also the box it found, relative to
+    /// `center`.
+    ///
+    /// # Errors
+    /// [`Error::Solver`](crate::Error::Solver) if an LP hits its iteration limit.
+    pub(super) fn irredundant_rows(
+        &self,
+        center: &[f64],
+        radius: f64,
+        box_pass: bool,
+    ) -> Result<(Vec<usize>, Option<BoundingBox>)> {
+        let m = self.n_facets();
+        let mut pass = Redundancy::new(self, center, radius);
         pass.drop_duplicates();
-        pass.drop_outside_box()?;
+        let bx = if box_pass {
+            Some(pass.drop_outside_box()?)
+        } else {
+            None
+        };
         if radius > 0.0 {
             pass.certify_by_rays();
         }
         pass.decide_by_lps()?;
-        Ok((0..m).filter(|&i| pass.enabled[i]).collect())
+        Ok(((0..m).filter(|&i| pass.enabled[i]).collect(), bx))
     }
 }
 
@@ -171,7 +230,7 @@ impl<'a> Redundancy<'a> {
 
     /// Pass 2: a row strictly inside the bounding box of the enabled rows is never active
     /// on `P` (the box was computed with row `i` present, so touching proves nothing).
-    fn drop_outside_box(&mut self) -> Result<()> {
+    fn drop_outside_box(&mut self) -> Result<BoundingBox> {
         let n = self.n;
         let mut lo = vec![f64::NEG_INFINITY; n];
         let mut hi = vec![f64::INFINITY; n];
@@ -211,7 +270,7 @@ impl<'a> Redundancy<'a> {
                 self.drop(i);
             }
         }
-        Ok(())
+        Ok((lo, hi))
     }
 
     /// Pass 3: rays from the centre along every undecided normal, then as many seeded
