@@ -465,13 +465,14 @@ def _project(self: Polytope, dims: Any, method: Any = None) -> Polytope:
     dims : sequence of int
         Distinct coordinates of P.
     method : {"auto", "fourier-motzkin", "support-walk", "vertex"}, optional
-        Fourier–Motzkin elimination with redundancy removal after every step (native); the
+        Fourier–Motzkin elimination (native; Chernikov's rules on the histories of the rows,
+        redundancy removal once at the end); the
         support-function walk (native; bounded P, two coordinates; one LP per facet and
         vertex); the vertex route (bounded P: its vertices by qhull, projected, their hull
         made minimal and certified by :func:`rempc.certify.projection`). ``"auto"`` (the
         default, also for ``None``) walks for bounded 2-D projections and eliminates
         otherwise; where the elimination refuses by its row bound (a facet-rich source, e.g.
-        6-D with 60 or more facets onto 3-D; the refusal costs well under a second) it takes
+        4-D with 200 facets onto 3-D, refused at the first step) it takes
         the vertex route instead, so ``"auto"`` raises only if that route cannot answer.
 
     Returns

@@ -285,18 +285,15 @@ pub const REACH_RESIDUAL_TOL: f64 = 1e-8;
 /// magnitude as zero (the row does not involve the eliminated variable).
 pub const FM_ZERO_TOL: f64 = 1e-12;
 
-/// Fourier–Motzkin refuses (with [`crate::Error::Solver`]) an elimination that would form
-/// more rows than this, before forming them and before their redundancy removal: the test
-/// is the count `z + p·q` (rows free of the variable, plus one per pair of a positive and a
-/// negative coefficient), known in `O(m)` from the signs of one column. The bound is on
-/// work, not memory: removing the redundant rows of `m` rows costs about `m²` LP work
-/// (about 0.5 s for 3,500 rows in 5-D, 12 s for `2·10⁴` rows in 4-D on the benchmark
-/// machine of docs/benchmarks.md). The families that Fourier–Motzkin projects today form at
-/// most 1,560 rows in a step (a 4-D source of 40 facets onto 2-D; the lifted Minkowski
-/// systems at most 146), the facet-rich 6-D sources that it cannot project ask for 33,384
-/// to 203,715 in their second step; `5·10³` refuses those after their first step, in well
-/// under a second, where the earlier `5·10⁴` let one of them run 32 s of redundancy
-/// removal before refusing.
+/// Fourier–Motzkin refuses (with [`crate::Error::EliminationTooLarge`]) an elimination step
+/// that would form more rows than this, before forming them: the count is the rows free of
+/// the variable plus the combinations of a positive and a negative row that Chernikov's rule
+/// admits (`sets/elimination.rs`). A step over the bound first makes its system irredundant
+/// (LP redundancy removal, about `m²` LP work: about 0.5 s for 3,500 rows in 5-D on the
+/// benchmark machine of docs/benchmarks.md) and counts again from that new base; only a
+/// step over the bound from an irredundant system is refused. Since the rows carry their
+/// histories the facet-rich 6-D sources of the benchmarks (60 and 120 facets onto 3-D) stay
+/// under the bound; a 4-D source of 200 facets onto 3-D is refused at its first step.
 pub const FM_MAX_ROWS: usize = 5_000;
 
 /// Fourier–Motzkin (with histories, `sets/elimination.rs`) tests each pair of a positive

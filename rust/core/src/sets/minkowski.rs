@@ -1,8 +1,10 @@
 //! Minkowski sums `P ⊕ Q = {p + q : p ∈ P, q ∈ Q}` on H-representations, exactly.
 //!
 //! * **Two H-polytopes**: `P ⊕ Q` is the projection onto `x` of the lifted polytope
-//!   `{(x, y) : H_P (x − y) ≤ h_P, H_Q y ≤ h_Q}` (Fourier–Motzkin with redundancy
-//!   removal, `projection.rs`). In the plane the closed form is used instead: every edge of
+//!   `{(x, y) : H_P (x − y) ≤ h_P, H_Q y ≤ h_Q}` (Fourier–Motzkin with the histories of
+//!   the rows, `elimination.rs`; whether a row touches is decided by
+//!   `h(c_x, c_y) = h_P(c_x) + h_Q(c_x + c_y)`, two LPs in `n` dimensions on the rows of `P`
+//!   and `Q`, most of them answered by points found before). In the plane the closed form is used instead: every edge of
 //!   `P ⊕ Q` is parallel to an edge of `P` or of `Q`, so the normals of both with offsets
 //!   `h_P(a) + h_Q(a)` describe the sum.
 //! * **A zonotope (or box) operand** `Z = c ⊕ [−g₁, g₁] ⊕ … ⊕ [−g_p, g_p]`: one segment at
@@ -39,7 +41,8 @@ impl Polytope {
     ///
     /// # Errors
     /// [`crate::Error::DimensionMismatch`] if the dimensions differ; [`crate::Error::Solver`]
-    /// if an LP fails or the lifted elimination grows too large.
+    /// if an LP fails; [`crate::Error::EliminationTooLarge`] if the lifted elimination grows
+    /// past its row bound.
     pub fn minkowski_sum(&self, other: &Polytope) -> Result<Polytope> {
         let n = self.dim();
         check::dimension("other", other.dim(), n)?;

@@ -6,9 +6,12 @@
 //!   creates the fewest rows first). Eliminating `x_j` from `{x : a_i x ≤ b_i}` keeps the
 //!   rows with `a_ij = 0` and adds, for every pair `p` with `a_pj > 0` and `q` with
 //!   `a_qj < 0`, the row `a_p / a_pj + a_q / |a_qj|` with offset `b_p / a_pj + b_q / |a_qj|`.
-//!   Redundancy removal ([`Polytope::minimal`]) runs after every elimination, which keeps
-//!   the intermediate systems at their true facet count instead of the doubly exponential
-//!   growth of plain Fourier–Motzkin. Works in any dimension and for unbounded polytopes.
+//!   Each row carries its history (the rows of the source it combines), and Chernikov's and
+//!   Kohler's rules drop the combinations that history proves redundant, most before they
+//!   are formed; the rows formed that do not touch the projection (support function of the
+//!   source below the offset) are dropped too, and LP redundancy removal
+//!   ([`Polytope::minimal`]) runs once, at the end (`elimination.rs`, which proves the
+//!   rules sound together). Works in any dimension and for unbounded polytopes.
 //! * a **support-function walk** for two-dimensional results of bounded sets: the
 //!   support function of the projection is that of `P` along the lifted direction, so the
 //!   polygon is found edge by edge. Between two known vertices `v₁`, `v₂` (maximisers of
@@ -20,29 +23,27 @@
 //!
 //! Which method where (measured on seeded random polytopes by `scripts/projection_methods.py`,
 //! docs/benchmarks.md, "Which projection method where"): onto **two** coordinates the walk
-//! is never slower and is faster the larger `P` is — 28 µs against 37 µs for Fourier–Motzkin
-//! from 4-D with 12 rows, 63 µs against 380 µs from 6-D with 40 rows, 142 µs against 696 µs
-//! from 10-D — and its cost follows the facets of the *result*, so it also handles
-//! facet-rich sources that Fourier–Motzkin cannot (6-D, 60 or 120 facets: the walk in
-//! 1.4–3 ms, the elimination refuses after growing past [`FM_MAX_ROWS`] rows). Onto
-//! **three or more** coordinates Fourier–Motzkin is the method: 5–150× faster than the
-//! vertex route (vertices by qhull, projected, hulled; as re-measured in issue-13d) on the
-//! benchmark families, 2–200× on the lifted systems of Minkowski sums (3.4 ms against
-//! 685 ms in 6-D), though on a facet-rich 4-D source (40 facets onto 3-D) the vertex route
-//! is 2× faster (1.6 ms against 3.4 ms). It is exponential in the worst
-//! case, though, and refuses early: before forming the rows of a step it counts them,
-//! `z + p·q` from the signs of the eliminated column, and returns
-//! [`Error::EliminationTooLarge`] (naming the dimension and the counts) if that exceeds
-//! [`FM_MAX_ROWS`]. The test is time-independent and costs `O(m)`; on the facet-rich 6-D
-//! sources (60 or 120 facets onto 3-D) it fires at the second step, after the first
-//! step's redundancy removal only (see docs/benchmarks.md for the times), where the
-//! earlier bound let redundancy removal run 0.7–32 s before refusing. Those sources are
-//! the vertex route's; the core has no vertex enumeration, so the Python layer
+//! is never slower and is faster the larger `P` is — 26–30 µs either way from 4-D with 12
+//! rows, 64 µs against 318 µs for Fourier–Motzkin from 6-D with 40 rows, 145 µs against
+//! 747 µs from 10-D — and its cost follows the facets of the *result*, so it also handles
+//! facet-rich sources cheaply (6-D, 60 or 120 facets: the walk in 1.5–3 ms, the elimination
+//! in 42–335 ms). Onto **three or more** coordinates Fourier–Motzkin is the method on the
+//! benchmark families (5–190× faster than the vertex route: vertices by qhull, projected,
+//! hulled) and on the lifted systems of Minkowski sums (10–1,000×); on facet-rich sources
+//! the vertex route is 2–8× faster (4-D with 40 facets, 6-D with 60 or 120 facets onto
+//! 3-D: 1.6, 16 and 46 ms against 3.1, 54 and 362 ms). It is exponential in the worst
+//! case, though, and refuses early: before forming the rows of a step it counts them, the
+//! rows free of the variable plus the combinations the histories admit (a bitset union
+//! per pair, at most [`crate::tolerances::FM_MAX_PAIRS`] pairs), and if that exceeds
+//! [`FM_MAX_ROWS`] it makes the system irredundant and counts again from there; only then
+//! does it return [`Error::EliminationTooLarge`] (naming the dimension and the counts).
+//! The test is time-independent; a source of 200 facets in 4-D is refused at its first
+//! step, in milliseconds, one of 60 facets in 8-D onto 3-D after about 1.5 s. Those sources
+//! are the vertex route's; the core has no vertex enumeration, so the Python layer
 //! (python/rempc/sets.py) takes that route, certified, on this refusal: in
-//! `Polytope.project(method="auto")` (62 ms from 60 facets, 0.51 s from 120, most of it
-//! the refusal) and in
-//! `Polytope.image`. Minkowski sums and hulls do not fall back (the pairwise vertex sums of
-//! such sources are too many for qhull): they return the error.
+//! `Polytope.project(method="auto")` and in `Polytope.image`. Minkowski sums and hulls do
+//! not fall back (the pairwise vertex sums of such sources are too many for qhull): they
+//! return the error.
 //! No equality-set projection (ESP) is implemented; that regime (many facets, three or
 //! more kept coordinates) is where it would be the method.
 //!
