@@ -6,9 +6,12 @@
 //!   creates the fewest rows first). Eliminating `x_j` from `{x : a_i x ≤ b_i}` keeps the
 //!   rows with `a_ij = 0` and adds, for every pair `p` with `a_pj > 0` and `q` with
 //!   `a_qj < 0`, the row `a_p / a_pj + a_q / |a_qj|` with offset `b_p / a_pj + b_q / |a_qj|`.
-//!   Redundancy removal ([`Polytope::minimal`]) runs after every elimination, which keeps
-//!   the intermediate systems at their true facet count instead of the doubly exponential
-//!   growth of plain Fourier–Motzkin. Works in any dimension and for unbounded polytopes.
+//!   Each row carries its history (the rows of the source it combines), and Chernikov's and
+//!   Kohler's rules drop the combinations that history proves redundant, most before they
+//!   are formed; the rows formed that do not touch the projection (support function of the
+//!   source below the offset) are dropped too, and LP redundancy removal
+//!   ([`Polytope::minimal`]) runs once, at the end (`elimination.rs`, which proves the
+//!   rules sound together). Works in any dimension and for unbounded polytopes.
 //! * a **support-function walk** for two-dimensional results of bounded sets: the
 //!   support function of the projection is that of `P` along the lifted direction, so the
 //!   polygon is found edge by edge. Between two known vertices `v₁`, `v₂` (maximisers of
@@ -20,29 +23,27 @@
 //!
 //! Which method where (measured on seeded random polytopes by `scripts/projection_methods.py`,
 //! docs/benchmarks.md, "Which projection method where"): onto **two** coordinates the walk
-//! is never slower and is faster the larger `P` is — 28 µs against 37 µs for Fourier–Motzkin
-//! from 4-D with 12 rows, 63 µs against 380 µs from 6-D with 40 rows, 142 µs against 696 µs
-//! from 10-D — and its cost follows the facets of the *result*, so it also handles
-//! facet-rich sources that Fourier–Motzkin cannot (6-D, 60 or 120 facets: the walk in
-//! 1.4–3 ms, the elimination refuses after growing past [`FM_MAX_ROWS`] rows). Onto
-//! **three or more** coordinates Fourier–Motzkin is the method: 5–150× faster than the
-//! vertex route (vertices by qhull, projected, hulled; as re-measured in issue-13d) on the
-//! benchmark families, 2–200× on the lifted systems of Minkowski sums (3.4 ms against
-//! 685 ms in 6-D), though on a facet-rich 4-D source (40 facets onto 3-D) the vertex route
-//! is 2× faster (1.6 ms against 3.4 ms). It is exponential in the worst
-//! case, though, and refuses early: before forming the rows of a step it counts them,
-//! `z + p·q` from the signs of the eliminated column, and returns
-//! [`Error::EliminationTooLarge`] (naming the dimension and the counts) if that exceeds
-//! [`FM_MAX_ROWS`]. The test is time-independent and costs `O(m)`; on the facet-rich 6-D
-//! sources (60 or 120 facets onto 3-D) it fires at the second step, after the first
-//! step's redundancy removal only (see docs/benchmarks.md for the times), where the
-//! earlier bound let redundancy removal run 0.7–32 s before refusing. Those sources are
-//! the vertex route's; the core has no vertex enumeration, so the Python layer
+//! is never slower and is faster the larger `P` is — 26–30 µs either way from 4-D with 12
+//! rows, 64 µs against 318 µs for Fourier–Motzkin from 6-D with 40 rows, 145 µs against
+//! 747 µs from 10-D — and its cost follows the facets of the *result*, so it also handles
+//! facet-rich sources cheaply (6-D, 60 or 120 facets: the walk in 1.5–3 ms, the elimination
+//! in 42–335 ms). Onto **three or more** coordinates Fourier–Motzkin is the method on the
+//! benchmark families (5–190× faster than the vertex route: vertices by qhull, projected,
+//! hulled) and on the lifted systems of Minkowski sums (10–1,000×); on facet-rich sources
+//! the vertex route is 2–8× faster (4-D with 40 facets, 6-D with 60 or 120 facets onto
+//! 3-D: 1.6, 16 and 46 ms against 3.1, 54 and 362 ms). It is exponential in the worst
+//! case, though, and refuses early: before forming the rows of a step it counts them, the
+//! rows free of the variable plus the combinations the histories admit (a bitset union
+//! per pair, at most [`crate::tolerances::FM_MAX_PAIRS`] pairs), and if that exceeds
+//! [`FM_MAX_ROWS`] it makes the system irredundant and counts again from there; only then
+//! does it return [`Error::EliminationTooLarge`] (naming the dimension and the counts).
+//! The test is time-independent; a source of 200 facets in 4-D is refused at its first
+//! step, in milliseconds, one of 60 facets in 8-D onto 3-D after about 1.5 s. Those sources
+//! are the vertex route's; the core has no vertex enumeration, so the Python layer
 //! (python/rempc/sets.py) takes that route, certified, on this refusal: in
-//! `Polytope.project(method="auto")` (62 ms from 60 facets, 0.51 s from 120, most of it
-//! the refusal) and in
-//! `Polytope.image`. Minkowski sums and hulls do not fall back (the pairwise vertex sums of
-//! such sources are too many for qhull): they return the error.
+//! `Polytope.project(method="auto")` and in `Polytope.image`. Minkowski sums and hulls do
+//! not fall back (the pairwise vertex sums of such sources are too many for qhull): they
+//! return the error.
 //! No equality-set projection (ESP) is implemented; that regime (many facets, three or
 //! more kept coordinates) is where it would be the method.
 //!
@@ -54,6 +55,7 @@
 //! first `r` coordinates; a rank-deficient image is flat and carries the equality pairs
 //! `±U_⊥ᵀ y ≤ 0`.
 
+use super::elimination::fourier_motzkin_with_histories;
 use super::Polytope;
 use crate::tolerances::{
     Tolerances, COMPLEMENT_TOL, FM_MAX_ROWS, FM_ZERO_TOL, SINGULAR_MAP_TOL,
@@ -144,7 +146,7 @@ impl Polytope {
     }
 
     /// The columns of `P` in the order `dims` (a permutation of `0..n`).
-    fn permuted(&self, dims: &[usize]) -> Polytope {
+    pub(super) fn permuted(&self, dims: &[usize]) -> Polytope {
         let hm = DMatrix::from_fn(self.n_facets(), dims.len(), |r, c| self.h_mat[(r, dims[c])]);
         Polytope::from_normalised(hm, self.h_vec.clone(), self.tol)
     }
@@ -292,55 +294,13 @@ pub(super) fn complete_basis(basis: &mut Vec<DVector<f64>>, n: usize) {
 }
 
 /// Projects `p` onto `keep` by Fourier–Motzkin elimination of every other coordinate, with
-/// redundancy removal after each step.
+/// Chernikov's rules between steps and redundancy removal at the end (`elimination.rs`).
 ///
 /// # Errors
 /// [`Error::Solver`] if an LP fails; [`Error::EliminationTooLarge`] if a step would form
 /// more than [`FM_MAX_ROWS`] rows.
 pub(super) fn fourier_motzkin(p: &Polytope, keep: &[usize]) -> Result<Polytope> {
-    let mut cur = if p.n_facets() > 0 {
-        p.minimal()?
-    } else {
-        p.clone()
-    };
-    let mut cols: Vec<usize> = (0..p.dim()).collect();
-    loop {
-        let d = cur.dim();
-        let mut best: Option<(usize, usize)> = None;
-        for (c, col) in cols.iter().enumerate() {
-            if keep.contains(col) {
-                continue;
-            }
-            let (mut np, mut nn) = (0usize, 0usize);
-            for r in 0..cur.n_facets() {
-                let v = cur.rows[r * d + c];
-                if v > FM_ZERO_TOL {
-                    np += 1;
-                } else if v < -FM_ZERO_TOL {
-                    nn += 1;
-                }
-            }
-            let cost = np * nn;
-            if best.is_none_or(|(_, b)| cost < b) {
-                best = Some((c, cost));
-            }
-        }
-        let Some((c, _)) = best else { break };
-        cur = eliminate(&cur, c)?;
-        cols.remove(c);
-        if cur.n_facets() == 0 {
-            continue;
-        }
-        if cur.is_empty()? {
-            return Ok(Polytope::canonical_empty(keep.len(), p.tol));
-        }
-        cur = cur.minimal()?;
-    }
-    let order: Vec<usize> = keep
-        .iter()
-        .map(|k| cols.iter().position(|c| c == k).unwrap_or(0))
-        .collect();
-    Ok(cur.permuted(&order))
+    fourier_motzkin_with_histories(p, keep, false, None)
 }
 
 /// The refusal of an elimination step that would form more than [`FM_MAX_ROWS`] rows.
@@ -351,6 +311,7 @@ fn fm_too_large(d: usize, m: usize, np: usize, nn: usize, nz: usize) -> Error {
         positive: np,
         negative: nn,
         zero: nz,
+        combined: np.saturating_mul(nn),
         limit: FM_MAX_ROWS,
     }
 }
