@@ -474,6 +474,9 @@ def _project(self: Polytope, dims: Any, method: Any = None) -> Polytope:
         otherwise; where the elimination refuses by its row bound (a facet-rich source, e.g.
         4-D with 200 facets onto 3-D, refused at the first step) it takes
         the vertex route instead, so ``"auto"`` raises only if that route cannot answer.
+        The vertex route is the faster one only where the projection has hundreds of
+        facets (6-D sources of 48 or more rows in general position onto 3-D: 1.2–3.3×,
+        docs/benchmarks.md); pass ``"vertex"`` there.
 
     Returns
     -------
