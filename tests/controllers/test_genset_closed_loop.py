@@ -166,9 +166,10 @@ def test_structured_and_dense_qp_methods_agree(genset_pair, native, name):
                 # cost is the L1 norm of the rounding of the steady-state rows and the two
                 # costs differ by up to that bound (2e-8 on an Intel Xeon, the plans 1e-12
                 # apart relative to |x| ~ 1e4); elsewhere they agree to 1e-9.
-                kink = np.abs(dense.QV @ (a.x_pred[-1] - b.x_pred[-1])).sum() + np.abs(
-                    dense.RV @ (a.u_pred[-1] - b.u_pred[-1])
-                ).sum()
+                kink = (
+                    np.abs(dense.QV @ (a.x_pred[-1] - b.x_pred[-1])).sum()
+                    + np.abs(dense.RV @ (a.u_pred[-1] - b.u_pred[-1])).sum()
+                )
                 assert abs(a.cost - b.cost) <= 1e-9 * (1.0 + abs(a.cost)) + kink, (
                     k,
                     a.cost,
