@@ -31,6 +31,8 @@
 //! is still too large is it refused, with [`Error::EliminationTooLarge`]. The result is
 //! made irredundant once, at the end.
 
+use super::projection::sign_partition;
+use super::redundancy::first_two_hits;
 use super::Polytope;
 use crate::check;
 use crate::lp::{self, ActiveSet, Phase1, Status};
@@ -134,17 +136,7 @@ impl System {
     /// exceeds [`FM_MAX_ROWS`] (or the pairs to test exceed [`FM_MAX_PAIRS`]).
     fn eliminate(&mut self, c: usize, tol: crate::tolerances::Tolerances) -> Result<Step> {
         let (m, d, w) = (self.m(), self.d(), self.words);
-        let (mut pos, mut neg, mut zero) = (Vec::new(), Vec::new(), Vec::new());
-        for r in 0..m {
-            let v = self.a[r * d + c];
-            if v > FM_ZERO_TOL {
-                pos.push(r);
-            } else if v < -FM_ZERO_TOL {
-                neg.push(r);
-            } else {
-                zero.push(r);
-            }
-        }
+        let (pos, neg, zero) = sign_partition(&self.a, m, d, c);
         let pairs = pos.len().saturating_mul(neg.len());
         let bound = (self.steps + 2) as u32; // |history| ≤ k + 1 after this step (k = steps + 1)
         let mut admitted: Vec<(usize, usize)> = Vec::new();
@@ -288,21 +280,11 @@ impl System {
                 continue;
             }
             let dir = &self.a[ray * d..(ray + 1) * d];
-            let (mut t1, mut k1, mut t2) = (f64::INFINITY, usize::MAX, f64::INFINITY);
-            for (i, bi) in b.iter().enumerate() {
-                let ad = lp::dot(&self.a[i * d..(i + 1) * d], dir);
-                if ad <= 0.0 {
-                    continue;
-                }
-                let t = bi / ad;
-                if t < t1 {
-                    t2 = t1;
-                    t1 = t;
-                    k1 = i;
-                } else if t < t2 {
-                    t2 = t;
-                }
-            }
+            let (t1, k1, t2) = first_two_hits(
+                b.iter()
+                    .enumerate()
+                    .map(|(i, &bi)| (i, lp::dot(&self.a[i * d..(i + 1) * d], dir), bi)),
+            );
             if k1 != usize::MAX {
                 let ad = lp::dot(&self.a[k1 * d..(k1 + 1) * d], dir);
                 if (t2 - t1) * ad > 4.0 * oracle.tol * b[k1].abs().max(rho) {

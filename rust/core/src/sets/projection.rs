@@ -316,16 +316,17 @@ fn fm_too_large(d: usize, m: usize, np: usize, nn: usize, nz: usize) -> Error {
     }
 }
 
-/// One Fourier–Motzkin step: column `c` eliminated from `p` (`d ≥ 2` columns).
-///
-/// # Errors
-/// [`Error::Solver`] if the new system would exceed [`FM_MAX_ROWS`] rows (counted from the
-/// signs of column `c` before any row is formed).
-pub(super) fn eliminate(p: &Polytope, c: usize) -> Result<Polytope> {
-    let (m, d) = (p.n_facets(), p.dim());
+/// The rows of the row-major `m × d` matrix `rows` whose entry in column `c` is positive,
+/// negative and zero (within [`FM_ZERO_TOL`]): the partners of one elimination step.
+pub(super) fn sign_partition(
+    rows: &[f64],
+    m: usize,
+    d: usize,
+    c: usize,
+) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
     let (mut pos, mut neg, mut zero) = (Vec::new(), Vec::new(), Vec::new());
     for r in 0..m {
-        let v = p.rows[r * d + c];
+        let v = rows[r * d + c];
         if v > FM_ZERO_TOL {
             pos.push(r);
         } else if v < -FM_ZERO_TOL {
@@ -334,6 +335,17 @@ pub(super) fn eliminate(p: &Polytope, c: usize) -> Result<Polytope> {
             zero.push(r);
         }
     }
+    (pos, neg, zero)
+}
+
+/// One Fourier–Motzkin step: column `c` eliminated from `p` (`d ≥ 2` columns).
+///
+/// # Errors
+/// [`Error::Solver`] if the new system would exceed [`FM_MAX_ROWS`] rows (counted from the
+/// signs of column `c` before any row is formed).
+pub(super) fn eliminate(p: &Polytope, c: usize) -> Result<Polytope> {
+    let (m, d) = (p.n_facets(), p.dim());
+    let (pos, neg, zero) = sign_partition(&p.rows, m, d, c);
     let rows = pos
         .len()
         .checked_mul(neg.len())

@@ -68,18 +68,22 @@ impl Polytope {
         if m == 0 {
             return Ok(vec![]);
         }
-        let (center, radius) = match self.phase1()? {
-            Phase1::Infeasible { certificate } => {
-                return Err(crate::Error::EmptySet {
-                    context: "irredundant form of an empty polytope".into(),
-                    stage: None,
-                    facet: None,
-                    certificate: Some(certificate.clone()),
-                });
-            }
-            Phase1::Feasible { center, radius } => (center.clone(), *radius),
-        };
+        let (center, radius) = self.inscribed_ball()?;
         Ok(self.irredundant_rows(&center, radius, true)?.0)
+    }
+
+    /// The Chebyshev ball `(centre, radius)` redundancy removal starts from; an empty `P`
+    /// has no irredundant form: an error carrying the Farkas certificate.
+    fn inscribed_ball(&self) -> Result<(Vec<f64>, f64)> {
+        match self.phase1()? {
+            Phase1::Infeasible { certificate } => Err(crate::Error::EmptySet {
+                context: "irredundant form of an empty polytope".into(),
+                stage: None,
+                facet: None,
+                certificate: Some(certificate.clone()),
+            }),
+            Phase1::Feasible { center, radius } => Ok((center.clone(), *radius)),
+        }
     }
 
     /// [`Polytope::minimal`] and the bounding box `(lo, hi)` of `P` that its bounding-box
@@ -96,17 +100,7 @@ impl Polytope {
                 vec![f64::INFINITY; n],
             ));
         }
-        let (center, radius) = match self.phase1()? {
-            Phase1::Infeasible { certificate } => {
-                return Err(crate::Error::EmptySet {
-                    context: "irredundant form of an empty polytope".into(),
-                    stage: None,
-                    facet: None,
-                    certificate: Some(certificate.clone()),
-                });
-            }
-            Phase1::Feasible { center, radius } => (center.clone(), *radius),
-        };
+        let (center, radius) = self.inscribed_ball()?;
         let (idx, bx) = self.irredundant_rows(&center, radius, true)?;
         let (mut lo, mut hi) = bx.unwrap_or((vec![f64::NEG_INFINITY; n], vec![f64::INFINITY; n]));
         for j in 0..n {
@@ -290,24 +284,11 @@ impl<'a> Redundancy<'a> {
                     *v = rng.normal();
                 }
             }
-            let (mut t1, mut k1, mut t2) = (f64::INFINITY, usize::MAX, f64::INFINITY);
-            for i in 0..m {
-                if !self.enabled[i] {
-                    continue;
-                }
-                let ad = lp::dot(self.row(i), &d);
-                if ad <= 0.0 {
-                    continue;
-                }
-                let t = self.b[i] / ad;
-                if t < t1 {
-                    t2 = t1;
-                    t1 = t;
-                    k1 = i;
-                } else if t < t2 {
-                    t2 = t;
-                }
-            }
+            let (t1, k1, t2) = first_two_hits(
+                (0..m)
+                    .filter(|&i| self.enabled[i])
+                    .map(|i| (i, lp::dot(self.row(i), &d), self.b[i])),
+            );
             if k1 != usize::MAX && !self.decided[k1] {
                 let ad = lp::dot(self.row(k1), &d);
                 if (t2 - t1) * ad > 4.0 * self.thresh(k1) {
@@ -393,4 +374,26 @@ impl<'a> Redundancy<'a> {
         }
         worst.map(|(k, _)| k)
     }
+}
+
+/// Where a ray from an interior point first leaves the polytope, given `(row, aᵢᵀd, bᵢ)` for
+/// its rows (`bᵢ` the offset from the point): the first hit `t₁ = bᵢ / aᵢᵀd` over the rows
+/// with `aᵢᵀd > 0`, its row (`usize::MAX` if none) and the second hit `t₂`. A row hit first
+/// with a margin to the second is a facet (ray shooting).
+pub(super) fn first_two_hits(rows: impl Iterator<Item = (usize, f64, f64)>) -> (f64, usize, f64) {
+    let (mut t1, mut k1, mut t2) = (f64::INFINITY, usize::MAX, f64::INFINITY);
+    for (i, ad, bi) in rows {
+        if ad <= 0.0 {
+            continue;
+        }
+        let t = bi / ad;
+        if t < t1 {
+            t2 = t1;
+            t1 = t;
+            k1 = i;
+        } else if t < t2 {
+            t2 = t;
+        }
+    }
+    (t1, k1, t2)
 }

@@ -5,7 +5,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::SqpWorkspace;
-use crate::mpc::assembly::add_local;
+use crate::cost::QuadraticResidual;
+use crate::mpc::assembly::{add_local, StageMap};
 use crate::mpc::jacobi::jacobi_eigen;
 use crate::qp::kernels::sym_upper_mul_acc;
 
@@ -93,15 +94,16 @@ impl SqpWorkspace {
             let nz = st.konst.len();
             st.zeta(v, &mut self.zeta[..nz]);
             for r in cost.residual_terms() {
-                let w = r.weight();
-                if w == 0.0 {
-                    continue;
-                }
-                let ri = r.eval_slice(&self.zeta[..nz], p);
-                r.gradient_into(&self.zeta[..nz], &mut self.gz[..nz]);
-                st.pull_back(&self.gz[..nz], &mut self.gloc);
-                for (pos, &gl) in st.globals.iter().enumerate() {
-                    self.grad[gl] += 2.0 * w * ri * self.gloc[pos];
+                if r.weight() != 0.0 {
+                    add_residual_gradient(
+                        r,
+                        st,
+                        &self.zeta[..nz],
+                        p,
+                        &mut self.gz,
+                        &mut self.gloc,
+                        &mut self.grad,
+                    );
                 }
             }
         }
@@ -165,12 +167,15 @@ impl SqpWorkspace {
             if w == 0.0 {
                 continue;
             }
-            let ri = r.eval_slice(&self.zeta[..nz], p);
-            r.gradient_into(&self.zeta[..nz], &mut self.gz[..nz]);
-            st.pull_back(&self.gz[..nz], &mut self.gloc);
-            for (pos, &gl) in st.globals.iter().enumerate() {
-                self.grad[gl] += 2.0 * w * ri * self.gloc[pos];
-            }
+            let ri = add_residual_gradient(
+                r,
+                st,
+                &self.zeta[..nz],
+                p,
+                &mut self.gz,
+                &mut self.gloc,
+                &mut self.grad,
+            );
             let qm = r.q_mat();
             for (i2, &k2) in self.act.iter().enumerate() {
                 for (i1, &k1) in self.act.iter().enumerate() {
@@ -248,4 +253,27 @@ impl SqpWorkspace {
         out.iter_mut().for_each(|x| *x = 0.0);
         sym_upper_mul_acc(&self.p.colptr, &self.p.rowval, &self.p.nzval, v, out);
     }
+}
+
+/// One weighted residual's share of the gradient, `2 w r ∇r` pulled back from the stage's `ζ`
+/// to the variables and added to `grad`; `∇r` is left in `gz` (the first `ζ.len()` entries).
+/// Returns `r`.
+fn add_residual_gradient(
+    r: &QuadraticResidual,
+    st: &StageMap,
+    zeta: &[f64],
+    p: &[f64],
+    gz: &mut [f64],
+    gloc: &mut [f64],
+    grad: &mut [f64],
+) -> f64 {
+    let nz = zeta.len();
+    let ri = r.eval_slice(zeta, p);
+    r.gradient_into(zeta, &mut gz[..nz]);
+    st.pull_back(&gz[..nz], gloc);
+    let scale = 2.0 * r.weight() * ri;
+    for (pos, &gl) in st.globals.iter().enumerate() {
+        grad[gl] += scale * gloc[pos];
+    }
+    ri
 }

@@ -670,18 +670,7 @@ impl ReducedQp {
         } else if refresh {
             self.reduce_sparse(p_scaled);
         }
-        // f = Zᵀ (P̃ ṽ_p + q̃)
-        self.pvp.copy_from_slice(q_scaled);
-        sym_upper_mul_acc(
-            &self.p_colptr,
-            &self.p_rowval,
-            p_scaled,
-            &self.vp,
-            &mut self.pvp,
-        );
-        for j in 0..nz {
-            self.fr[j] = dot(self.z.column(j).as_slice(), &self.pvp);
-        }
+        self.reduced_linear_term(p_scaled, q_scaled);
         // constant rows: b_in,i − Ã_in,i ṽ_p ≥ 0 to rounding, else let clarabel decide (a
         // relaxed row is paid for by its slack instead)
         for &i in &self.fixed {
@@ -745,17 +734,7 @@ impl ReducedQp {
             self.held_from_dual();
             (Theta::DualActiveSet, self.qp.iterations())
         };
-        // w̃ = ṽ_p + Z θ
-        self.sol.copy_from_slice(&self.vp);
-        let theta = match theta_src {
-            Theta::Guess => &self.ws.theta,
-            Theta::DualActiveSet => self.qp.x(),
-        };
-        for (j, &t) in theta.iter().enumerate() {
-            for (s, zc) in self.sol.iter_mut().zip(self.z.column(j).as_slice().iter()) {
-                *s += zc * t;
-            }
-        }
+        self.lift(theta_src);
         self.fill_slacks(b);
         Some((&self.sol, iters))
     }
@@ -777,18 +756,8 @@ impl ReducedQp {
         }
         self.guess_current = false;
         let nz = self.z.ncols();
-        // f = Zᵀ (P̃ ṽ_p + q̃), ṽ_p of the last call (the same b)
-        self.pvp.copy_from_slice(q_scaled);
-        sym_upper_mul_acc(
-            &self.p_colptr,
-            &self.p_rowval,
-            p_scaled,
-            &self.vp,
-            &mut self.pvp,
-        );
-        for j in 0..nz {
-            self.fr[j] = dot(self.z.column(j).as_slice(), &self.pvp);
-        }
+        // ṽ_p of the last call (the same b)
+        self.reduced_linear_term(p_scaled, q_scaled);
         let h = self.hr.as_slice();
         let w = &mut self.ws;
         w.resolve_null_space(h, &self.fr, nz);
@@ -804,13 +773,38 @@ impl ReducedQp {
             return None;
         }
         self.guess_current = true;
+        self.lift(Theta::Guess);
+        Some((&self.sol, 1))
+    }
+
+    /// The reduced linear term `f = Zᵀ (P̃ ṽ_p + q̃)` into `fr`, for the `ṽ_p` in `vp`.
+    fn reduced_linear_term(&mut self, p_scaled: &[f64], q_scaled: &[f64]) {
+        self.pvp.copy_from_slice(q_scaled);
+        sym_upper_mul_acc(
+            &self.p_colptr,
+            &self.p_rowval,
+            p_scaled,
+            &self.vp,
+            &mut self.pvp,
+        );
+        for j in 0..self.z.ncols() {
+            self.fr[j] = dot(self.z.column(j).as_slice(), &self.pvp);
+        }
+    }
+
+    /// The answer in the scaled variables, `w̃ = ṽ_p + Z θ`, into `sol`, with `θ` of the guess
+    /// or of the dual method.
+    fn lift(&mut self, theta_src: Theta) {
         self.sol.copy_from_slice(&self.vp);
-        for (j, &t) in self.ws.theta.iter().enumerate() {
+        let theta = match theta_src {
+            Theta::Guess => &self.ws.theta,
+            Theta::DualActiveSet => self.qp.x(),
+        };
+        for (j, &t) in theta.iter().enumerate() {
             for (s, zc) in self.sol.iter_mut().zip(self.z.column(j).as_slice().iter()) {
                 *s += zc * t;
             }
         }
-        Some((&self.sol, 1))
     }
 
     /// The soft problem's slacks of `sol` (zero there so far): `s̃_k = (ã_iᵀw̃ − b_i)⁺ / (−ã_is)`
