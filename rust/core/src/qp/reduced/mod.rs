@@ -419,19 +419,25 @@ impl ReducedQp {
             return false;
         }
         w.multipliers(h, &self.fr_eff, nz);
-        let data = GuessData {
+        self.guess_checked = true;
+        self.ws.is_kkt_point(self.guess_data(), nz)
+    }
+
+    /// What the guess's KKT test and its primal-dual round read: the reduced rows, their
+    /// right-hand sides, the multipliers' bounds and (a soft problem) the held rows.
+    fn guess_data(&self) -> GuessData<'_> {
+        GuessData {
             g: &self.g,
             gt: &self.gt,
             rhs: &self.rhs,
             cap: &self.cap,
             held: self.soft.is_some().then_some(self.held.as_slice()),
-        };
-        self.guess_checked = true;
-        w.is_kkt_point(data, nz)
+        }
     }
 
-    /// One primal-dual active-set round after a guess that failed its KKT test: the guess less its rows with a negative multiplier, plus the rows its point
-    /// violates, tried as the guess. Between the steps of a closed loop the previous active
+    /// One primal-dual active-set round after a guess that failed its KKT test: the guess
+    /// less its rows with a negative multiplier, plus the rows its point violates, tried as
+    /// the guess. Between the steps of a closed loop the previous active
     /// set is usually right but for a row or two that the new `x̂` makes active or releases;
     /// the round then answers with one more factorisation of the small working set, where
     /// the dual method would rebuild its factors row by row. When the round fails too the
@@ -445,14 +451,10 @@ impl ReducedQp {
             return false;
         }
         let nz = self.z.ncols();
-        let data = GuessData {
-            g: &self.g,
-            gt: &self.gt,
-            rhs: &self.rhs,
-            cap: &self.cap,
-            held: self.soft.is_some().then_some(self.held.as_slice()),
-        };
-        if !self.ws.pdas_set(data, nz, &mut self.round_rows) || self.round_rows.len() > nz {
+        let mut rows = std::mem::take(&mut self.round_rows);
+        let changed = self.ws.pdas_set(self.guess_data(), nz, &mut rows);
+        self.round_rows = rows;
+        if !changed || self.round_rows.len() > nz {
             return false;
         }
         self.saved_guess.clear();
@@ -762,14 +764,7 @@ impl ReducedQp {
         let w = &mut self.ws;
         w.resolve_null_space(h, &self.fr, nz);
         w.multipliers(h, &self.fr, nz);
-        let data = GuessData {
-            g: &self.g,
-            gt: &self.gt,
-            rhs: &self.rhs,
-            cap: &self.cap,
-            held: None,
-        };
-        if !w.is_kkt_point(data, nz) {
+        if !self.ws.is_kkt_point(self.guess_data(), nz) {
             return None;
         }
         self.guess_current = true;
