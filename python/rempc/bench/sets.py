@@ -72,6 +72,10 @@ def measure(fn: Callable[[], Any], quick: bool) -> tuple[float, float, Any]:
     if first > 0.2:
         repeats = 1 if quick else 3
     number = max(1, min(20000, int(min_time / max(first, 1e-7))))
+    # warm up for as long as one repeat takes: one call leaves the first implementation timed
+    # in a case slower by up to 1.8x (caches, the clock), which skewed its ratios
+    for _ in range(number):
+        out = fn()
     times = []
     for _ in range(repeats):
         t = time.perf_counter()
