@@ -127,9 +127,6 @@ impl GuessWork {
             out.iter_mut().for_each(|x| *x = 0.0);
             gemv_acc(1.0, h, nz, q, out);
         }
-        // g = H θ_p + f
-        self.tg[..nz].copy_from_slice(f);
-        gemv_acc(1.0, h, nz, &self.tp[..nz], &mut self.tg[..nz]);
         for c in 0..nr {
             for r in 0..=c {
                 self.red[c * nr + r] = dot(
@@ -137,29 +134,21 @@ impl GuessWork {
                     &self.hq2[c * nz..(c + 1) * nz],
                 );
             }
-            self.phi[c] = -dot(&self.q2[c * nz..(c + 1) * nz], &self.tg[..nz]);
         }
-        if !self.cholesky_solve(nr) {
+        if !self.cholesky(nr) {
             return false;
         }
-        for i in 0..nz {
-            self.theta[i] = self.tp[i];
-        }
-        for c in 0..nr {
-            let pc = self.phi[c];
-            for (t, q) in self.theta.iter_mut().zip(&self.q2[c * nz..(c + 1) * nz]) {
-                *t += q * pc;
-            }
-        }
+        self.resolve_null_space(h, f, nz);
         true
     }
 
-    /// `θ = θ_p + Q2 φ` for a new linear term `f` and the same `H`, working set and right-hand
-    /// side as the last successful [`GuessWork::null_space_step`], whose factor of the reduced
-    /// Hessian (in `red`) and particular point `θ_p` are reused: `φ = −(Q2ᵀHQ2)⁻¹ Q2ᵀ(Hθ_p + f)`
-    /// by two triangular solves.
+    /// `θ = θ_p + Q2 φ` with `φ = −(Q2ᵀHQ2)⁻¹ Q2ᵀ(Hθ_p + f)` from the factor of the reduced
+    /// Hessian in `red` and the particular point `θ_p`: the end of
+    /// [`GuessWork::null_space_step`], and on its own for a new linear term `f` with the same
+    /// `H`, working set and right-hand side (two triangular solves).
     pub(super) fn resolve_null_space(&mut self, h: &[f64], f: &[f64], nz: usize) {
         let nr = nz - self.k();
+        // g = H θ_p + f
         self.tg[..nz].copy_from_slice(f);
         gemv_acc(1.0, h, nz, &self.tp[..nz], &mut self.tg[..nz]);
         for c in 0..nr {
@@ -175,18 +164,8 @@ impl GuessWork {
         }
     }
 
-    /// Cholesky factor of the reduced Hessian in `red` (upper, column-major `nr × nr`) and
-    /// `phi ← red⁻¹ phi` by the two triangular solves.
-    pub(super) fn cholesky_solve(&mut self, nr: usize) -> bool {
-        if !self.cholesky(nr) {
-            return false;
-        }
-        self.cholesky_apply(nr);
-        true
-    }
-
-    /// The Cholesky factor of `red` in place; false at a pivot below [`GUESS_PIVOT`]
-    /// relative to the largest diagonal entry.
+    /// The Cholesky factor of the reduced Hessian in `red` (upper, column-major `nr × nr`) in
+    /// place; false at a pivot below [`GUESS_PIVOT`] relative to the largest diagonal entry.
     fn cholesky(&mut self, nr: usize) -> bool {
         let red = &mut self.red;
         let dmax = (0..nr).fold(0.0f64, |a, i| a.max(red[i * nr + i].abs()));
@@ -261,8 +240,7 @@ impl GuessWork {
         if ys.iter().any(|x| !x.is_finite()) || self.theta.iter().any(|x| !x.is_finite()) {
             return false;
         }
-        let ymax = ys.iter().fold(0.0f64, |a, y| a.max(y.abs()));
-        let dual = GUESS_DUAL_TOL * (1.0 + ymax);
+        let dual = self.dual_tol();
         if ys
             .iter()
             .zip(&self.set)
@@ -271,40 +249,50 @@ impl GuessWork {
             return false;
         }
         let theta = &self.theta;
-        let mag = |i: usize, gcol: &[f64]| {
-            rhs[i].abs()
-                + gcol
-                    .iter()
-                    .zip(theta)
-                    .map(|(a, b)| (a * b).abs())
-                    .sum::<f64>()
-        };
         (0..g.nrows()).all(|i| {
             let gcol = &gt.as_slice()[i * nz..(i + 1) * nz];
-            let gi = dot(gcol, theta);
-            let r = gi - rhs[i];
+            let r = dot(gcol, theta) - rhs[i];
             // cheap accept first; the magnitude of the row's terms only near the bound
             if held.is_some_and(|h| h[i]) {
-                r >= 0.0 || -r <= GUESS_PRIMAL_TOL * mag(i, gcol)
+                r >= 0.0 || within_rounding(-r, rhs[i], gcol, theta)
             } else {
-                r <= 0.0 || r <= GUESS_PRIMAL_TOL * mag(i, gcol)
+                r <= 0.0 || within_rounding(r, rhs[i], gcol, theta)
             }
         })
     }
+
+    /// The tolerance of the multipliers' signs and bounds, `GUESS_DUAL_TOL (1 + max |y|)`.
+    fn dual_tol(&self) -> f64 {
+        let ymax = self.y[..self.k()]
+            .iter()
+            .fold(0.0f64, |a, y| a.max(y.abs()));
+        GUESS_DUAL_TOL * (1.0 + ymax)
+    }
+}
+
+/// Whether a row's excess `e` over its bound `r_i` (at `θ`) is rounding: at most
+/// [`GUESS_PRIMAL_TOL`] times the magnitude of the row's terms, `|r_i| + Σ |g_ij θ_j|`.
+fn within_rounding(e: f64, rhs: f64, gcol: &[f64], theta: &[f64]) -> bool {
+    let mag = rhs.abs()
+        + gcol
+            .iter()
+            .zip(theta)
+            .map(|(a, b)| (a * b).abs())
+            .sum::<f64>();
+    e <= GUESS_PRIMAL_TOL * mag
 }
 
 impl GuessWork {
     /// The primal-dual active-set update of a guess that failed [`GuessWork::is_kkt_point`]
-    /// (no row held at its penalty): the working set less its rows with a negative multiplier, plus the
-    /// rows `θ` violates, into `out` (ascending by row). False when nothing would change.
+    /// (no row held at its penalty): the working set less its rows with a negative
+    /// multiplier, plus the rows `θ` violates, into `out` (ascending by row). False when
+    /// nothing would change.
     pub(super) fn pdas_set(&self, qp: GuessData<'_>, nz: usize, out: &mut Vec<usize>) -> bool {
         let GuessData { g, gt, rhs, .. } = qp;
         out.clear();
-        let ys = &self.y[..self.k()];
-        let ymax = ys.iter().fold(0.0f64, |a, y| a.max(y.abs()));
-        let dual = GUESS_DUAL_TOL * (1.0 + ymax);
+        let dual = self.dual_tol();
         let mut changed = false;
-        for (&y, &row) in ys.iter().zip(&self.set) {
+        for (&y, &row) in self.y[..self.k()].iter().zip(&self.set) {
             if y < -dual {
                 changed = true;
             } else {
@@ -318,17 +306,9 @@ impl GuessWork {
             }
             let gcol = &gt.as_slice()[i * nz..(i + 1) * nz];
             let r = dot(gcol, theta) - rhs[i];
-            if r > 0.0 {
-                let mag = rhs[i].abs()
-                    + gcol
-                        .iter()
-                        .zip(theta)
-                        .map(|(a, b)| (a * b).abs())
-                        .sum::<f64>();
-                if r > GUESS_PRIMAL_TOL * mag {
-                    out.push(i);
-                    changed = true;
-                }
+            if r > 0.0 && !within_rounding(r, rhs[i], gcol, theta) {
+                out.push(i);
+                changed = true;
             }
         }
         out.sort_unstable();
