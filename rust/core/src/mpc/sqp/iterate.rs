@@ -82,11 +82,12 @@ impl SqpWorkspace {
         let loose = INTERMEDIATE_QP_TOL.max(settings.qp_tol);
         let certify_tol = settings.tol.max(settings.qp_tol);
         for it in 1..=settings.max_iter {
+            let mut mismatch = f64::INFINITY;
             if st.model_tight && st.have_model {
                 // after a full step of a tight QP: the gradient first, and the model only if
                 // the certificate or the confirming QP does not settle it
                 self.gradient_at_iterate(p);
-                let mismatch = self.model_mismatch();
+                mismatch = self.model_mismatch();
                 if mismatch <= certify_tol {
                     return st.outcome(SolveStatus::Solved, it - 1);
                 }
@@ -94,14 +95,10 @@ impl SqpWorkspace {
                     return st.outcome(SolveStatus::Solved, it);
                 }
             }
+            // the model at v (where the gradient was computed above, the same values again)
             self.assemble_gn_at_iterate(p);
-            let mismatch = if st.have_model {
-                self.model_mismatch()
-            } else {
-                f64::INFINITY
-            };
-            if st.model_tight && mismatch <= certify_tol {
-                return st.outcome(SolveStatus::Solved, it - 1);
+            if st.have_model && !st.model_tight {
+                mismatch = self.model_mismatch();
             }
             // tight once the model is accurate (this QP is expected to be the last one)
             let tight = st.force_tight || mismatch <= TIGHTEN_MISMATCH;
