@@ -171,15 +171,14 @@ impl DenseQp {
     /// Recompute x and the multipliers from the final active set, with one
     /// step of iterative refinement on the original data.
     pub(super) fn polish(&mut self, qp: QpData<'_>) -> QpStatus {
+        // the linear term is f with the held rows' penalties
         let QpData {
-            f,
             a_eq,
             b_eq,
             a_in,
             b_in,
+            ..
         } = qp;
-        // the linear term is f with the held rows' penalties
-        let _ = f;
         self.refresh_linear_term(qp);
         let (n, n_eq, q) = (self.n, self.n_eq, self.q);
         // taken out for the closures below (kkt_solve borrows self); put back before returning
