@@ -522,6 +522,8 @@ _native_image = Polytope.image
 
 
 def _certified(cert: Any, what: str, k: int) -> None:
+    """Raise :class:`~rempc.SolverError` unless the vertex route's answer (the hull of ``k``
+    points) passes its certificate ``cert``."""
     if not cert.holds():
         raise SolverError(
             f"{what} by the vertex route: the hull of {k} points fails its certificate "
@@ -604,13 +606,11 @@ def _vertex_route(P: Polytope, keep: list[int]) -> Polytope:
         raise UnboundedError("projection by the vertex route: P is unbounded")
     V = P.vertices(backend="qhull")[:, keep]
     R = Polytope.from_vertices(V, backend="qhull").minimal()
-    cert = certify.projection(P, keep, R)
-    if not cert.holds():
-        raise SolverError(
-            f"projection by the vertex route onto {len(keep)} of {P.dim} coordinates: "
-            f"the hull of {len(V)} projected vertices fails its certificate "
-            f"(worst residual {cert.worst:.1e})"
-        )
+    _certified(
+        certify.projection(P, keep, R),
+        f"projection onto {len(keep)} of {P.dim} coordinates",
+        len(V),
+    )
     return R
 
 
