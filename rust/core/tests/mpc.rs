@@ -17,16 +17,9 @@ fn target(p_ref: f64) -> (DVector<f64>, DVector<f64>) {
 
 /// The target with or without the tie-break on the flat set of economic minimisers.
 fn target_with(p_ref: f64, tie_break: bool) -> (DVector<f64>, DVector<f64>) {
-    let (a, b) = genset_ab();
-    let (c, d, h, off) = genset_cd();
-    let mut ts =
-        SteadyTargetSolver::new(a, b, c, d, h, genset_cost(), SqpSettings::default()).unwrap();
+    let mut ts = genset_target_solver();
     ts.set_tie_break(tie_break);
-    let t = ts
-        .solve(&off, &DVector::from_vec(vec![p_ref]), None)
-        .unwrap();
-    assert_eq!(t.status, SolveStatus::Solved);
-    (t.x, t.u)
+    genset_target_with(&mut ts, p_ref)
 }
 
 /// Independent evaluation of the economic(-shifted) objective of a plan.

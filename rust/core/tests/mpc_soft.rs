@@ -8,21 +8,8 @@ mod mpc_common;
 use mpc_common::*;
 use nalgebra::{DMatrix, DVector};
 use rempc_core::mpc::{
-    MpcSolution, MpcSolver, QpMethod, SolveStatus, SqpSettings, StageCost, SteadyTargetSolver,
-    Terminal,
+    MpcSolution, MpcSolver, QpMethod, SolveStatus, SqpSettings, StageCost, Terminal,
 };
-
-fn target(p_ref: f64) -> (DVector<f64>, DVector<f64>) {
-    let (a, b) = genset_ab();
-    let (c, d, h, off) = genset_cd();
-    let mut ts =
-        SteadyTargetSolver::new(a, b, c, d, h, genset_cost(), SqpSettings::default()).unwrap();
-    let t = ts
-        .solve(&off, &DVector::from_vec(vec![p_ref]), None)
-        .unwrap();
-    assert_eq!(t.status, SolveStatus::Solved);
-    (t.x, t.u)
-}
 
 fn solver(
     horizon: usize,
@@ -63,7 +50,7 @@ fn states() -> Vec<DVector<f64>> {
 #[test]
 fn soft_steps_stay_on_the_active_set_path_and_match_clarabel() {
     let p = DVector::from_vec(vec![30.0]);
-    let (xt, ut) = target(30.0);
+    let (xt, ut) = genset_target(30.0);
     let mut soft_steps = 0;
     for (name, cost, terminal, offset, _) in controller_kinds() {
         let mut fast = solver(
@@ -160,7 +147,7 @@ fn soft_and_hard_give_the_same_plan_where_the_hard_problem_is_feasible() {
         let mut x = DVector::from_vec(vec![-2.0, -300.0, 0.5]);
         let mut compared = 0;
         for (k, p_ref) in [30.0, 30.0, 34.0, 38.0, 38.0, 31.0].into_iter().enumerate() {
-            let (xt, ut) = target(p_ref);
+            let (xt, ut) = genset_target(p_ref);
             let p = DVector::from_vec(vec![p_ref]);
             let hard = fresh().solve(&x, &p, &xt, &ut, false).unwrap();
             let soft = fresh().solve(&x, &p, &xt, &ut, true).unwrap();

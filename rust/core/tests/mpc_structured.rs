@@ -6,21 +6,7 @@ mod mpc_common;
 
 use mpc_common::*;
 use nalgebra::{DMatrix, DVector};
-use rempc_core::mpc::{
-    MpcSolution, MpcSolver, QpMethod, SolveStatus, SqpSettings, SteadyTargetSolver,
-};
-
-fn target(p_ref: f64) -> (DVector<f64>, DVector<f64>) {
-    let (a, b) = genset_ab();
-    let (c, d, h, off) = genset_cd();
-    let mut ts =
-        SteadyTargetSolver::new(a, b, c, d, h, genset_cost(), SqpSettings::default()).unwrap();
-    let t = ts
-        .solve(&off, &DVector::from_vec(vec![p_ref]), None)
-        .unwrap();
-    assert_eq!(t.status, SolveStatus::Solved);
-    (t.x, t.u)
-}
+use rempc_core::mpc::{MpcSolution, MpcSolver, QpMethod, SolveStatus, SqpSettings};
 
 fn with_method(mut s: MpcSolver, method: QpMethod) -> MpcSolver {
     s.set_settings(SqpSettings {
@@ -84,7 +70,7 @@ fn structured_and_dense_plans_agree_on_every_kind() {
                 let mut staged = mk(QpMethod::Structured);
                 let mut x = DVector::from_vec(vec![30.0, 1500.0, 4.0]);
                 for (k, p) in [35.0, 35.0, 42.0, 42.0, 30.0, 38.0].iter().enumerate() {
-                    let (xt, ut) = target(*p);
+                    let (xt, ut) = genset_target(*p);
                     let p = DVector::from_vec(vec![*p]);
                     let s1 = dense.solve(&x, &p, &xt, &ut, false).unwrap();
                     let s2 = staged.solve(&x, &p, &xt, &ut, false).unwrap();

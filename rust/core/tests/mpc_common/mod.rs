@@ -132,19 +132,32 @@ pub fn genset_target_solver() -> SteadyTargetSolver {
     SteadyTargetSolver::new(a, b, c, d, h, genset_cost(), SqpSettings::default()).unwrap()
 }
 
+/// `(x*_s, u*_s)` of the request `p_ref` (kW) by [`genset_target_solver`]; it must solve.
+pub fn genset_target(p_ref: f64) -> (DVector<f64>, DVector<f64>) {
+    genset_target_with(&mut genset_target_solver(), p_ref)
+}
+
+/// `(x*_s, u*_s)` of the request `p_ref` (kW) by the target solver `ts`; it must solve.
+pub fn genset_target_with(ts: &mut SteadyTargetSolver, p_ref: f64) -> (DVector<f64>, DVector<f64>) {
+    let (_, _, _, off) = genset_cd();
+    let t = ts
+        .solve(&off, &DVector::from_vec(vec![p_ref]), None)
+        .unwrap();
+    assert_eq!(t.status, rempc_core::mpc::SolveStatus::Solved);
+    (t.x, t.u)
+}
+
 /// The power requests (kW) the closed-loop benches cycle through.
 pub const BENCH_REQUESTS: [f64; 6] = [30.0, 34.0, 38.0, 42.0, 36.0, 31.0];
 
 /// `(p, x*_s, u*_s)` of every request of [`BENCH_REQUESTS`] (each target must solve).
 pub fn genset_targets() -> Vec<(f64, DVector<f64>, DVector<f64>)> {
-    let (_, _, _, off) = genset_cd();
     let mut ts = genset_target_solver();
     BENCH_REQUESTS
         .iter()
         .map(|&p| {
-            let t = ts.solve(&off, &DVector::from_vec(vec![p]), None).unwrap();
-            assert_eq!(t.status, rempc_core::mpc::SolveStatus::Solved);
-            (p, t.x, t.u)
+            let (x, u) = genset_target_with(&mut ts, p);
+            (p, x, u)
         })
         .collect()
 }
