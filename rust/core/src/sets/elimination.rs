@@ -30,13 +30,26 @@
 //! restarts): the rules then hold for it as they did for the first base. Only if the step
 //! is still too large is it refused, with [`Error::EliminationTooLarge`]. The result is
 //! made irredundant once, at the end.
+//!
+//! Apart from the rules, a row a step forms is kept only if it *touches* the projection
+//! (`System::drop_untouching`; sound with the histories, see there), decided by the support
+//! function of the base ([`BaseSupport`]) with as few LPs as possible: the points earlier
+//! LPs found give a lower bound, the bounding box an upper one; where they do not decide,
+//! the optimal basis of the best point is tested for the new objective (non-negative
+//! multipliers: that vertex is a maximiser, and the value is exact without an LP); only
+//! then is an LP solved, started at that point. The final redundancy removal gets, for
+//! every row, the mean of the points found on its face as a witness, which proves most
+//! facets without an LP (pass 2½ of `redundancy.rs`). (A ray pass between the steps, as in
+//! [`Polytope::minimal`], cost more than the LPs it saved: 1.3–2.6× the whole elimination
+//! on the benchmark's sources.)
 
 use super::projection::sign_partition;
-use super::redundancy::first_two_hits;
 use super::Polytope;
 use crate::check;
 use crate::lp::{self, ActiveSet, Phase1, Status};
-use crate::tolerances::{FM_MAX_PAIRS, FM_MAX_ROWS, FM_ZERO_TOL};
+use crate::tolerances::{
+    FM_MAX_PAIRS, FM_MAX_ROWS, FM_ZERO_TOL, LP_MULTIPLIER_TOL, LP_STATIONARY_TOL,
+};
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
@@ -254,45 +267,37 @@ impl System {
         }
     }
 
-    /// The rows that rays from the centre of the oracle's ball (projected) prove to be
-    /// facets (as the ray pass of [`Polytope::minimal`]: a ray along each new row's normal
-    /// that hits that row first, with a margin to the second hit); a facet touches.
-    fn facets_by_rays(&self, oracle: &BaseSupport<'_>) -> Vec<bool> {
-        let (m, d) = (self.m(), self.d());
-        let mut out = vec![false; m];
-        let (centre, radius) = oracle.ball_in(&self.cols);
-        if radius.is_nan() || radius <= 0.0 {
-            return out;
+    /// For every row, a point of the projection on its plane from the points the base's
+    /// LPs found ([`BaseSupport::face_point`]), in the coordinates `cols`: the witnesses
+    /// that let the final redundancy removal certify most facets without an LP.
+    fn face_points(&self, oracle: &mut BaseSupport<'_>) -> Vec<Option<Vec<f64>>> {
+        let at = self.positions_in(oracle);
+        let mut c = vec![0.0; oracle.cols.len()];
+        (0..self.m())
+            .map(|i| {
+                self.lift_row(i, &at, &mut c);
+                let z = oracle.face_point(&c)?;
+                Some(at.iter().map(|&j| z[j]).collect())
+            })
+            .collect()
+    }
+
+    /// Where each column of the system sits among the oracle's coordinates.
+    fn positions_in(&self, oracle: &BaseSupport<'_>) -> Vec<usize> {
+        self.cols
+            .iter()
+            .map(|c| oracle.cols.iter().position(|b| b == c).unwrap_or(0))
+            .collect()
+    }
+
+    /// Row `i` in the oracle's coordinates (zeros in the eliminated ones), into `c`; `at`
+    /// from [`Self::positions_in`].
+    fn lift_row(&self, i: usize, at: &[usize], c: &mut [f64]) {
+        let d = self.d();
+        c.fill(0.0);
+        for (k, &j) in at.iter().enumerate() {
+            c[j] = self.a[i * d + k];
         }
-        let b: Vec<f64> = (0..m)
-            .map(|i| self.b[i] - lp::dot(&self.a[i * d..(i + 1) * d], &centre))
-            .collect();
-        if b.iter().any(|&v| v <= 0.0) {
-            return out; // the centre is not interior (within rounding): no certificate
-        }
-        let rho = if radius.is_finite() {
-            radius
-        } else {
-            b.iter().fold(0.0f64, |s, v| s.max(*v))
-        };
-        for ray in 0..m {
-            if !self.new[ray] {
-                continue;
-            }
-            let dir = &self.a[ray * d..(ray + 1) * d];
-            let (t1, k1, t2) = first_two_hits(
-                b.iter()
-                    .enumerate()
-                    .map(|(i, &bi)| (i, lp::dot(&self.a[i * d..(i + 1) * d], dir), bi)),
-            );
-            if k1 != usize::MAX {
-                let ad = lp::dot(&self.a[k1 * d..(k1 + 1) * d], dir);
-                if (t2 - t1) * ad > 4.0 * oracle.tol * b[k1].abs().max(rho) {
-                    out[k1] = true;
-                }
-            }
-        }
-        out
     }
 
     /// Keeps the rows `i` with `alive[i]`, in order.
@@ -317,28 +322,17 @@ impl System {
     /// `a` lifted by zeros in its eliminated coordinates, `s` the oracle's scale). Sound with
     /// the histories: a touching combination is formed of touching rows only (module docs).
     fn drop_untouching(&mut self, oracle: &mut BaseSupport<'_>) -> Result<()> {
-        let (m, d) = (self.m(), self.d());
-        let at: Vec<usize> = self
-            .cols
-            .iter()
-            .map(|c| oracle.cols.iter().position(|b| b == c).unwrap_or(0))
-            .collect();
+        let m = self.m();
+        let at = self.positions_in(oracle);
         let mut c = vec![0.0; oracle.cols.len()];
         let mut alive = vec![true; m];
-        let facets = self.facets_by_rays(oracle);
-        for i in 0..m {
-            if !self.new[i] || facets[i] {
-                self.new[i] = false;
+        for (i, keep) in alive.iter_mut().enumerate() {
+            if !self.new[i] {
                 continue;
             }
-            c.fill(0.0);
-            for (k, &j) in at.iter().enumerate() {
-                c[j] = self.a[i * d + k];
-            }
+            self.lift_row(i, &at, &mut c);
             let limit = self.b[i] - oracle.tol * self.b[i].abs().max(oracle.span);
-            if !oracle.reaches(&c, limit)? {
-                alive[i] = false;
-            }
+            *keep = oracle.reaches(&c, limit)?;
             self.new[i] = false;
         }
         if alive.iter().any(|&x| !x) {
@@ -421,7 +415,8 @@ pub(super) fn fourier_motzkin_with_histories(
     } else if radius > 0.0 {
         // every row touches (drop_untouching): only facets are left to tell from the rest,
         // and the ball of the base, projected, lies in the result
-        cur.select_rows(&cur.irredundant_rows(&centre, radius, false)?.0)
+        let witnesses = sys.face_points(&mut oracle);
+        cur.select_rows(&cur.irredundant_rows(&centre, radius, false, &witnesses)?.0)
     } else if cur.is_empty()? {
         return Ok(Polytope::canonical_empty(keep.len(), tol));
     } else {
@@ -437,8 +432,9 @@ pub(super) fn fourier_motzkin_with_histories(
 /// The support function of the base system, in its coordinates `cols`: of a polytope, or,
 /// for the lifted system of a Minkowski sum `{(x, y) : x − y ∈ P, y ∈ Q}`, as
 /// `h(c_x, c_y) = h_P(c_x) + h_Q(c_x + c_y)` (two LPs in `n` dimensions, not one in `2n`).
-/// The points the LPs return are kept: their best value is a lower bound of `h(c)`, which
-/// settles most queries (every row that touches) without an LP.
+/// The points the LPs return are kept, with their optimal bases: their best value is a
+/// lower bound of `h(c)`, and the basis of the best point, where optimal for `c`, gives
+/// `h(c)` exactly; between them most queries are settled without an LP.
 pub(super) struct BaseSupport<'a> {
     cols: Vec<usize>,
     /// A ball `B(centre, radius)` whose projection onto any coordinates lies in the base's
@@ -458,6 +454,13 @@ struct Part<'a> {
     st: ActiveSet,
     /// Points of `p`, row-major.
     points: Vec<f64>,
+    /// For each point, the `n` rows of its optimal basis `B` (`H_B x = h_B`), or
+    /// `usize::MAX` in the first slot when it has none (an early stop, a face of lower
+    /// dimension than a vertex).
+    basis: Vec<usize>,
+    /// For each point with a basis, `H_Bᵀ` row-major (`n × n`), to test the basis for
+    /// optimality at a new objective without an LP.
+    basis_t: Vec<f64>,
     c: Vec<f64>,
     /// The bounding box of `p` (`lo`, `hi`; infinite where `p` is unbounded).
     lo: Vec<f64>,
@@ -479,6 +482,8 @@ impl<'a> Part<'a> {
             p,
             st,
             points: Vec::new(),
+            basis: Vec::new(),
+            basis_t: Vec::new(),
             c: vec![0.0; n],
             lo,
             hi,
@@ -512,12 +517,111 @@ impl<'a> Part<'a> {
         s
     }
 
-    /// The best value of `self.c` over the points found so far (`−∞` without points).
-    fn lower(&self) -> f64 {
-        self.points
-            .chunks_exact(self.c.len())
-            .map(|x| lp::dot(x, &self.c))
-            .fold(f64::NEG_INFINITY, f64::max)
+    /// The best value of `self.c` over the points found so far (`−∞` without points) and
+    /// the point that has it.
+    fn lower(&self) -> (f64, usize) {
+        let mut best = (f64::NEG_INFINITY, usize::MAX);
+        for (k, x) in self.points.chunks_exact(self.c.len()).enumerate() {
+            let v = lp::dot(x, &self.c);
+            if v > best.0 {
+                best = (v, k);
+            }
+        }
+        best
+    }
+
+    /// `h(self.c)` if the basis of point `k` is optimal for `self.c` (its multipliers
+    /// `y`, `H_Bᵀ y = c`, are non-negative within the LP's own tolerance and solve that
+    /// system to rounding): then the vertex is a maximiser and `h = yᵀh_B`, the value the
+    /// LP would polish. `None` when it is not (or has no basis): an LP decides.
+    fn value_at(&self, k: usize) -> Option<f64> {
+        let n = self.c.len();
+        if k == usize::MAX || n > 8 || self.basis[k * n] == usize::MAX {
+            return None;
+        }
+        let rows = &self.basis[k * n..(k + 1) * n];
+        let mut m = [0.0f64; 8 * 9];
+        let mut y = [0.0f64; 8];
+        // Gaussian elimination with partial pivoting on [H_Bᵀ | c] (n ≤ 8)
+        let bt = &self.basis_t[k * n * n..(k + 1) * n * n];
+        for i in 0..n {
+            m[i * 9..i * 9 + n].copy_from_slice(&bt[i * n..(i + 1) * n]);
+            m[i * 9 + n] = self.c[i];
+        }
+        for col in 0..n {
+            let piv = (col..n)
+                .max_by(|&a, &b| m[a * 9 + col].abs().total_cmp(&m[b * 9 + col].abs()))
+                .unwrap_or(col);
+            if m[piv * 9 + col] == 0.0 {
+                return None;
+            }
+            if piv != col {
+                for j in 0..=n {
+                    m.swap(piv * 9 + j, col * 9 + j);
+                }
+            }
+            for r in col + 1..n {
+                let f = m[r * 9 + col] / m[col * 9 + col];
+                for j in col..=n {
+                    m[r * 9 + j] -= f * m[col * 9 + j];
+                }
+            }
+        }
+        for i in (0..n).rev() {
+            let mut s = m[i * 9 + n];
+            for j in i + 1..n {
+                s -= m[i * 9 + j] * y[j];
+            }
+            y[i] = s / m[i * 9 + i];
+        }
+        let cnorm = lp::dot(&self.c, &self.c).sqrt();
+        if y[..n]
+            .iter()
+            .any(|v| !v.is_finite() || *v < -LP_MULTIPLIER_TOL * cnorm)
+        {
+            return None;
+        }
+        // the residual of H_Bᵀ y = c, from the unfactored rows: an ill-conditioned basis
+        // whose solve lost the digits decides nothing
+        let mut res = 0.0f64;
+        let mut scale = 0.0f64;
+        for i in 0..n {
+            let mut r = -self.c[i];
+            let mut a = self.c[i].abs();
+            for j in 0..n {
+                r += bt[i * n + j] * y[j];
+                a += (bt[i * n + j] * y[j]).abs();
+            }
+            res = res.max(r.abs());
+            scale = scale.max(a);
+        }
+        if res > LP_STATIONARY_TOL * scale.max(cnorm) {
+            return None;
+        }
+        let b = self.p.h_vec.as_slice();
+        Some(rows.iter().zip(&y[..n]).map(|(&i, &yi)| yi * b[i]).sum())
+    }
+
+    /// `h(self.c)` from the best point found so far if its basis is optimal, else by an
+    /// LP started there ([`Self::solve`]); `lower` is [`Self::lower`]'s answer.
+    fn value(&mut self, lower: (f64, usize), stop: Option<f64>) -> Result<f64> {
+        if lower.1 != usize::MAX {
+            if let Some(v) = self.value_at(lower.1) {
+                return Ok(v);
+            }
+            if let Some(t) = stop {
+                if lower.0 > t {
+                    return Ok(lower.0);
+                }
+            }
+            let n = self.c.len();
+            let k = lower.1;
+            self.st.reset(&self.points[k * n..(k + 1) * n]);
+            if self.basis[k * n] != usize::MAX {
+                self.st.w.extend_from_slice(&self.basis[k * n..(k + 1) * n]);
+            }
+        }
+        self.solve(stop)
     }
 
     /// `h(self.c)` by an LP (`+∞` if unbounded), stopping early above `stop` (then a value
@@ -532,8 +636,22 @@ impl<'a> Part<'a> {
             Status::EarlyStop => lp::dot(&self.st.x, &self.c),
             Status::Optimal => self.st.value(b),
         };
-        if self.points.len() < MAX_POINTS * self.c.len() {
+        let n = self.c.len();
+        if self.points.len() < MAX_POINTS * n {
             self.points.extend_from_slice(&self.st.x);
+            if v.is_finite() && self.st.w.len() == n && self.st.y.len() == n {
+                let rows = &self.p.rows;
+                self.basis.extend_from_slice(&self.st.w);
+                for i in 0..n {
+                    for &r in &self.st.w {
+                        self.basis_t.push(rows[r * n + i]);
+                    }
+                }
+            } else {
+                self.basis.push(usize::MAX);
+                self.basis.extend(std::iter::repeat_n(0, n - 1));
+                self.basis_t.extend(std::iter::repeat_n(0.0, n * n));
+            }
         }
         Ok(v)
     }
@@ -599,17 +717,62 @@ impl<'a> BaseSupport<'a> {
         (c, self.radius)
     }
 
+    /// A point of the base (coordinates `cols`) on its face in direction `c`, as far as the
+    /// points found so far show it: in each part the mean of the points within the
+    /// tolerance of the best value of `c` (the mean of vertices of a face lies in its
+    /// relative interior when they span it), combined as the lifted point
+    /// `(p + q, q)` for a sum. `None` without points.
+    fn face_point(&mut self, c: &[f64]) -> Option<Vec<f64>> {
+        let tol = self.tol;
+        let span = self.span;
+        let mean = |part: &Part<'_>| -> Option<Vec<f64>> {
+            let n = part.c.len();
+            let (best, k) = part.lower();
+            if k == usize::MAX || !best.is_finite() {
+                return None;
+            }
+            let floor = best - tol * best.abs().max(span);
+            let mut z = vec![0.0; n];
+            let mut count = 0usize;
+            for x in part.points.chunks_exact(n) {
+                if lp::dot(x, &part.c) >= floor {
+                    for (zj, xj) in z.iter_mut().zip(x) {
+                        *zj += xj;
+                    }
+                    count += 1;
+                }
+            }
+            let inv = 1.0 / count as f64;
+            Some(z.into_iter().map(|v| v * inv).collect())
+        };
+        if let [one] = self.parts.as_mut_slice() {
+            one.c.copy_from_slice(c);
+            return mean(one);
+        }
+        let n = self.parts[0].c.len();
+        self.parts[0].c.copy_from_slice(&c[..n]);
+        for j in 0..n {
+            self.parts[1].c[j] = c[j] + c[n + j];
+        }
+        let p = mean(&self.parts[0])?;
+        let q = mean(&self.parts[1])?;
+        let mut z: Vec<f64> = p.iter().zip(&q).map(|(a, b)| a + b).collect();
+        z.extend_from_slice(&q);
+        Some(z)
+    }
+
     /// Whether `h(c) ≥ limit` (an unbounded direction reaches every limit).
     fn reaches(&mut self, c: &[f64], limit: f64) -> Result<bool> {
         if let [one] = self.parts.as_mut_slice() {
             one.c.copy_from_slice(c);
-            if one.lower() >= limit {
+            let lower = one.lower();
+            if lower.0 >= limit {
                 return Ok(true);
             }
             if one.upper() < limit {
                 return Ok(false);
             }
-            return Ok(one.solve(Some(limit))? >= limit);
+            return Ok(one.value(lower, Some(limit))? >= limit);
         }
         // h_P(c_x) + h_Q(c_x + c_y)
         let n = self.parts[0].c.len();
@@ -617,17 +780,18 @@ impl<'a> BaseSupport<'a> {
         for j in 0..n {
             self.parts[1].c[j] = c[j] + c[n + j];
         }
-        if self.parts[0].lower() + self.parts[1].lower() >= limit {
+        let (lp, lq) = (self.parts[0].lower(), self.parts[1].lower());
+        if lp.0 + lq.0 >= limit {
             return Ok(true);
         }
         if self.parts[0].upper() + self.parts[1].upper() < limit {
             return Ok(false);
         }
-        let hp = self.parts[0].solve(None)?;
+        let hp = self.parts[0].value(lp, None)?;
         if hp == f64::INFINITY {
             return Ok(true);
         }
-        Ok(hp + self.parts[1].solve(Some(limit - hp))? >= limit)
+        Ok(hp + self.parts[1].value(lq, Some(limit - hp))? >= limit)
     }
 }
 
@@ -879,6 +1043,49 @@ mod tests {
             compared >= 4 * cases.len() - 4,
             "{compared} of {}",
             4 * cases.len()
+        );
+    }
+
+    /// The value a [`Part`] gives from its cached bases (or its LP started at the best
+    /// point) is the value of a cold LP, on random and degenerate polytopes (whose vertices
+    /// have several bases, most of them not optimal), and the cache answers most queries
+    /// once the part has seen a few directions.
+    #[test]
+    fn cached_bases_give_the_lp_value() {
+        let mut rng = SplitMix64(2626);
+        let (mut queries, mut by_cache) = (0usize, 0usize);
+        for n in 2..=6 {
+            let mut sources = vec![cut_box(&mut rng, n, 3 + n)];
+            sources.extend(degenerate(&mut rng, n).into_iter().map(|(_, p)| p));
+            for p in sources {
+                let p = p.minimal().unwrap();
+                let mut part = Part::new(std::borrow::Cow::Borrowed(&p), None).unwrap();
+                let mut cold = centre_state(&p).unwrap();
+                for k in 0..200 {
+                    let c = unit(&mut rng, n);
+                    part.c.copy_from_slice(&c);
+                    let lower = part.lower();
+                    if k >= 40 {
+                        queries += 1;
+                        by_cache += usize::from(part.value_at(lower.1).is_some());
+                    }
+                    let got = part.value(lower, None).unwrap();
+                    let b = p.h_vec.as_slice();
+                    let want = match cold.maximize(&p.rows, b, None, &c, None).unwrap() {
+                        Status::Optimal => cold.value(b),
+                        other => panic!("bounded polytope, LP says {other:?}"),
+                    };
+                    let scale = 1.0 + want.abs();
+                    assert!(
+                        (got - want).abs() <= 1e-12 * scale,
+                        "{n}-D: cached {got} against the LP's {want}"
+                    );
+                }
+            }
+        }
+        assert!(
+            2 * by_cache > queries,
+            "the cache answered {by_cache} of {queries} queries"
         );
     }
 

@@ -6,10 +6,13 @@
 //! 1. **duplicates**: rows with the same (normalised) normal, found by hashing; the one
 //!    with the smallest offset stays;
 //! 2. **bounding box**: a row that does not cut the bounding box of `P` is redundant;
+//!    then, where the caller has them, **witnesses**: a known point of `P` on a row's
+//!    plane and clear of every other row proves that row a facet (Fourier–Motzkin has
+//!    such points from its LPs);
 //! 3. **ray shooting** from the centre: a row first hit by a ray, with a margin to the
 //!    second hit, is a facet (irredundant);
-//! 4. **one LP per remaining row**, warm-started, over a pool of rows grown by constraint
-//!    generation.
+//! 4. **one LP per remaining row**, warm-started (at the row's witness if it has one), over
+//!    a pool of rows grown by constraint generation.
 //!
 //! Every comparison uses the relative redundancy tolerance of
 //! [`crate::tolerances::Tolerances`] against `max(|h_i'|, ρ)` (`h_i'` the offset from the
@@ -69,7 +72,7 @@ impl Polytope {
             return Ok(vec![]);
         }
         let (center, radius) = self.inscribed_ball()?;
-        Ok(self.irredundant_rows(&center, radius, true)?.0)
+        Ok(self.irredundant_rows(&center, radius, true, &[])?.0)
     }
 
     /// The Chebyshev ball `(centre, radius)` redundancy removal starts from; an empty `P`
@@ -101,7 +104,7 @@ impl Polytope {
             ));
         }
         let (center, radius) = self.inscribed_ball()?;
-        let (idx, bx) = self.irredundant_rows(&center, radius, true)?;
+        let (idx, bx) = self.irredundant_rows(&center, radius, true, &[])?;
         let (mut lo, mut hi) = bx.unwrap_or((vec![f64::NEG_INFINITY; n], vec![f64::INFINITY; n]));
         for j in 0..n {
             lo[j] += center[j];
@@ -114,7 +117,10 @@ impl Polytope {
     /// (`radius > 0`, not necessarily the largest: the tolerances are measured from it),
     /// without the bounding-box pass if `box_pass` is false (for rows known to touch `P`,
     /// which that pass never drops). With the pass, also the box it found, relative to
-    /// `center`.
+    /// `center`. `witnesses[i]`, where given, is a point of `P` believed to lie on the plane
+    /// of row `i` in the relative interior of its face: if it does, with a margin, row `i`
+    /// is a facet without an LP ([`Redundancy::certify_by_points`]; a wrong belief only
+    /// costs the LP).
     ///
     /// # Errors
     /// [`Error::Solver`](crate::Error::Solver) if an LP hits its iteration limit.
@@ -123,6 +129,7 @@ impl Polytope {
         center: &[f64],
         radius: f64,
         box_pass: bool,
+        witnesses: &[Option<Vec<f64>>],
     ) -> Result<(Vec<usize>, Option<BoundingBox>)> {
         let m = self.n_facets();
         let mut pass = Redundancy::new(self, center, radius);
@@ -132,10 +139,11 @@ impl Polytope {
         } else {
             None
         };
+        pass.certify_by_points(center, witnesses);
         if radius > 0.0 {
             pass.certify_by_rays();
         }
-        pass.decide_by_lps()?;
+        pass.decide_by_lps(center, witnesses)?;
         Ok(((0..m).filter(|&i| pass.enabled[i]).collect(), bx))
     }
 }
@@ -267,6 +275,45 @@ impl<'a> Redundancy<'a> {
         Ok((lo, hi))
     }
 
+    /// Pass 2½: row `i` is a facet if its witness `z` (a point of `P`, absolute
+    /// coordinates) lies on the row's plane within the row's threshold and strictly inside
+    /// every other enabled row, with room for the step `z' = z + δ aᵢ`,
+    /// `δ = max(bᵢ − aᵢz, 0) + 2·thresh(i)`: `z'` then satisfies every other row by more
+    /// than its threshold and violates row `i` by more than its own, so removing row `i`
+    /// enlarges `P` beyond the tolerance (the LP of pass 4 would find such a point). A
+    /// duplicate of row `i` (dropped by pass 1 unless it is row `i` itself) is the only
+    /// row whose plane can hold a relative-interior point of a facet.
+    fn certify_by_points(&mut self, center: &[f64], witnesses: &[Option<Vec<f64>>]) {
+        let (m, n) = (self.m, self.n);
+        let mut zc = vec![0.0; n];
+        for (i, w) in witnesses.iter().enumerate().take(m) {
+            let Some(z) = w else { continue };
+            if self.decided[i] || !self.enabled[i] {
+                continue;
+            }
+            for j in 0..n {
+                zc[j] = z[j] - center[j];
+            }
+            let ai = self.row(i);
+            let gap = self.b[i] - lp::dot(ai, &zc);
+            if gap.abs() > self.thresh(i) {
+                continue;
+            }
+            let delta = gap.max(0.0) + 2.0 * self.thresh(i);
+            let clear = (0..m).all(|k| {
+                k == i
+                    || !self.enabled[k]
+                    || self.b[k]
+                        - lp::dot(self.row(k), &zc)
+                        - delta * lp::dot(self.row(k), ai).max(0.0)
+                        > self.thresh(k)
+            });
+            if clear {
+                self.decided[i] = true;
+            }
+        }
+    }
+
     /// Pass 3: rays from the centre along every undecided normal, then as many seeded
     /// random ones; the row a ray hits first, with a margin to the second hit, is a facet.
     fn certify_by_rays(&mut self) {
@@ -302,14 +349,17 @@ impl<'a> Redundancy<'a> {
     /// pool of rows (the certified facets plus rows added by constraint generation), which
     /// is sound both ways: a maximum over the pool ≤ limit proves redundancy (the pool
     /// relaxes the other rows), and a pool point beyond the limit that satisfies every
-    /// enabled row proves irredundancy. Violated rows join the pool.
-    fn decide_by_lps(&mut self) -> Result<()> {
+    /// enabled row proves irredundancy. Violated rows join the pool. Each LP starts at the
+    /// row's witness where it has one (a point of `P` near the row's plane, so near the
+    /// limit), else at the centre.
+    fn decide_by_lps(&mut self, center: &[f64], witnesses: &[Option<Vec<f64>>]) -> Result<()> {
         let (m, n) = (self.m, self.n);
         let mut pool: Vec<bool> = (0..m).map(|i| self.decided[i] && self.enabled[i]).collect();
         let mut mask = vec![false; m];
         let mut list: Vec<usize> = Vec::with_capacity(m);
         let mut st = ActiveSet::new(vec![0.0; n]);
         let zero = vec![0.0; n];
+        let mut start = vec![0.0; n];
         for i in 0..m {
             if self.decided[i] {
                 continue;
@@ -325,7 +375,15 @@ impl<'a> Redundancy<'a> {
                         list.push(k);
                     }
                 }
-                st.reset(&zero);
+                match witnesses.get(i) {
+                    Some(Some(z)) => {
+                        for j in 0..n {
+                            start[j] = z[j] - center[j];
+                        }
+                        st.reset(&start);
+                    }
+                    _ => st.reset(&zero),
+                }
                 let status = st.maximize_rows(self.a, &self.b, &list, c, Some(limit))?;
                 if status == Status::Optimal && st.value(&self.b) <= limit {
                     break true;
@@ -380,7 +438,7 @@ impl<'a> Redundancy<'a> {
 /// its rows (`bᵢ` the offset from the point): the first hit `t₁ = bᵢ / aᵢᵀd` over the rows
 /// with `aᵢᵀd > 0`, its row (`usize::MAX` if none) and the second hit `t₂`. A row hit first
 /// with a margin to the second is a facet (ray shooting).
-pub(super) fn first_two_hits(rows: impl Iterator<Item = (usize, f64, f64)>) -> (f64, usize, f64) {
+fn first_two_hits(rows: impl Iterator<Item = (usize, f64, f64)>) -> (f64, usize, f64) {
     let (mut t1, mut k1, mut t2) = (f64::INFINITY, usize::MAX, f64::INFINITY);
     for (i, ad, bi) in rows {
         if ad <= 0.0 {
@@ -396,4 +454,55 @@ pub(super) fn first_two_hits(rows: impl Iterator<Item = (usize, f64, f64)>) -> (
         }
     }
     (t1, k1, t2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cube `[−1, 1]³` and the row `x + y + z ≤ 3`, which touches it at the vertex
+    /// `(1, 1, 1)` only (redundant).
+    fn cube_with_touching_row() -> Polytope {
+        let mut rows: Vec<f64> = Vec::new();
+        let mut b = Vec::new();
+        for j in 0..3 {
+            for s in [1.0, -1.0] {
+                let mut r = [0.0; 3];
+                r[j] = s;
+                rows.extend_from_slice(&r);
+                b.push(1.0);
+            }
+        }
+        rows.extend_from_slice(&[1.0, 1.0, 1.0]);
+        b.push(3.0);
+        Polytope::new(
+            DMatrix::from_row_slice(7, 3, &rows),
+            DVector::from_column_slice(&b),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_witness_certifies_a_facet_and_never_a_row_that_only_touches() {
+        let p = cube_with_touching_row();
+        let centre = [0.0; 3];
+        // row 0 is x ≤ 1: (1, 0.2, −0.3) lies in the relative interior of its facet; the
+        // touching row's only points of P are the vertex (1, 1, 1), on three other planes
+        let mut witnesses: Vec<Option<Vec<f64>>> = vec![None; 7];
+        witnesses[0] = Some(vec![1.0, 0.2, -0.3]);
+        witnesses[6] = Some(vec![1.0, 1.0, 1.0]);
+        let mut pass = Redundancy::new(&p, &centre, 1.0);
+        pass.certify_by_points(&centre, &witnesses);
+        assert!(pass.decided[0], "the facet's witness certifies it");
+        assert!(!pass.decided[6], "a vertex certifies no row through it");
+        // a witness off the plane (inside P) certifies nothing
+        witnesses[0] = Some(vec![0.9, 0.2, -0.3]);
+        let mut pass = Redundancy::new(&p, &centre, 1.0);
+        pass.certify_by_points(&centre, &witnesses);
+        assert!(!pass.decided[0]);
+        // and with the witnesses the whole removal still drops the touching row
+        witnesses[0] = Some(vec![1.0, 0.2, -0.3]);
+        let (rows, _) = p.irredundant_rows(&centre, 1.0, false, &witnesses).unwrap();
+        assert_eq!(rows, vec![0, 1, 2, 3, 4, 5]);
+    }
 }
