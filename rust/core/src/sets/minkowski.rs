@@ -4,9 +4,12 @@
 //!   `{(x, y) : H_P (x − y) ≤ h_P, H_Q y ≤ h_Q}` (Fourier–Motzkin with the histories of
 //!   the rows, `elimination.rs`; whether a row touches is decided by
 //!   `h(c_x, c_y) = h_P(c_x) + h_Q(c_x + c_y)`, two LPs in `n` dimensions on the rows of `P`
-//!   and `Q`, most of them answered by points found before). In the plane the closed form is used instead: every edge of
-//!   `P ⊕ Q` is parallel to an edge of `P` or of `Q`, so the normals of both with offsets
-//!   `h_P(a) + h_Q(a)` describe the sum.
+//!   and `Q`, most of them answered by points found before). In the plane the closed form
+//!   is used instead: every edge of `P ⊕ Q` is parallel to an edge of `P` or of `Q`, so
+//!   the normals of both with offsets `h_P(a) + h_Q(a)` describe the sum; for bounded
+//!   polygons with an interior these are evaluated on their vertices and the result made
+//!   irredundant by its edges, without an LP (`planar.rs`), else by LPs. The same holds
+//!   for a zonotope operand in the plane, its edges parallel to its generators.
 //! * **A zonotope (or box) operand** `Z = c ⊕ [−g₁, g₁] ⊕ … ⊕ [−g_p, g_p]`: one segment at
 //!   a time, `P ⊕ [−g, g]` is the projection of `{(x, t) : H x − (H g) t ≤ h, |t| ≤ 1}`
 //!   along `t`, a single elimination: the rows of `P` shifted by `|H_i g|` and the
@@ -17,6 +20,7 @@
 //! certified that way by [`Polytope::certify_minkowski_sum`] (`certificate.rs`).
 
 use super::elimination::{fourier_motzkin_with_histories, BaseSupport};
+use super::planar::Polygon;
 use super::projection::eliminate;
 use super::{Polytope, SetRef, Zonotope};
 use crate::check;
@@ -48,6 +52,22 @@ impl Polytope {
         check::dimension("other", other.dim(), n)?;
         if self.is_empty()? || other.is_empty()? {
             return Ok(Polytope::canonical_empty(n, self.tol));
+        }
+        if n == 2 {
+            // both polygons: the sum's edges are theirs, its support the sum of theirs
+            if let (Some(pp), Some(pq)) = (Polygon::of(self), Polygon::of(other)) {
+                let normals: Vec<[f64; 2]> = [(self, &pp), (other, &pq)]
+                    .iter()
+                    .flat_map(|(p, g)| g.edges.iter().map(|&e| [p.rows[2 * e], p.rows[2 * e + 1]]))
+                    .collect();
+                if let Some(s) = Polytope::planar_from_support(
+                    &normals,
+                    |a| pp.support(a) + pq.support(a),
+                    self.tol,
+                ) {
+                    return Ok(s);
+                }
+            }
         }
         if n <= 2 {
             let mut hm = DMatrix::zeros(self.n_facets() + other.n_facets(), n);
@@ -104,6 +124,33 @@ impl Polytope {
             .map(|c| c.into_owned())
             .collect();
         let shifted = self.translate(z.center())?;
+        if n == 2 {
+            if let Some(pp) = Polygon::of(self) {
+                let mut normals: Vec<[f64; 2]> = pp
+                    .edges
+                    .iter()
+                    .map(|&e| [self.rows[2 * e], self.rows[2 * e + 1]])
+                    .collect();
+                for gv in &gens {
+                    let (nu, s) = ([gv[1], -gv[0]], gv.norm());
+                    normals.push([nu[0] / s, nu[1] / s]);
+                    normals.push([-nu[0] / s, -nu[1] / s]);
+                }
+                let (c, g) = (z.center(), z.generators());
+                let hz = |a: [f64; 2]| {
+                    a[0] * c[0]
+                        + a[1] * c[1]
+                        + g.column_iter()
+                            .map(|col| (a[0] * col[0] + a[1] * col[1]).abs())
+                            .sum::<f64>()
+                };
+                if let Some(s) =
+                    Polytope::planar_from_support(&normals, |a| pp.support(a) + hz(a), self.tol)
+                {
+                    return Ok(s);
+                }
+            }
+        }
         if n <= 2 {
             let mut normals: Vec<DVector<f64>> = (0..self.n_facets())
                 .map(|r| self.h_mat.row(r).transpose())

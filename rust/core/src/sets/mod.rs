@@ -6,7 +6,8 @@
 //!   so values are exact to rounding; `h_P(a) = +∞` along unbounded directions
 //!   and `−∞` for an empty `P`. Redundancy removal, [`Polytope::minimal`], is in
 //!   `redundancy.rs`; projections and images of any matrix in `projection.rs`, Minkowski
-//!   sums in `minkowski.rs`, convex hulls in `hull.rs`; the certificates of all of
+//!   sums in `minkowski.rs` (in the plane by the polygon's edges, `planar.rs`), convex
+//!   hulls in `hull.rs`; the certificates of all of
 //!   these (a result against the support function of the exact set) in `certificate.rs`.
 //! * [`Zonotope`] (`zonotope.rs`): `Z = {c + G ξ : ‖ξ‖∞ ≤ 1}` with the closed-form support
 //!   function `h_Z(a) = aᵀc + ‖Gᵀa‖₁`.
@@ -26,6 +27,7 @@ mod certificate;
 mod elimination;
 mod hull;
 mod minkowski;
+mod planar;
 mod polytope;
 mod projection;
 mod redundancy;
