@@ -475,8 +475,8 @@ def _project(self: Polytope, dims: Any, method: Any = None) -> Polytope:
         4-D with 200 facets onto 3-D, refused at the first step) it takes
         the vertex route instead, so ``"auto"`` raises only if that route cannot answer.
         The vertex route is the faster one only where the projection has hundreds of
-        facets (6-D sources of 48 or more rows in general position onto 3-D: 1.2–3.3×,
-        docs/benchmarks.md); pass ``"vertex"`` there.
+        facets (6-D sources of 60 and 120 rows in general position onto 3-D, 257 and 499
+        facets: 1.4× and 2.6×, docs/benchmarks.md); pass ``"vertex"`` there.
 
     Returns
     -------

@@ -275,6 +275,70 @@ fn fourier_motzkin_cancellation_is_a_zero_row() {
     }
 }
 
+/// `Auto` onto two coordinates walks wherever the projection is bounded, also for an
+/// unbounded `P` (a slab unbounded along the eliminated `x₃` only), and takes
+/// Fourier–Motzkin where the projection itself is unbounded: the same sets as
+/// Fourier–Motzkin's in both cases, and the explicit walk still refuses an unbounded `P`.
+#[test]
+fn auto_walks_a_bounded_projection_of_an_unbounded_polytope() {
+    let cube = |free: usize| {
+        let mut rows = Vec::new();
+        let mut b = Vec::new();
+        for j in 0..3 {
+            for s in [1.0, -1.0] {
+                if j == free && s < 0.0 {
+                    continue; // x_free ≥ −1 dropped: unbounded along −e_free
+                }
+                let mut r = [0.0; 3];
+                r[j] = s;
+                rows.extend_from_slice(&r);
+                b.push(1.0 + j as f64);
+            }
+        }
+        // a tilted row couples the free coordinate to the others
+        rows.extend_from_slice(&[0.3, 0.2, 1.0]);
+        b.push(2.5);
+        Polytope::new(
+            DMatrix::from_row_slice(b.len(), 3, &rows),
+            DVector::from_column_slice(&b),
+        )
+        .unwrap()
+    };
+    let p = cube(2);
+    assert!(!p.is_bounded().unwrap());
+    let same = |a: &Polytope, b: &Polytope| {
+        let mut rng = Rng(77);
+        for _ in 0..40 {
+            let d = DMatrix::from_row_slice(1, 2, &[rng.normal(), rng.normal()]);
+            let (x, y) = (a.support(&d).unwrap()[0], b.support(&d).unwrap()[0]);
+            assert!(
+                (x == y) || (x - y).abs() <= 1e-12 * (1.0 + x.abs()),
+                "{x} against {y}"
+            );
+        }
+    };
+    // onto (x₀, x₁): bounded, walked
+    let auto = p.project_with(&[0, 1], ProjectionMethod::Auto).unwrap();
+    let fm = p
+        .project_with(&[0, 1], ProjectionMethod::FourierMotzkin)
+        .unwrap();
+    assert!(auto.is_bounded().unwrap());
+    assert_eq!(auto.n_facets(), fm.n_facets());
+    same(&auto, &fm);
+    assert!(matches!(
+        p.project_with(&[0, 1], ProjectionMethod::SupportWalk),
+        Err(Error::Unbounded { .. })
+    ));
+    // onto (x₀, x₂): unbounded along −e₂, so Fourier–Motzkin's answer
+    let auto = p.project_with(&[0, 2], ProjectionMethod::Auto).unwrap();
+    let fm = p
+        .project_with(&[0, 2], ProjectionMethod::FourierMotzkin)
+        .unwrap();
+    assert!(!auto.is_bounded().unwrap());
+    assert_eq!(auto.n_facets(), fm.n_facets());
+    same(&auto, &fm);
+}
+
 /// A facet-rich 4-D source (200 random unit normals, offsets 1) onto three coordinates: its
 /// first elimination step would form more than 5,000 rows from the irredundant source, and
 /// Fourier–Motzkin refuses it by that count, before forming or reducing them, with

@@ -18,20 +18,24 @@
 //!   directions `a₁`, `a₂`) the candidate edge normal `ν ⊥ v₂ − v₁` is queried; if
 //!   `h(ν) = νᵀv₁` the edge is a facet, otherwise the maximiser is a new vertex between
 //!   them. Each facet and each vertex costs one LP on `P`, and no lifted system is formed.
-//!   [`ProjectionMethod::Auto`] uses it for bounded 2-D projections (it is faster there,
-//!   see docs/benchmarks.md) and Fourier–Motzkin everywhere else.
+//!   [`ProjectionMethod::Auto`] uses it for 2-D projections (it is faster there, see
+//!   docs/benchmarks.md): it answers whenever the projection is bounded, even if `P` is not,
+//!   and otherwise meets an unbounded direction among its first four (the axes, which span
+//!   the plane positively), where `Auto` turns to Fourier–Motzkin, as everywhere else. The
+//!   polygon is made irredundant by its edges, without an LP (`planar.rs`).
 //!
 //! Which method where (measured on seeded random polytopes by `scripts/projection_methods.py`,
 //! docs/benchmarks.md, "Which projection method where"): onto **two** coordinates the walk
 //! is never slower and is faster the larger `P` is — 26–30 µs either way from 4-D with 12
 //! rows, 64 µs against 318 µs for Fourier–Motzkin from 6-D with 40 rows, 145 µs against
 //! 747 µs from 10-D — and its cost follows the facets of the *result*, so it also handles
-//! facet-rich sources cheaply (6-D, 60 or 120 facets: the walk in 1.5–3 ms, the elimination
-//! in 42–335 ms). Onto **three or more** coordinates Fourier–Motzkin is the method on the
-//! benchmark families (5–190× faster than the vertex route: vertices by qhull, projected,
-//! hulled) and on the lifted systems of Minkowski sums (10–1,000×); on facet-rich sources
-//! the vertex route is 2–8× faster (4-D with 40 facets, 6-D with 60 or 120 facets onto
-//! 3-D: 1.6, 16 and 46 ms against 3.1, 54 and 362 ms). It is exponential in the worst
+//! facet-rich sources cheaply (6-D, 60 or 120 facets: the walk in 1.4–2.7 ms, the elimination
+//! in 14–97 ms). Onto **three or more** coordinates Fourier–Motzkin is the method on the
+//! benchmark families (8–140× faster than the vertex route: vertices by qhull, projected,
+//! hulled), on the lifted systems of Minkowski sums (10–1,000×) and on the 4-D facet-rich
+//! source (0.74 against 1.6 ms); on the 6-D facet-rich sources onto 3-D, whose projections
+//! have 257 and 499 facets, the vertex route is 1.4× and 2.6× faster (12.6 and 43 ms against
+//! 17.9 and 113 ms). It is exponential in the worst
 //! case, though, and refuses early: before forming the rows of a step it counts them, the
 //! rows free of the variable plus the combinations the histories admit (a bitset union
 //! per pair, at most [`crate::tolerances::FM_MAX_PAIRS`] pairs), and if that exceeds
@@ -56,7 +60,9 @@
 //! `±U_⊥ᵀ y ≤ 0`.
 
 use super::elimination::fourier_motzkin_with_histories;
+use super::planar::Polygon;
 use super::Polytope;
+use crate::lp::{ActiveSet, Phase1, Status};
 use crate::tolerances::{
     Tolerances, COMPLEMENT_TOL, FM_MAX_ROWS, FM_ZERO_TOL, SINGULAR_MAP_TOL,
     SUPPORT_WALK_MAX_QUERIES,
@@ -71,7 +77,8 @@ pub enum ProjectionMethod {
     Auto,
     /// Fourier–Motzkin elimination with redundancy removal after each step.
     FourierMotzkin,
-    /// The support-function walk (bounded polytopes, two coordinates only).
+    /// The support-function walk (bounded polytopes, two coordinates only; `Auto` also
+    /// walks an unbounded `P` whose projection is bounded).
     SupportWalk,
 }
 
@@ -115,34 +122,54 @@ impl Polytope {
         if dims.len() == n {
             return self.permuted(dims).minimal();
         }
-        let walk = match method {
+        match method {
             ProjectionMethod::SupportWalk => {
                 if !self.is_bounded()? {
                     return Err(Error::Unbounded {
                         context: "support-function walk of an unbounded polytope".into(),
                     });
                 }
-                true
+                return self.walk(dims);
             }
-            ProjectionMethod::Auto => dims.len() == 2 && self.is_bounded()?,
-            ProjectionMethod::FourierMotzkin => false,
-        };
-        if walk {
-            let (i, j) = (dims[0], dims[1]);
-            let mut c = DVector::zeros(n);
-            let mut oracle = |a: [f64; 2]| -> Result<(f64, [f64; 2])> {
-                c.fill(0.0);
-                c[i] = a[0];
-                c[j] = a[1];
-                let (v, x) = self.support_with_maximizer(&c)?;
-                let x = x.ok_or_else(|| Error::Unbounded {
-                    context: "support-function walk: unbounded direction".into(),
-                })?;
-                Ok((v, [x[i], x[j]]))
-            };
-            return support_walk(&mut oracle, self.tol);
+            // the walk answers wherever the projection is bounded (an unbounded direction
+            // stops it at once): Fourier–Motzkin otherwise
+            ProjectionMethod::Auto if dims.len() == 2 => match self.walk(dims) {
+                Err(Error::Unbounded { .. }) => {}
+                other => return other,
+            },
+            _ => {}
         }
         fourier_motzkin(self, dims)
+    }
+
+    /// The support-function walk onto the two coordinates `dims` (`P` non-empty), one LP
+    /// state for the whole walk; [`Error::Unbounded`] at the first unbounded direction.
+    fn walk(&self, dims: &[usize]) -> Result<Polytope> {
+        let (n, i, j) = (self.dim(), dims[0], dims[1]);
+        let mut c = vec![0.0; n];
+        // consecutive directions have nearby maximisers, so each LP starts at the last one
+        // (a warm start changes no answer: the LP is polished onto its optimal face)
+        let mut st = match self.phase1()? {
+            Phase1::Feasible { center, .. } => ActiveSet::new(center.clone()),
+            Phase1::Infeasible { .. } => return Ok(Polytope::canonical_empty(2, self.tol)),
+        };
+        let b = self.h_vec.as_slice();
+        let mut oracle = |a: [f64; 2]| -> Result<(f64, [f64; 2])> {
+            c.fill(0.0);
+            c[i] = a[0];
+            c[j] = a[1];
+            match st.maximize(&self.rows, b, None, &c, None)? {
+                Status::Unbounded => Err(Error::Unbounded {
+                    context: "support-function walk: unbounded direction".into(),
+                }),
+                _ => {
+                    let v = st.value(b);
+                    check::no_overflow("support function", std::iter::once(&v).chain(&st.x))?;
+                    Ok((v, [st.x[i], st.x[j]]))
+                }
+            }
+        };
+        support_walk(&mut oracle, self.tol)
     }
 
     /// The columns of `P` in the order `dims` (a permutation of `0..n`).
@@ -456,7 +483,12 @@ pub(crate) fn support_walk(oracle: &mut Oracle2<'_>, tol: Tolerances) -> Result<
     }
     let hm = DMatrix::from_fn(rows.len(), 2, |r, c| rows[r].0[c]);
     let hv = DVector::from_fn(rows.len(), |r, _| rows[r].1);
-    Polytope::from_rows(&hm, &hv, tol, "support-function walk")?.minimal()
+    let all = Polytope::from_rows(&hm, &hv, tol, "support-function walk")?;
+    // a bounded polygon is made irredundant by its edges, without an LP (planar.rs)
+    match Polygon::of(&all) {
+        Some(g) => Ok(all.select_rows(&g.rows())),
+        None => all.minimal(),
+    }
 }
 
 /// `m` is a finite `k × n` matrix with `k ≥ 1` (the maps of [`Polytope::image`]).
