@@ -19,7 +19,8 @@
 //! `h_{P⊕Q} = h_P + h_Q`, and any result (of these functions or of another tool) can be
 //! certified that way by [`Polytope::certify_minkowski_sum`] (`certificate.rs`).
 
-use super::elimination::{fourier_motzkin_with_histories, BaseSupport};
+use super::base_support::BaseSupport;
+use super::elimination::fourier_motzkin_with_histories;
 use super::planar::Polygon;
 use super::projection::eliminate;
 use super::{Polytope, SetRef, Zonotope};

@@ -23,6 +23,7 @@ use crate::check;
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
+mod base_support;
 mod certificate;
 mod elimination;
 mod hull;
