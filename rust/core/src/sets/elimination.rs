@@ -33,11 +33,11 @@
 //!
 //! Apart from the rules, a row a step forms is kept only if it *touches* the projection
 //! (`System::drop_untouching`; sound with the histories, see there), decided by the support
-//! function of the base ([`BaseSupport`], `base_support.rs`) with as few LPs as possible: the points earlier
-//! LPs found give a lower bound, the bounding box an upper one; where they do not decide,
-//! the optimal basis of the best point is tested for the new objective (non-negative
-//! multipliers: that vertex is a maximiser, and the value is exact without an LP); only
-//! then is an LP solved, started at that point. The final redundancy removal gets, for
+//! function of the base ([`BaseSupport`], `base_support.rs`) with as few LPs as possible:
+//! the points earlier LPs found give a lower bound, the bounding box an upper one; where
+//! they do not decide, the optimal basis of the best point is tested for the new objective
+//! (non-negative multipliers: that vertex is a maximiser, and the value is exact without an
+//! LP); only then is an LP solved, started at that point. The final redundancy removal gets, for
 //! every row, the mean of the points found on its face as a witness, which proves most
 //! facets without an LP (pass 2½ of `redundancy.rs`). (A ray pass between the steps, as in
 //! [`Polytope::minimal`], cost more than the LPs it saved: 1.3–2.6× the whole elimination
