@@ -13,6 +13,7 @@ use super::Polytope;
 use crate::lp::{self, ActiveSet, Phase1, Status};
 use crate::tolerances::{LP_MULTIPLIER_TOL, LP_STATIONARY_TOL};
 use crate::Result;
+use nalgebra::{DMatrix, DVector, Dyn, LU};
 
 /// The support function of the base system, in its coordinates `cols`: of a polytope, or,
 /// for the lifted system of a Minkowski sum `{(x, y) : x − y ∈ P, y ∈ Q}`, as
@@ -44,9 +45,11 @@ pub(super) struct Part<'a> {
     /// `usize::MAX` in the first slot when it has none (an early stop, a face of lower
     /// dimension than a vertex).
     basis: Vec<usize>,
-    /// For each point with a basis, `H_Bᵀ` row-major (`n × n`), to test the basis for
-    /// optimality at a new objective without an LP.
-    basis_t: Vec<f64>,
+    /// For each point with a basis, the LU factors of `H_Bᵀ`, computed once when the point
+    /// is stored, to test the basis for optimality at a new objective without an LP.
+    factors: Vec<Option<LU<f64, Dyn, Dyn>>>,
+    /// Scratch for the multipliers of [`Self::value_at`].
+    y: DVector<f64>,
     pub(super) c: Vec<f64>,
     /// The bounding box of `p` (`lo`, `hi`; infinite where `p` is unbounded).
     lo: Vec<f64>,
@@ -72,7 +75,8 @@ impl<'a> Part<'a> {
             st,
             points: Vec::new(),
             basis: Vec::new(),
-            basis_t: Vec::new(),
+            factors: Vec::new(),
+            y: DVector::zeros(n),
             c: vec![0.0; n],
             lo,
             hi,
@@ -123,72 +127,42 @@ impl<'a> Part<'a> {
     /// `y`, `H_Bᵀ y = c`, are non-negative within the LP's own tolerance and solve that
     /// system to rounding): then the vertex is a maximiser and `h = yᵀh_B`, the value the
     /// LP would polish. `None` when it is not (or has no basis): an LP decides.
-    pub(super) fn value_at(&self, k: usize) -> Option<f64> {
+    pub(super) fn value_at(&mut self, k: usize) -> Option<f64> {
         let n = self.c.len();
-        if k == usize::MAX || n > 8 || self.basis[k * n] == usize::MAX {
+        let lu = self.factors.get(k)?.as_ref()?;
+        self.y.as_mut_slice().copy_from_slice(&self.c);
+        if !lu.solve_mut(&mut self.y) {
             return None;
         }
-        let rows = &self.basis[k * n..(k + 1) * n];
-        let mut m = [0.0f64; 8 * 9];
-        let mut y = [0.0f64; 8];
-        // Gaussian elimination with partial pivoting on [H_Bᵀ | c] (n ≤ 8)
-        let bt = &self.basis_t[k * n * n..(k + 1) * n * n];
-        for i in 0..n {
-            m[i * 9..i * 9 + n].copy_from_slice(&bt[i * n..(i + 1) * n]);
-            m[i * 9 + n] = self.c[i];
-        }
-        for col in 0..n {
-            let piv = (col..n)
-                .max_by(|&a, &b| m[a * 9 + col].abs().total_cmp(&m[b * 9 + col].abs()))
-                .unwrap_or(col);
-            if m[piv * 9 + col] == 0.0 {
-                return None;
-            }
-            if piv != col {
-                for j in 0..=n {
-                    m.swap(piv * 9 + j, col * 9 + j);
-                }
-            }
-            for r in col + 1..n {
-                let f = m[r * 9 + col] / m[col * 9 + col];
-                for j in col..=n {
-                    m[r * 9 + j] -= f * m[col * 9 + j];
-                }
-            }
-        }
-        for i in (0..n).rev() {
-            let mut s = m[i * 9 + n];
-            for j in i + 1..n {
-                s -= m[i * 9 + j] * y[j];
-            }
-            y[i] = s / m[i * 9 + i];
-        }
+        let y = self.y.as_slice();
         let cnorm = lp::dot(&self.c, &self.c).sqrt();
-        if y[..n]
-            .iter()
+        if y.iter()
             .any(|v| !v.is_finite() || *v < -LP_MULTIPLIER_TOL * cnorm)
         {
             return None;
         }
         // the residual of H_Bᵀ y = c, from the unfactored rows: an ill-conditioned basis
         // whose solve lost the digits decides nothing
+        let rows = &self.basis[k * n..(k + 1) * n];
+        let a = &self.p.rows;
         let mut res = 0.0f64;
         let mut scale = 0.0f64;
         for i in 0..n {
             let mut r = -self.c[i];
-            let mut a = self.c[i].abs();
-            for j in 0..n {
-                r += bt[i * n + j] * y[j];
-                a += (bt[i * n + j] * y[j]).abs();
+            let mut s = self.c[i].abs();
+            for (&row, &yj) in rows.iter().zip(y) {
+                let t = a[row * n + i] * yj;
+                r += t;
+                s += t.abs();
             }
             res = res.max(r.abs());
-            scale = scale.max(a);
+            scale = scale.max(s);
         }
         if res > LP_STATIONARY_TOL * scale.max(cnorm) {
             return None;
         }
         let b = self.p.h_vec.as_slice();
-        Some(rows.iter().zip(&y[..n]).map(|(&i, &yi)| yi * b[i]).sum())
+        Some(rows.iter().zip(y).map(|(&i, &yi)| yi * b[i]).sum())
     }
 
     /// `h(self.c)` from the best point found so far if its basis is optimal, else by an
@@ -229,17 +203,14 @@ impl<'a> Part<'a> {
         if self.points.len() < MAX_POINTS * n {
             self.points.extend_from_slice(&self.st.x);
             if v.is_finite() && self.st.w.len() == n && self.st.y.len() == n {
-                let rows = &self.p.rows;
-                self.basis.extend_from_slice(&self.st.w);
-                for i in 0..n {
-                    for &r in &self.st.w {
-                        self.basis_t.push(rows[r * n + i]);
-                    }
-                }
+                let (rows, w) = (&self.p.rows, &self.st.w);
+                let bt = DMatrix::from_fn(n, n, |i, j| rows[w[j] * n + i]);
+                self.basis.extend_from_slice(w);
+                self.factors.push(Some(bt.lu()));
             } else {
                 self.basis.push(usize::MAX);
                 self.basis.extend(std::iter::repeat_n(0, n - 1));
-                self.basis_t.extend(std::iter::repeat_n(0.0, n * n));
+                self.factors.push(None);
             }
         }
         Ok(v)
@@ -310,6 +281,20 @@ impl<'a> BaseSupport<'a> {
         (c, self.radius)
     }
 
+    /// Sets each part's objective for the direction `c` of the base: `c` itself, or for a
+    /// sum `c_x` on `P` and `c_x + c_y` on `Q`.
+    fn set_objective(&mut self, c: &[f64]) {
+        if let [one] = self.parts.as_mut_slice() {
+            one.c.copy_from_slice(c);
+            return;
+        }
+        let n = self.parts[0].c.len();
+        self.parts[0].c.copy_from_slice(&c[..n]);
+        for j in 0..n {
+            self.parts[1].c[j] = c[j] + c[n + j];
+        }
+    }
+
     /// A point of the base (coordinates `cols`) on its face in direction `c`, as far as the
     /// points found so far show it: in each part the mean of the points within the
     /// tolerance of the best value of `c` (the mean of vertices of a face lies in its
@@ -338,14 +323,9 @@ impl<'a> BaseSupport<'a> {
             let inv = 1.0 / count as f64;
             Some(z.into_iter().map(|v| v * inv).collect())
         };
-        if let [one] = self.parts.as_mut_slice() {
-            one.c.copy_from_slice(c);
+        self.set_objective(c);
+        if let [one] = self.parts.as_slice() {
             return mean(one);
-        }
-        let n = self.parts[0].c.len();
-        self.parts[0].c.copy_from_slice(&c[..n]);
-        for j in 0..n {
-            self.parts[1].c[j] = c[j] + c[n + j];
         }
         let p = mean(&self.parts[0])?;
         let q = mean(&self.parts[1])?;
@@ -356,8 +336,8 @@ impl<'a> BaseSupport<'a> {
 
     /// Whether `h(c) ≥ limit` (an unbounded direction reaches every limit).
     pub(super) fn reaches(&mut self, c: &[f64], limit: f64) -> Result<bool> {
+        self.set_objective(c);
         if let [one] = self.parts.as_mut_slice() {
-            one.c.copy_from_slice(c);
             let lower = one.lower();
             if lower.0 >= limit {
                 return Ok(true);
@@ -368,11 +348,6 @@ impl<'a> BaseSupport<'a> {
             return Ok(one.value(lower, Some(limit))? >= limit);
         }
         // h_P(c_x) + h_Q(c_x + c_y)
-        let n = self.parts[0].c.len();
-        self.parts[0].c.copy_from_slice(&c[..n]);
-        for j in 0..n {
-            self.parts[1].c[j] = c[j] + c[n + j];
-        }
         let (lp, lq) = (self.parts[0].lower(), self.parts[1].lower());
         if lp.0 + lq.0 >= limit {
             return Ok(true);
