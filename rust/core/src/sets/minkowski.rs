@@ -54,29 +54,32 @@ impl Polytope {
         if self.is_empty()? || other.is_empty()? {
             return Ok(Polytope::canonical_empty(n, self.tol));
         }
-        if n == 2 {
-            // both polygons: the sum's edges are theirs, its support the sum of theirs
-            if let (Some(pp), Some(pq)) = (Polygon::of(self), Polygon::of(other)) {
-                let normals: Vec<[f64; 2]> = [(self, &pp), (other, &pq)]
-                    .iter()
-                    .flat_map(|(p, g)| g.edges.iter().map(|&e| [p.rows[2 * e], p.rows[2 * e + 1]]))
-                    .collect();
-                if let Some(s) = Polytope::planar_from_support(
-                    &normals,
-                    |a| pp.support(a) + pq.support(a),
-                    self.tol,
-                ) {
-                    return Ok(s);
-                }
-            }
-        }
         if n <= 2 {
-            let mut hm = DMatrix::zeros(self.n_facets() + other.n_facets(), n);
-            hm.rows_mut(0, self.n_facets()).copy_from(&self.h_mat);
-            hm.rows_mut(self.n_facets(), other.n_facets())
-                .copy_from(&other.h_mat);
-            let hv = self.support(&hm)? + other.support(&hm)?;
-            return Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?.minimal();
+            // every edge of the sum is parallel to an edge of P or of Q: their normals with
+            // offsets h_P + h_Q, on the vertices where both are polygons (planar.rs), by LPs
+            // otherwise
+            let polygons = if n == 2 {
+                Polygon::of(self).zip(Polygon::of(other))
+            } else {
+                None
+            };
+            let (a, b) = match &polygons {
+                Some((gp, gq)) => (gp.normals(self), gq.normals(other)),
+                None => (self.h_mat.clone(), other.h_mat.clone()),
+            };
+            let mut hm = DMatrix::zeros(a.nrows() + b.nrows(), n);
+            hm.rows_mut(0, a.nrows()).copy_from(&a);
+            hm.rows_mut(a.nrows(), b.nrows()).copy_from(&b);
+            return match &polygons {
+                Some((gp, gq)) => {
+                    let hv = gp.support_rows(&hm) + gq.support_rows(&hm);
+                    Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?.minimal_planar()
+                }
+                None => {
+                    let hv = self.support(&hm)? + other.support(&hm)?;
+                    Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?.minimal()
+                }
+            };
         }
         // the lifted system is P × Q in the coordinates (x − y, y): irredundant when P and Q
         // are, and their LPs are in n dimensions, not 2n
@@ -125,37 +128,16 @@ impl Polytope {
             .map(|c| c.into_owned())
             .collect();
         let shifted = self.translate(z.center())?;
-        if n == 2 {
-            if let Some(pp) = Polygon::of(self) {
-                let mut normals: Vec<[f64; 2]> = pp
-                    .edges
-                    .iter()
-                    .map(|&e| [self.rows[2 * e], self.rows[2 * e + 1]])
-                    .collect();
-                for gv in &gens {
-                    let (nu, s) = ([gv[1], -gv[0]], gv.norm());
-                    normals.push([nu[0] / s, nu[1] / s]);
-                    normals.push([-nu[0] / s, -nu[1] / s]);
-                }
-                let (c, g) = (z.center(), z.generators());
-                let hz = |a: [f64; 2]| {
-                    a[0] * c[0]
-                        + a[1] * c[1]
-                        + g.column_iter()
-                            .map(|col| (a[0] * col[0] + a[1] * col[1]).abs())
-                            .sum::<f64>()
-                };
-                if let Some(s) =
-                    Polytope::planar_from_support(&normals, |a| pp.support(a) + hz(a), self.tol)
-                {
-                    return Ok(s);
-                }
-            }
-        }
         if n <= 2 {
-            let mut normals: Vec<DVector<f64>> = (0..self.n_facets())
-                .map(|r| self.h_mat.row(r).transpose())
-                .collect();
+            // P's facets (its polygon's edges where it is one, planar.rs) and the zonotope's
+            // edge normals, with offsets h_P + h_Z (h_P on the polygon's vertices, else by LPs)
+            let polygon = if n == 2 { Polygon::of(self) } else { None };
+            let mut normals: Vec<DVector<f64>> = match &polygon {
+                Some(g) => g.normals(self).row_iter().map(|r| r.transpose()).collect(),
+                None => (0..self.n_facets())
+                    .map(|r| self.h_mat.row(r).transpose())
+                    .collect(),
+            };
             if n == 2 {
                 for gv in &gens {
                     let nu = DVector::from_vec(vec![gv[1], -gv[0]]) / gv.norm();
@@ -167,8 +149,20 @@ impl Polytope {
                 normals.push(DVector::from_element(1, -1.0));
             }
             let hm = DMatrix::from_fn(normals.len(), n, |r, c| normals[r][c]);
-            let hv = self.support(&hm)? + z.support(&hm)?;
-            return Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?.minimal();
+            let hz = z.support(&hm)?;
+            return match &polygon {
+                Some(g) => Polytope::from_rows(
+                    &hm,
+                    &(g.support_rows(&hm) + hz),
+                    self.tol,
+                    "Minkowski sum",
+                )?
+                .minimal_planar(),
+                None => {
+                    Polytope::from_rows(&hm, &(self.support(&hm)? + hz), self.tol, "Minkowski sum")?
+                        .minimal()
+                }
+            };
         }
         let mut cur = shifted.minimal()?;
         for gv in &gens {

@@ -21,6 +21,7 @@
 //! takes its LP path, which decides those cases with certificates.
 
 use super::Polytope;
+use nalgebra::{DMatrix, DVector};
 
 /// The edges of a polygon in counter-clockwise order: for each its row in the source, with
 /// the vertex where it meets the next edge.
@@ -98,12 +99,24 @@ impl Polygon {
         r
     }
 
+    /// The unit normals of the edges of `p`'s polygon (`self`), one row each.
+    pub(super) fn normals(&self, p: &Polytope) -> DMatrix<f64> {
+        DMatrix::from_fn(self.edges.len(), 2, |r, c| p.rows[2 * self.edges[r] + c])
+    }
+
     /// `h(c) = max cᵀv` over the vertices.
     pub(super) fn support(&self, c: [f64; 2]) -> f64 {
         self.vertices
             .iter()
             .map(|v| c[0] * v[0] + c[1] * v[1])
             .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// [`Self::support`] along each row of `directions` (`k × 2`).
+    pub(super) fn support_rows(&self, directions: &DMatrix<f64>) -> DVector<f64> {
+        DVector::from_fn(directions.nrows(), |r, _| {
+            self.support([directions[(r, 0)], directions[(r, 1)]])
+        })
     }
 }
 
@@ -175,20 +188,16 @@ fn edges_about(a: &[f64], b: &[f64], c: [f64; 2], thr: f64) -> Option<Vec<Piece>
 }
 
 impl Polytope {
-    /// `{x : aᵢᵀx ≤ h(aᵢ)}` over the given unit normals, made irredundant by its polygon;
-    /// the planar Minkowski sums use it with `h` the sum's support function. `None` if the
-    /// result is not a bounded polygon with an interior (the caller's LP path decides).
-    pub(super) fn planar_from_support(
-        normals: &[[f64; 2]],
-        support: impl Fn([f64; 2]) -> f64,
-        tol: crate::tolerances::Tolerances,
-    ) -> Option<Polytope> {
-        let hm = nalgebra::DMatrix::from_fn(normals.len(), 2, |r, c| normals[r][c]);
-        let hv =
-            nalgebra::DVector::from_iterator(normals.len(), normals.iter().map(|&a| support(a)));
-        let all = Polytope::from_rows(&hm, &hv, tol, "Minkowski sum").ok()?;
-        let edges = Polygon::of(&all)?;
-        Some(all.select_rows(&edges.rows()))
+    /// [`Polytope::minimal`] in the plane: by the polygon's edges, without an LP, where `P`
+    /// is a bounded polygon with an interior, else by LPs.
+    ///
+    /// # Errors
+    /// As [`Polytope::minimal`].
+    pub(super) fn minimal_planar(&self) -> crate::Result<Polytope> {
+        match Polygon::of(self) {
+            Some(g) => Ok(self.select_rows(&g.rows())),
+            None => self.minimal(),
+        }
     }
 }
 

@@ -60,7 +60,6 @@
 //! `±U_⊥ᵀ y ≤ 0`.
 
 use super::elimination::fourier_motzkin_with_histories;
-use super::planar::Polygon;
 use super::Polytope;
 use crate::lp::{ActiveSet, Phase1, Status};
 use crate::tolerances::{
@@ -483,12 +482,7 @@ pub(crate) fn support_walk(oracle: &mut Oracle2<'_>, tol: Tolerances) -> Result<
     }
     let hm = DMatrix::from_fn(rows.len(), 2, |r, c| rows[r].0[c]);
     let hv = DVector::from_fn(rows.len(), |r, _| rows[r].1);
-    let all = Polytope::from_rows(&hm, &hv, tol, "support-function walk")?;
-    // a bounded polygon is made irredundant by its edges, without an LP (planar.rs)
-    match Polygon::of(&all) {
-        Some(g) => Ok(all.select_rows(&g.rows())),
-        None => all.minimal(),
-    }
+    Polytope::from_rows(&hm, &hv, tol, "support-function walk")?.minimal_planar()
 }
 
 /// `m` is a finite `k × n` matrix with `k ≥ 1` (the maps of [`Polytope::image`]).
