@@ -339,6 +339,17 @@ fn auto_walks_a_bounded_projection_of_an_unbounded_polytope() {
     same(&auto, &fm);
 }
 
+/// `{x : aᵢᵀx ≤ 1}` for `m` random unit normals in `Rⁿ`: a polytope whose projections have
+/// many facets.
+fn facet_rich(n: usize, m: usize, seed: u64) -> Polytope {
+    let mut rng = Rng(seed);
+    let mut h = DMatrix::zeros(m, n);
+    for i in 0..m {
+        h.row_mut(i).copy_from(&rng.unit(n).transpose());
+    }
+    Polytope::new(h, DVector::from_element(m, 1.0)).unwrap()
+}
+
 /// A facet-rich 4-D source (200 random unit normals, offsets 1) onto three coordinates: its
 /// first elimination step would form more than 5,000 rows from the irredundant source, and
 /// Fourier–Motzkin refuses it by that count, before forming or reducing them, with
@@ -347,12 +358,7 @@ fn auto_walks_a_bounded_projection_of_an_unbounded_polytope() {
 #[test]
 fn fourier_motzkin_refuses_a_facet_rich_source_by_its_row_count() {
     let (n, m) = (4, 200);
-    let mut rng = Rng(1360);
-    let mut h = DMatrix::zeros(m, n);
-    for i in 0..m {
-        h.row_mut(i).copy_from(&rng.unit(n).transpose());
-    }
-    let p = Polytope::new(h, DVector::from_element(m, 1.0)).unwrap();
+    let p = facet_rich(n, m, 1360);
     for method in [ProjectionMethod::Auto, ProjectionMethod::FourierMotzkin] {
         match p.project_with(&[0, 1, 2], method) {
             Err(Error::EliminationTooLarge {
@@ -382,12 +388,7 @@ fn fourier_motzkin_refuses_a_facet_rich_source_by_its_row_count() {
 #[test]
 fn fourier_motzkin_with_histories_projects_a_facet_rich_source() {
     let (n, m) = (6, 60);
-    let mut rng = Rng(1360);
-    let mut h = DMatrix::zeros(m, n);
-    for i in 0..m {
-        h.row_mut(i).copy_from(&rng.unit(n).transpose());
-    }
-    let p = Polytope::new(h, DVector::from_element(m, 1.0)).unwrap();
+    let p = facet_rich(n, m, 1360);
     let q = p
         .project_with(&[0, 1, 2], ProjectionMethod::FourierMotzkin)
         .unwrap();

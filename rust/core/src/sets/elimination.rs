@@ -434,6 +434,7 @@ mod tests {
     //! systems of Minkowski sums: a filter that dropped a true facet would leave the result
     //! larger, with fewer facets than the plain path's.
     use super::super::base_support::{centre_state, Part};
+    use super::super::minkowski::lifted_sum_rows;
     use super::super::projection::eliminate;
     use super::*;
     use crate::lp::Status;
@@ -746,22 +747,7 @@ mod tests {
             let n = p.dim();
             let got = p.minkowski_sum(q).unwrap();
             let (pm, qm) = (p.minimal().unwrap(), q.minimal().unwrap());
-            let (m1, m2) = (pm.n_facets(), qm.n_facets());
-            let mut hm = DMatrix::zeros(m1 + m2, 2 * n);
-            let mut hv = DVector::zeros(m1 + m2);
-            for r in 0..m1 {
-                for j in 0..n {
-                    hm[(r, j)] = pm.h_mat[(r, j)];
-                    hm[(r, n + j)] = -pm.h_mat[(r, j)];
-                }
-                hv[r] = pm.h_vec[r];
-            }
-            for r in 0..m2 {
-                for j in 0..n {
-                    hm[(m1 + r, n + j)] = qm.h_mat[(r, j)];
-                }
-                hv[m1 + r] = qm.h_vec[r];
-            }
+            let (hm, hv) = lifted_sum_rows(&pm, &qm);
             let lifted = Polytope::new(hm, hv).unwrap();
             let keep: Vec<usize> = (0..n).collect();
             if let Some(want) = plain(&lifted, &keep) {

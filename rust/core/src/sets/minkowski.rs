@@ -85,22 +85,7 @@ impl Polytope {
         // are, and their LPs are in n dimensions, not 2n
         let (p, p_lo, p_hi) = self.minimal_and_box()?;
         let (q, q_lo, q_hi) = other.minimal_and_box()?;
-        let (m1, m2) = (p.n_facets(), q.n_facets());
-        let mut hm = DMatrix::zeros(m1 + m2, 2 * n);
-        let mut hv = DVector::zeros(m1 + m2);
-        for r in 0..m1 {
-            for j in 0..n {
-                hm[(r, j)] = p.h_mat[(r, j)];
-                hm[(r, n + j)] = -p.h_mat[(r, j)];
-            }
-            hv[r] = p.h_vec[r];
-        }
-        for r in 0..m2 {
-            for j in 0..n {
-                hm[(m1 + r, n + j)] = q.h_mat[(r, j)];
-            }
-            hv[m1 + r] = q.h_vec[r];
-        }
+        let (hm, hv) = lifted_sum_rows(&p, &q);
         let lifted = Polytope::from_rows(&hm, &hv, self.tol, "Minkowski sum")?;
         let keep: Vec<usize> = (0..n).collect();
         let span = lifted.h_vec.iter().fold(0.0f64, |s, v| s.max(v.abs()));
@@ -187,6 +172,28 @@ impl Polytope {
         }
         Ok(cur)
     }
+}
+
+/// The rows of the lifted system of `P ⊕ Q`, `{(x, y) : H_P (x − y) ≤ h_P, H_Q y ≤ h_Q}`
+/// (`P`'s rows first).
+pub(super) fn lifted_sum_rows(p: &Polytope, q: &Polytope) -> (DMatrix<f64>, DVector<f64>) {
+    let (n, m1, m2) = (p.dim(), p.n_facets(), q.n_facets());
+    let mut hm = DMatrix::zeros(m1 + m2, 2 * n);
+    let mut hv = DVector::zeros(m1 + m2);
+    for r in 0..m1 {
+        for j in 0..n {
+            hm[(r, j)] = p.h_mat[(r, j)];
+            hm[(r, n + j)] = -p.h_mat[(r, j)];
+        }
+        hv[r] = p.h_vec[r];
+    }
+    for r in 0..m2 {
+        for j in 0..n {
+            hm[(m1 + r, n + j)] = q.h_mat[(r, j)];
+        }
+        hv[m1 + r] = q.h_vec[r];
+    }
+    (hm, hv)
 }
 
 impl Polytope {
