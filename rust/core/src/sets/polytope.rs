@@ -333,13 +333,26 @@ impl Polytope {
             Phase1::Feasible { center, .. } => center,
         };
         let mut st = ActiveSet::new(center.clone());
+        Ok(match self.maximize_from(&mut st, direction.as_slice())? {
+            None => (f64::INFINITY, None),
+            Some(v) => (v, Some(DVector::from_vec(st.x.clone()))),
+        })
+    }
+
+    /// `h_P(c)` by the LP from the state `st` (which ends at the maximiser), `None` if `c`
+    /// is unbounded on `P` (`P` non-empty, `st` at a point of it).
+    ///
+    /// # Errors
+    /// [`Error::Solver`] if the LP fails, [`Error::Overflow`] if the value or the maximiser
+    /// is not representable.
+    pub(super) fn maximize_from(&self, st: &mut ActiveSet, c: &[f64]) -> Result<Option<f64>> {
         let b = self.h_vec.as_slice();
-        match st.maximize(&self.rows, b, None, direction.as_slice(), None)? {
-            Status::Unbounded => Ok((f64::INFINITY, None)),
+        match st.maximize(&self.rows, b, None, c, None)? {
+            Status::Unbounded => Ok(None),
             _ => {
                 let v = st.value(b);
                 check::no_overflow("support function", std::iter::once(&v).chain(&st.x))?;
-                Ok((v, Some(DVector::from_vec(st.x.clone()))))
+                Ok(Some(v))
             }
         }
     }

@@ -61,7 +61,7 @@
 
 use super::elimination::fourier_motzkin_with_histories;
 use super::Polytope;
-use crate::lp::{ActiveSet, Phase1, Status};
+use crate::lp::{ActiveSet, Phase1};
 use crate::tolerances::{
     Tolerances, COMPLEMENT_TOL, FM_MAX_ROWS, FM_ZERO_TOL, SINGULAR_MAP_TOL,
     SUPPORT_WALK_MAX_QUERIES,
@@ -152,20 +152,15 @@ impl Polytope {
             Phase1::Feasible { center, .. } => ActiveSet::new(center.clone()),
             Phase1::Infeasible { .. } => return Ok(Polytope::canonical_empty(2, self.tol)),
         };
-        let b = self.h_vec.as_slice();
         let mut oracle = |a: [f64; 2]| -> Result<(f64, [f64; 2])> {
             c.fill(0.0);
             c[i] = a[0];
             c[j] = a[1];
-            match st.maximize(&self.rows, b, None, &c, None)? {
-                Status::Unbounded => Err(Error::Unbounded {
+            match self.maximize_from(&mut st, &c)? {
+                None => Err(Error::Unbounded {
                     context: "support-function walk: unbounded direction".into(),
                 }),
-                _ => {
-                    let v = st.value(b);
-                    check::no_overflow("support function", std::iter::once(&v).chain(&st.x))?;
-                    Ok((v, [st.x[i], st.x[j]]))
-                }
+                Some(v) => Ok((v, [st.x[i], st.x[j]])),
             }
         };
         support_walk(&mut oracle, self.tol)
