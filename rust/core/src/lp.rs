@@ -58,6 +58,11 @@ pub(crate) struct ActiveSet {
     pub y: Vec<f64>,
     /// Ray of unboundedness, valid after `Status::Unbounded`.
     pub ray: Vec<f64>,
+    /// Length of the prefix of `w` whose rows `q`/`r` hold factored. Gram–Schmidt's column
+    /// `k` depends on rows `0..=k` only, so a row pushed at the end or dropped at position
+    /// `l` costs the columns from there on, not the whole working set (bit for bit the same
+    /// factors as a full refactorisation).
+    factored: usize,
     q: Vec<f64>,
     r: Vec<f64>,
     p: Vec<f64>,
@@ -80,6 +85,7 @@ impl ActiveSet {
             w: Vec::with_capacity(n),
             y: Vec::with_capacity(n),
             ray: vec![0.0; n],
+            factored: 0,
             q: vec![0.0; n * n],
             r: vec![0.0; n * n],
             p: vec![0.0; n],
@@ -93,12 +99,13 @@ impl ActiveSet {
         self.w.clear();
     }
 
-    /// Gram–Schmidt QR of the working-set rows: `H_Wᵀ = Q R`. Rows that are
-    /// numerically dependent on earlier ones are dropped from `W`.
+    /// Gram–Schmidt QR of the working-set rows: `H_Wᵀ = Q R`, from the first row not yet
+    /// factored on. Rows that are numerically dependent on earlier ones are dropped from `W`.
     fn factor(&mut self, a: &[f64]) {
         let n = self.n;
-        let mut k = 0;
-        let mut idx = 0;
+        // columns of Q and R are indexed like W (a dependent row leaves W), so k == idx
+        let mut k = self.factored.min(self.w.len());
+        let mut idx = k;
         while idx < self.w.len() {
             if k >= n {
                 // at most n independent rows: the rest are dependent by counting
@@ -135,6 +142,7 @@ impl ActiveSet {
             k += 1;
             idx += 1;
         }
+        self.factored = self.w.len();
     }
 
     /// Moves `x` onto the working-set hyperplanes: `x ← x + Q z`, `Rᵀ z = h_W − H_W x`.
@@ -254,6 +262,8 @@ impl ActiveSet {
             _ => b.len(),
         };
         let cnorm = dot(c, c).sqrt();
+        // the caller may have set `w` (a warm start): factor it whole
+        self.factored = 0;
         match sel {
             RowSel::All => {}
             RowSel::Mask(en) => self.w.retain(|&i| en[i]),
@@ -314,6 +324,7 @@ impl ActiveSet {
                     None => return Ok(Status::Optimal),
                     Some(l) => {
                         self.w.remove(l);
+                        self.factored = self.factored.min(l);
                         rejected.clear();
                         continue;
                     }
