@@ -22,7 +22,7 @@ pub struct Polytope {
     /// `H` row-major (the LPs' layout).
     pub(super) rows: Vec<f64>,
     pub(super) tol: Tolerances,
-    phase1: OnceLock<Phase1>,
+    pub(super) phase1: OnceLock<Phase1>,
 }
 
 impl Polytope {

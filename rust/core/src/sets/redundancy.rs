@@ -18,8 +18,6 @@
 //! [`crate::tolerances::Tolerances`] against `max(|h_i'|, ρ)` (`h_i'` the offset from the
 //! centre, `ρ` the Chebyshev radius), so that results do not depend on scale or row order.
 
-use std::collections::HashMap;
-
 use super::Polytope;
 use crate::lp::{self, ActiveSet, Phase1, Status};
 use crate::rng::SplitMix64;
@@ -50,7 +48,17 @@ impl Polytope {
     /// As [`Polytope::minimal_indices`].
     pub fn minimal(&self) -> Result<Polytope> {
         let idx = self.minimal_indices()?;
-        Ok(self.select_rows(&idx))
+        Ok(self.irredundant_subset(&idx))
+    }
+
+    /// The rows `idx` of an irredundant form of `P` (the same set): the result keeps `P`'s
+    /// Chebyshev ball, so its phase-1 LP is not solved again.
+    fn irredundant_subset(&self, idx: &[usize]) -> Polytope {
+        let out = self.select_rows(idx);
+        if let Some(ball) = self.phase1.get() {
+            let _ = out.phase1.set(ball.clone());
+        }
+        out
     }
 
     /// Indices (ascending) of the rows an irredundant representation keeps.
@@ -110,7 +118,7 @@ impl Polytope {
             lo[j] += center[j];
             hi[j] += center[j];
         }
-        Ok((self.select_rows(&idx), lo, hi))
+        Ok((self.irredundant_subset(&idx), lo, hi))
     }
 
     /// [`Polytope::minimal_indices`] from a known ball `B(center, radius) ⊆ P`
@@ -204,29 +212,36 @@ impl<'a> Redundancy<'a> {
         self.decided[i] = true;
     }
 
-    /// Pass 1: of rows with the same normal (hashed on a 2⁻⁴⁰ grid) keep the smallest
-    /// offset, the first of those equal within the tolerance.
+    /// Pass 1: of rows with the same normal (rounded to a 2⁻⁴⁰ grid) keep the smallest
+    /// offset, the first of those equal within the tolerance. The rows are sorted by their
+    /// rounded normals (then by index), so each group of equal normals is met in index order.
     fn drop_duplicates(&mut self) {
-        let mut seen: HashMap<Vec<i64>, usize> = HashMap::with_capacity(self.m);
-        for i in 0..self.m {
-            let key: Vec<i64> = self
-                .row(i)
-                .iter()
-                .map(|v| (v * 1_099_511_627_776.0).round() as i64)
-                .collect();
-            match seen.get(&key).copied() {
-                None => {
-                    seen.insert(key, i);
-                }
-                Some(j) => {
-                    if self.b[i] < self.b[j] - self.thresh(j) {
-                        self.drop(j);
-                        seen.insert(key, i);
-                    } else {
-                        self.drop(i);
-                    }
+        let (m, n) = (self.m, self.n);
+        let keys: Vec<i64> = self
+            .a
+            .iter()
+            .map(|v| (v * 1_099_511_627_776.0).round() as i64)
+            .collect();
+        let key = |i: usize| &keys[i * n..(i + 1) * n];
+        let mut order: Vec<usize> = (0..m).collect();
+        order.sort_unstable_by(|&i, &j| key(i).cmp(key(j)).then(i.cmp(&j)));
+        let mut g = 0;
+        while g < m {
+            let mut end = g + 1;
+            while end < m && key(order[end]) == key(order[g]) {
+                end += 1;
+            }
+            // the kept row of the group so far, as the hashing pass kept it
+            let mut j = order[g];
+            for &i in &order[g + 1..end] {
+                if self.b[i] < self.b[j] - self.thresh(j) {
+                    self.drop(j);
+                    j = i;
+                } else {
+                    self.drop(i);
                 }
             }
+            g = end;
         }
     }
 
@@ -321,6 +336,10 @@ impl<'a> Redundancy<'a> {
         let mut rng = SplitMix64(0x5eed_5e75_u64 ^ (m as u64) << 7 ^ n as u64);
         let mut d = vec![0.0; n];
         for ray in 0..2 * m {
+            // the random rays only once the normals are done, and only while a row is open
+            if ray >= m && (0..m).all(|i| self.decided[i] || !self.enabled[i]) {
+                break;
+            }
             if ray < m {
                 if self.decided[ray] {
                     continue;
