@@ -45,8 +45,9 @@ pub(super) struct Part<'a> {
     /// `usize::MAX` in the first slot when it has none (an early stop, a face of lower
     /// dimension than a vertex).
     basis: Vec<usize>,
-    /// For each point with a basis, the LU factors of `H_Bᵀ`, computed once when the point
-    /// is stored, to test the basis for optimality at a new objective without an LP.
+    /// For each point with a basis, the LU factors of `H_Bᵀ`, computed when a query first
+    /// tests that basis (then kept), to test it for optimality at a new objective without
+    /// an LP.
     factors: Vec<Option<LU<f64, Dyn, Dyn>>>,
     /// Scratch for the multipliers of [`Self::value_at`].
     y: DVector<f64>,
@@ -129,7 +130,13 @@ impl<'a> Part<'a> {
     /// LP would polish. `None` when it is not (or has no basis): an LP decides.
     pub(super) fn value_at(&mut self, k: usize) -> Option<f64> {
         let n = self.c.len();
-        let lu = self.factors.get(k)?.as_ref()?;
+        let rows = self.basis.get(k * n..(k + 1) * n)?;
+        if rows[0] == usize::MAX {
+            return None;
+        }
+        let a = &self.p.rows;
+        let lu = self.factors[k]
+            .get_or_insert_with(|| DMatrix::from_fn(n, n, |i, j| a[rows[j] * n + i]).lu());
         self.y.as_mut_slice().copy_from_slice(&self.c);
         if !lu.solve_mut(&mut self.y) {
             return None;
@@ -203,15 +210,12 @@ impl<'a> Part<'a> {
         if self.points.len() < MAX_POINTS * n {
             self.points.extend_from_slice(&self.st.x);
             if v.is_finite() && self.st.w.len() == n && self.st.y.len() == n {
-                let (rows, w) = (&self.p.rows, &self.st.w);
-                let bt = DMatrix::from_fn(n, n, |i, j| rows[w[j] * n + i]);
-                self.basis.extend_from_slice(w);
-                self.factors.push(Some(bt.lu()));
+                self.basis.extend_from_slice(&self.st.w);
             } else {
                 self.basis.push(usize::MAX);
                 self.basis.extend(std::iter::repeat_n(0, n - 1));
-                self.factors.push(None);
             }
+            self.factors.push(None);
         }
         Ok(v)
     }
