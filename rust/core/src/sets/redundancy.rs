@@ -253,16 +253,35 @@ impl<'a> Redundancy<'a> {
         let mut hi = vec![f64::INFINITY; n];
         let mut st = ActiveSet::new(vec![0.0; n]);
         let mut c = vec![0.0; n];
+        // the vertices found so far (row-major) with their working sets (`n` slots each,
+        // `usize::MAX` past the end): each LP starts at the best of them for its objective
+        // (the previous LP's end is often the far side of the box)
+        let mut points: Vec<f64> = Vec::with_capacity(2 * n * n);
+        let mut sets: Vec<usize> = Vec::with_capacity(2 * n * n);
         for j in 0..n {
             for (sign, target) in [(1.0, &mut hi), (-1.0, &mut lo)] {
                 c.fill(0.0);
                 c[j] = sign;
+                let best = points
+                    .chunks_exact(n)
+                    .enumerate()
+                    .max_by(|(_, p), (_, q)| (sign * p[j]).total_cmp(&(sign * q[j])));
+                if let Some((k, x)) = best {
+                    st.reset(x);
+                    let w = &sets[k * n..(k + 1) * n];
+                    st.w.extend(w.iter().copied().take_while(|&i| i != usize::MAX));
+                }
                 let v = match st.maximize(self.a, &self.b, Some(&self.enabled), &c, None)? {
                     Status::Unbounded => {
                         st.w.clear();
                         f64::INFINITY
                     }
-                    _ => st.value(&self.b),
+                    _ => {
+                        points.extend_from_slice(&st.x);
+                        sets.extend_from_slice(&st.w);
+                        sets.extend(std::iter::repeat_n(usize::MAX, n - st.w.len()));
+                        st.value(&self.b)
+                    }
                 };
                 target[j] = sign * v;
             }
@@ -333,33 +352,38 @@ impl<'a> Redundancy<'a> {
     /// random ones; the row a ray hits first, with a margin to the second hit, is a facet.
     fn certify_by_rays(&mut self) {
         let (m, n) = (self.m, self.n);
+        let enabled: Vec<usize> = (0..m).filter(|&i| self.enabled[i]).collect();
+        // the rays' dot products with every enabled row, a matrix product per batch
+        let rows = DMatrix::from_fn(enabled.len(), n, |k, j| self.a[enabled[k] * n + j]);
+        let normals: Vec<usize> = (0..m).filter(|&i| !self.decided[i]).collect();
+        let dirs = DMatrix::from_fn(n, normals.len(), |j, r| self.a[normals[r] * n + j]);
+        self.certify_by_hits(&enabled, &(&rows * dirs));
+        if enabled.iter().all(|&i| self.decided[i]) {
+            return;
+        }
         let mut rng = SplitMix64(0x5eed_5e75_u64 ^ (m as u64) << 7 ^ n as u64);
-        let mut d = vec![0.0; n];
-        for ray in 0..2 * m {
-            // the random rays only once the normals are done, and only while a row is open
-            if ray >= m && (0..m).all(|i| self.decided[i] || !self.enabled[i]) {
-                break;
-            }
-            if ray < m {
-                if self.decided[ray] {
-                    continue;
-                }
-                d.copy_from_slice(self.row(ray));
-            } else {
-                for v in d.iter_mut() {
-                    *v = rng.normal();
-                }
-            }
+        let dirs = DMatrix::from_fn(n, m, |_, _| rng.normal());
+        self.certify_by_hits(&enabled, &(&rows * dirs));
+    }
+
+    /// Ray shooting for a batch of rays, given `hits[(k, r)]`, the dot product of enabled
+    /// row `enabled[k]` with ray `r`: the row a ray hits first, with a margin to the second
+    /// hit, is a facet.
+    fn certify_by_hits(&mut self, enabled: &[usize], hits: &DMatrix<f64>) {
+        for r in 0..hits.ncols() {
+            let col = hits.column(r);
             let (t1, k1, t2) = first_two_hits(
-                (0..m)
-                    .filter(|&i| self.enabled[i])
-                    .map(|i| (i, lp::dot(self.row(i), &d), self.b[i])),
+                enabled
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &i)| (k, col[k], self.b[i])),
             );
-            if k1 != usize::MAX && !self.decided[k1] {
-                let ad = lp::dot(self.row(k1), &d);
-                if (t2 - t1) * ad > 4.0 * self.thresh(k1) {
-                    self.decided[k1] = true;
-                }
+            if k1 == usize::MAX {
+                continue;
+            }
+            let i = enabled[k1];
+            if !self.decided[i] && (t2 - t1) * col[k1] > 4.0 * self.thresh(i) {
+                self.decided[i] = true;
             }
         }
     }
