@@ -614,6 +614,121 @@ def _vertex_route(P: Polytope, keep: list[int]) -> Polytope:
     return R
 
 
+# ----------------------------------------------------------------------- Minkowski sums
+
+_native_minkowski_sum = Polytope.minkowski_sum
+_native_add = Polytope.__add__
+# The vertex route of a sum: up to this dimension (in 6-D a facet-rich sum has tens of
+# thousands of facets and qhull takes minutes on its vertex sums, docs/benchmarks.md), and up
+# to this many points handed to qhull at once.
+_SUM_VERTEX_MAX_DIM = 4
+_SUM_VERTEX_MAX_POINTS = 50_000
+
+
+def _minkowski_sum(self: Polytope, Q: Any) -> Polytope:
+    """The Minkowski sum ``P ⊕ Q = {p + q : p in P, q in Q}`` of this polytope and a
+    polytope or zonotope ``Q`` (``P + Q`` and ``Q + P`` are aliases), irredundant.
+
+    Exact, on the H-representations (the Rust core): a zonotope (a box is one) in closed
+    form, one generator at a time; in the plane, polygon edges in closed form; otherwise the
+    projection of the lifted polytope ``{(x, y) : H_P (x - y) <= h_P, H_Q y <= h_Q}`` by
+    Fourier–Motzkin with redundancy removal. Where an elimination would exceed
+    Fourier–Motzkin's row bound (facet-rich operands: the sum has hundreds of facets or
+    more), bounded operands of dimension at most 4 take the vertex route: the vertices of
+    ``P`` (qhull) plus those of ``Q`` (for a zonotope one generator at a time), at most
+    50,000 points hulled at once, made minimal and certified by
+    :func:`rempc.certify.minkowski_sum`. Beyond that the refusal stands.
+
+    Parameters
+    ----------
+    Q : Polytope or Zonotope
+        Of the same dimension.
+
+    Returns
+    -------
+    Polytope
+
+    Raises
+    ------
+    DimensionError
+        The dimensions differ.
+    EliminationTooLargeError
+        Fourier–Motzkin's refusal where the vertex route cannot answer either (an unbounded
+        operand, dimension above 4, or more than 50,000 candidate points).
+    SolverError
+        An LP failure, or a vertex-route result whose certificate fails.
+
+    Examples
+    --------
+    >>> import rempc
+    >>> P = rempc.Polytope.box([0.0, 0.0], [1.0, 1.0])
+    >>> (P + rempc.Zonotope.box([-0.5, -0.5], [0.5, 0.5])).bounding_box()
+    (array([-0.5, -0.5]), array([1.5, 1.5]))
+    """
+    try:
+        return _native_minkowski_sum(self, Q)
+    except EliminationTooLargeError as refusal:
+        bounded = self.is_bounded() and (not isinstance(Q, Polytope) or Q.is_bounded())
+        R = _vertex_sum(self, Q) if bounded and self.dim <= _SUM_VERTEX_MAX_DIM else None
+        if R is None:
+            raise refusal from None
+        return R
+
+
+def _add(self: Polytope, value: Any, /) -> Any:
+    """``P + Q``: :meth:`Polytope.minkowski_sum`."""
+    if isinstance(value, (Polytope, Zonotope)):
+        return _minkowski_sum(self, value)
+    return _native_add(self, value)
+
+
+def _radd(self: Polytope, value: Any, /) -> Any:
+    """``Q + P`` for a zonotope ``Q``: the sum commutes, :meth:`Polytope.minkowski_sum`."""
+    if isinstance(value, (Polytope, Zonotope)):
+        return _minkowski_sum(self, value)
+    return NotImplemented
+
+
+def _hull_points(X: np.ndarray) -> np.ndarray | None:
+    """The points of ``X`` that are vertices of its hull (all of ``X`` if the hull is flat),
+    or None if ``X`` has more points than the vertex route hulls at once."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    if len(X) > _SUM_VERTEX_MAX_POINTS:
+        return None
+    try:
+        return X[ConvexHull(X).vertices]
+    except QhullError:  # flat: Polytope.from_vertices works in the affine hull
+        return X
+
+
+def _vertex_sum(P: Polytope, Q: Polytope | Zonotope) -> Polytope | None:
+    """``P ⊕ Q`` of bounded operands through their vertices, certified; None where that
+    needs more points than :data:`_SUM_VERTEX_MAX_POINTS` at once."""
+    from rempc import certify
+
+    V = P.vertices(backend="qhull")
+    X: np.ndarray | None
+    if isinstance(Q, Zonotope):
+        X = V + Q.center
+        for g in Q.generators.T:
+            if X is not None and np.any(g != 0.0):
+                X = _hull_points(np.vstack([X - g, X + g]))
+    else:
+        VQ = Q.vertices(backend="qhull")
+        per = max(1, (_SUM_VERTEX_MAX_POINTS // 2) // len(V))
+        X = np.empty((0, P.dim))
+        for k in range(0, len(VQ), per):
+            if X is not None:
+                sums = (V[:, None, :] + VQ[None, k : k + per, :]).reshape(-1, P.dim)
+                X = _hull_points(np.vstack([X, sums]))
+    if X is None:
+        return None
+    R = Polytope.from_vertices(X, backend="qhull").minimal()
+    _certified(certify.minkowski_sum(P, Q, R), "Minkowski sum", len(X))
+    return R
+
+
 # ------------------------------------------------------------- the native classes' methods
 
 
@@ -626,6 +741,9 @@ def _install() -> None:
         (Polytope, "project", _project),
         (Polytope, "image", _image),
         (Polytope, "__rmatmul__", _rmatmul),
+        (Polytope, "minkowski_sum", _minkowski_sum),
+        (Polytope, "__add__", _add),
+        (Polytope, "__radd__", _radd),
         (Zonotope, "plot", _plot),
     )
     for cls, name, attr in methods:

@@ -225,10 +225,35 @@ def test_image_of_a_facet_rich_source_takes_the_certified_vertex_route():
     np.testing.assert_allclose(
         np.asarray(P.image(M).support(D)), ref, rtol=1e-8, atol=1e-8 * np.abs(ref).max()
     )
-    # a Minkowski sum with such a source has no fallback (its vertex sums are too many for
-    # qhull): the core's refusal stands
+
+
+def test_minkowski_sum_of_a_facet_rich_source_takes_the_certified_vertex_route():
+    """4-D, 40 facets ⊕ a zonotope of 6 generators (and ⊕ that zonotope as an H-polytope):
+    the lifted elimination refuses by its row bound, the vertex route answers, certified and
+    equal to qhull's hull of the pairwise vertex sums; ``Z + P`` is the same set."""
+    from scipy.spatial import HalfspaceIntersection
+
+    H, h = _facet_rich(4, 40, 4040)
+    P = rempc.Polytope(H, h)
+    Z = rempc.Zonotope(np.zeros(4), 0.1 * np.random.default_rng(11).normal(size=(4, 6)))
+    VP = HalfspaceIntersection(np.hstack([H, -h[:, None]]), np.zeros(4)).intersections
+    VZ = Z.to_polytope().vertices(backend="qhull")
+    D = np.random.default_rng(12).normal(size=(200, 4))
+    ref = (D @ VP.T).max(axis=1) + (D @ VZ.T).max(axis=1)
+    for Q in (Z, Z.to_polytope()):
+        R = P.minkowski_sum(Q)
+        assert rempc.certify.minkowski_sum(P, Q, R).holds()
+        assert R.minimal().n_facets == R.n_facets
+        np.testing.assert_allclose(np.asarray(R.support(D)), ref, rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(np.asarray((Z + P).support(D)), ref, rtol=1e-8, atol=1e-9)
+
+
+def test_minkowski_sum_beyond_both_routes_keeps_the_refusal():
+    """6-D, 60 facets ⊕ a box: the sum has tens of thousands of facets, the elimination
+    refuses by its row bound, and the vertex route is not tried above 4-D (qhull takes
+    minutes on the 188,000 vertex sums and fails), so the typed refusal stands."""
     H, h = _facet_rich(6, 60, 6060)
     P = rempc.Polytope(H, h)
     Q = rempc.Polytope.box(-0.1 * np.ones(6), 0.1 * np.ones(6))
     with pytest.raises(rempc.EliminationTooLargeError, match="would form"):
-        P.minkowski_sum(Q)
+        P + Q
