@@ -617,3 +617,50 @@ pub fn maximize(h_mat: &DMatrix<f64>, h_vec: &DVector<f64>, c: &DVector<f64>) ->
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    /// The factors the LP updates incrementally (a row dropped at `l` refactors from `l`, a
+    /// row pushed refactors only its column) are bit for bit those of a whole refactorisation
+    /// of the final working set, after runs that warm start from each other's working sets.
+    #[test]
+    fn incremental_factors_equal_a_full_refactorisation() {
+        let mut rng = SplitMix64(2025);
+        for n in [2usize, 3, 5, 8] {
+            let m = 6 * n;
+            let mut a = vec![0.0; m * n];
+            let mut b = vec![0.0; m];
+            for i in 0..m {
+                let row = rng.unit(n);
+                a[i * n..(i + 1) * n].copy_from_slice(row.as_slice());
+                b[i] = rng.range(0.5, 1.5);
+            }
+            let mut st = ActiveSet::new(vec![0.0; n]);
+            let mut checked = 0;
+            for _ in 0..40 {
+                let c = rng.unit(n);
+                let status = st.maximize(&a, &b, None, c.as_slice(), None).unwrap();
+                assert_eq!(status, Status::Optimal);
+                let k = st.w.len();
+                let (q, r) = (st.q.clone(), st.r.clone());
+                st.factored = 0;
+                st.factor(&a);
+                assert_eq!(st.w.len(), k);
+                for col in 0..k {
+                    assert_eq!(q[col * n..(col + 1) * n], st.q[col * n..(col + 1) * n]);
+                    for l in 0..=col {
+                        assert_eq!(r[l * n + col].to_bits(), st.r[l * n + col].to_bits());
+                    }
+                }
+                checked += k;
+            }
+            assert!(
+                checked >= 40 * (n - 1),
+                "too few working-set rows checked: {checked}"
+            );
+        }
+    }
+}
