@@ -629,15 +629,16 @@ def _minkowski_sum(self: Polytope, Q: Any) -> Polytope:
     """The Minkowski sum ``P ⊕ Q = {p + q : p in P, q in Q}`` of this polytope and a
     polytope or zonotope ``Q`` (``P + Q`` and ``Q + P`` are aliases), irredundant.
 
-    Exact, on the H-representations (the Rust core): a zonotope (a box is one) in closed
-    form, one generator at a time; in the plane, polygon edges in closed form; otherwise the
-    projection of the lifted polytope ``{(x, y) : H_P (x - y) <= h_P, H_Q y <= h_Q}`` by
-    Fourier–Motzkin with redundancy removal. Where an elimination would exceed
-    Fourier–Motzkin's row bound (facet-rich operands: the sum has hundreds of facets or
-    more), bounded operands of dimension at most 4 take the vertex route: the vertices of
-    ``P`` (qhull) plus those of ``Q`` (for a zonotope one generator at a time), at most
-    50,000 points hulled at once, made minimal and certified by
-    :func:`rempc.certify.minkowski_sum`. Beyond that the refusal stands.
+    Exact, on the H-representations (the Rust core): in the plane, polygon edges in closed
+    form; otherwise the projection of the lifted polytope
+    ``{(x, y) : H_P (x - y) <= h_P, H_Q y <= h_Q}`` by Fourier–Motzkin with redundancy
+    removal, a zonotope ``Q`` (a box is one) as parallelotopes of ``n`` of its generators
+    (rows in closed form), its last fewer than ``n`` generators one segment at a time.
+    Where an elimination would exceed Fourier–Motzkin's row bound (facet-rich operands: the
+    sum has hundreds of facets or more), bounded operands of dimension at most 4 take the
+    vertex route: the vertices of ``P`` (qhull) plus those of ``Q`` (for a zonotope one
+    generator at a time), at most 50,000 points hulled at once, made minimal and certified
+    by :func:`rempc.certify.minkowski_sum`. Beyond that the refusal stands.
 
     Parameters
     ----------

@@ -290,7 +290,7 @@ def run_invariant(quick: bool, run_one: Callable[..., Any], Result: Any) -> list
         ref = one(
             op,
             case,
-            "rempc (zonotope operand, closed form)",
+            "rempc (zonotope operand)",
             lambda: rempc.Polytope(H, h).minkowski_sum(Wz),
             None,
             True,

@@ -145,6 +145,42 @@ fn minkowski_sums_have_the_sum_of_support_functions() {
     }
 }
 
+/// Zonotopes of fewer, exactly and more generators than the dimension (segments only, one
+/// parallelotope by the lifted sum, a parallelotope and then segments) and a flat one of `n`
+/// dependent generators (segments): the sum's support is `h_P + h_Z`, and it is irredundant.
+/// (In 4-D a fifth generator, a segment after the parallelotope, exceeds the elimination's
+/// row bound on this P: 162 facets by then; the segment-by-segment path before refused too.)
+#[test]
+fn zonotope_sums_by_parallelotopes_and_segments_agree_with_the_support() {
+    let mut rng = Rng(23);
+    for &n in &[3usize, 4] {
+        let p = random_polytope(n, 2 * n + 4, 50 + n as u64);
+        let counts: &[usize] = if n == 3 { &[2, 3, 4, 5, 0] } else { &[3, 4, 0] };
+        for &gens in counts {
+            let g = if gens == 0 {
+                // n generators in a plane: rank 2
+                let b = DMatrix::from_fn(n, 2, |_, _| 0.3 * rng.normal());
+                &b * DMatrix::from_fn(2, n, |_, _| rng.normal())
+            } else {
+                DMatrix::from_fn(n, gens, |_, _| 0.3 * rng.normal())
+            };
+            let z = Zonotope::new(DVector::from_fn(n, |_, _| 0.1 * rng.normal()), g).unwrap();
+            for &s in &[1e-6, 1.0, 1e6] {
+                let ps = scaled(&p, s);
+                let zs = Zonotope::new(z.center() * s, z.generators() * s).unwrap();
+                let sum = ps
+                    .minkowski_sum_zonotope(&zs)
+                    .unwrap_or_else(|e| panic!("n={n}, {gens} generators, scale {s}: {e}"));
+                let d = random_dirs(&mut rng, 40, n);
+                let want = ps.support(&d).unwrap() + zs.support(&d).unwrap();
+                let gap = max_rel_gap(&sum.support(&d).unwrap(), &want);
+                assert!(gap < 1e-8, "n={n}, {gens} generators, scale {s}: {gap:e}");
+                assert_eq!(sum.minimal().unwrap().n_facets(), sum.n_facets());
+            }
+        }
+    }
+}
+
 #[test]
 fn sum_of_boxes_is_the_box_of_the_sums() {
     let a = Polytope::from_box(&dvector![-1.0, 0.0, 2.0], &dvector![1.0, 1.0, 3.0]).unwrap();

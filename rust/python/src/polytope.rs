@@ -414,9 +414,10 @@ impl PyPolytope {
         Ok(Self::wrap(core(py.detach(|| p.project_with(&dims, m)))?))
     }
 
-    /// The Minkowski sum ``P ⊕ Q = {p + q}``, exact and irredundant: a zonotope (or box)
-    /// ``Q`` in closed form one generator at a time, a polytope ``Q`` by projecting the
-    /// lifted polytope (the planar closed form in 2-D). ``P + Q`` is an alias.
+    /// The Minkowski sum ``P ⊕ Q = {p + q}``, exact and irredundant: a polytope ``Q`` by
+    /// projecting the lifted polytope, a zonotope (or box) ``Q`` the same way as
+    /// parallelotopes of ``n`` of its generators, the last fewer than ``n`` one segment at a
+    /// time (the planar closed form in 2-D). ``P + Q`` is an alias.
     ///
     /// Parameters
     /// ----------

@@ -10,8 +10,11 @@
 //!   polygons with an interior these are evaluated on their vertices and the result made
 //!   irredundant by its edges, without an LP (`planar.rs`), else by LPs. The same holds
 //!   for a zonotope operand in the plane, its edges parallel to its generators.
-//! * **A zonotope (or box) operand** `Z = c ⊕ [−g₁, g₁] ⊕ … ⊕ [−g_p, g_p]`: one segment at
-//!   a time, `P ⊕ [−g, g]` is the projection of `{(x, t) : H x − (H g) t ≤ h, |t| ≤ 1}`
+//! * **A zonotope (or box) operand** `Z = c ⊕ [−g₁, g₁] ⊕ … ⊕ [−g_p, g_p]`: `n`
+//!   independent generators at a time span a parallelotope, whose rows `±G_B⁻¹` are closed
+//!   form, added as a second H-polytope by the lifted sum above (a box is one such step);
+//!   the last fewer than `n` generators (or all, if they do not span the space) one segment
+//!   at a time: `P ⊕ [−g, g]` is the projection of `{(x, t) : H x − (H g) t ≤ h, |t| ≤ 1}`
 //!   along `t`, a single elimination: the rows of `P` shifted by `|H_i g|` and the
 //!   combinations of the rows with `H_i g > 0` and `H_j g < 0` (the zone of `g`).
 //!
@@ -93,12 +96,14 @@ impl Polytope {
         fourier_motzkin_with_histories(&lifted, &keep, true, Some(support))
     }
 
-    /// `P ⊕ Z` for a zonotope (a box is one) in closed form, one generator at a time
-    /// (module docs); irredundant.
+    /// `P ⊕ Z` for a zonotope (a box is one): in the plane in closed form; else `n`
+    /// independent generators at a time as a parallelotope by the lifted sum, the rest one
+    /// segment at a time (module docs); irredundant.
     ///
     /// # Errors
     /// [`crate::Error::DimensionMismatch`] if the dimensions differ; [`crate::Error::Solver`]
-    /// if an LP fails.
+    /// if an LP fails; [`crate::Error::EliminationTooLarge`] if an elimination grows past
+    /// its row bound.
     pub fn minkowski_sum_zonotope(&self, z: &Zonotope) -> Result<Polytope> {
         let n = self.dim();
         check::dimension("Z", z.dim(), n)?;
@@ -148,6 +153,29 @@ impl Polytope {
                         .minimal()
                 }
             };
+        }
+        if gens.len() >= n {
+            // n independent generators span a parallelotope (a box is one; rows ±G_B⁻¹ in
+            // closed form): P ⊕ Z_B as the lifted sum of two H-polytopes is 1.7–3× faster
+            // than n segments on boxes and up to 100× on skewed parallelotopes, whose
+            // intermediate sums are facet-rich (docs/benchmarks.md); the other generators
+            // follow, n at a time the same way, the last fewer than n as segments
+            let gm = DMatrix::from_fn(n, gens.len(), |i, j| gens[j][i]);
+            if let Some(chosen) = independent_columns(&gm) {
+                let pick = |keep: bool| {
+                    let cols: Vec<usize> = (0..gens.len())
+                        .filter(|c| chosen.contains(c) == keep)
+                        .collect();
+                    DMatrix::from_fn(n, cols.len(), |i, j| gm[(i, cols[j])])
+                };
+                let zb = Zonotope::new(z.center().clone(), pick(true))?;
+                let sum = self.minkowski_sum(&Polytope::from_zonotope(&zb)?)?;
+                let rest = pick(false);
+                if rest.ncols() == 0 {
+                    return Ok(sum);
+                }
+                return sum.minkowski_sum_zonotope(&Zonotope::new(DVector::zeros(n), rest)?);
+            }
         }
         let mut cur = shifted.minimal()?;
         for gv in &gens {
@@ -217,35 +245,9 @@ impl Polytope {
         if n <= 4 && subsets <= 2e5 {
             return z.to_polytope();
         }
-        let mut chosen: Vec<usize> = Vec::with_capacity(n);
-        let mut q: Vec<DVector<f64>> = Vec::with_capacity(n);
-        let gmax = g.column_iter().map(|c| c.norm()).fold(0.0, f64::max);
-        while chosen.len() < n {
-            let mut best: Option<(usize, f64, DVector<f64>)> = None;
-            for c in 0..g.ncols() {
-                if chosen.contains(&c) {
-                    continue;
-                }
-                let mut v = g.column(c).into_owned();
-                for _ in 0..2 {
-                    for b in &q {
-                        let s = b.dot(&v);
-                        v -= b * s;
-                    }
-                }
-                let nv = v.norm();
-                if best.as_ref().is_none_or(|b| nv > b.1) {
-                    best = Some((c, nv, v));
-                }
-            }
-            match best {
-                Some((c, nv, v)) if nv > 1e-10 * gmax && nv > 0.0 => {
-                    chosen.push(c);
-                    q.push(v / nv);
-                }
-                _ => return z.to_polytope(),
-            }
-        }
+        let Some(chosen) = independent_columns(g) else {
+            return z.to_polytope();
+        };
         let gb = DMatrix::from_fn(n, n, |i, j| g[(i, chosen[j])]);
         let Some(inv) = gb.try_inverse() else {
             return z.to_polytope();
@@ -274,4 +276,40 @@ impl Polytope {
         let gr = DMatrix::from_fn(n, rest.len(), |i, j| g[(i, rest[j])]);
         base.minkowski_sum_zonotope(&Zonotope::new(DVector::zeros(n), gr)?)
     }
+}
+
+/// `n` linearly independent columns of the `n × p` matrix `g`, greedily the one farthest from
+/// the span of those chosen (Gram–Schmidt, twice); None if `g` has rank below `n`.
+fn independent_columns(g: &DMatrix<f64>) -> Option<Vec<usize>> {
+    let n = g.nrows();
+    let mut chosen: Vec<usize> = Vec::with_capacity(n);
+    let mut q: Vec<DVector<f64>> = Vec::with_capacity(n);
+    let gmax = g.column_iter().map(|c| c.norm()).fold(0.0, f64::max);
+    while chosen.len() < n {
+        let mut best: Option<(usize, f64, DVector<f64>)> = None;
+        for c in 0..g.ncols() {
+            if chosen.contains(&c) {
+                continue;
+            }
+            let mut v = g.column(c).into_owned();
+            for _ in 0..2 {
+                for b in &q {
+                    let s = b.dot(&v);
+                    v -= b * s;
+                }
+            }
+            let nv = v.norm();
+            if best.as_ref().is_none_or(|b| nv > b.1) {
+                best = Some((c, nv, v));
+            }
+        }
+        match best {
+            Some((c, nv, v)) if nv > 1e-10 * gmax && nv > 0.0 => {
+                chosen.push(c);
+                q.push(v / nv);
+            }
+            _ => return None,
+        }
+    }
+    Some(chosen)
 }
