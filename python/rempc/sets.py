@@ -617,7 +617,6 @@ def _vertex_route(P: Polytope, keep: list[int]) -> Polytope:
 # ----------------------------------------------------------------------- Minkowski sums
 
 _native_minkowski_sum = Polytope.minkowski_sum
-_native_add = Polytope.__add__
 # The vertex route of a sum: up to this dimension (in 6-D a facet-rich sum has tens of
 # thousands of facets and qhull takes minutes on its vertex sums, docs/benchmarks.md), and up
 # to this many points handed to qhull at once.
@@ -680,7 +679,7 @@ def _add(self: Polytope, value: Any, /) -> Any:
     """``P + Q``: :meth:`Polytope.minkowski_sum`."""
     if isinstance(value, (Polytope, Zonotope)):
         return _minkowski_sum(self, value)
-    return _native_add(self, value)
+    return NotImplemented
 
 
 def _radd(self: Polytope, value: Any, /) -> Any:
@@ -713,18 +712,19 @@ def _vertex_sum(P: Polytope, Q: Polytope | Zonotope) -> Polytope | None:
     if isinstance(Q, Zonotope):
         X = V + Q.center
         for g in Q.generators.T:
-            if X is not None and np.any(g != 0.0):
+            if np.any(g != 0.0):
                 X = _hull_points(np.vstack([X - g, X + g]))
+                if X is None:
+                    return None
     else:
         VQ = Q.vertices(backend="qhull")
         per = max(1, (_SUM_VERTEX_MAX_POINTS // 2) // len(V))
         X = np.empty((0, P.dim))
         for k in range(0, len(VQ), per):
-            if X is not None:
-                sums = (V[:, None, :] + VQ[None, k : k + per, :]).reshape(-1, P.dim)
-                X = _hull_points(np.vstack([X, sums]))
-    if X is None:
-        return None
+            sums = (V[:, None, :] + VQ[None, k : k + per, :]).reshape(-1, P.dim)
+            X = _hull_points(np.vstack([X, sums]))
+            if X is None:
+                return None
     R = Polytope.from_vertices(X, backend="qhull").minimal()
     _certified(certify.minkowski_sum(P, Q, R), "Minkowski sum", len(X))
     return R

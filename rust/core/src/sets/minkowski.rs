@@ -117,7 +117,6 @@ impl Polytope {
             .filter(|c| c.norm() > ZERO_GENERATOR_TOL * gmax && c.norm() > 0.0)
             .map(|c| c.into_owned())
             .collect();
-        let shifted = self.translate(z.center())?;
         if n <= 2 {
             // P's facets (its polygon's edges where it is one, planar.rs) and the zonotope's
             // edge normals, with offsets h_P + h_Z (h_P on the polygon's vertices, else by LPs)
@@ -168,16 +167,17 @@ impl Polytope {
                         .collect();
                     DMatrix::from_fn(n, cols.len(), |i, j| gm[(i, cols[j])])
                 };
-                let zb = Zonotope::new(z.center().clone(), pick(true))?;
-                let sum = self.minkowski_sum(&Polytope::from_zonotope(&zb)?)?;
-                let rest = pick(false);
-                if rest.ncols() == 0 {
-                    return Ok(sum);
+                if let Some(zb) = parallelotope(z.center(), &pick(true))? {
+                    let sum = self.minkowski_sum(&zb)?;
+                    let rest = pick(false);
+                    if rest.ncols() == 0 {
+                        return Ok(sum);
+                    }
+                    return sum.minkowski_sum_zonotope(&Zonotope::new(DVector::zeros(n), rest)?);
                 }
-                return sum.minkowski_sum_zonotope(&Zonotope::new(DVector::zeros(n), rest)?);
             }
         }
-        let mut cur = shifted.minimal()?;
+        let mut cur = self.translate(z.center())?.minimal()?;
         for gv in &gens {
             let m = cur.n_facets();
             let mut hm = DMatrix::zeros(m + 2, n + 1);
@@ -249,26 +249,9 @@ impl Polytope {
             return z.to_polytope();
         };
         let gb = DMatrix::from_fn(n, n, |i, j| g[(i, chosen[j])]);
-        let Some(inv) = gb.try_inverse() else {
+        let Some(base) = parallelotope(z.center(), &gb)? else {
             return z.to_polytope();
         };
-        let ic = &inv * z.center();
-        let mut hm = DMatrix::zeros(2 * n, n);
-        let mut hv = DVector::zeros(2 * n);
-        for i in 0..n {
-            for j in 0..n {
-                hm[(i, j)] = inv[(i, j)];
-                hm[(n + i, j)] = -inv[(i, j)];
-            }
-            hv[i] = 1.0 + ic[i];
-            hv[n + i] = 1.0 - ic[i];
-        }
-        let base = Polytope::from_rows(
-            &hm,
-            &hv,
-            crate::tolerances::Tolerances::default(),
-            "zonotope H-representation",
-        )?;
         let rest: Vec<usize> = (0..g.ncols()).filter(|c| !chosen.contains(c)).collect();
         if rest.is_empty() {
             return base.minimal();
@@ -312,4 +295,31 @@ fn independent_columns(g: &DMatrix<f64>) -> Option<Vec<usize>> {
         }
     }
     Some(chosen)
+}
+
+/// The parallelotope `c ⊕ G_B [−1, 1]ⁿ` of `n` independent generators (the columns of
+/// `g_b`) in closed form, `±G_B⁻¹ x ≤ 1 ± G_B⁻¹ c`; None if `G_B` is singular.
+fn parallelotope(center: &DVector<f64>, g_b: &DMatrix<f64>) -> Result<Option<Polytope>> {
+    let n = center.len();
+    let Some(inv) = g_b.clone().try_inverse() else {
+        return Ok(None);
+    };
+    let ic = &inv * center;
+    let mut hm = DMatrix::zeros(2 * n, n);
+    let mut hv = DVector::zeros(2 * n);
+    for i in 0..n {
+        for j in 0..n {
+            hm[(i, j)] = inv[(i, j)];
+            hm[(n + i, j)] = -inv[(i, j)];
+        }
+        hv[i] = 1.0 + ic[i];
+        hv[n + i] = 1.0 - ic[i];
+    }
+    Polytope::from_rows(
+        &hm,
+        &hv,
+        crate::tolerances::Tolerances::default(),
+        "zonotope H-representation",
+    )
+    .map(Some)
 }
