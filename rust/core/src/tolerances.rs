@@ -159,6 +159,26 @@ pub const INTERMEDIATE_QP_TOL: f64 = 1e-6;
 /// expected to be the last one.
 pub const TIGHTEN_MISMATCH: f64 = 1e-4;
 
+/// The relative model mismatch (see [`crate::mpc`]) below which the next QP of the SQP keeps
+/// the last QP's `P` instead of the Gauss–Newton model at the new iterate (a correction
+/// step, see "The kept model" there). Above it the model is re-assembled. On the genset
+/// (CT-TEMPC, 1,200 closed-loop steps) 1e-2 kept the SQP iteration counts (mean 2.93
+/// against 2.94) at the same optima; 1e-1 added an iteration to 6 % of the steps.
+pub const KEEP_MODEL_MISMATCH: f64 = 1e-2;
+
+/// The last step, in the scaled variables (`‖D⁻¹d‖∞ / (1 + ‖D⁻¹v‖∞)`, `D` each variable's
+/// typical magnitude), up to which its QP's model may be kept. Warm-started closed-loop
+/// steps on the genset move 0.08–1.4 (p10–p90) at their first QP, and this bound leaves
+/// their iteration counts as they are without it; a cold start's first step (from the
+/// target at every stage) is 3.3, and keeping its model led the SQP to another stationary
+/// point of the non-convex cost in 11 iterations instead of 3.
+pub const KEEP_MODEL_STEP: f64 = 1.0;
+
+/// A second kept model in a row needs the mismatch to have fallen by this factor since the
+/// last QP (the kept `P` still contracts the iteration); otherwise the model is
+/// re-assembled.
+pub const KEEP_MODEL_CONTRACTION: f64 = 0.1;
+
 /// Per-row relative constraint violation (relative to the row's own terms) above which an
 /// answer of the dense active-set method is rejected and clarabel solves the QP instead.
 pub const ACTIVE_SET_FEAS_TOL: f64 = 1e-9;

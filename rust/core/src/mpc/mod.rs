@@ -73,6 +73,22 @@
 //! step is judged by the same stopping rule; a step that does not meet it is discarded and
 //! the QP solved in full on the model at `w`.
 //!
+//! The kept model: a QP whose model gap is above [`TIGHTEN_MISMATCH`] but below
+//! [`KEEP_MODEL_MISMATCH`] (a correction step: typically the second QP of a step) also keeps
+//! the last QP's `P`, with the linear term `∇f(w) − P w` of the new iterate. Any positive
+//! definite `P` gives a descent step and the same stopping tests (the gap is measured against
+//! the `P` actually used); a `P` taken one step earlier differs from the model at `w` by
+//! `O(‖d‖)`, so the correction it computes is off by `O(‖d‖·‖d₊‖)`, second order. The QP then
+//! needs no stage Hessians and no reduced Hessian, and where its working set is the last
+//! one's, the guess reuses the factor of its reduced Hessian (two triangular solves). A
+//! model is kept only after a step of at most [`KEEP_MODEL_STEP`] in the scaled variables
+//! (not after a cold start's first QP), a second time in a row only if the gap has fallen
+//! by [`KEEP_MODEL_CONTRACTION`]; otherwise it is re-assembled at `w`. A kept model's step
+//! ends the SQP only when it is small, or by the certificate at the next iterate: the
+//! predicted decrease `−∇fᵀd` measures stationarity only for the model at `v` (with a
+//! model one step old it stopped a test's SQP 2e-7 (relative) above the optimum), and where
+//! its line search fails the model at `v` is assembled and the QP solved again.
+//!
 //! Tracking is a pure QP: solved once.
 //!
 //! With the reduced active-set QPs a warm step allocates nothing but the returned plan
@@ -127,5 +143,6 @@ pub use step::{
 pub use target::SteadyTargetSolver;
 
 pub use crate::tolerances::{
-    ACTIVE_SET_FEAS_TOL, GN_REGULARISATION, INTERMEDIATE_QP_TOL, TIGHTEN_MISMATCH,
+    ACTIVE_SET_FEAS_TOL, GN_REGULARISATION, INTERMEDIATE_QP_TOL, KEEP_MODEL_CONTRACTION,
+    KEEP_MODEL_MISMATCH, KEEP_MODEL_STEP, TIGHTEN_MISMATCH,
 };

@@ -8,7 +8,10 @@ use std::time::Instant;
 use super::{SqpOutcome, SqpWorkspace};
 use crate::mpc::settings::SqpSettings;
 use crate::mpc::solution::SolveStatus;
-use crate::tolerances::{INTERMEDIATE_QP_TOL, TIGHTEN_MISMATCH};
+use crate::tolerances::{
+    INTERMEDIATE_QP_TOL, KEEP_MODEL_CONTRACTION, KEEP_MODEL_MISMATCH, KEEP_MODEL_STEP,
+    TIGHTEN_MISMATCH,
+};
 
 /// Armijo's sufficient-decrease constant: a step `α d` is accepted when
 /// `f(v + α d) ≤ f(v) + ARMIJO_DECREASE · α ∇fᵀd`.
@@ -31,6 +34,12 @@ struct SqpState {
     force_tight: bool,
     /// Interior-point (or active-set) iterations of every QP so far.
     qp_total: usize,
+    /// Whether the last QP kept the model of the QP before it, and the model mismatch
+    /// measured before the last QP (infinite when none was).
+    kept_model: bool,
+    last_mismatch: f64,
+    /// The last QP's step in the scaled variables ([`Step::scaled`]).
+    last_step: f64,
 }
 
 impl SqpState {
@@ -49,6 +58,9 @@ struct Step {
     dnorm: f64,
     /// `‖v‖∞`.
     vnorm: f64,
+    /// The step in the scaled variables, `‖D⁻¹d‖∞ / (1 + ‖D⁻¹v‖∞)` (`D` the variable
+    /// scaling: each variable's typical magnitude).
+    scaled: f64,
     /// The directional derivative `∇fᵀd` (the predicted decrease is `−slope`).
     slope: f64,
 }
@@ -78,6 +90,9 @@ impl SqpWorkspace {
             model_tight: false,
             force_tight: false,
             qp_total: 0,
+            kept_model: false,
+            last_mismatch: f64::INFINITY,
+            last_step: f64::INFINITY,
         };
         let loose = INTERMEDIATE_QP_TOL.max(settings.qp_tol);
         let certify_tol = settings.tol.max(settings.qp_tol);
@@ -95,8 +110,21 @@ impl SqpWorkspace {
                     return st.outcome(SolveStatus::Solved, it);
                 }
             }
-            // the model at v (where the gradient was computed above, the same values again)
-            self.assemble_gn_at_iterate(p);
+            // a correction step keeps the last QP's P where that model predicted the
+            // gradient at v well (the gradient is current: computed above); a second kept
+            // model in a row only while the mismatch contracts
+            let keep = st.model_tight
+                && st.have_model
+                && st.last_step <= KEEP_MODEL_STEP
+                && mismatch <= KEEP_MODEL_MISMATCH
+                && (!st.kept_model || mismatch <= KEEP_MODEL_CONTRACTION * st.last_mismatch);
+            st.kept_model = keep;
+            st.last_mismatch = mismatch;
+            if !keep {
+                // the model at v (where the gradient was computed above, the same values
+                // again)
+                self.assemble_gn_at_iterate(p);
+            }
             if st.have_model && !st.model_tight {
                 mismatch = self.model_mismatch();
             }
@@ -104,7 +132,7 @@ impl SqpWorkspace {
             let tight = st.force_tight || mismatch <= TIGHTEN_MISMATCH;
             self.set_qp_tol(settings, if tight { settings.qp_tol } else { loose });
             self.linear_term_at_iterate();
-            let (status, qp_it) = self.solve_qp(true);
+            let (status, qp_it) = self.solve_qp(!keep);
             st.qp_total += qp_it;
             // an answer of the dense active-set method is exact (to rounding), i.e. tight
             let tight = tight || self.last_qp_exact;
@@ -114,6 +142,7 @@ impl SqpWorkspace {
             }
             let step = self.qp_step();
             st.model_tight = tight;
+            st.last_step = step.scaled;
             let f_old = st.f;
             if !st.feasible {
                 // the first QP (from the shifted plan, maybe infeasible) is taken whole
@@ -127,6 +156,13 @@ impl SqpWorkspace {
                 continue;
             }
             let Some((alpha, f_new)) = self.armijo(p, st.f, step.slope) else {
+                if keep {
+                    // the kept model's step judged nothing: the model at v decides
+                    st.have_model = false;
+                    st.model_tight = false;
+                    st.kept_model = false;
+                    continue;
+                }
                 // no decrease possible: converged to QP accuracy, or stuck
                 let converged = step.dnorm <= settings.tol.sqrt() * (1.0 + step.vnorm)
                     || -step.slope <= settings.tol * (1.0 + st.f.abs());
@@ -152,7 +188,7 @@ impl SqpWorkspace {
             // the predicted decrease −∇fᵀd measures stationarity where a flat direction of ℓ
             // (a cost blind to some variable) leaves the step itself at QP-noise level
             let stationary = -step.slope <= settings.tol * (1.0 + f_old.abs());
-            if tight && (small_step || stationary) && small_decrease {
+            if tight && (small_step || (stationary && !keep)) && small_decrease {
                 return st.outcome(SolveStatus::Solved, it);
             }
             if clock.elapsed().as_secs_f64() > settings.time_limit_s {
@@ -248,15 +284,19 @@ impl SqpWorkspace {
         let mut dnorm: f64 = 0.0;
         let mut vnorm: f64 = 0.0;
         let mut slope = 0.0;
+        let (mut ds, mut vs): (f64, f64) = (0.0, 0.0);
         for i in 0..self.nv {
             let d = self.w[i] - self.v[i];
             dnorm = dnorm.max(d.abs());
             vnorm = vnorm.max(self.v[i].abs());
             slope += self.grad[i] * d;
+            ds = ds.max((d / self.col_scale[i]).abs());
+            vs = vs.max((self.v[i] / self.col_scale[i]).abs());
         }
         Step {
             dnorm,
             vnorm,
+            scaled: ds / (1.0 + vs),
             slope,
         }
     }

@@ -29,6 +29,10 @@ pub(super) struct GuessWork {
     /// The working set the factors above belong to, and whether they are complete.
     pub(super) set: Vec<usize>,
     pub(super) valid: bool,
+    /// The reduced Hessian `H` (by its generation, [`super::ReducedQp`]'s count of
+    /// refreshes) whose `Q2ᵀHQ2` for `set` is factored in `red`; None when `red` holds no
+    /// usable factor.
+    pub(super) red_of: Option<u64>,
 }
 
 impl GuessWork {
@@ -47,6 +51,7 @@ impl GuessWork {
             y: vec![0.0; nz],
             set: Vec::with_capacity(nz),
             valid: false,
+            red_of: None,
         }
     }
 }
@@ -62,6 +67,7 @@ impl GuessWork {
     /// (or is zero): not a usable working set.
     pub(super) fn factor(&mut self, gt: &DMatrix<f64>, set: &[usize], nz: usize) -> bool {
         self.valid = false;
+        self.red_of = None;
         let k = set.len();
         for (j, &row) in set.iter().enumerate() {
             self.m[j * nz..(j + 1) * nz].copy_from_slice(gt.column(row).as_slice());
@@ -118,8 +124,15 @@ impl GuessWork {
 
     /// `θ = θ_p + Q2 φ` with `φ` minimising the QP on the working rows: the reduced
     /// Hessian `Q2ᵀHQ2` (Cholesky) and `φ = −(Q2ᵀHQ2)⁻¹ Q2ᵀ(Hθ_p + f)`. False when a pivot
-    /// is below [`GUESS_PIVOT`] relative to the largest diagonal entry.
-    pub(super) fn null_space_step(&mut self, h: &[f64], f: &[f64], nz: usize) -> bool {
+    /// is below [`GUESS_PIVOT`] relative to the largest diagonal entry. `h_gen` names `H`
+    /// (see [`GuessWork::red_of`]): when `red` already holds the factor for this `H` and
+    /// working set, only the two triangular solves are done.
+    pub(super) fn null_space_step(&mut self, h: &[f64], h_gen: u64, f: &[f64], nz: usize) -> bool {
+        if self.red_of == Some(h_gen) {
+            self.resolve_null_space(h, f, nz);
+            return true;
+        }
+        self.red_of = None;
         let nr = nz - self.k();
         for c in 0..nr {
             let q = &self.q2[c * nz..(c + 1) * nz];
@@ -138,6 +151,7 @@ impl GuessWork {
         if !self.cholesky(nr) {
             return false;
         }
+        self.red_of = Some(h_gen);
         self.resolve_null_space(h, f, nz);
         true
     }

@@ -24,7 +24,8 @@
 //!
 //! 1. **Guess**: the previous QP's active rows `W` are taken as equalities and the
 //!    equality-constrained QP is solved by the null-space method (Householder QR of
-//!    `G_Wᵀ`, cached while `W` is unchanged; Cholesky of the small reduced Hessian). If the
+//!    `G_Wᵀ`, cached while `W` is unchanged; Cholesky of the small reduced Hessian, cached
+//!    while `W` and the Hessian are unchanged: a fixed `P`, or the SQP's kept model). If the
 //!    answer satisfies every row and its multipliers are `≥ 0` it is the optimum (the KKT
 //!    conditions are sufficient for a convex QP). Inside an SQP the active set rarely
 //!    changes between iterations and little between steps, so most QPs end here.
@@ -157,6 +158,9 @@ pub(crate) struct ReducedQp {
     /// Whether `hr` is the reduced Hessian of the last call's P (a fixed P keeps it), and
     /// whether `qp` holds the factor of that `hr`.
     hr_current: bool,
+    /// The generation of `hr`: counts its refreshes, so that the guess's factor of its
+    /// reduced Hessian `Q2ᵀ hr Q2` is reused while both `hr` and the working set stand.
+    hr_gen: u64,
     qp_factored: bool,
     /// The last [`ReducedQp::solve`] was answered by the guess (a hard problem): `ws` holds
     /// the factors of its working set for the current `hr` and right-hand side, so
@@ -360,6 +364,7 @@ impl ReducedQp {
             fb: DMatrix::zeros(0, 0),
             ws: GuessWork::new(nz),
             hr_current: false,
+            hr_gen: 0,
             qp_factored: false,
             guess_current: false,
             z,
@@ -415,7 +420,7 @@ impl ReducedQp {
             }
         }
         let h = self.hr.as_slice();
-        if !w.null_space_step(h, &self.fr_eff, nz) {
+        if !w.null_space_step(h, self.hr_gen, &self.fr_eff, nz) {
             return false;
         }
         w.multipliers(h, &self.fr_eff, nz);
@@ -551,6 +556,7 @@ impl ReducedQp {
 
     /// `hr = Zᵀ P Z` (exactly symmetric) for `P` on the SQP workspace's upper CSC pattern.
     fn reduce_sparse(&mut self, p_vals: &[f64]) {
+        self.hr_gen += 1;
         self.pz.fill(0.0);
         for j in 0..self.z.ncols() {
             let mut out = self.pz.column_mut(j);
@@ -576,6 +582,7 @@ impl ReducedQp {
     /// `hr = h_base + Σ_s (F_s B_s)ᵀ(F_s B_s)` from row-major factors (`rank[s]` rows of
     /// |act| entries each, stride |act|² per stage).
     fn reduce_lowrank(&mut self, fac: &[f64], rank: &[usize]) {
+        self.hr_gen += 1;
         let nz = self.z.ncols();
         self.hr.copy_from(&self.h_base);
         for (s, b) in self.stage_b.iter().enumerate() {
