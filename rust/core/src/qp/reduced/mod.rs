@@ -79,6 +79,55 @@ use crate::tolerances::{
 /// eliminated (see [The soft problem](self#the-soft-problem)).
 pub(crate) const MAX_REDUCED_DIM: usize = 120;
 
+/// The most rows (dropped plus added) a primal-dual round changes before its outcomes are
+/// watched ([`RoundRecord`]). On the genset's closed loop (CT-TEMPC, N = 10 and 16) rounds
+/// that change one row answered in 49 % and 91 % of the cases, two rows in 20 %, three or
+/// more in 3 % (10 of 330): there a large round's factorisation is only a cost before the
+/// dual method. CT-TMPC's large rounds (one convex QP per step) answered in 45 %.
+const MAX_ROUND_CHANGES: usize = 2;
+
+/// The outcomes of the large primal-dual rounds (more than [`MAX_ROUND_CHANGES`] rows) of
+/// one reduced QP, so that they are tried only where they pay: a round costs one
+/// factorisation, a failed one is followed by the dual method anyway. Past
+/// [`RoundRecord::WINDOW`] attempts the counts are halved, so the record follows the
+/// problem; while large rounds are skipped, every [`RoundRecord::PROBE`]-th is still tried.
+#[derive(Debug, Default, Clone, Copy)]
+struct RoundRecord {
+    tried: u32,
+    answered: u32,
+    skipped: u32,
+}
+
+impl RoundRecord {
+    /// Attempts before the record decides anything, and the size of its window.
+    const MIN_TRIED: u32 = 8;
+    const WINDOW: u32 = 64;
+    /// The least share of answered rounds (1 in 8) for which large rounds are tried.
+    const MIN_SHARE: u32 = 8;
+    const PROBE: u32 = 16;
+
+    fn worth_trying(&mut self) -> bool {
+        if self.tried < Self::MIN_TRIED || self.answered * Self::MIN_SHARE >= self.tried {
+            return true;
+        }
+        self.skipped += 1;
+        if self.skipped >= Self::PROBE {
+            self.skipped = 0;
+            return true;
+        }
+        false
+    }
+
+    fn record(&mut self, answered: bool) {
+        self.tried += 1;
+        self.answered += u32::from(answered);
+        if self.tried >= Self::WINDOW {
+            self.tried /= 2;
+            self.answered /= 2;
+        }
+    }
+}
+
 /// A relaxed row not held at its penalty whose excess over its bound is at most this much of
 /// its terms gets no slack (the soft problem's [`ReducedQp::fill_slacks`]): half the caller's
 /// per-row certificate, which such a row then passes without one.
@@ -188,6 +237,9 @@ pub(crate) struct ReducedQp {
     /// The last [`ReducedQp::try_guess`] reached its KKT test (`ws` holds its point and
     /// multipliers).
     guess_checked: bool,
+    /// The record of the rounds that change more than [`MAX_ROUND_CHANGES`] rows (see
+    /// [`ReducedQp::guess_round`]).
+    large_rounds: RoundRecord,
 }
 
 impl ReducedQp {
@@ -390,6 +442,7 @@ impl ReducedQp {
             round_rows: Vec::with_capacity(n_kept),
             saved_guess: Vec::with_capacity(nz),
             guess_checked: false,
+            large_rounds: RoundRecord::default(),
         })
     }
 
@@ -447,7 +500,9 @@ impl ReducedQp {
     /// the round then answers with one more factorisation of the small working set, where
     /// the dual method would rebuild its factors row by row. When the round fails too the
     /// original guess is restored for the dual method (its warm start drops the rows with a
-    /// negative multiplier itself).
+    /// negative multiplier itself). A round that would change more than
+    /// [`MAX_ROUND_CHANGES`] rows is tried only while such rounds answer often enough on
+    /// this problem ([`RoundRecord`]).
     fn guess_round(&mut self) -> bool {
         // a soft problem's round only while no row is held at its penalty: its KKT test
         // (multipliers up to the penalty) is then the hard one's, so where the hard problem
@@ -462,11 +517,27 @@ impl ReducedQp {
         if !changed || self.round_rows.len() > nz {
             return false;
         }
+        // the round keeps the guess's rows less the dropped ones, and adds the rest
+        let dropped = self
+            .guess
+            .iter()
+            .filter(|r| self.round_rows.binary_search(r).is_err())
+            .count();
+        let added = self.round_rows.len() - (self.guess.len() - dropped);
+        let changes = dropped + added;
+        let large = changes > MAX_ROUND_CHANGES;
+        if large && !self.large_rounds.worth_trying() {
+            return false;
+        }
         self.saved_guess.clear();
         self.saved_guess.extend_from_slice(&self.guess);
         self.guess.clear();
         self.guess.extend_from_slice(&self.round_rows);
-        if self.try_guess() {
+        let answered = self.try_guess();
+        if large {
+            self.large_rounds.record(answered);
+        }
+        if answered {
             return true;
         }
         self.guess.clear();
@@ -855,5 +926,41 @@ impl ReducedQp {
                 0.0
             };
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::RoundRecord;
+
+    #[test]
+    fn large_rounds_are_skipped_only_while_they_rarely_answer() {
+        let mut r = RoundRecord::default();
+        // undecided: tried
+        for _ in 0..RoundRecord::MIN_TRIED {
+            assert!(r.worth_trying());
+            r.record(false);
+        }
+        // none answered: skipped, but for one probe in PROBE
+        let tried: usize = (0..2 * RoundRecord::PROBE)
+            .map(|_| usize::from(r.worth_trying()))
+            .sum();
+        assert_eq!(tried, 2);
+        // rounds that answer (one in four) are tried again once the share is reached
+        let mut r = RoundRecord::default();
+        for k in 0..4 * RoundRecord::WINDOW {
+            assert!(r.worth_trying(), "attempt {k}");
+            r.record(k % 4 == 0);
+        }
+        // the window halves the counts: a problem whose rounds stop answering is noticed
+        for _ in 0..4 * RoundRecord::WINDOW {
+            if r.worth_trying() {
+                r.record(false);
+            }
+        }
+        let tried: usize = (0..2 * RoundRecord::PROBE)
+            .map(|_| usize::from(r.worth_trying()))
+            .sum();
+        assert_eq!(tried, 2);
     }
 }
