@@ -177,9 +177,14 @@ pub(crate) struct ReducedQp {
     /// of ω_t and x_vgt differ by 1e4 in scale, which would otherwise make `S` amplify
     /// rounding in `S b_eq` far beyond the answer's accuracy).
     row_eq: Vec<f64>,
-    /// Scratch: `Ã ṽ_p` (every row), the scaled equality right-hand side.
+    /// `Ã ṽ_p` (every row), the scaled equality right-hand side.
     av: Vec<f64>,
     beq: Vec<f64>,
+    /// The equality right-hand side (unscaled) that `vp` and `av` were computed for: the
+    /// QPs of one SQP step share it (it changes with `x̂`), so they share `ṽ_p`.
+    vp_of: Option<Vec<f64>>,
+    /// Scratch of [`ReducedQp::fill_slacks`]: `Ã w̃` on the relaxed rows (every row).
+    slack_rows: Vec<f64>,
     /// The inequality rows that vary on the feasible affine set, in order.
     kept: Vec<usize>,
     /// The rows constant on it (e.g. pure-state outputs at stage 0, fixed by `x̂`):
@@ -429,6 +434,8 @@ impl ReducedQp {
             row_eq,
             av: vec![0.0; n_eq + n_in],
             beq: vec![0.0; n_eq],
+            vp_of: None,
+            slack_rows: vec![0.0; if soft.is_some() { n_eq + n_in } else { 0 }],
             kept,
             fixed,
             soft,
@@ -710,12 +717,17 @@ impl ReducedQp {
         p_changed: bool,
         lowrank: Option<(&[f64], &[usize])>,
     ) -> Option<(&[f64], usize)> {
-        let n_eq = self.n_eq;
-        let nz = self.z.ncols();
         self.guess_current = false;
-        let (b_eq, b_in) = b.split_at(n_eq);
-        // ṽ_p = S (R b_eq), then one step of iterative refinement on the equality residual;
-        // av = Ã ṽ_p of the final ṽ_p is used below
+        let b_eq = &b[..self.n_eq];
+        if self.vp_of.as_deref() != Some(b_eq) {
+            self.particular_solution(b_eq);
+        }
+        self.finish_solve(p_scaled, q_scaled, b, p_changed, lowrank)
+    }
+
+    /// `ṽ_p = S (R b_eq)`, then one step of iterative refinement on the equality residual,
+    /// and `av = Ã ṽ_p` of the final `ṽ_p`.
+    fn particular_solution(&mut self, b_eq: &[f64]) {
         for (d, (&be, &rs)) in self.beq.iter_mut().zip(b_eq.iter().zip(&self.row_eq)) {
             *d = be * rs;
         }
@@ -739,6 +751,24 @@ impl ReducedQp {
             }
             self.a_times_vp();
         }
+        match self.vp_of.as_mut() {
+            Some(v) => v.copy_from_slice(b_eq),
+            None => self.vp_of = Some(b_eq.to_vec()),
+        }
+    }
+
+    /// [`ReducedQp::solve`] once `ṽ_p` and `av` are those of `b`'s equality part.
+    fn finish_solve(
+        &mut self,
+        p_scaled: &[f64],
+        q_scaled: &[f64],
+        b: &[f64],
+        p_changed: bool,
+        lowrank: Option<(&[f64], &[usize])>,
+    ) -> Option<(&[f64], usize)> {
+        let n_eq = self.n_eq;
+        let nz = self.z.ncols();
+        let b_in = &b[n_eq..];
         let refresh = p_changed || !self.hr_current;
         if refresh {
             // the dual method's factor (if any) is of an older H from here on
@@ -891,7 +921,7 @@ impl ReducedQp {
         let Some(sf) = self.soft else {
             return;
         };
-        let (rows, mag) = (&mut self.av[..], &mut self.pvp[..]);
+        let (rows, mag) = (&mut self.slack_rows[..], &mut self.pvp[..]);
         let range = sf.first_row..sf.first_row + sf.count;
         for r in range.clone() {
             rows[r] = 0.0;
