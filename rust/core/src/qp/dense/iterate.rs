@@ -103,7 +103,10 @@ impl DenseQp {
             return status;
         }
         let q_eq = self.q;
-        self.inequality_row_norms(qp.a_in);
+        if !(self.fixed_rows && self.rows_checked) {
+            self.inequality_row_norms(qp.a_in);
+            self.rows_checked = true;
+        }
         if !guess.is_empty() {
             if let Err(status) = self.warm_start(qp, guess, q_eq) {
                 return status;

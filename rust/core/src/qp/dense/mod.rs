@@ -181,6 +181,11 @@ pub struct DenseQp {
     /// Slacks b_in − A_in x.
     s: Vec<f64>,
     row_norm: Vec<f64>,
+    /// The caller's promise that `A_eq`, `A_in` are the same at every call
+    /// ([`DenseQp::set_fixed_rows`]), and whether they have been checked (and `row_norm`
+    /// computed) once.
+    fixed_rows: bool,
+    rows_checked: bool,
     /// Normal of the constraint being added (−a_p).
     np: Vec<f64>,
     d: Vec<f64>,
@@ -286,6 +291,8 @@ impl DenseQp {
             x: vec![0.0; n],
             s: vec![0.0; n_in],
             row_norm: vec![0.0; n_in],
+            fixed_rows: false,
+            rows_checked: false,
             np: vec![0.0; n],
             d: vec![0.0; n],
             z: vec![0.0; n],
@@ -417,7 +424,11 @@ impl DenseQp {
             a_in,
             b_in,
         };
-        check::matrix("H", h, self.n, self.n)?;
+        if self.fixed_rows {
+            check::shape("H", h, self.n, self.n)?;
+        } else {
+            check::matrix("H", h, self.n, self.n)?;
+        }
         self.check_data(qp)?;
         if !self.factor(h) {
             self.reset_outputs();
@@ -569,10 +580,23 @@ impl DenseQp {
             b_in,
         } = qp;
         check::vector("f", f, self.n)?;
-        check_rows("A_eq", a_eq, self.n_eq, self.n)?;
         check::vector("b_eq", b_eq, self.n_eq)?;
-        check_rows("A_in", a_in, self.n_in, self.n)?;
-        check::vector("b_in", b_in, self.n_in)
+        check::vector("b_in", b_in, self.n_in)?;
+        if self.fixed_rows && self.rows_checked {
+            return Ok(());
+        }
+        check_rows("A_eq", a_eq, self.n_eq, self.n)?;
+        check_rows("A_in", a_in, self.n_in, self.n)
+    }
+
+    /// Promise that every later call passes the same `A_eq` and `A_in` (a caller that owns
+    /// constant constraint rows, as the reduced horizon QP does): they are then checked, and
+    /// their row norms computed, at the first call only. `H` is not checked entry by entry
+    /// either (its Cholesky factorisation rejects a non-finite entry of its lower triangle,
+    /// the only one it reads); `f` and the right-hand sides still are.
+    pub(crate) fn set_fixed_rows(&mut self) {
+        self.fixed_rows = true;
+        self.rows_checked = false;
     }
 
     fn reset_outputs(&mut self) {
@@ -585,5 +609,47 @@ impl DenseQp {
         self.warm_added = 0;
         self.warm_dropped = 0;
         self.viol = f64::INFINITY;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{dmatrix, DMatrix};
+
+    use super::{DenseQp, QpStatus};
+
+    /// `min ½‖x‖² − x₀ − x₁` s.t. `x₀ + x₁ ≤ 1`, `x₀ − x₁ ≤ b`.
+    fn solve(qp: &mut DenseQp, h: &DMatrix<f64>, b: &[f64]) -> (QpStatus, Vec<f64>) {
+        let a = dmatrix![1.0, 1.0; 1.0, -1.0];
+        let none = DMatrix::zeros(0, 2);
+        let st = qp
+            .solve_warm(h, &[-1.0, -1.0], &none, &[], &a, b, &[], 50)
+            .unwrap();
+        (st, qp.x().to_vec())
+    }
+
+    #[test]
+    fn fixed_rows_skip_only_the_checks_of_the_constant_rows() {
+        let h = DMatrix::identity(2, 2);
+        let (mut plain, mut fixed) = (DenseQp::new(2, 0, 2), DenseQp::new(2, 0, 2));
+        fixed.set_fixed_rows();
+        for b in [[1.0, 0.5], [1.0, -0.5], [2.0, 0.0]] {
+            let (sp, xp) = solve(&mut plain, &h, &b);
+            let (sf, xf) = solve(&mut fixed, &h, &b);
+            assert_eq!(sp, QpStatus::Solved);
+            assert_eq!((sp, &xp), (sf, &xf));
+        }
+        // the right-hand side is still checked, and a non-finite H still refused
+        let a = dmatrix![1.0, 1.0; 1.0, -1.0];
+        let none = DMatrix::zeros(0, 2);
+        let bad_b = fixed.solve_warm(&h, &[-1.0, -1.0], &none, &[], &a, &[f64::NAN, 0.0], &[], 50);
+        assert!(bad_b.is_err());
+        let mut bad_h = h.clone();
+        bad_h[(1, 0)] = f64::NAN;
+        bad_h[(0, 1)] = f64::NAN;
+        assert_eq!(
+            solve(&mut fixed, &bad_h, &[1.0, 0.5]).0,
+            QpStatus::NotConvex
+        );
     }
 }

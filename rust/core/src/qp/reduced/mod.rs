@@ -390,6 +390,8 @@ impl ReducedQp {
             }
         }
         let mut qp = DenseQp::new(nz, 0, kept.len());
+        // G = Ã_in Z is built here once and never changes
+        qp.set_fixed_rows();
         if soft.is_some() {
             qp.set_penalties(&cap).ok()?;
         }
