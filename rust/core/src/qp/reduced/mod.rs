@@ -706,27 +706,6 @@ impl ReducedQp {
         }
     }
 
-    /// Solve for the scaled data (`P̃` upper CSC values on the workspace's pattern, `q̃`) and the
-    /// unscaled right-hand side `b` (equalities first). `p_changed = false` reuses the
-    /// previous call's reduced Hessian (and its factor, once the dual method has made one); `lowrank` (stage factors, see
-    /// [`ReducedQp::set_stages`]) gives P̃ by its stage structure. On success the scaled solution `w̃` is
-    /// returned with the number of active-set iterations.
-    pub(crate) fn solve(
-        &mut self,
-        p_scaled: &[f64],
-        q_scaled: &[f64],
-        b: &[f64],
-        p_changed: bool,
-        lowrank: Option<(&[f64], &[usize])>,
-    ) -> Option<(&[f64], usize)> {
-        self.guess_current = false;
-        let b_eq = &b[..self.n_eq];
-        if self.vp_of.as_deref() != Some(b_eq) {
-            self.particular_solution(b_eq);
-        }
-        self.finish_solve(p_scaled, q_scaled, b, p_changed, lowrank)
-    }
-
     /// `ṽ_p = S (R b_eq)`, then one step of iterative refinement on the equality residual,
     /// and `av = Ã ṽ_p` of the final `ṽ_p`.
     fn particular_solution(&mut self, b_eq: &[f64]) {
@@ -759,8 +738,12 @@ impl ReducedQp {
         }
     }
 
-    /// [`ReducedQp::solve`] once `ṽ_p` and `av` are those of `b`'s equality part.
-    fn finish_solve(
+    /// Solve for the scaled data (`P̃` upper CSC values on the workspace's pattern, `q̃`) and the
+    /// unscaled right-hand side `b` (equalities first). `p_changed = false` reuses the
+    /// previous call's reduced Hessian (and its factor, once the dual method has made one); `lowrank` (stage factors, see
+    /// [`ReducedQp::set_stages`]) gives P̃ by its stage structure. On success the scaled solution `w̃` is
+    /// returned with the number of active-set iterations.
+    pub(crate) fn solve(
         &mut self,
         p_scaled: &[f64],
         q_scaled: &[f64],
@@ -768,9 +751,14 @@ impl ReducedQp {
         p_changed: bool,
         lowrank: Option<(&[f64], &[usize])>,
     ) -> Option<(&[f64], usize)> {
+        self.guess_current = false;
         let n_eq = self.n_eq;
         let nz = self.z.ncols();
-        let b_in = &b[n_eq..];
+        let (b_eq, b_in) = b.split_at(n_eq);
+        // the QPs of one SQP step share b_eq, and so ṽ_p
+        if self.vp_of.as_deref() != Some(b_eq) {
+            self.particular_solution(b_eq);
+        }
         let refresh = p_changed || !self.hr_current;
         if refresh {
             // the dual method's factor (if any) is of an older H from here on
