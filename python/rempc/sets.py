@@ -676,14 +676,8 @@ def _minkowski_sum(self: Polytope, Q: Any) -> Polytope:
 
 
 def _add(self: Polytope, value: Any, /) -> Any:
-    """``P + Q``: :meth:`Polytope.minkowski_sum`."""
-    if isinstance(value, (Polytope, Zonotope)):
-        return _minkowski_sum(self, value)
-    return NotImplemented
-
-
-def _radd(self: Polytope, value: Any, /) -> Any:
-    """``Q + P`` for a zonotope ``Q``: the sum commutes, :meth:`Polytope.minkowski_sum`."""
+    """``P + Q``, and ``Q + P`` for a zonotope ``Q`` (the sum commutes):
+    :meth:`Polytope.minkowski_sum`."""
     if isinstance(value, (Polytope, Zonotope)):
         return _minkowski_sum(self, value)
     return NotImplemented
@@ -744,7 +738,7 @@ def _install() -> None:
         (Polytope, "__rmatmul__", _rmatmul),
         (Polytope, "minkowski_sum", _minkowski_sum),
         (Polytope, "__add__", _add),
-        (Polytope, "__radd__", _radd),
+        (Polytope, "__radd__", _add),
         (Zonotope, "plot", _plot),
     )
     for cls, name, attr in methods:

@@ -165,7 +165,7 @@ impl Polytope {
                     let cols: Vec<usize> = (0..gens.len())
                         .filter(|c| chosen.contains(c) == keep)
                         .collect();
-                    DMatrix::from_fn(n, cols.len(), |i, j| gm[(i, cols[j])])
+                    gm.select_columns(&cols)
                 };
                 if let Some(zb) = parallelotope(z.center(), &pick(true))? {
                     let sum = self.minkowski_sum(&zb)?;
@@ -248,7 +248,7 @@ impl Polytope {
         let Some(chosen) = independent_columns(g) else {
             return z.to_polytope();
         };
-        let gb = DMatrix::from_fn(n, n, |i, j| g[(i, chosen[j])]);
+        let gb = g.select_columns(&chosen);
         let Some(base) = parallelotope(z.center(), &gb)? else {
             return z.to_polytope();
         };
@@ -256,8 +256,7 @@ impl Polytope {
         if rest.is_empty() {
             return base.minimal();
         }
-        let gr = DMatrix::from_fn(n, rest.len(), |i, j| g[(i, rest[j])]);
-        base.minkowski_sum_zonotope(&Zonotope::new(DVector::zeros(n), gr)?)
+        base.minkowski_sum_zonotope(&Zonotope::new(DVector::zeros(n), g.select_columns(&rest))?)
     }
 }
 

@@ -299,16 +299,16 @@ fn within_rounding(e: f64, rhs: f64, gcol: &[f64], theta: &[f64]) -> bool {
 impl GuessWork {
     /// The primal-dual active-set update of a guess that failed [`GuessWork::is_kkt_point`]
     /// (no row held at its penalty): the working set less its rows with a negative
-    /// multiplier, plus the rows `θ` violates, into `out` (ascending by row). False when
-    /// nothing would change.
-    pub(super) fn pdas_set(&self, qp: GuessData<'_>, nz: usize, out: &mut Vec<usize>) -> bool {
+    /// multiplier, plus the rows `θ` violates, into `out` (ascending by row). Returns the
+    /// number of rows dropped plus added (0: nothing would change).
+    pub(super) fn pdas_set(&self, qp: GuessData<'_>, nz: usize, out: &mut Vec<usize>) -> usize {
         let GuessData { g, gt, rhs, .. } = qp;
         out.clear();
         let dual = self.dual_tol();
-        let mut changed = false;
+        let mut changes = 0;
         for (&y, &row) in self.y[..self.k()].iter().zip(&self.set) {
             if y < -dual {
-                changed = true;
+                changes += 1;
             } else {
                 out.push(row);
             }
@@ -322,11 +322,11 @@ impl GuessWork {
             let r = dot(gcol, theta) - rhs[i];
             if r > 0.0 && !within_rounding(r, rhs[i], gcol, theta) {
                 out.push(i);
-                changed = true;
+                changes += 1;
             }
         }
         out.sort_unstable();
-        changed
+        changes
     }
 }
 

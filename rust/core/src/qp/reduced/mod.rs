@@ -521,19 +521,11 @@ impl ReducedQp {
         }
         let nz = self.z.ncols();
         let mut rows = std::mem::take(&mut self.round_rows);
-        let changed = self.ws.pdas_set(self.guess_data(), nz, &mut rows);
+        let changes = self.ws.pdas_set(self.guess_data(), nz, &mut rows);
         self.round_rows = rows;
-        if !changed || self.round_rows.len() > nz {
+        if changes == 0 || self.round_rows.len() > nz {
             return false;
         }
-        // the round keeps the guess's rows less the dropped ones, and adds the rest
-        let dropped = self
-            .guess
-            .iter()
-            .filter(|r| self.round_rows.binary_search(r).is_err())
-            .count();
-        let added = self.round_rows.len() - (self.guess.len() - dropped);
-        let changes = dropped + added;
         let large = changes > MAX_ROUND_CHANGES;
         if large && !self.large_rounds.worth_trying() {
             return false;
