@@ -13,11 +13,22 @@ use super::sqp::{SqpProblem, SqpWorkspace};
 use crate::check;
 use crate::cost::ResidualCost;
 use crate::error::Result;
-use crate::tolerances::FEATURE_RANK_TOL;
+use crate::tolerances::{FEATURE_RANK_TOL, STEADY_INPUT_COND, STEADY_RANK_TOL};
 
 /// The economic steady-state target (docs/method.md §3):
 /// `min l(x, u, p)` s.t. `x = Ax + Bu + c`, `H(Cx + Du) ≤ h_s`. Same Gauss–Newton SQP; the
 /// known affine term `c` is zero unless set ([`SteadyTargetSolver::set_affine`]).
+///
+/// # On the steady states
+///
+/// The SQP runs in coordinates `θ` of the steady states, `z = Mθ + z_p(c)` (see
+/// [`SteadyManifold`]; `θ = u` when `I − A` is invertible), with the cost composed onto `θ`
+/// and only the rows `H(Cx + Du) ≤ h_s` left. The SQP's Hessian of a product residual is
+/// made positive semidefinite where it is formed, in the cost's own coordinates: on
+/// `(x, u)` that clipped the negative curvature of `ω_e τ_eng` in directions the steady
+/// states do not have, and the SQP then crept back along the curved level sets of the
+/// product (21 iterations per target on the benchmark's reference, 6 on `θ`, to the same
+/// optimum).
 ///
 /// # Tie-break (on by default, [`SteadyTargetSolver::set_tie_break`])
 ///
@@ -41,8 +52,19 @@ pub struct SteadyTargetSolver {
     m: usize,
     nf: usize,
     settings: SqpSettings,
+    /// The SQP on the steady-state coordinates `θ`.
     ws: SqpWorkspace,
     n_params: usize,
+    /// The steady states as `z = Mθ + z_p`, the cost on `z`, and `H [C D]` (nf × (n+m)).
+    manifold: SteadyManifold,
+    cost: ResidualCost,
+    hcd: DMatrix<f64>,
+    /// `z_p` for the current affine term, and whether it solves `(A − I)x + Bu + c = 0`
+    /// (false: no steady state exists for this `c`).
+    z_p: DVector<f64>,
+    steady_exists: bool,
+    /// The offsets of the last solve (for [`SteadyTargetSolver::violation`]).
+    offsets: DVector<f64>,
     /// The tie-break QP (None when `L` has full rank: the optimum is then isolated).
     tie: Option<TieBreak>,
     tie_on: bool,
@@ -82,29 +104,17 @@ impl SteadyTargetSolver {
         check_economic(&cost, dims)?;
         let Dims { n, m, nf, .. } = dims;
         let nz = n + m;
-        let mut t = Triplets::default();
-        t.block(0, 0, &(&a - DMatrix::<f64>::identity(n, n)), 1.0);
-        t.block(0, n, &b, 1.0);
-        t.block(n, 0, &(&normals * &c), 1.0);
-        t.block(n, n, &(&normals * &d), 1.0);
         let n_params = cost.n_params();
         let tie = match feature_basis(&cost, nz) {
             Some(l) => Some(TieBreak::new(l, [&a, &b, &c, &d, &normals], &settings)?),
             None => None,
         };
-        let problem = SqpProblem {
-            nv: nz,
-            stages: vec![identity_stage(nz)],
-            econ: Some(cost),
-            track_w: None,
-            lin: vec![0.0; nz],
-            constraints: t,
-            n_eq: n,
-            n_ineq: nf,
-            shape: None,
-            soft: None,
-        };
-        let ws = SqpWorkspace::new(problem, &settings)?;
+        let manifold = SteadyManifold::new(&a, &b);
+        let mut hcd = DMatrix::zeros(nf, nz);
+        hcd.columns_mut(0, n).copy_from(&(&normals * &c));
+        hcd.columns_mut(n, m).copy_from(&(&normals * &d));
+        let z_p = DVector::zeros(nz);
+        let ws = theta_workspace(&manifold, &cost, &hcd, &z_p, &settings)?;
         Ok(Self {
             n,
             m,
@@ -112,6 +122,12 @@ impl SteadyTargetSolver {
             settings,
             ws,
             n_params,
+            manifold,
+            cost,
+            hcd,
+            z_p,
+            steady_exists: true,
+            offsets: DVector::zeros(nf),
             tie,
             tie_on: true,
             affine: DVector::zeros(n),
@@ -126,7 +142,23 @@ impl SteadyTargetSolver {
     /// [`Error::NonFinite`](crate::Error::NonFinite) for NaN/∞.
     pub fn set_affine(&mut self, c: &DVector<f64>) -> Result<()> {
         check::vector("affine", c.as_slice(), self.n)?;
+        if &self.affine == c {
+            return Ok(());
+        }
         self.affine.copy_from(c);
+        self.z_p = &self.manifold.part * c;
+        self.steady_exists = self.manifold.is_steady(&self.z_p, c);
+        let cost = self.cost.compose_affine(&self.manifold.basis, &self.z_p)?;
+        if !self.ws.replace_cost(cost) {
+            // the composed cost reaches other coordinates than before: a new pattern
+            self.ws = theta_workspace(
+                &self.manifold,
+                &self.cost,
+                &self.hcd,
+                &self.z_p,
+                &self.settings,
+            )?;
+        }
         Ok(())
     }
 
@@ -166,8 +198,10 @@ impl SteadyTargetSolver {
         (st == SolveStatus::Solved).then(|| tb.ws.w.clone())
     }
 
-    /// Solve for `(x*_s, u*_s)`. Without `z_init` the SQP starts from the minimum-norm
-    /// feasible point (a QP), so the result is deterministic.
+    /// Solve for `(x*_s, u*_s)`. Without `z_init` the SQP starts from the steady state of
+    /// minimum-norm coordinates `θ` that meets the rows (a QP; `θ = u` when `I − A` is
+    /// invertible, else the minimum-norm `z`), so the result is deterministic. `z_init` is
+    /// taken to the steady states by its coordinates (its `u` when `θ = u`).
     ///
     /// # Errors
     /// Only for bad dimensions or non-finite input; an empty `Z_s` is status `Infeasible`.
@@ -184,38 +218,45 @@ impl SteadyTargetSolver {
         if let Some(z) = z_init {
             check::vector("z_init", z.as_slice(), n + m)?;
         }
-        for i in 0..n {
-            self.ws.b[i] = -self.affine[i];
+        self.offsets.copy_from(steady_offsets);
+        // the rows on θ: H[C D] M θ ≤ h_s − H[C D] z_p
+        let shift = &self.hcd * &self.z_p;
+        for (bi, (h, sh)) in self.ws.b.iter_mut().zip(steady_offsets.iter().zip(&shift)) {
+            *bi = h - sh;
         }
-        self.ws.b[n..].copy_from_slice(steady_offsets.as_slice());
-        let (qp_status, start_feasible) = self.start(z_init);
-        let (status, iterations) = if qp_status != SolveStatus::Solved {
-            (qp_status, 0)
+        let (status, iterations) = if !self.steady_exists {
+            (SolveStatus::Infeasible, 0)
         } else {
-            let out = self
-                .ws
-                .sqp(p.as_slice(), &self.settings, start_feasible, &clock);
-            (out.status, out.iterations)
+            match self.start(z_init) {
+                (SolveStatus::Solved, start_feasible) => {
+                    let out = self
+                        .ws
+                        .sqp(p.as_slice(), &self.settings, start_feasible, &clock);
+                    (out.status, out.iterations)
+                }
+                (failed, _) => (failed, 0),
+            }
         };
-        let mut v = self.ws.v.clone();
+        let theta = DVector::from_column_slice(&self.ws.v);
+        let mut z = &self.manifold.basis * theta + &self.z_p;
         if self.tie_on && status == SolveStatus::Solved {
-            if let Some(z) = self.tie_break(steady_offsets, &v) {
-                v = z;
+            if let Some(t) = self.tie_break(steady_offsets, z.as_slice()) {
+                z.copy_from_slice(&t);
             }
         }
-        let cost = self.ws.stage_cost_value(&v, p.as_slice());
+        let cost = self.cost.value_slice(z.as_slice(), p.as_slice());
         Ok(TargetSolution {
             status,
-            x: DVector::from_column_slice(&v[..n]),
-            u: DVector::from_column_slice(&v[n..n + m]),
+            x: z.rows(0, n).into_owned(),
+            u: z.rows(n, m).into_owned(),
             cost,
             iterations,
         })
     }
 
-    /// The SQP's start: `z_init`, or (deterministic) the minimum-norm feasible point from
-    /// the QP `min ‖z‖²` on `Z_s`; its status (not solved: `Z_s` is empty or the QP failed)
-    /// and whether the start is feasible.
+    /// The SQP's start: the coordinates of `z_init`, or (deterministic) the minimum-norm
+    /// `θ` from the QP `min ‖θ‖²` on the rows; its status (not solved: `Z_s` is empty or
+    /// the QP failed) and whether the start is feasible.
     fn start(&mut self, z_init: Option<&DVector<f64>>) -> (SolveStatus, bool) {
         let Some(z) = z_init else {
             let settings = self.settings;
@@ -229,7 +270,8 @@ impl SteadyTargetSolver {
             }
             return (st, false);
         };
-        self.ws.v.copy_from_slice(z.as_slice());
+        let theta = &self.manifold.coords * (z - &self.z_p);
+        self.ws.v.copy_from_slice(theta.as_slice());
         (SolveStatus::Solved, false)
     }
 
@@ -245,15 +287,138 @@ impl SteadyTargetSolver {
         Ok(())
     }
 
-    /// Worst violation of the target constraints at `(x, u)` for the last offsets.
+    /// Worst violation of the target constraints at `(x, u)` for the last offsets: of
+    /// `(A − I)x + Bu + c = 0` in absolute value and of `H(Cx + Du) ≤ h_s`.
     pub fn violation(&self, x: &DVector<f64>, u: &DVector<f64>) -> f64 {
         if x.len() != self.n || u.len() != self.m {
             return f64::NAN;
         }
-        let mut v = x.as_slice().to_vec();
-        v.extend_from_slice(u.as_slice());
-        let mut av = vec![0.0; self.ws.b.len()];
-        self.ws.violation(&v, &mut av)
+        let mut z = x.clone();
+        z.extend(u.iter().copied());
+        let steady = &self.manifold.e * &z + &self.affine;
+        let rows = &self.hcd * &z - &self.offsets;
+        let eq = steady.iter().fold(0.0_f64, |w, r| w.max(r.abs()));
+        rows.iter().fold(eq, |w, r| w.max(r.max(0.0)))
+    }
+}
+
+/// The SQP of the target on the coordinates `θ` of the steady states: the cost composed onto
+/// `θ` (`l(Mθ + z_p)`) and the rows `H[C D] M θ ≤ ·` (their right-hand side is set per
+/// solve).
+fn theta_workspace(
+    manifold: &SteadyManifold,
+    cost: &ResidualCost,
+    hcd: &DMatrix<f64>,
+    z_p: &DVector<f64>,
+    settings: &SqpSettings,
+) -> Result<SqpWorkspace> {
+    let k = manifold.basis.ncols();
+    let mut t = Triplets::default();
+    t.block(0, 0, &(hcd * &manifold.basis), 1.0);
+    let problem = SqpProblem {
+        nv: k,
+        stages: vec![identity_stage(k)],
+        econ: Some(cost.compose_affine(&manifold.basis, z_p)?),
+        track_w: None,
+        lin: vec![0.0; k],
+        constraints: t,
+        n_eq: 0,
+        n_ineq: hcd.nrows(),
+        shape: None,
+        soft: None,
+    };
+    SqpWorkspace::new(problem, settings)
+}
+
+/// The steady states `{z = (x, u) : (A − I)x + Bu + c = 0}` as `z = Mθ + z_p`, `z_p = P c`.
+///
+/// Where `I − A` is well conditioned (no eigenvalue of `A` at or near 1) `θ = u`:
+/// `M = [(I − A)⁻¹B; I]`, `P = [(I − A)⁻¹; 0]`: the SQP then works on the inputs, in their
+/// units (on the genset 6.4 iterations per target against 11.0 on the orthonormal basis).
+/// Otherwise `M` is an orthonormal basis of the null space of `E = [A − I, B]` and
+/// `P = −E⁺`, and a steady state exists only for `c` in the range of `E`.
+struct SteadyManifold {
+    /// `M` ((n+m) × k).
+    basis: DMatrix<f64>,
+    /// `P` ((n+m) × n).
+    part: DMatrix<f64>,
+    /// A left inverse of `M` (k × (n+m)): the coordinates `θ = coords (z − z_p)` of a
+    /// steady state (of the nearest one's, for any `z`, when `M` is orthonormal).
+    coords: DMatrix<f64>,
+    /// `E = [A − I, B]`.
+    e: DMatrix<f64>,
+}
+
+impl SteadyManifold {
+    fn new(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Self {
+        let (n, m) = (a.nrows(), b.ncols());
+        let nz = n + m;
+        let mut e = DMatrix::zeros(n, nz);
+        e.columns_mut(0, n)
+            .copy_from(&(a - DMatrix::<f64>::identity(n, n)));
+        e.columns_mut(n, m).copy_from(b);
+        let i_a = DMatrix::<f64>::identity(n, n) - a;
+        let sv = i_a.singular_values();
+        let (smin, smax) = (sv.min(), sv.max());
+        // θ = u only where (I − A)⁻¹ is well conditioned: near an eigenvalue at 1 it would
+        // scale M by 1/σ_min, and the orthonormal basis below serves better
+        if smin * STEADY_INPUT_COND > smax.max(1.0) {
+            if let Some(inv) = i_a.try_inverse() {
+                let mut basis = DMatrix::zeros(nz, m);
+                basis.rows_mut(0, n).copy_from(&(&inv * b));
+                basis.rows_mut(n, m).fill_with_identity();
+                let mut part = DMatrix::zeros(nz, n);
+                part.rows_mut(0, n).copy_from(&inv);
+                let mut coords = DMatrix::zeros(m, nz);
+                coords.columns_mut(n, m).fill_with_identity();
+                return Self {
+                    basis,
+                    part,
+                    coords,
+                    e,
+                };
+            }
+        }
+        // E padded with zero rows to a square matrix, so that the SVD's V is complete
+        let mut padded = DMatrix::zeros(nz, nz);
+        padded.rows_mut(0, n).copy_from(&e);
+        let svd = padded.svd(true, true);
+        let (u, v_t) = (
+            svd.u.unwrap_or_else(|| DMatrix::zeros(nz, nz)),
+            svd.v_t.unwrap_or_else(|| DMatrix::zeros(nz, nz)),
+        );
+        let s = &svd.singular_values;
+        let smax = s.max();
+        let range: Vec<usize> = (0..nz)
+            .filter(|&i| smax > 0.0 && s[i] > STEADY_RANK_TOL * smax)
+            .collect();
+        let null: Vec<usize> = (0..nz).filter(|i| !range.contains(i)).collect();
+        let basis = DMatrix::from_fn(nz, null.len(), |r, c| v_t[(null[c], r)]);
+        // −E⁺ = −Σ_i v_i u_iᵀ / σ_i over the range (u_i restricted to E's n rows)
+        let mut part = DMatrix::zeros(nz, n);
+        for &i in &range {
+            for c in 0..n {
+                let f = -u[(c, i)] / s[i];
+                for r in 0..nz {
+                    part[(r, c)] += f * v_t[(i, r)];
+                }
+            }
+        }
+        let coords = basis.transpose();
+        Self {
+            basis,
+            part,
+            coords,
+            e,
+        }
+    }
+
+    /// Whether `z_p` solves `E z_p + c = 0` (to rounding; false: `c` is outside the range of
+    /// `E`, and no steady state exists).
+    fn is_steady(&self, z_p: &DVector<f64>, c: &DVector<f64>) -> bool {
+        let r = &self.e * z_p + c;
+        let scale = 1.0 + c.amax() + self.e.amax() * z_p.amax();
+        r.amax() <= STEADY_RANK_TOL.sqrt() * scale
     }
 }
 
@@ -318,5 +483,53 @@ impl TieBreak {
         };
         let ws = SqpWorkspace::new(problem, settings)?;
         Ok(TieBreak { ws, l, hc, hd })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SteadyManifold;
+    use nalgebra::{DMatrix, DVector};
+
+    /// `E M = 0`, `coords · M = I`, `E z_p + c = 0` for `c` in the range of `E`, and
+    /// `is_steady` false for a `c` outside it.
+    fn check(a: &DMatrix<f64>, b: &DMatrix<f64>, k: usize, c: &DVector<f64>, reach: bool) {
+        let s = SteadyManifold::new(a, b);
+        assert_eq!(s.basis.ncols(), k);
+        assert!((&s.e * &s.basis).amax() <= 1e-12);
+        let eye = &s.coords * &s.basis - DMatrix::<f64>::identity(k, k);
+        assert!(eye.amax() <= 1e-12, "{eye}");
+        let z_p = &s.part * c;
+        assert_eq!(s.is_steady(&z_p, c), reach);
+        if reach {
+            assert!((&s.e * &z_p + c).amax() <= 1e-12);
+        }
+    }
+
+    #[test]
+    fn steady_states_with_and_without_an_eigenvalue_at_one() {
+        // no eigenvalue at 1: θ = u, M = [(I − A)⁻¹B; I]
+        let a = DMatrix::from_row_slice(2, 2, &[0.9, 0.2, -0.1, 0.8]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.5, 1.0]);
+        check(&a, &b, 1, &DVector::from_vec(vec![0.3, -2.0]), true);
+        let s = SteadyManifold::new(&a, &b);
+        assert_eq!(s.basis[(2, 0)], 1.0);
+        // a double integrator: E = [A − I, B] has full row rank, so every c has steady
+        // states (u = −c₂, x₂ = −c₁ − u/2, x₁ free: k = 1)
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 0.0, 1.0]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.5, 1.0]);
+        check(&a, &b, 1, &DVector::from_vec(vec![0.3, -2.0]), true);
+        check(&a, &b, 1, &DVector::from_vec(vec![0.0, 0.0]), true);
+        // an integrator the input cannot reach: x₂⁺ = x₂ + c₂ needs c₂ = 0
+        let a = DMatrix::from_row_slice(2, 2, &[0.5, 0.0, 0.0, 1.0]);
+        let b = DMatrix::from_row_slice(2, 1, &[1.0, 0.0]);
+        check(&a, &b, 2, &DVector::from_vec(vec![0.3, 0.0]), true);
+        check(&a, &b, 2, &DVector::from_vec(vec![0.3, 0.1]), false);
+        // an eigenvalue near 1: I − A is invertible but ill conditioned, so the orthonormal
+        // basis (unit columns), not θ = u
+        let a = DMatrix::from_row_slice(2, 2, &[0.5, 0.0, 0.0, 1.0 - 1e-9]);
+        check(&a, &b, 1, &DVector::from_vec(vec![0.3, 1e-10]), true);
+        let s = SteadyManifold::new(&a, &b);
+        assert!((s.basis.norm() - 1.0).abs() <= 1e-12);
     }
 }

@@ -497,25 +497,26 @@ impl SqpWorkspace {
         })
     }
 
+    /// Replace the economic stage cost by one of the same dimension and parameters that
+    /// reaches the same components of `ζ` (the Hessian pattern stays). False, and nothing
+    /// replaced, otherwise: the caller then builds a new workspace.
+    pub(in crate::mpc) fn replace_cost(&mut self, cost: ResidualCost) -> bool {
+        let nz = self.stages.first().map_or(0, |s| s.konst.len());
+        let same = self
+            .econ
+            .as_ref()
+            .is_some_and(|old| old.dim() == cost.dim() && old.n_params() == cost.n_params())
+            && active_components(nz, Some(&cost), None) == self.act;
+        if same {
+            self.econ = Some(cost);
+            self.lowrank_valid = false;
+        }
+        same
+    }
+
     /// The number of QPs clarabel solved since the last call (and reset it).
     pub(in crate::mpc) fn take_clarabel_qps(&mut self) -> usize {
         std::mem::take(&mut self.clarabel_qps)
-    }
-
-    /// Worst violation of `A v + s = b, s ∈ cones`.
-    pub(in crate::mpc) fn violation(&self, v: &[f64], av: &mut [f64]) -> f64 {
-        av.iter_mut().for_each(|x| *x = 0.0);
-        for c in 0..self.nv {
-            for k in self.a.colptr[c]..self.a.colptr[c + 1] {
-                av[self.a.rowval[k]] += self.a.nzval[k] * v[c];
-            }
-        }
-        let mut worst: f64 = 0.0;
-        for (i, (ai, bi)) in av.iter().zip(&self.b).enumerate() {
-            let r = ai - bi;
-            worst = worst.max(if i < self.n_eq { r.abs() } else { r.max(0.0) });
-        }
-        worst
     }
 
     /// Solve the QP with the current P values (`p_nz`) and `q`. The solution lands in `w`.
