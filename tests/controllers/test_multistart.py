@@ -3,7 +3,7 @@
 On the random systems of ``rempc.bench.mpc.random_economic_system`` (a product term in the
 cost) from a state drawn in the box, CT-TEMPC's single start stops at a local minimum
 where CasADi + IPOPT, started from rempc's own plan, finds a cheaper one (seed 4: 0.14 %,
-seed 33: 47 % below; docs/benchmarks.md, "Local optima"). The option must find that
+seed 50: 60 % below; docs/benchmarks.md, "Local optima"). The option must find that
 optimum (or a cheaper one) and never return a plan worse than the single start's.
 """
 
@@ -54,7 +54,7 @@ def _ipopt_from(ctrl, x0, p, xs, us, U):
     return ctrl.objective(sol.x, sol.u, xs, us, p)
 
 
-@pytest.mark.parametrize(("seed", "starts"), [(4, 4), (33, 12)])
+@pytest.mark.parametrize(("seed", "starts"), [(4, 4), (50, 4)])
 def test_multistart_finds_the_better_local_optimum(native, seed, starts):
     model, cost, x0, p = _instance(seed)
     single = CtTempc(model, cost, N=10, QV=10.0, RV=10.0)
