@@ -6,9 +6,7 @@
 
 use nalgebra::DVector;
 
-use super::{
-    StructuredQp, Var, VecData, BLOCK_MIN_ROWS, BLOCK_ROUNDS, DUAL_TOL, FEAS_TOL, MAX_ITER,
-};
+use super::{StructuredQp, Var, VecData, BLOCK_MIN_ROWS, BLOCK_ROUNDS, DUAL_TOL, FEAS_TOL};
 
 impl StructuredQp {
     /// The dual active-set method on the stage form; the answer lands in `v`, `y`.
@@ -74,7 +72,7 @@ impl StructuredQp {
             let mut yp = 0.0;
             loop {
                 iters += 1;
-                if iters > MAX_ITER {
+                if iters > self.max_iter() {
                     return None;
                 }
                 self.direction(p)?;
@@ -125,7 +123,7 @@ impl StructuredQp {
                     // directions): drop such rows as in the start
                     while let Some(i) = self.most_negative() {
                         iters += 1;
-                        if iters > MAX_ITER {
+                        if iters > self.max_iter() {
                             return None;
                         }
                         self.set_working(i, false);
@@ -149,7 +147,7 @@ impl StructuredQp {
     /// fails (a degenerate working set).
     pub(super) fn drop_negatives(&mut self, iters: &mut usize) -> Option<()> {
         loop {
-            if *iters > MAX_ITER {
+            if *iters > self.max_iter() {
                 return None;
             }
             if !(self.factor() && self.solve_vec(false)) {

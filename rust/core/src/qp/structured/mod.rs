@@ -86,7 +86,11 @@ const BLOCK_ROUNDS: usize = 8;
 const BLOCK_MIN_ROWS: usize = 3;
 /// Memory the stage form may take (its factors grow linearly in N).
 const MAX_STAGE_FORM_BYTES: usize = 1 << 28;
-/// Dual iterations allowed per QP before handing it back.
+/// Dual iterations allowed per QP before handing it back to clarabel: `MAX_ITER`, or two per
+/// inequality row where that is more ([`StructuredQp::max_iter`]). A long horizon's working
+/// set moves by hundreds of rows: on the genset at N = 60 (933 inequality rows) a warm start
+/// after a reference change took 565 iterations and a cold one 1224, where a fixed 500 sent
+/// a sixth of the steps to clarabel at 0.5–0.8 s each.
 const MAX_ITER: usize = 500;
 /// Rank decisions of the stage splits, relative to the largest stacked row.
 const RANK_TOL: f64 = 1e-11;
@@ -530,6 +534,11 @@ impl StructuredQp {
             av: vec![0.0; n_rows],
             sol: vec![0.0; nv],
         })
+    }
+
+    /// The iteration limit of one QP (see [`MAX_ITER`]).
+    fn max_iter(&self) -> usize {
+        MAX_ITER.max(2 * (self.n_rows - self.n_eq))
     }
 
     /// Forget the warm-start guess.
