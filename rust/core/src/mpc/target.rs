@@ -199,9 +199,10 @@ impl SteadyTargetSolver {
     }
 
     /// Solve for `(x*_s, u*_s)`. Without `z_init` the SQP starts from the steady state of
-    /// minimum-norm coordinates `θ` that meets the rows (a QP; `θ = u` when `I − A` is
-    /// invertible, else the minimum-norm `z`), so the result is deterministic. `z_init` is
-    /// taken to the steady states by its coordinates (its `u` when `θ = u`).
+    /// minimum-norm coordinates `θ` that meets the rows (a QP; `θ = u` when `I − A` is well
+    /// conditioned, else orthonormal coordinates: the steady state nearest `z_p`), so the
+    /// result is deterministic. `z_init` is taken to the steady states by its coordinates
+    /// (its `u` when `θ = u`, else its orthogonal projection).
     ///
     /// # Errors
     /// Only for bad dimensions or non-finite input; an empty `Z_s` is status `Infeasible`.
