@@ -58,3 +58,35 @@ def test_steady_target_function_on_the_genset():
         assert abs(omega * tau / 1000 - P) < 0.5  # power delivered (fuel trades a little)
         assert np.all(np.asarray(model.Y.H) @ t.y <= np.asarray(model.Y.h) + 1e-6)
         assert np.allclose(t.x[3:], t.u)  # augmented block holds u_prev = u
+
+
+@pytest.mark.parametrize("seed", [0, 2, 8, 10])
+def test_target_with_a_slow_pole_matches_ipopt(native, seed):
+    """An eigenvalue of A at 1 − 1e-6 or 1 − 1e-7 makes (I − A)⁻¹ huge: the target's SQP on
+    the orthonormal steady-state coordinates still solves, at IPOPT's optimum (IPOPT started
+    from rempc's answer; on θ = u coordinates these systems stopped up to 1e-4 above it or
+    failed)."""
+    from rempc import _core
+    from rempc.backends.casadi import CasadiTargetSolver
+    from rempc.bench.mpc import random_economic_system
+
+    model, cost = random_economic_system(6, 2, seed)
+    ctrl = CtTempc(model, cost, N=10, QV=10.0, RV=10.0)
+    A = np.asarray(model.A)
+    lam, V = np.linalg.eig(A)
+    real = np.flatnonzero(np.abs(lam.imag) < 1e-12)
+    j = real[np.argmax(lam[real].real)]
+    B, C, D = (np.asarray(M) for M in (model.B, model.C, model.D))
+    for k in (6, 7):
+        lam2 = lam.copy()
+        lam2[j] = 1.0 - 10.0**-k
+        A2 = np.real(V @ np.diag(lam2) @ np.linalg.inv(V))
+        ts = _core.SteadyTargetSolver(A2, B, C, D, ctrl.normals, ctrl._cost_model)
+        ref = CasadiTargetSolver(A2, B, C, D, ctrl.normals, ctrl._cost_model)
+        for p in (-0.3, 0.0, 0.4):
+            r = ts.solve(ctrl.steady_offsets, np.array([p]))
+            assert str(r.status) == "solved", (k, p, r.status)
+            assert np.abs(A2 @ r.x + B @ r.u - r.x).max() <= 1e-8
+            rc = ref.solve(ctrl.steady_offsets, np.array([p]), np.r_[r.x, r.u])
+            assert str(rc.status) == "solved"
+            assert abs(r.cost - rc.cost) <= 1e-8 * max(abs(rc.cost), 1e-3), (k, p, r.cost, rc.cost)

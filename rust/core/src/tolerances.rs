@@ -191,14 +191,9 @@ pub const VARIABLE_SCALE_RANGE: (f64, f64) = (1e-6, 1e6);
 /// `≥ −PSD_TOL · (1 + max |w_ij|)`.
 pub const PSD_TOL: f64 = 1e-12;
 
-/// The steady target's coordinates (see `SteadyTargetSolver`) are `θ = u` when
-/// `max(1, σ_max) / σ_min` of `I − A` is below `STEADY_INPUT_COND` (the genset's is
-/// 1.2·10⁵, as slow modes make it); otherwise an orthonormal basis of the null space of
-/// `[A − I, B]` (see [`STEADY_RANK_TOL`]).
-pub const STEADY_INPUT_COND: f64 = 1e8;
-
-/// The null space of `[A − I, B]` for the steady target's orthonormal coordinates: the right
-/// singular vectors whose singular values are at most `STEADY_RANK_TOL` times the largest.
+/// The null space of `[A − I, B]`, the steady target's coordinates (see
+/// `SteadyTargetSolver`): the right singular vectors whose singular values are at most
+/// `STEADY_RANK_TOL` times the largest.
 pub const STEADY_RANK_TOL: f64 = 1e-10;
 
 /// Singular values of the economic cost's feature matrix at most `FEATURE_RANK_TOL` times

@@ -13,7 +13,7 @@ use super::sqp::{SqpProblem, SqpWorkspace};
 use crate::check;
 use crate::cost::ResidualCost;
 use crate::error::Result;
-use crate::tolerances::{FEATURE_RANK_TOL, STEADY_INPUT_COND, STEADY_RANK_TOL};
+use crate::tolerances::{FEATURE_RANK_TOL, STEADY_RANK_TOL};
 
 /// The economic steady-state target (docs/method.md §3):
 /// `min l(x, u, p)` s.t. `x = Ax + Bu + c`, `H(Cx + Du) ≤ h_s`. Same Gauss–Newton SQP; the
@@ -21,14 +21,13 @@ use crate::tolerances::{FEATURE_RANK_TOL, STEADY_INPUT_COND, STEADY_RANK_TOL};
 ///
 /// # On the steady states
 ///
-/// The SQP runs in coordinates `θ` of the steady states, `z = Mθ + z_p(c)` (see
-/// [`SteadyManifold`]; `θ = u` when `I − A` is invertible), with the cost composed onto `θ`
-/// and only the rows `H(Cx + Du) ≤ h_s` left. The SQP's Hessian of a product residual is
-/// made positive semidefinite where it is formed, in the cost's own coordinates: on
-/// `(x, u)` that clipped the negative curvature of `ω_e τ_eng` in directions the steady
-/// states do not have, and the SQP then crept back along the curved level sets of the
-/// product (21 iterations per target on the benchmark's reference, 6 on `θ`, to the same
-/// optimum).
+/// The SQP runs in orthonormal coordinates `θ` of the steady states, `z = Mθ + z_p(c)`
+/// (see [`SteadyManifold`]), with the cost composed onto `θ` and only the rows
+/// `H(Cx + Du) ≤ h_s` left. The SQP's Hessian of a product residual is made positive
+/// semidefinite where it is formed, in the cost's own coordinates: on `(x, u)` that clipped
+/// the negative curvature of `ω_e τ_eng` in directions the steady states do not have, and
+/// the SQP then crept back along the curved level sets of the product (21 iterations per
+/// target on the benchmark's reference, 11 on `θ`, to the same optimum).
 ///
 /// # Tie-break (on by default, [`SteadyTargetSolver::set_tie_break`])
 ///
@@ -198,11 +197,9 @@ impl SteadyTargetSolver {
         (st == SolveStatus::Solved).then(|| tb.ws.w.clone())
     }
 
-    /// Solve for `(x*_s, u*_s)`. Without `z_init` the SQP starts from the steady state of
-    /// minimum-norm coordinates `θ` that meets the rows (a QP; `θ = u` when `I − A` is well
-    /// conditioned, else orthonormal coordinates: the steady state nearest `z_p`), so the
-    /// result is deterministic. `z_init` is taken to the steady states by its coordinates
-    /// (its `u` when `θ = u`, else its orthogonal projection).
+    /// Solve for `(x*_s, u*_s)`. Without `z_init` the SQP starts from the steady state
+    /// nearest `z_p` that meets the rows (a QP, `min ‖θ‖²`), so the result is deterministic.
+    /// `z_init` is taken to its nearest steady state (orthogonal projection).
     ///
     /// # Errors
     /// Only for bad dimensions or non-finite input; an empty `Z_s` is status `Infeasible`.
@@ -331,20 +328,21 @@ fn theta_workspace(
     SqpWorkspace::new(problem, settings)
 }
 
-/// The steady states `{z = (x, u) : (A − I)x + Bu + c = 0}` as `z = Mθ + z_p`, `z_p = P c`.
+/// The steady states `{z = (x, u) : (A − I)x + Bu + c = 0}` as `z = Mθ + z_p`, `z_p = P c`:
+/// `M` an orthonormal basis of the null space of `E = [A − I, B]` and `P = −E⁺` (from one
+/// SVD), so a steady state exists only for `c` in the range of `E`.
 ///
-/// Where `I − A` is well conditioned (no eigenvalue of `A` at or near 1) `θ = u`:
-/// `M = [(I − A)⁻¹B; I]`, `P = [(I − A)⁻¹; 0]`: the SQP then works on the inputs, in their
-/// units (on the genset 6.4 iterations per target against 11.0 on the orthonormal basis).
-/// Otherwise `M` is an orthonormal basis of the null space of `E = [A − I, B]` and
-/// `P = −E⁺`, and a steady state exists only for `c` in the range of `E`.
+/// Not `θ = u` (`M = [(I − A)⁻¹B; I]`), although that took 6.4 iterations per genset target
+/// against 11.0 here: its `M` grows with `(I − A)⁻¹`, and with an eigenvalue of `A` at
+/// `1 − 10⁻⁴ … 10⁻⁷` (random product-cost systems) its SQP stopped up to 10⁻⁴ above the
+/// optimum or failed outright, where this basis matched or beat the `(x, u)` formulation
+/// on every one.
 struct SteadyManifold {
     /// `M` ((n+m) × k).
     basis: DMatrix<f64>,
     /// `P` ((n+m) × n).
     part: DMatrix<f64>,
-    /// A left inverse of `M` (k × (n+m)): the coordinates `θ = coords (z − z_p)` of a
-    /// steady state (of the nearest one's, for any `z`, when `M` is orthonormal).
+    /// `Mᵀ` (k × (n+m)): the coordinates `θ = Mᵀ(z − z_p)` of the steady state nearest `z`.
     coords: DMatrix<f64>,
     /// `E = [A − I, B]`.
     e: DMatrix<f64>,
@@ -358,28 +356,6 @@ impl SteadyManifold {
         e.columns_mut(0, n)
             .copy_from(&(a - DMatrix::<f64>::identity(n, n)));
         e.columns_mut(n, m).copy_from(b);
-        let i_a = DMatrix::<f64>::identity(n, n) - a;
-        let sv = i_a.singular_values();
-        let (smin, smax) = (sv.min(), sv.max());
-        // θ = u only where (I − A)⁻¹ is well conditioned: near an eigenvalue at 1 it would
-        // scale M by 1/σ_min, and the orthonormal basis below serves better
-        if smin * STEADY_INPUT_COND > smax.max(1.0) {
-            if let Some(inv) = i_a.try_inverse() {
-                let mut basis = DMatrix::zeros(nz, m);
-                basis.rows_mut(0, n).copy_from(&(&inv * b));
-                basis.rows_mut(n, m).fill_with_identity();
-                let mut part = DMatrix::zeros(nz, n);
-                part.rows_mut(0, n).copy_from(&inv);
-                let mut coords = DMatrix::zeros(m, nz);
-                coords.columns_mut(n, m).fill_with_identity();
-                return Self {
-                    basis,
-                    part,
-                    coords,
-                    e,
-                };
-            }
-        }
         // E padded with zero rows to a square matrix, so that the SVD's V is complete
         let mut padded = DMatrix::zeros(nz, nz);
         padded.rows_mut(0, n).copy_from(&e);
@@ -504,17 +480,18 @@ mod tests {
         assert_eq!(s.is_steady(&z_p, c), reach);
         if reach {
             assert!((&s.e * &z_p + c).amax() <= 1e-12);
+            // the minimum-norm steady state: orthogonal to the basis
+            assert!((&s.coords * &z_p).amax() <= 1e-12 * (1.0 + z_p.amax()));
         }
     }
 
     #[test]
     fn steady_states_with_and_without_an_eigenvalue_at_one() {
-        // no eigenvalue at 1: θ = u, M = [(I − A)⁻¹B; I]
+        // no eigenvalue at 1: one steady state per u, z_p = ((I − A)⁻¹ c, 0) up to the
+        // basis direction
         let a = DMatrix::from_row_slice(2, 2, &[0.9, 0.2, -0.1, 0.8]);
         let b = DMatrix::from_row_slice(2, 1, &[0.5, 1.0]);
         check(&a, &b, 1, &DVector::from_vec(vec![0.3, -2.0]), true);
-        let s = SteadyManifold::new(&a, &b);
-        assert_eq!(s.basis[(2, 0)], 1.0);
         // a double integrator: E = [A − I, B] has full row rank, so every c has steady
         // states (u = −c₂, x₂ = −c₁ − u/2, x₁ free: k = 1)
         let a = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 0.0, 1.0]);
@@ -526,11 +503,9 @@ mod tests {
         let b = DMatrix::from_row_slice(2, 1, &[1.0, 0.0]);
         check(&a, &b, 2, &DVector::from_vec(vec![0.3, 0.0]), true);
         check(&a, &b, 2, &DVector::from_vec(vec![0.3, 0.1]), false);
-        // an eigenvalue near 1: I − A is invertible but ill conditioned, so the orthonormal
-        // basis (unit columns), not θ = u
+        // an eigenvalue near 1: I − A is invertible but ill conditioned; the basis stays
+        // orthonormal
         let a = DMatrix::from_row_slice(2, 2, &[0.5, 0.0, 0.0, 1.0 - 1e-9]);
         check(&a, &b, 1, &DVector::from_vec(vec![0.3, 1e-10]), true);
-        let s = SteadyManifold::new(&a, &b);
-        assert!((s.basis.norm() - 1.0).abs() <= 1e-12);
     }
 }
