@@ -272,8 +272,10 @@ impl MpcSolver {
         let v = std::mem::take(&mut var.ws.v);
         let lay = var.lay;
         let (u, x, y) = self.plan_of(&v, &lay, x0);
+        // a slack a rounding error below zero (a row held at its penalty that ends just
+        // inside its half-space) is no violation: it neither counts nor earns ρ·s
         let soft_slack: f64 = if soft {
-            v[lay.s()..lay.nv()].iter().sum()
+            v[lay.s()..lay.nv()].iter().map(|s| s.max(0.0)).sum()
         } else {
             0.0
         };

@@ -97,7 +97,7 @@ pub struct MpcSolution {
     pub solve_time_s: f64,
     /// Worst violation of the hard constraints (dynamics, outputs, terminal) by the returned plan, ≥ 0.
     pub max_violation: f64,
-    /// `Σ s` when soft (0 otherwise).
+    /// `Σ max(s, 0)` when soft (0 otherwise).
     pub soft_slack: f64,
     /// QPs of this solve that clarabel solved (0 when every QP was the reduced active-set
     /// method's; see [`super::QpMethod`]).
