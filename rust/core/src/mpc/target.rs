@@ -113,7 +113,8 @@ impl SteadyTargetSolver {
         hcd.columns_mut(0, n).copy_from(&(&normals * &c));
         hcd.columns_mut(n, m).copy_from(&(&normals * &d));
         let z_p = DVector::zeros(nz);
-        let ws = theta_workspace(&manifold, &cost, &hcd, &z_p, &settings)?;
+        let on_theta = cost.compose_affine(&manifold.basis, &z_p)?;
+        let ws = theta_workspace(&manifold, on_theta, &hcd, &settings)?;
         Ok(Self {
             n,
             m,
@@ -147,16 +148,10 @@ impl SteadyTargetSolver {
         self.affine.copy_from(c);
         self.z_p = &self.manifold.part * c;
         self.steady_exists = self.manifold.is_steady(&self.z_p, c);
-        let cost = self.cost.compose_affine(&self.manifold.basis, &self.z_p)?;
-        if !self.ws.replace_cost(cost) {
+        let on_theta = self.cost.compose_affine(&self.manifold.basis, &self.z_p)?;
+        if let Err(on_theta) = self.ws.replace_cost(on_theta) {
             // the composed cost reaches other coordinates than before: a new pattern
-            self.ws = theta_workspace(
-                &self.manifold,
-                &self.cost,
-                &self.hcd,
-                &self.z_p,
-                &self.settings,
-            )?;
+            self.ws = theta_workspace(&self.manifold, on_theta, &self.hcd, &self.settings)?;
         }
         Ok(())
     }
@@ -268,7 +263,7 @@ impl SteadyTargetSolver {
             }
             return (st, false);
         };
-        let theta = &self.manifold.coords * (z - &self.z_p);
+        let theta = self.manifold.basis.tr_mul(&(z - &self.z_p));
         self.ws.v.copy_from_slice(theta.as_slice());
         (SolveStatus::Solved, false)
     }
@@ -301,13 +296,12 @@ impl SteadyTargetSolver {
 }
 
 /// The SQP of the target on the coordinates `θ` of the steady states: the cost composed onto
-/// `θ` (`l(Mθ + z_p)`) and the rows `H[C D] M θ ≤ ·` (their right-hand side is set per
-/// solve).
+/// `θ` (`on_theta`: `l(Mθ + z_p)`) and the rows `H[C D] M θ ≤ ·` (their right-hand side is
+/// set per solve).
 fn theta_workspace(
     manifold: &SteadyManifold,
-    cost: &ResidualCost,
+    on_theta: ResidualCost,
     hcd: &DMatrix<f64>,
-    z_p: &DVector<f64>,
     settings: &SqpSettings,
 ) -> Result<SqpWorkspace> {
     let k = manifold.basis.ncols();
@@ -316,7 +310,7 @@ fn theta_workspace(
     let problem = SqpProblem {
         nv: k,
         stages: vec![identity_stage(k)],
-        econ: Some(cost.compose_affine(&manifold.basis, z_p)?),
+        econ: Some(on_theta),
         track_w: None,
         lin: vec![0.0; k],
         constraints: t,
@@ -342,8 +336,6 @@ struct SteadyManifold {
     basis: DMatrix<f64>,
     /// `P` ((n+m) × n).
     part: DMatrix<f64>,
-    /// `Mᵀ` (k × (n+m)): the coordinates `θ = Mᵀ(z − z_p)` of the steady state nearest `z`.
-    coords: DMatrix<f64>,
     /// `E = [A − I, B]`.
     e: DMatrix<f64>,
 }
@@ -360,34 +352,18 @@ impl SteadyManifold {
         let mut padded = DMatrix::zeros(nz, nz);
         padded.rows_mut(0, n).copy_from(&e);
         let svd = padded.svd(true, true);
-        let (u, v_t) = (
-            svd.u.unwrap_or_else(|| DMatrix::zeros(nz, nz)),
-            svd.v_t.unwrap_or_else(|| DMatrix::zeros(nz, nz)),
-        );
-        let s = &svd.singular_values;
-        let smax = s.max();
-        let range: Vec<usize> = (0..nz)
-            .filter(|&i| smax > 0.0 && s[i] > STEADY_RANK_TOL * smax)
-            .collect();
-        let null: Vec<usize> = (0..nz).filter(|i| !range.contains(i)).collect();
-        let basis = DMatrix::from_fn(nz, null.len(), |r, c| v_t[(null[c], r)]);
-        // −E⁺ = −Σ_i v_i u_iᵀ / σ_i over the range (u_i restricted to E's n rows)
-        let mut part = DMatrix::zeros(nz, n);
-        for &i in &range {
-            for c in 0..n {
-                let f = -u[(c, i)] / s[i];
-                for r in 0..nz {
-                    part[(r, c)] += f * v_t[(i, r)];
-                }
-            }
-        }
-        let coords = basis.transpose();
-        Self {
-            basis,
-            part,
-            coords,
-            e,
-        }
+        let eps = STEADY_RANK_TOL * svd.singular_values.max();
+        let null: Vec<usize> = (0..nz).filter(|&i| svd.singular_values[i] <= eps).collect();
+        let basis = match svd.v_t.as_ref() {
+            Some(v_t) => DMatrix::from_fn(nz, null.len(), |r, c| v_t[(null[c], r)]),
+            None => DMatrix::zeros(nz, 0),
+        };
+        // the padded rows are zero, so the padded matrix's pseudo-inverse is [E⁺, 0]
+        let pinv = svd
+            .pseudo_inverse(eps)
+            .unwrap_or_else(|_| DMatrix::zeros(nz, nz));
+        let part = -pinv.columns(0, n);
+        Self { basis, part, e }
     }
 
     /// Whether `z_p` solves `E z_p + c = 0` (to rounding; false: `c` is outside the range of
@@ -468,20 +444,20 @@ mod tests {
     use super::SteadyManifold;
     use nalgebra::{DMatrix, DVector};
 
-    /// `E M = 0`, `coords · M = I`, `E z_p + c = 0` for `c` in the range of `E`, and
+    /// `E M = 0`, `MᵀM = I`, `E z_p + c = 0` for `c` in the range of `E`, and
     /// `is_steady` false for a `c` outside it.
     fn check(a: &DMatrix<f64>, b: &DMatrix<f64>, k: usize, c: &DVector<f64>, reach: bool) {
         let s = SteadyManifold::new(a, b);
         assert_eq!(s.basis.ncols(), k);
         assert!((&s.e * &s.basis).amax() <= 1e-12);
-        let eye = &s.coords * &s.basis - DMatrix::<f64>::identity(k, k);
+        let eye = s.basis.tr_mul(&s.basis) - DMatrix::<f64>::identity(k, k);
         assert!(eye.amax() <= 1e-12, "{eye}");
         let z_p = &s.part * c;
         assert_eq!(s.is_steady(&z_p, c), reach);
         if reach {
             assert!((&s.e * &z_p + c).amax() <= 1e-12);
             // the minimum-norm steady state: orthogonal to the basis
-            assert!((&s.coords * &z_p).amax() <= 1e-12 * (1.0 + z_p.amax()));
+            assert!(s.basis.tr_mul(&z_p).amax() <= 1e-12 * (1.0 + z_p.amax()));
         }
     }
 

@@ -498,20 +498,24 @@ impl SqpWorkspace {
     }
 
     /// Replace the economic stage cost by one of the same dimension and parameters that
-    /// reaches the same components of `ζ` (the Hessian pattern stays). False, and nothing
-    /// replaced, otherwise: the caller then builds a new workspace.
-    pub(in crate::mpc) fn replace_cost(&mut self, cost: ResidualCost) -> bool {
+    /// reaches the same components of `ζ` (the Hessian pattern stays). Otherwise nothing is
+    /// replaced and the cost is handed back: the caller then builds a new workspace.
+    pub(in crate::mpc) fn replace_cost(
+        &mut self,
+        cost: ResidualCost,
+    ) -> std::result::Result<(), ResidualCost> {
         let nz = self.stages.first().map_or(0, |s| s.konst.len());
         let same = self
             .econ
             .as_ref()
             .is_some_and(|old| old.dim() == cost.dim() && old.n_params() == cost.n_params())
             && active_components(nz, Some(&cost), None) == self.act;
-        if same {
-            self.econ = Some(cost);
-            self.lowrank_valid = false;
+        if !same {
+            return Err(cost);
         }
-        same
+        self.econ = Some(cost);
+        self.lowrank_valid = false;
+        Ok(())
     }
 
     /// The number of QPs clarabel solved since the last call (and reset it).
