@@ -171,6 +171,14 @@ impl DenseQp {
     /// Recompute x and the multipliers from the final active set, with one
     /// step of iterative refinement on the original data.
     pub(super) fn polish(&mut self, qp: QpData<'_>) -> QpStatus {
+        self.solve_working_set(qp, true)
+    }
+
+    /// x and the multipliers of the working set from its factors; with `refine`, then
+    /// iterative refinement on the original data ([`DenseQp::polish`]). Without it, one
+    /// KKT solve: enough for the signs the warm start's drops are decided by, where every
+    /// drop would otherwise pay for a refinement.
+    pub(super) fn solve_working_set(&mut self, qp: QpData<'_>, refine: bool) -> QpStatus {
         // the linear term is f with the held rows' penalties
         let QpData {
             a_eq,
@@ -212,7 +220,11 @@ impl DenseQp {
         // scale, and an ill-conditioned H turns that into an error well above rounding)
         self.u[..q].copy_from_slice(&self.pu[..q]);
         self.x.copy_from_slice(&self.px);
-        let passes = if flip.iter().any(|&h| h) { 3 } else { 1 };
+        let passes = match (refine, flip.iter().any(|&h| h)) {
+            (false, _) => 0,
+            (true, true) => 3,
+            (true, false) => 1,
+        };
         let mut ok = true;
         for _ in 0..passes {
             // rg = −f − Hx − Σ u_k a_k ;  rh_k = a_kᵀx − b_k

@@ -369,9 +369,12 @@ impl DenseQp {
         if self.q == q_eq {
             return Ok(()); // nothing added: the cold start's iterate stands
         }
+        // the drops are decided on unrefined multipliers; the set they leave is confirmed
+        // on refined ones (and dropping goes on if those disagree)
+        let mut refined = false;
         loop {
             // x and the multipliers on the current working set
-            if self.polish(qp) != QpStatus::Solved {
+            if self.solve_working_set(qp, refined) != QpStatus::Solved {
                 return Err(QpStatus::NumericalError);
             }
             let mut l = usize::MAX;
@@ -396,8 +399,13 @@ impl DenseQp {
                 }
             }
             if l == usize::MAX {
-                break;
+                if refined {
+                    break;
+                }
+                refined = true;
+                continue;
             }
+            refined = false;
             let row = self.act[l] - n_eq;
             self.is_active[row] = false;
             self.drop_constraint(l);
