@@ -4,7 +4,9 @@ On the random systems of ``rempc.bench.mpc.random_economic_system`` (a product t
 cost) from a state drawn in the box, CT-TEMPC's single start stops at a local minimum
 where CasADi + IPOPT, started from rempc's own plan, finds a cheaper one (seed 4: 0.14 %,
 seed 50: 60 % below; docs/benchmarks.md, "Local optima"). The option must find that
-optimum (or a cheaper one) and never return a plan worse than the single start's.
+optimum (or a cheaper one) and never return a plan worse than the single start's. Seed 4
+needs 8 starts since the first QP of a warm start keeps negative curvature (each spare's
+second solve is warm): 4 starts end 0.14 % above it, as the single start does.
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ def _ipopt_from(ctrl, x0, p, xs, us, U):
     return ctrl.objective(sol.x, sol.u, xs, us, p)
 
 
-@pytest.mark.parametrize(("seed", "starts"), [(4, 4), (50, 4)])
+@pytest.mark.parametrize(("seed", "starts"), [(4, 8), (50, 4)])
 def test_multistart_finds_the_better_local_optimum(native, seed, starts):
     model, cost, x0, p = _instance(seed)
     single = CtTempc(model, cost, N=10, QV=10.0, RV=10.0)

@@ -350,6 +350,8 @@ impl MpcSolver {
         let StepData {
             u_target, x_target, ..
         } = step;
+        // the first QP from a shifted plan is taken whole: its model keeps negative curvature
+        ws.abs_curvature = prev.is_some() && settings.warm_start;
         match (prev.as_ref(), settings.warm_start) {
             (Some(prev), true) => {
                 let sz = m + n;

@@ -1,6 +1,7 @@
 //! Eigen-decomposition of the small symmetric stage Hessians by cyclic Jacobi rotations,
 //! in place and allocation-free (nalgebra's allocates): the SQP clips their negative
-//! eigenvalues and factors them for the reduced QP every iteration.
+//! eigenvalues (or takes their absolute values, for a warm start's first model) and factors
+//! them for the reduced QP every iteration.
 
 use nalgebra::DMatrix;
 

@@ -42,8 +42,12 @@
 //! # Gauss–Newton SQP
 //!
 //! With `ℓ(ζ) = Σ_i w_i r_i(ζ)²` and `J_i = ∇r_i`, the model at the iterate `v_k` is
-//! `f(v_k) + ∇f(v_k)ᵀd + ½ dᵀ(G + μI)d`, `∇f = 2Σ w_i r_i J_i + c_lin`, `G = 2Σ w_i J_iJ_iᵀ ⪰ 0`,
-//! and `μ = 1e-9` a proximal regularisation (it makes each QP strictly convex and vanishes at a
+//! `f(v_k) + ∇f(v_k)ᵀd + ½ dᵀ(G + μI)d`, `∇f = 2Σ w_i r_i J_i + c_lin`, `G ⪰ 0` the stage
+//! Hessians `2Σ w_i (J_iJ_iᵀ + 2 r_i Q_i)` (`Q_i` the Hessian of `r_i`: zero for an affine
+//! residual, where `G` is Gauss–Newton's `2Σ w_i J_iJ_iᵀ`) with each stage's negative
+//! eigenvalues clipped to zero — or, for the first QP of a warm start, the one step taken
+//! without a line search, replaced by their absolute values (`sqp/model.rs`) — and `μ = 1e-9`
+//! a proximal regularisation (it makes each QP strictly convex and vanishes at a
 //! fixed point `d = 0`, so it does not move the solution). The QP is posed in the absolute
 //! variable `w = v_k + d`: `min ½wᵀPw + (∇f − Pv_k)ᵀw` subject to the (linear) constraints, so
 //! that only `P`'s values and `q` change between iterations, never the constraint data.

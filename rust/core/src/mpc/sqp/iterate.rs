@@ -133,6 +133,8 @@ impl SqpWorkspace {
             self.set_qp_tol(settings, if tight { settings.qp_tol } else { loose });
             self.linear_term_at_iterate();
             let (status, qp_it) = self.solve_qp(!keep);
+            // only the first model of a warm start keeps the size of negative curvature
+            self.abs_curvature = false;
             st.qp_total += qp_it;
             // an answer of the dense active-set method is exact (to rounding), i.e. tight
             let tight = tight || self.last_qp_exact;

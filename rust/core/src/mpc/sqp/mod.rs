@@ -128,6 +128,10 @@ pub(in crate::mpc) struct SqpWorkspace {
     hfac: Vec<f64>,
     hrank: Vec<usize>,
     lowrank_valid: bool,
+    /// The next model takes the absolute values of the stage Hessians' negative eigenvalues
+    /// instead of clipping them (see `assemble_gn`): set for the first QP of a warm-started
+    /// horizon solve, the one step the SQP takes whole.
+    pub(in crate::mpc) abs_curvature: bool,
     /// Scratch of the stage Hessian's eigen-decomposition (|act|² twice, |act|).
     eig_a: DMatrix<f64>,
     eig_v: DMatrix<f64>,
@@ -232,6 +236,7 @@ impl SqpWorkspace {
             hfac: vec![0.0; n_stages * n_act * n_act],
             hrank: vec![0; n_stages],
             lowrank_valid: false,
+            abs_curvature: false,
             eig_a: DMatrix::zeros(n_act, n_act),
             eig_v: DMatrix::zeros(n_act, n_act),
             eig_w: vec![0.0; n_act],

@@ -116,6 +116,17 @@ impl SqpWorkspace {
     /// this is exactly Gauss–Newton; for products of affine outputs it keeps the positive
     /// curvature of `r_i Q_i`, which plain Gauss–Newton drops (and without which the iteration
     /// crawls along the curved level sets of `ω_e τ_eng`).
+    ///
+    /// With [`SqpWorkspace::abs_curvature`] (the first QP of a warm-started horizon solve, the
+    /// step taken without a line search) negative eigenvalues are replaced by their absolute
+    /// values instead: a clipped direction is flat in the model, and a step that no line search
+    /// shortens runs along it to the constraints. On the genset the pure economic controller
+    /// CT-EMPC, whose stages have no tracking term, did that after reference changes and then
+    /// spent 30–38 SQP iterations a step creeping back (17.7 a step on average over the 600
+    /// visited states of the seeded loop; 5.4 with `|λ|` on the first model, at the same
+    /// optima). Later models, which the line search guards, and cold starts keep the
+    /// clipping: `|λ|` everywhere overstates curvature and converged more slowly, and into
+    /// other local minima, on the random product-cost systems (docs/benchmarks.md).
     pub(super) fn assemble_gn(&mut self, v: &[f64], p: &[f64]) {
         self.reset_p_to_base();
         self.grad.copy_from_slice(&self.lin);
@@ -186,15 +197,22 @@ impl SqpWorkspace {
         }
     }
 
-    /// Curved residuals: `hz ← V diag(max(λ, 0)) Vᵀ` (the PSD projection, only when an
-    /// eigenvalue is negative) and the factor rows `√λ_i v_iᵀ` of stage `si` for the
-    /// reduced QP; returns the rank.
+    /// Curved residuals: `hz ← V diag(max(λ, 0)) Vᵀ` (the PSD projection; `V diag(|λ|) Vᵀ`
+    /// with [`SqpWorkspace::abs_curvature`]; rebuilt only when an eigenvalue is negative) and
+    /// the factor rows `√λ_i v_iᵀ` of the modified eigenvalues, for the reduced QP; returns the
+    /// rank.
     fn clip_and_factor(&mut self, si: usize) -> usize {
         let na = self.act.len();
         let fac = &mut self.hfac[si * na * na..(si + 1) * na * na];
         self.eig_a.copy_from(&self.hz);
         jacobi_eigen(&mut self.eig_a, &mut self.eig_v, &mut self.eig_w);
-        if self.eig_w.iter().any(|&l| l < 0.0) {
+        let indefinite = self.eig_w.iter().any(|&l| l < 0.0);
+        if self.abs_curvature {
+            for l in self.eig_w.iter_mut() {
+                *l = l.abs();
+            }
+        }
+        if indefinite {
             for c in 0..na {
                 for r in 0..na {
                     let mut acc = 0.0;
