@@ -351,7 +351,8 @@ impl MpcSolver {
             u_target, x_target, ..
         } = step;
         // the first QP from a shifted plan is taken whole: its model keeps negative curvature
-        ws.abs_curvature = prev.is_some() && settings.warm_start;
+        // (on the dense path, where that was measured to pay)
+        ws.abs_curvature = prev.is_some() && settings.warm_start && ws.dense_first();
         match (prev.as_ref(), settings.warm_start) {
             (Some(prev), true) => {
                 let sz = m + n;

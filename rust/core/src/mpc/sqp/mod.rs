@@ -130,7 +130,8 @@ pub(in crate::mpc) struct SqpWorkspace {
     lowrank_valid: bool,
     /// The next model takes the absolute values of the stage Hessians' negative eigenvalues
     /// instead of clipping them (see `assemble_gn`): set for the first QP of a warm-started
-    /// horizon solve, the one step the SQP takes whole.
+    /// horizon solve, the one step the SQP takes whole, when the reduced dense form answers
+    /// first ([`SqpWorkspace::dense_first`]).
     pub(in crate::mpc) abs_curvature: bool,
     /// Scratch of the stage Hessian's eigen-decomposition (|act|² twice, |act|).
     eig_a: DMatrix<f64>,
@@ -320,6 +321,13 @@ impl SqpWorkspace {
         self.qp_method = settings.qp_method;
         self.build_reduced(settings.qp_method);
         Ok(())
+    }
+
+    /// Whether the reduced dense form is tried first (the stage form is not preferred). The
+    /// first-model `|λ|` is used only then: on the stage form (long horizons) a changed first
+    /// model sent one change step's QP to 1196 dual iterations against 86 (CT-TEMPC, N = 60).
+    pub(in crate::mpc) fn dense_first(&self) -> bool {
+        self.reduced.is_some() && !self.prefer_structured
     }
 
     /// (Re)build the reduced dense form of the QP for the current scaling (none for

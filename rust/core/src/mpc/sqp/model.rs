@@ -117,8 +117,8 @@ impl SqpWorkspace {
     /// curvature of `r_i Q_i`, which plain Gauss–Newton drops (and without which the iteration
     /// crawls along the curved level sets of `ω_e τ_eng`).
     ///
-    /// With [`SqpWorkspace::abs_curvature`] (the first QP of a warm-started horizon solve, the
-    /// step taken without a line search) negative eigenvalues are replaced by their absolute
+    /// With [`SqpWorkspace::abs_curvature`] (the first QP of a warm-started horizon solve on
+    /// the dense path, the step taken without a line search) negative eigenvalues are replaced by their absolute
     /// values instead: a clipped direction is flat in the model, and a step that no line search
     /// shortens runs along it to the constraints. On the genset the pure economic controller
     /// CT-EMPC, whose stages have no tracking term, did that after reference changes and then
