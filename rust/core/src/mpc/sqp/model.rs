@@ -118,9 +118,9 @@ impl SqpWorkspace {
     /// crawls along the curved level sets of `ω_e τ_eng`).
     ///
     /// With [`SqpWorkspace::abs_curvature`] (the first QP of a warm-started horizon solve on
-    /// the dense path, the step taken without a line search) negative eigenvalues are replaced by their absolute
-    /// values instead: a clipped direction is flat in the model, and a step that no line search
-    /// shortens runs along it to the constraints. On the genset the pure economic controller
+    /// the dense path, the step taken without a line search) negative eigenvalues are replaced
+    /// by their absolute values instead: a clipped direction is flat in the model, and a step
+    /// that no line search shortens runs along it to the constraints. On the genset the pure economic controller
     /// CT-EMPC, whose stages have no tracking term, did that after reference changes and then
     /// spent 30–38 SQP iterations a step creeping back (17.7 a step on average over the 600
     /// visited states of the seeded loop; 5.4 with `|λ|` on the first model, at the same
@@ -147,7 +147,7 @@ impl SqpWorkspace {
         for si in 0..self.stages.len() {
             self.stage_hessian(si, v, p);
             self.hrank[si] = if curved {
-                self.clip_and_factor(si)
+                self.convexify_and_factor(si)
             } else {
                 self.affine_factor(si)
             };
@@ -201,7 +201,7 @@ impl SqpWorkspace {
     /// with [`SqpWorkspace::abs_curvature`]; rebuilt only when an eigenvalue is negative) and
     /// the factor rows `√λ_i v_iᵀ` of the modified eigenvalues, for the reduced QP; returns the
     /// rank.
-    fn clip_and_factor(&mut self, si: usize) -> usize {
+    fn convexify_and_factor(&mut self, si: usize) -> usize {
         let na = self.act.len();
         let fac = &mut self.hfac[si * na * na..(si + 1) * na * na];
         self.eig_a.copy_from(&self.hz);

@@ -171,40 +171,36 @@ impl DenseQp {
     /// Recompute x and the multipliers from the final active set, with one
     /// step of iterative refinement on the original data.
     pub(super) fn polish(&mut self, qp: QpData<'_>) -> QpStatus {
-        self.solve_working_set(qp, true)
+        self.solve_working_set(qp);
+        self.refine_working_set(qp)
     }
 
-    /// x and the multipliers of the working set from its factors; with `refine`, then
-    /// iterative refinement on the original data ([`DenseQp::polish`]). Without it, one
-    /// KKT solve: enough for the signs the warm start's drops are decided by, where every
-    /// drop would otherwise pay for a refinement.
-    pub(super) fn solve_working_set(&mut self, qp: QpData<'_>, refine: bool) -> QpStatus {
+    /// Sign of the row `id` (equality rows, then inequality rows) as the iteration sees it:
+    /// −1 for a row held at its penalty (reversed).
+    fn row_sign(&self, id: usize) -> f64 {
+        if id >= self.n_eq {
+            self.sign(id - self.n_eq)
+        } else {
+            1.0
+        }
+    }
+
+    /// Right-hand side of the row `id` as the iteration sees it (reversed when held).
+    fn row_rhs(&self, id: usize, b_eq: &[f64], b_in: &[f64]) -> f64 {
+        if id < self.n_eq {
+            b_eq[id]
+        } else {
+            self.row_sign(id) * b_in[id - self.n_eq]
+        }
+    }
+
+    /// x and the multipliers of the working set from its factors, one KKT solve and no
+    /// refinement: enough for the signs the warm start's drops are decided by (refining
+    /// every set it passes through cost about a sixth of a change step's QP).
+    pub(super) fn solve_working_set(&mut self, qp: QpData<'_>) {
         // the linear term is f with the held rows' penalties
-        let QpData {
-            a_eq,
-            b_eq,
-            a_in,
-            b_in,
-            ..
-        } = qp;
         self.refresh_linear_term(qp);
-        let (n, n_eq, q) = (self.n, self.n_eq, self.q);
-        // taken out for the closures below (kkt_solve borrows self); put back before returning
-        let flip = std::mem::take(&mut self.flip);
-        let sign_of = |id: usize| {
-            if id >= n_eq && flip[id - n_eq] {
-                -1.0
-            } else {
-                1.0
-            }
-        };
-        let b_of = |id: usize| {
-            if id < n_eq {
-                b_eq[id]
-            } else {
-                sign_of(id) * b_in[id - n_eq]
-            }
-        };
+        let q = self.q;
         // KKT in the normals n_k = −a_k: Hx − Nu = −f, Nᵀx = −b
         let mut g = std::mem::take(&mut self.rg);
         let mut hh = std::mem::take(&mut self.rh);
@@ -212,19 +208,26 @@ impl DenseQp {
             *gi = -fi;
         }
         for (hk, &id) in hh.iter_mut().zip(&self.act[..q]) {
-            *hk = -b_of(id);
+            *hk = -self.row_rhs(id, qp.b_eq, qp.b_in);
         }
         self.kkt_solve(&g, &hh);
-        // refinement: residuals on the original data, solve, correct (with rows held at their
-        // penalty a few times: their ρ a_i make the linear term large beside the answer's
-        // scale, and an ill-conditioned H turns that into an error well above rounding)
         self.u[..q].copy_from_slice(&self.pu[..q]);
         self.x.copy_from_slice(&self.px);
-        let passes = match (refine, flip.iter().any(|&h| h)) {
-            (false, _) => 0,
-            (true, true) => 3,
-            (true, false) => 1,
-        };
+        self.rg = g;
+        self.rh = hh;
+    }
+
+    /// Iterative refinement of the working set's x and multipliers (those of
+    /// [`DenseQp::solve_working_set`], with the linear term it refreshed): residuals on the
+    /// original data, solve, correct — once, or three times with rows held at their penalty
+    /// (their ρ a_i make the linear term large beside the answer's scale, and an
+    /// ill-conditioned H turns that into an error well above rounding).
+    pub(super) fn refine_working_set(&mut self, qp: QpData<'_>) -> QpStatus {
+        let QpData { a_eq, a_in, .. } = qp;
+        let (n, n_eq, q) = (self.n, self.n_eq, self.q);
+        let mut g = std::mem::take(&mut self.rg);
+        let mut hh = std::mem::take(&mut self.rh);
+        let passes = if self.flip.iter().any(|&h| h) { 3 } else { 1 };
         let mut ok = true;
         for _ in 0..passes {
             // rg = −f − Hx − Σ u_k a_k ;  rh_k = a_kᵀx − b_k
@@ -248,9 +251,9 @@ impl DenseQp {
             for (k, hk) in hh.iter_mut().enumerate().take(q) {
                 let id = self.act[k];
                 row_of(id, n_eq, a_eq, a_in, &mut self.np);
-                let sg = sign_of(id);
+                let sg = self.row_sign(id);
                 axpy(-sg * self.u[k], &self.np, &mut g);
-                *hk = sg * dot(&self.np, &self.x) - b_of(id);
+                *hk = sg * dot(&self.np, &self.x) - self.row_rhs(id, qp.b_eq, qp.b_in);
             }
             self.kkt_solve(&g, &hh);
             if self.px.iter().chain(&self.pu[..q]).any(|v| !v.is_finite()) {
@@ -264,7 +267,6 @@ impl DenseQp {
         }
         self.rg = g;
         self.rh = hh;
-        self.flip = flip;
         if !ok {
             return QpStatus::NumericalError;
         }

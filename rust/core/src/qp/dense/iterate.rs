@@ -372,11 +372,8 @@ impl DenseQp {
         // the drops are decided on unrefined multipliers; the set they leave is confirmed
         // on refined ones (and dropping goes on if those disagree)
         let mut refined = false;
+        self.solve_working_set(qp);
         loop {
-            // x and the multipliers on the current working set
-            if self.solve_working_set(qp, refined) != QpStatus::Solved {
-                return Err(QpStatus::NumericalError);
-            }
             let mut l = usize::MAX;
             let mut worst = 0.0;
             for k in q_eq..self.q {
@@ -402,6 +399,10 @@ impl DenseQp {
                 if refined {
                     break;
                 }
+                // x and the multipliers of this set, refined
+                if self.refine_working_set(qp) != QpStatus::Solved {
+                    return Err(QpStatus::NumericalError);
+                }
                 refined = true;
                 continue;
             }
@@ -413,6 +414,8 @@ impl DenseQp {
                 self.flip_row(row);
             }
             self.warm_dropped += 1;
+            // x and the multipliers on the remaining working set
+            self.solve_working_set(qp);
         }
         self.warm_added = self.q - q_eq;
         self.warm_polished = true;
