@@ -68,15 +68,15 @@
 //! dropped; each time `x` and the multipliers on the remaining working set are
 //! recomputed from `J`, `R` by one KKT solve (no new factorisation of `H`, no
 //! refinement: a change step drops 5–15 guessed rows, and refining each set cost
-//! about a sixth of its QP). The set where no multiplier is negative is solved
-//! again as in the polish, with refinement, and dropping goes on if its refined
+//! about a sixth of its QP). The set where no multiplier is negative is then
+//! refined as in the polish, from that solve, and dropping goes on if its refined
 //! multipliers disagree. That restores the invariant of the method — `x`
 //! minimises the QP with the active rows as equalities and the active
 //! inequalities have multipliers `≥ 0` — and the ordinary iteration continues
 //! from there with all its tolerances, statuses and the final polish. An exact
 //! guess therefore costs one add per row (`d = Jᵀn_p` and the rotations, about
-//! `3n²` flops each), one KKT solve, one polish and one slack scan, and takes no
-//! step of the ordinary iteration
+//! `3n²` flops each), one KKT solve, its refinement, the final polish and one slack
+//! scan, and takes no step of the ordinary iteration
 //! ([`DenseQp::iterations`] is 0). An empty guess is exactly the cold start.
 //!
 //! # Exact penalties
