@@ -22,7 +22,7 @@ use crate::tolerances::{FEATURE_RANK_TOL, STEADY_RANK_TOL};
 /// # On the steady states
 ///
 /// The SQP runs in orthonormal coordinates `θ` of the steady states, `z = Mθ + z_p(c)`
-/// (see [`SteadyManifold`]), with the cost composed onto `θ` and only the rows
+/// (see `SteadyManifold` below), with the cost composed onto `θ` and only the rows
 /// `H(Cx + Du) ≤ h_s` left. The SQP's Hessian of a product residual is made positive
 /// semidefinite where it is formed, in the cost's own coordinates: on `(x, u)` that clipped
 /// the negative curvature of `ω_e τ_eng` in directions the steady states do not have, and
